@@ -1,0 +1,190 @@
+//! The crate's error types.
+//!
+//! Everything that can go wrong with user data is a typed value that names
+//! the offending item (curve index, point index, axis) and what is wrong
+//! with it. Nothing in the library panics on user input.
+
+use std::fmt;
+
+/// What is wrong with one curve's data, independent of where it sits in a
+/// batch. [`Error::InvalidCurve`] adds the curve's index.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CurveError {
+    /// The curve has no control points (a Bézier curve of degree `n` needs
+    /// `n + 1`).
+    #[error("has no control points")]
+    NoPoints,
+    /// The dimension is outside `1..=4`.
+    #[error("has dimension {dimension}; supported dimensions are 1 to 4")]
+    UnsupportedDimension {
+        /// The dimension given.
+        dimension: usize,
+    },
+    /// One point has a different number of coordinates than the first.
+    #[error("point {point} has {found} coordinates but point 0 has {expected}")]
+    MixedDimension {
+        /// Index of the offending point.
+        point: usize,
+        /// The dimension of point 0.
+        expected: usize,
+        /// The dimension of this point.
+        found: usize,
+    },
+    /// A flat coordinate array whose length is not a multiple of the dimension.
+    #[error("has {len} coordinates, which is not a multiple of the dimension {dimension}")]
+    RaggedCoordinates {
+        /// Number of scalars given.
+        len: usize,
+        /// The declared dimension.
+        dimension: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    #[error("point {point} coordinate {axis} is not finite ({value})")]
+    NonFiniteCoordinate {
+        /// Index of the offending point.
+        point: usize,
+        /// Axis (0 = x, 1 = y, ...).
+        axis: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// A weight is NaN or infinite.
+    #[error("weight {point} is not finite ({value})")]
+    NonFiniteWeight {
+        /// Index of the offending point.
+        point: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// A weight is zero or negative (rational curves need `w_i > 0`).
+    #[error("weight {point} is {value}; weights must be positive")]
+    NonPositiveWeight {
+        /// Index of the offending point.
+        point: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// The number of weights differs from the number of points.
+    #[error("has {points} points but {weights} weights")]
+    WeightCountMismatch {
+        /// Number of control points.
+        points: usize,
+        /// Number of weights.
+        weights: usize,
+    },
+    /// The degree exceeds what the evaluator supports.
+    #[error("has degree {degree}, over the limit of {max} for {evaluator}")]
+    DegreeTooHigh {
+        /// The curve's degree.
+        degree: usize,
+        /// The largest supported degree.
+        max: usize,
+        /// Which evaluator has the limit (`"the CPU reference"`, `"the GPU kernels"`).
+        evaluator: &'static str,
+    },
+    /// An explicit parameter is outside `[0, 1]` or not finite.
+    #[error("parameter {index} is {value}; parameters must be finite and in [0, 1]")]
+    ParameterOutOfRange {
+        /// Index of the parameter in the curve's list.
+        index: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// A sample count below 1, or an empty parameter list.
+    #[error("asks for {samples} samples; at least 1 is needed (1 sample means t = 0)")]
+    InvalidSampleCount {
+        /// The count given.
+        samples: i64,
+    },
+    /// A value that f32 GPU arithmetic cannot carry without overflow or
+    /// underflow (see `gpu::GPU_MAX_MAGNITUDE`).
+    #[error("{what} {point} is {value}, outside the range the f32 GPU kernels accept ({range})")]
+    OutOfGpuRange {
+        /// `"coordinate of point"` or `"weight"`.
+        what: &'static str,
+        /// Index of the offending point.
+        point: usize,
+        /// The value found.
+        value: f64,
+        /// The accepted range, in words.
+        range: &'static str,
+    },
+    /// A curve in a JSON document has both `params` and `samples`.
+    #[error("gives both `params` and `samples`; use one")]
+    ParamsAndSamples,
+}
+
+/// The crate's error type.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// One curve of a batch or input file is invalid.
+    #[error("curve {curve}: {problem}")]
+    InvalidCurve {
+        /// Index of the curve in its batch or file.
+        curve: usize,
+        /// What is wrong with it.
+        problem: CurveError,
+    },
+    /// A JSON document could not be parsed.
+    #[error("malformed JSON at line {line}, column {column}: {message}")]
+    Json {
+        /// 1-based line of the error.
+        line: usize,
+        /// 1-based column of the error.
+        column: usize,
+        /// What the parser said.
+        message: String,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file (or `-` for standard input/output).
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+    /// The requested output format cannot hold this result.
+    #[error("cannot write {format}: {reason}")]
+    Format {
+        /// The output format, e.g. `"NPY"`.
+        format: &'static str,
+        /// Why not.
+        reason: String,
+    },
+    /// No GPU adapter could be found.
+    #[error("no GPU adapter found ({requested}). {hint}")]
+    NoAdapter {
+        /// The backends that were tried.
+        requested: String,
+        /// How to get one.
+        hint: &'static str,
+    },
+    /// The device refused an operation (out of memory, device lost, ...).
+    #[error("GPU device error: {0}")]
+    Device(String),
+    /// A batch is larger than this build can index.
+    #[error("batch too large: {0}")]
+    TooLarge(String),
+}
+
+impl Error {
+    /// Wraps a [`CurveError`] with the index of the curve it concerns.
+    pub fn curve(curve: usize, problem: CurveError) -> Self {
+        Error::InvalidCurve { curve, problem }
+    }
+
+    pub(crate) fn io(path: impl fmt::Display, err: impl fmt::Display) -> Self {
+        Error::Io {
+            path: path.to_string(),
+            message: err.to_string(),
+        }
+    }
+}
+
+/// How to get a software Vulkan adapter, shown with [`Error::NoAdapter`].
+pub const INSTALL_HINT: &str = "Install Mesa's software Vulkan driver (lavapipe): \
+`apt-get install mesa-vulkan-drivers libvulkan1` on Debian/Ubuntu, \
+then run with WGPU_BACKEND=vulkan (or WGPU_BACKEND=gl to use Mesa's llvmpipe OpenGL), \
+or use the CPU backend (`--backend cpu`).";

@@ -1,0 +1,748 @@
+//! Dispatching the evaluation kernels: streamed (read back chunk by chunk
+//! through reused buffers) or device-resident (one output buffer per chunk,
+//! usable as a vertex buffer).
+
+use std::sync::mpsc;
+
+use bytemuck::Pod;
+use wgpu::util::DeviceExt;
+
+use super::layout::FloorInfo;
+use super::pack::{check_gpu_limits, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE};
+use super::shaders::Kernel;
+use super::Engine;
+use crate::batch::CurveBatch;
+use crate::curve::{binomial, Method};
+use crate::error::Error;
+use crate::eval::{CurveSpan, EvalOptions, Evaluated};
+
+const STORAGE_READ: [bool; 8] = [false, true, true, true, true, true, false, false];
+
+/// The bind group layout of every evaluation kernel (`shared/batch.wgsl`).
+pub(super) fn eval_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let entries: Vec<wgpu::BindGroupLayoutEntry> = STORAGE_READ
+        .iter()
+        .enumerate()
+        .map(|(binding, &read_only)| {
+            let ty = if binding == 0 {
+                wgpu::BufferBindingType::Uniform
+            } else {
+                wgpu::BufferBindingType::Storage { read_only }
+            };
+            layout_entry(binding as u32, ty)
+        })
+        .collect();
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("gputess eval"),
+        entries: &entries,
+    })
+}
+
+/// The bind group layout of `store_floor.wgsl`.
+pub(super) fn floor_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("gputess floor"),
+        entries: &[
+            layout_entry(0, wgpu::BufferBindingType::Uniform),
+            layout_entry(1, wgpu::BufferBindingType::Storage { read_only: false }),
+        ],
+    })
+}
+
+fn layout_entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// Rows 0..=GPU_MAX_DEGREE of Pascal's triangle, each value rounded once to f32.
+pub(super) fn binomial_buffer(device: &wgpu::Device) -> wgpu::Buffer {
+    let table: Vec<f32> = (0..=GPU_MAX_DEGREE)
+        .flat_map(|n| (0..=n).map(move |i| binomial(n, i) as f32))
+        .collect();
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("gputess binomials"),
+        contents: bytemuck::cast_slice(&table),
+        usage: wgpu::BufferUsages::STORAGE,
+    })
+}
+
+/// Usage of every output buffer: written by compute, drawable, readable.
+const OUTPUT_USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
+    .union(wgpu::BufferUsages::VERTEX)
+    .union(wgpu::BufferUsages::COPY_SRC);
+
+/// Smallest buffer we create: bindings of runtime-sized arrays of the
+/// 32-byte `CurveHeader` need at least one element.
+const MIN_BUFFER_BYTES: u64 = 32;
+
+fn bytes_of_len<T>(len: usize) -> u64 {
+    ((len * std::mem::size_of::<T>()) as u64).max(MIN_BUFFER_BYTES)
+}
+
+/// One chunk's results kept on the device.
+#[derive(Debug)]
+pub struct DeviceChunk {
+    /// Index of this chunk's first output point in the whole batch.
+    pub first_point: usize,
+    /// Output points in this chunk.
+    pub point_count: usize,
+    /// Index of this chunk's first output scalar in the whole batch.
+    pub first_scalar: usize,
+    /// Output scalars in this chunk (the first `4 * scalar_count` bytes of
+    /// the buffers are meaningful).
+    pub scalar_count: usize,
+    /// Positions, f32, `dimension` per point; usage `STORAGE | VERTEX | COPY_SRC`.
+    pub positions: wgpu::Buffer,
+    /// Derivatives in the same layout, when requested.
+    pub derivatives: Option<wgpu::Buffer>,
+    bind_group: wgpu::BindGroup,
+    workgroups: (u32, u32),
+}
+
+/// Results of a batch that stay on the device: one [`DeviceChunk`] per
+/// chunk (a single one whenever the output fits one storage binding).
+///
+/// A batch of 2D curves yields buffers a render pass can bind directly as
+/// `Float32x2` vertex buffers.
+#[derive(Debug)]
+pub struct DeviceEvaluation {
+    engine: Engine,
+    pipeline: wgpu::ComputePipeline,
+    spans: Vec<CurveSpan>,
+    chunks: Vec<DeviceChunk>,
+    total_scalars: usize,
+}
+
+impl DeviceEvaluation {
+    /// The chunks, in output order.
+    #[must_use]
+    pub fn chunks(&self) -> &[DeviceChunk] {
+        &self.chunks
+    }
+
+    /// Layout of every curve in the whole output.
+    #[must_use]
+    pub fn spans(&self) -> &[CurveSpan] {
+        &self.spans
+    }
+
+    /// Runs the kernels again over the uploaded inputs and waits; used to
+    /// time the device alone.
+    ///
+    /// # Errors
+    /// [`Error::Device`] if the device fails.
+    pub fn compute(&self) -> Result<(), Error> {
+        let engine = &self.engine;
+        let mut encoder = engine.device().create_command_encoder(&Default::default());
+        for chunk in &self.chunks {
+            encode_dispatch(
+                &mut encoder,
+                &self.pipeline,
+                &chunk.bind_group,
+                chunk.workgroups,
+            );
+        }
+        engine.queue().submit([encoder.finish()]);
+        engine.wait()
+    }
+
+    /// Copies the results to the host.
+    ///
+    /// # Errors
+    /// [`Error::Device`] if a copy or mapping fails.
+    pub fn read_back(&self) -> Result<Evaluated<f32>, Error> {
+        let mut positions = Vec::with_capacity(self.total_scalars);
+        let has_derivatives = self.chunks.first().is_some_and(|c| c.derivatives.is_some());
+        let mut derivatives = has_derivatives.then(|| Vec::with_capacity(self.total_scalars));
+        for chunk in &self.chunks {
+            let bytes = chunk.scalar_count as u64 * 4;
+            self.engine
+                .read_buffer(&chunk.positions, bytes, &mut positions)?;
+            if let (Some(src), Some(dst)) = (&chunk.derivatives, derivatives.as_mut()) {
+                self.engine.read_buffer(src, bytes, dst)?;
+            }
+        }
+        Ok(Evaluated::from_spans(
+            self.spans.clone(),
+            positions,
+            derivatives,
+        ))
+    }
+}
+
+/// The store-only kernel sized like an evaluation: the floor that an
+/// output-bound kernel cannot beat on this device.
+#[derive(Debug)]
+pub struct StoreFloor {
+    engine: Engine,
+    pipeline: wgpu::ComputePipeline,
+    dispatches: Vec<(wgpu::BindGroup, (u32, u32))>,
+    _buffers: Vec<wgpu::Buffer>,
+}
+
+impl StoreFloor {
+    /// Writes the bytes once and waits.
+    ///
+    /// # Errors
+    /// [`Error::Device`] if the device fails.
+    pub fn compute(&self) -> Result<(), Error> {
+        let mut encoder = self
+            .engine
+            .device()
+            .create_command_encoder(&Default::default());
+        for (bind_group, workgroups) in &self.dispatches {
+            encode_dispatch(&mut encoder, &self.pipeline, bind_group, *workgroups);
+        }
+        self.engine.queue().submit([encoder.finish()]);
+        self.engine.wait()
+    }
+}
+
+fn encode_dispatch(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::ComputePipeline,
+    bind_group: &wgpu::BindGroup,
+    (x, y): (u32, u32),
+) {
+    if x == 0 || y == 0 {
+        return;
+    }
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some("gputess"),
+        timestamp_writes: None,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, bind_group, &[]);
+    pass.dispatch_workgroups(x, y, 1);
+}
+
+/// The input buffers of one chunk.
+struct ChunkInputs {
+    info: wgpu::Buffer,
+    headers: wgpu::Buffer,
+    coords: wgpu::Buffer,
+    params: wgpu::Buffer,
+    workgroup_first_curve: wgpu::Buffer,
+}
+
+/// Buffers reused across the chunks of a streamed evaluation; each grows
+/// when a chunk needs more than it holds.
+#[derive(Default)]
+struct StreamBuffers {
+    inputs: Option<(ChunkInputs, [u64; 4])>,
+    positions: Option<wgpu::Buffer>,
+    derivatives: Option<wgpu::Buffer>,
+    staging: Option<wgpu::Buffer>,
+}
+
+impl Engine {
+    /// Evaluates every curve of `batch` on the GPU and reads the results
+    /// back; the output layout is that of [`crate::cpu::evaluate`].
+    ///
+    /// Batches larger than one storage binding are split into chunks that
+    /// are uploaded, evaluated and read back one after the other through
+    /// the same buffers, so host memory stays near the output size plus one
+    /// chunk.
+    ///
+    /// ```no_run
+    /// use gputess::{gpu::Engine, CurveBatch, EvalOptions, Sampling};
+    /// let engine = Engine::new()?;
+    /// let mut batch = CurveBatch::new();
+    /// batch.push_points(&[[0.0, 0.0], [1.0, 2.0], [3.0, 3.0], [4.0, 0.0]], None, Sampling::Uniform(64))?;
+    /// let out = engine.evaluate(&batch, &EvalOptions::new())?;
+    /// assert_eq!(out.curve_positions(0).len(), 64 * 2);
+    /// # Ok::<(), gputess::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::InvalidCurve`] for curves the f32 kernels cannot take (degree
+    /// over [`super::GPU_MAX_DEGREE`], values out of f32 range), before any
+    /// work is done; [`Error::Device`] if the device fails.
+    pub fn evaluate(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+    ) -> Result<Evaluated<f32>, Error> {
+        check_gpu_limits(batch)?;
+        let pipeline = self.pipeline(kernel_for(options.method), options.derivatives)?;
+        let total = batch.total_scalars();
+        let mut positions = Vec::with_capacity(total);
+        let mut derivatives = options.derivatives.then(|| Vec::with_capacity(total));
+        let mut buffers = StreamBuffers::default();
+        for chunk in self.planner(batch) {
+            let out_bytes = chunk.scalar_count as u64 * 4;
+            let scope = self.push_scopes();
+            let inputs = self.stream_inputs(&mut buffers, &chunk);
+            let pos = grow(
+                &self.inner.device,
+                &mut buffers.positions,
+                out_bytes,
+                OUTPUT_USAGE,
+                "positions",
+            );
+            let der = if options.derivatives {
+                grow(
+                    &self.inner.device,
+                    &mut buffers.derivatives,
+                    out_bytes,
+                    OUTPUT_USAGE,
+                    "derivatives",
+                )
+            } else {
+                // Bound but never written when WITH_DERIVATIVES is false.
+                grow(
+                    &self.inner.device,
+                    &mut buffers.derivatives,
+                    4,
+                    OUTPUT_USAGE,
+                    "derivatives",
+                )
+            };
+            let bind_group = self.eval_bind_group(&inputs, &pos, &der);
+            let mut encoder = self
+                .inner
+                .device
+                .create_command_encoder(&Default::default());
+            encode_dispatch(
+                &mut encoder,
+                &pipeline,
+                &bind_group,
+                (chunk.info.workgroups_x, chunk.workgroups_y),
+            );
+            self.inner.queue.submit([encoder.finish()]);
+            self.pop_scopes(scope, "evaluating a chunk")?;
+            let staging = grow(
+                &self.inner.device,
+                &mut buffers.staging,
+                out_bytes,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                "staging",
+            );
+            self.copy_out(&pos, &staging, out_bytes, &mut positions)?;
+            if let Some(d) = derivatives.as_mut() {
+                self.copy_out(&der, &staging, out_bytes, d)?;
+            }
+        }
+        Ok(Evaluated::new(batch, positions, derivatives))
+    }
+
+    /// Evaluates `batch` and keeps the results on the device, one output
+    /// buffer per chunk (usage `STORAGE | VERTEX | COPY_SRC`).
+    ///
+    /// # Errors
+    /// As [`Engine::evaluate`].
+    pub fn evaluate_on_device(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+    ) -> Result<DeviceEvaluation, Error> {
+        let evaluation = self.upload(batch, options)?;
+        evaluation.compute()?;
+        Ok(evaluation)
+    }
+
+    /// Uploads `batch` and allocates its outputs without running the
+    /// kernels; [`DeviceEvaluation::compute`] runs them.
+    ///
+    /// # Errors
+    /// As [`Engine::evaluate`].
+    pub fn upload(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+    ) -> Result<DeviceEvaluation, Error> {
+        check_gpu_limits(batch)?;
+        let pipeline = self.pipeline(kernel_for(options.method), options.derivatives)?;
+        let scope = self.push_scopes();
+        let device = &self.inner.device;
+        let mut chunks = Vec::new();
+        for chunk in self.planner(batch) {
+            let inputs = self.create_inputs(&chunk);
+            let out_bytes = bytes_of_len::<f32>(chunk.scalar_count);
+            let output = |label| {
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size: out_bytes,
+                    usage: OUTPUT_USAGE,
+                    mapped_at_creation: false,
+                })
+            };
+            let positions = output("gputess positions");
+            let derivatives = options.derivatives.then(|| output("gputess derivatives"));
+            let unused;
+            let der = match &derivatives {
+                Some(d) => d,
+                None => {
+                    unused = create_buffer(device, 4, OUTPUT_USAGE, "unused derivatives");
+                    &unused
+                }
+            };
+            let bind_group = self.eval_bind_group(&inputs, &positions, der);
+            chunks.push(DeviceChunk {
+                first_point: chunk.first_point,
+                point_count: chunk.info.point_count as usize,
+                first_scalar: chunk.first_scalar,
+                scalar_count: chunk.scalar_count,
+                positions,
+                derivatives,
+                bind_group,
+                workgroups: (chunk.info.workgroups_x, chunk.workgroups_y),
+            });
+        }
+        self.pop_scopes(scope, "uploading a batch")?;
+        let empty = Evaluated::<f32>::new(batch, Vec::new(), None);
+        Ok(DeviceEvaluation {
+            engine: self.clone(),
+            pipeline,
+            spans: empty.spans().to_vec(),
+            chunks,
+            total_scalars: batch.total_scalars(),
+        })
+    }
+
+    /// Prepares the store-only kernel for `points` points of `dimension`
+    /// scalars, chunked like an evaluation.
+    ///
+    /// # Errors
+    /// [`Error::Device`] if the buffers cannot be created.
+    pub fn store_floor(&self, points: usize, dimension: usize) -> Result<StoreFloor, Error> {
+        let pipeline = self.pipeline(Kernel::StoreFloor, false)?;
+        let scope = self.push_scopes();
+        let device = &self.inner.device;
+        let dimension = dimension.clamp(1, 4);
+        let per_chunk = (self.inner.max_chunk_bytes as usize / (4 * dimension)).max(1);
+        let mut dispatches = Vec::new();
+        let mut buffers = Vec::new();
+        let mut done = 0;
+        while done < points {
+            let count = per_chunk.min(points - done);
+            let output = create_buffer(
+                device,
+                bytes_of_len::<f32>(count * dimension),
+                OUTPUT_USAGE,
+                "floor",
+            );
+            let (x, y) = self.workgroup_grid(count);
+            let info = FloorInfo {
+                point_count: count as u32,
+                workgroups_x: x,
+                dimension: dimension as u32,
+                _padding: 0,
+            };
+            let info = self.init_buffer(&[info], wgpu::BufferUsages::UNIFORM, "floor info");
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("gputess floor"),
+                layout: &self.inner.floor_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: info.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: output.as_entire_binding(),
+                    },
+                ],
+            });
+            dispatches.push((bind_group, (x, y)));
+            buffers.push(output);
+            done += count;
+        }
+        self.pop_scopes(scope, "preparing the store floor")?;
+        Ok(StoreFloor {
+            engine: self.clone(),
+            pipeline,
+            dispatches,
+            _buffers: buffers,
+        })
+    }
+
+    fn planner<'a>(&self, batch: &'a CurveBatch) -> ChunkPlanner<'a> {
+        let limits = self.inner.device.limits();
+        ChunkPlanner::new(
+            batch,
+            self.inner.max_chunk_bytes,
+            limits.max_compute_workgroups_per_dimension,
+        )
+    }
+
+    fn workgroup_grid(&self, points: usize) -> (u32, u32) {
+        let max = self
+            .inner
+            .device
+            .limits()
+            .max_compute_workgroups_per_dimension
+            .max(1);
+        let groups = points.div_ceil(64) as u32;
+        let x = groups.clamp(1, max);
+        (x, groups.div_ceil(x))
+    }
+
+    fn init_buffer<T: Pod>(
+        &self,
+        data: &[T],
+        usage: wgpu::BufferUsages,
+        label: &str,
+    ) -> wgpu::Buffer {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        if bytes.len() as u64 >= MIN_BUFFER_BYTES {
+            self.inner
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytes,
+                    usage,
+                })
+        } else {
+            let buffer = create_buffer(
+                &self.inner.device,
+                MIN_BUFFER_BYTES,
+                usage | wgpu::BufferUsages::COPY_DST,
+                label,
+            );
+            if !bytes.is_empty() {
+                self.inner.queue.write_buffer(&buffer, 0, bytes);
+            }
+            buffer
+        }
+    }
+
+    fn create_inputs(&self, chunk: &PackedChunk) -> ChunkInputs {
+        let storage = wgpu::BufferUsages::STORAGE;
+        ChunkInputs {
+            info: self.init_buffer(&[chunk.info], wgpu::BufferUsages::UNIFORM, "chunk info"),
+            headers: self.init_buffer(&chunk.headers, storage, "headers"),
+            coords: self.init_buffer(&chunk.coords, storage, "coords"),
+            params: self.init_buffer(&chunk.params, storage, "params"),
+            workgroup_first_curve: self.init_buffer(
+                &chunk.workgroup_first_curve,
+                storage,
+                "workgroup first curve",
+            ),
+        }
+    }
+
+    /// Writes a chunk's inputs into the reused buffers, growing them as needed.
+    fn stream_inputs(&self, buffers: &mut StreamBuffers, chunk: &PackedChunk) -> ChunkInputs {
+        let needed = [
+            bytes_of_len::<super::layout::CurveHeader>(chunk.headers.len()),
+            bytes_of_len::<f32>(chunk.coords.len()),
+            bytes_of_len::<f32>(chunk.params.len()),
+            bytes_of_len::<u32>(chunk.workgroup_first_curve.len()),
+        ];
+        let fits = buffers
+            .inputs
+            .as_ref()
+            .is_some_and(|(_, have)| have.iter().zip(&needed).all(|(h, n)| h >= n));
+        if !fits {
+            let device = &self.inner.device;
+            let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+            let inputs = ChunkInputs {
+                info: create_buffer(
+                    device,
+                    MIN_BUFFER_BYTES,
+                    wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    "chunk info",
+                ),
+                headers: create_buffer(device, needed[0], usage, "headers"),
+                coords: create_buffer(device, needed[1], usage, "coords"),
+                params: create_buffer(device, needed[2], usage, "params"),
+                workgroup_first_curve: create_buffer(
+                    device,
+                    needed[3],
+                    usage,
+                    "workgroup first curve",
+                ),
+            };
+            buffers.inputs = Some((inputs, needed));
+        }
+        let Some((inputs, _)) = buffers.inputs.as_ref() else {
+            unreachable!("inputs were just created")
+        };
+        let queue = &self.inner.queue;
+        queue.write_buffer(&inputs.info, 0, bytemuck::bytes_of(&chunk.info));
+        queue.write_buffer(&inputs.headers, 0, bytemuck::cast_slice(&chunk.headers));
+        queue.write_buffer(&inputs.coords, 0, bytemuck::cast_slice(&chunk.coords));
+        queue.write_buffer(&inputs.params, 0, bytemuck::cast_slice(&chunk.params));
+        queue.write_buffer(
+            &inputs.workgroup_first_curve,
+            0,
+            bytemuck::cast_slice(&chunk.workgroup_first_curve),
+        );
+        ChunkInputs {
+            info: inputs.info.clone(),
+            headers: inputs.headers.clone(),
+            coords: inputs.coords.clone(),
+            params: inputs.params.clone(),
+            workgroup_first_curve: inputs.workgroup_first_curve.clone(),
+        }
+    }
+
+    fn eval_bind_group(
+        &self,
+        inputs: &ChunkInputs,
+        positions: &wgpu::Buffer,
+        derivatives: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
+        let buffers = [
+            &inputs.info,
+            &inputs.headers,
+            &inputs.coords,
+            &inputs.params,
+            &inputs.workgroup_first_curve,
+            &self.inner.binomials,
+            positions,
+            derivatives,
+        ];
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(binding, buffer)| wgpu::BindGroupEntry {
+                binding: binding as u32,
+                resource: buffer.as_entire_binding(),
+            })
+            .collect();
+        self.inner
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("gputess eval"),
+                layout: &self.inner.eval_layout,
+                entries: &entries,
+            })
+    }
+
+    /// Copies the first `bytes` of `src` through `staging` onto the end of `out`.
+    fn copy_out(
+        &self,
+        src: &wgpu::Buffer,
+        staging: &wgpu::Buffer,
+        bytes: u64,
+        out: &mut Vec<f32>,
+    ) -> Result<(), Error> {
+        if bytes == 0 {
+            return Ok(());
+        }
+        let mut encoder = self
+            .inner
+            .device
+            .create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(src, 0, staging, 0, bytes);
+        self.inner.queue.submit([encoder.finish()]);
+        self.map_and_append(staging, bytes, out)
+    }
+
+    /// Reads the first `bytes` of a `COPY_SRC` buffer onto the end of `out`.
+    fn read_buffer(&self, src: &wgpu::Buffer, bytes: u64, out: &mut Vec<f32>) -> Result<(), Error> {
+        let staging = create_buffer(
+            &self.inner.device,
+            bytes.max(4),
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            "staging",
+        );
+        self.copy_out(src, &staging, bytes, out)
+    }
+
+    fn map_and_append(
+        &self,
+        staging: &wgpu::Buffer,
+        bytes: u64,
+        out: &mut Vec<f32>,
+    ) -> Result<(), Error> {
+        let slice = staging.slice(..bytes);
+        let (sender, receiver) = mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |result| {
+            // The receiver waits below; a failed send only means it gave up.
+            let _ = sender.send(result);
+        });
+        self.wait()?;
+        receiver
+            .recv()
+            .map_err(|_| Error::Device("buffer mapping was cancelled".into()))?
+            .map_err(|e| Error::Device(format!("mapping a readback buffer: {e}")))?;
+        {
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| Error::Device(format!("reading a mapped buffer: {e}")))?;
+            out.extend_from_slice(bytemuck::cast_slice(&view));
+        }
+        staging.unmap();
+        Ok(())
+    }
+
+    /// Blocks until the queue is idle.
+    pub(super) fn wait(&self) -> Result<(), Error> {
+        self.inner
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| Error::Device(format!("waiting for the GPU: {e}")))
+    }
+
+    fn push_scopes(&self) -> [wgpu::ErrorScopeGuard; 2] {
+        let device = &self.inner.device;
+        [
+            device.push_error_scope(wgpu::ErrorFilter::OutOfMemory),
+            device.push_error_scope(wgpu::ErrorFilter::Validation),
+        ]
+    }
+
+    fn pop_scopes(
+        &self,
+        [memory, validation]: [wgpu::ErrorScopeGuard; 2],
+        what: &str,
+    ) -> Result<(), Error> {
+        let validation = pollster::block_on(validation.pop());
+        let memory = pollster::block_on(memory.pop());
+        match validation.or(memory) {
+            Some(e) => Err(Error::Device(format!("{what}: {e}"))),
+            None => Ok(()),
+        }
+    }
+}
+
+fn kernel_for(method: Method) -> Kernel {
+    match method {
+        Method::DeCasteljau => Kernel::EvalDeCasteljau,
+        Method::Bernstein => Kernel::EvalBernstein,
+    }
+}
+
+fn create_buffer(
+    device: &wgpu::Device,
+    size: u64,
+    usage: wgpu::BufferUsages,
+    label: &str,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(MIN_BUFFER_BYTES).next_multiple_of(4),
+        usage,
+        mapped_at_creation: false,
+    })
+}
+
+/// The buffer in `slot`, replaced by a larger one if it holds fewer than `bytes`.
+fn grow(
+    device: &wgpu::Device,
+    slot: &mut Option<wgpu::Buffer>,
+    bytes: u64,
+    usage: wgpu::BufferUsages,
+    label: &str,
+) -> wgpu::Buffer {
+    match slot {
+        Some(buffer) if buffer.size() >= bytes => buffer.clone(),
+        _ => {
+            let buffer = create_buffer(device, bytes, usage, label);
+            *slot = Some(buffer.clone());
+            buffer
+        }
+    }
+}

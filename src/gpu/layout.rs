@@ -1,0 +1,70 @@
+//! Host twins of the WGSL structs the kernels read. Each is `#[repr(C)]`,
+//! `Pod`, made of `u32`/`f32` only, and checked against naga's layout of
+//! the composed shader by `tests/shaders.rs`.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Flag bit in [`CurveHeader::shape`]: the curve has weights.
+pub const FLAG_RATIONAL: u32 = 1;
+/// Flag bit in [`CurveHeader::shape`]: parameters come from the `params` array.
+pub const FLAG_EXPLICIT_PARAMS: u32 = 2;
+
+/// Mirrors `ChunkInfo` in `shaders/shared/batch.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct ChunkInfo {
+    /// Output points in this chunk.
+    pub point_count: u32,
+    /// Workgroups along x of the 2D dispatch.
+    pub workgroups_x: u32,
+    /// Headers in this chunk.
+    pub curve_count: u32,
+    /// Pads the uniform to 16 bytes.
+    pub _padding: u32,
+}
+
+/// Mirrors `CurveHeader` in `shaders/shared/batch.wgsl`: one curve, or the
+/// part of one that falls in a chunk.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct CurveHeader {
+    /// First scalar of the control points in the chunk's `coords`.
+    pub coord_offset: u32,
+    /// `degree | dimension << 8 | flags << 16`.
+    pub shape: u32,
+    /// First output point, chunk-local.
+    pub output_point: u32,
+    /// First output scalar, chunk-local.
+    pub output_scalar: u32,
+    /// Sample index (within the whole curve) of the first output point.
+    pub sample_base: u32,
+    /// Samples of the whole curve.
+    pub sample_count: u32,
+    /// Explicit sampling: index in the chunk's `params` of the first point's t.
+    pub param_offset: u32,
+    /// Uniform sampling: `t_j = f32(j) * step`.
+    pub step: f32,
+}
+
+impl CurveHeader {
+    /// Packs degree, dimension and flags into [`CurveHeader::shape`].
+    #[must_use]
+    pub fn shape(degree: u32, dimension: u32, flags: u32) -> u32 {
+        debug_assert!(degree < 256 && dimension < 256 && flags < 65536);
+        degree | (dimension << 8) | (flags << 16)
+    }
+}
+
+/// Mirrors `FloorInfo` in `shaders/store_floor.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct FloorInfo {
+    /// Points to write.
+    pub point_count: u32,
+    /// Workgroups along x of the 2D dispatch.
+    pub workgroups_x: u32,
+    /// Scalars per point.
+    pub dimension: u32,
+    /// Pads the uniform to 16 bytes.
+    pub _padding: u32,
+}

@@ -1,0 +1,290 @@
+//! The GPU backend: a headless wgpu device, a pipeline cache, and batched
+//! evaluation kernels over chunked ragged batches.
+//!
+//! [`Engine`] is cheap to clone (an `Arc`) and safe to share across
+//! threads; build it once and reuse it for every call.
+
+mod eval;
+pub mod layout;
+mod pack;
+pub mod shaders;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use crate::error::{Error, INSTALL_HINT};
+use shaders::{compose, Kernel};
+
+pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
+pub use pack::{
+    kernel_parameter, to_kernel_f32, uniform_step, GPU_MAX_DEGREE, GPU_MAX_MAGNITUDE,
+    GPU_MIN_WEIGHT,
+};
+
+/// How an [`Engine`] is opened.
+///
+/// ```
+/// let options = gputess::gpu::EngineOptions::new().with_max_chunk_bytes(Some(1 << 20));
+/// assert_eq!(options.max_chunk_bytes, Some(1 << 20));
+/// ```
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct EngineOptions {
+    /// Caps the bytes of every per-chunk array below the device's binding
+    /// limit (smaller chunks: less memory in flight, more dispatches).
+    pub max_chunk_bytes: Option<u64>,
+}
+
+impl EngineOptions {
+    /// The defaults: chunks as large as the device allows.
+    #[must_use]
+    pub const fn new() -> Self {
+        EngineOptions {
+            max_chunk_bytes: None,
+        }
+    }
+
+    /// Sets [`EngineOptions::max_chunk_bytes`].
+    #[must_use]
+    pub const fn with_max_chunk_bytes(mut self, bytes: Option<u64>) -> Self {
+        self.max_chunk_bytes = bytes;
+        self
+    }
+}
+
+/// A headless GPU device with the evaluation pipelines.
+///
+/// Adapter choice: `WGPU_BACKEND` (`vulkan`, `gl`, ...) when set; otherwise
+/// Vulkan, then OpenGL. With no adapter, [`Error::NoAdapter`] says how to
+/// install Mesa's lavapipe.
+#[derive(Clone)]
+pub struct Engine {
+    inner: Arc<Inner>,
+}
+
+struct Inner {
+    adapter_info: wgpu::AdapterInfo,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    eval_layout: wgpu::BindGroupLayout,
+    eval_pipeline_layout: wgpu::PipelineLayout,
+    floor_layout: wgpu::BindGroupLayout,
+    floor_pipeline_layout: wgpu::PipelineLayout,
+    /// Built on first use, then reused: (kernel, writes derivatives).
+    pipelines: Mutex<HashMap<(Kernel, bool), wgpu::ComputePipeline>>,
+    /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
+    binomials: wgpu::Buffer,
+    max_chunk_bytes: u64,
+}
+
+impl std::fmt::Debug for Engine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Engine")
+            .field("adapter", &self.inner.adapter_info.name)
+            .field("backend", &self.inner.adapter_info.backend)
+            .field("max_chunk_bytes", &self.inner.max_chunk_bytes)
+            .finish()
+    }
+}
+
+impl Engine {
+    /// Opens the default adapter with default options (blocking).
+    ///
+    /// # Errors
+    /// [`Error::NoAdapter`] when no adapter matches, [`Error::Device`] when
+    /// the device cannot be created.
+    pub fn new() -> Result<Self, Error> {
+        Self::with_options(&EngineOptions::new())
+    }
+
+    /// Opens the default adapter with `options` (blocking).
+    ///
+    /// # Errors
+    /// As [`Engine::new`].
+    pub fn with_options(options: &EngineOptions) -> Result<Self, Error> {
+        pollster::block_on(Self::new_async(options))
+    }
+
+    /// Opens the default adapter with `options`.
+    ///
+    /// # Errors
+    /// As [`Engine::new`].
+    pub async fn new_async(options: &EngineOptions) -> Result<Self, Error> {
+        let adapter = request_adapter().await?;
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("gputess"),
+                required_features: wgpu::Features::empty(),
+                required_limits: adapter.limits(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .map_err(|e| Error::Device(format!("request_device failed: {e}")))?;
+        // Every operation is wrapped in an error scope; anything that still
+        // escapes is reported rather than aborting the process.
+        device.on_uncaptured_error(Arc::new(|e| {
+            eprintln!("gputess: uncaptured GPU error: {e}")
+        }));
+        Self::from_device(adapter.get_info(), device, queue, options)
+    }
+
+    /// Builds an engine on a device the caller already has (it must allow
+    /// 8 storage buffers per shader stage).
+    ///
+    /// # Errors
+    /// [`Error::Device`] when a resource cannot be created.
+    pub fn from_device(
+        adapter_info: wgpu::AdapterInfo,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        options: &EngineOptions,
+    ) -> Result<Self, Error> {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let eval_layout = eval::eval_bind_group_layout(&device);
+        let floor_layout = eval::floor_bind_group_layout(&device);
+        let pipeline_layout = |layout: &wgpu::BindGroupLayout, label| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: &[Some(layout)],
+                immediate_size: 0,
+            })
+        };
+        let eval_pipeline_layout = pipeline_layout(&eval_layout, "gputess eval");
+        let floor_pipeline_layout = pipeline_layout(&floor_layout, "gputess floor");
+        let binomials = eval::binomial_buffer(&device);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Device(format!(
+                "creating the engine's resources: {e}"
+            )));
+        }
+        let limits = device.limits();
+        let device_bytes = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let max_chunk_bytes = options
+            .max_chunk_bytes
+            .map_or(device_bytes, |cap| cap.clamp(1024, device_bytes));
+        Ok(Engine {
+            inner: Arc::new(Inner {
+                adapter_info,
+                device,
+                queue,
+                eval_layout,
+                eval_pipeline_layout,
+                floor_layout,
+                floor_pipeline_layout,
+                pipelines: Mutex::new(HashMap::new()),
+                binomials,
+                max_chunk_bytes,
+            }),
+        })
+    }
+
+    /// The adapter in use (name, backend, driver).
+    #[must_use]
+    pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
+        &self.inner.adapter_info
+    }
+
+    /// A one-line description such as `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan)`.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        let info = &self.inner.adapter_info;
+        format!("{} ({:?})", info.name, info.backend)
+    }
+
+    /// The wgpu device, e.g. to draw from a [`DeviceEvaluation`]'s buffers.
+    #[must_use]
+    pub fn device(&self) -> &wgpu::Device {
+        &self.inner.device
+    }
+
+    /// The queue of [`Engine::device`].
+    #[must_use]
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.inner.queue
+    }
+
+    /// The largest array one chunk uploads or writes, in bytes.
+    #[must_use]
+    pub fn max_chunk_bytes(&self) -> u64 {
+        self.inner.max_chunk_bytes
+    }
+
+    /// The pipeline for `kernel`, built once per engine.
+    fn pipeline(&self, kernel: Kernel, derivatives: bool) -> Result<wgpu::ComputePipeline, Error> {
+        let mut cache = self
+            .inner
+            .pipelines
+            .lock()
+            .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))?;
+        if let Some(p) = cache.get(&(kernel, derivatives)) {
+            return Ok(p.clone());
+        }
+        let device = &self.inner.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let source = compose(kernel);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(kernel.entry_point()),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let layout = match kernel {
+            Kernel::StoreFloor => &self.inner.floor_pipeline_layout,
+            _ => &self.inner.eval_pipeline_layout,
+        };
+        let constants: &[(&str, f64)] = match kernel {
+            Kernel::StoreFloor => &[],
+            _ => &[("WITH_DERIVATIVES", if derivatives { 1.0 } else { 0.0 })],
+        };
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(kernel.entry_point()),
+            layout: Some(layout),
+            module: &module,
+            entry_point: Some(kernel.entry_point()),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Device(format!(
+                "building kernel {}: {e}",
+                kernel.entry_point()
+            )));
+        }
+        cache.insert((kernel, derivatives), pipeline.clone());
+        Ok(pipeline)
+    }
+}
+
+/// Vulkan first, then GL, unless `WGPU_BACKEND` names the backends.
+async fn request_adapter() -> Result<wgpu::Adapter, Error> {
+    let from_env = wgpu::Backends::from_env();
+    let attempts: Vec<wgpu::Backends> = match from_env {
+        Some(backends) => vec![backends],
+        None => vec![wgpu::Backends::VULKAN, wgpu::Backends::GL],
+    };
+    for backends in &attempts {
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        descriptor.backends = *backends;
+        let instance = wgpu::Instance::new(descriptor);
+        let options = wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        };
+        if let Ok(adapter) = instance.request_adapter(&options).await {
+            return Ok(adapter);
+        }
+    }
+    let requested = match from_env {
+        Some(b) => format!("WGPU_BACKEND selects {b:?}"),
+        None => "tried Vulkan, then OpenGL".to_string(),
+    };
+    Err(Error::NoAdapter {
+        requested,
+        hint: INSTALL_HINT,
+    })
+}

@@ -1,0 +1,446 @@
+//! From a validated [`CurveBatch`] to device-sized chunks of f32 arrays.
+//!
+//! A chunk is a run of consecutive output points whose every array (output
+//! positions, control points, parameters, headers) fits one storage
+//! binding. A curve whose samples do not fit is split across chunks; its
+//! control points are then uploaded with each part. Chunks follow the
+//! batch's output order, so chunk `k`'s output is one contiguous range of
+//! the whole result.
+
+use super::layout::{ChunkInfo, CurveHeader, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL};
+use crate::batch::CurveBatch;
+use crate::error::{CurveError, Error};
+
+/// The largest degree the GPU kernels evaluate (their per-invocation
+/// arrays hold `GPU_MAX_DEGREE + 1` points).
+pub const GPU_MAX_DEGREE: usize = 32;
+
+/// The largest coordinate magnitude the GPU path accepts, `2^50`. With
+/// weights in `[2^-50, 2^50]` every intermediate of the f32 kernels (sums of
+/// 33 homogeneous terms, derivatives scaled by the degree) stays below
+/// `2^112`, far from f32 overflow at `2^128`.
+pub const GPU_MAX_MAGNITUDE: f64 = 1_125_899_906_842_624.0;
+
+/// The smallest weight the GPU path accepts, `2^-50`; see [`GPU_MAX_MAGNITUDE`].
+pub const GPU_MIN_WEIGHT: f64 = 1.0 / GPU_MAX_MAGNITUDE;
+
+const WORKGROUP_SIZE: usize = 64;
+
+/// Rounds to the nearest f32, flushing values below f32's normal range to
+/// zero (subnormals are undefined on software rasterisers). The flush moves
+/// a value by less than `1.2e-38`.
+#[must_use]
+pub fn to_kernel_f32(x: f64) -> f32 {
+    let r = x as f32;
+    if r.abs() < f32::MIN_POSITIVE {
+        0.0
+    } else {
+        r
+    }
+}
+
+/// `f32(1 / (n - 1))`, the step of uniform sampling with `n` samples (0 for `n = 1`).
+#[must_use]
+pub fn uniform_step(samples: u32) -> f32 {
+    if samples <= 1 {
+        0.0
+    } else {
+        (1.0 / f64::from(samples - 1)) as f32
+    }
+}
+
+/// The exact f32 parameter the kernels use for uniform sample `j` of `n`:
+/// `f32(j) * uniform_step(n)`, except exactly 1 at the last sample.
+/// It differs from `j / (n - 1)` by at most `2^-23 t` (two roundings).
+///
+/// ```
+/// use gputess::gpu::kernel_parameter;
+/// assert_eq!(kernel_parameter(0, 5), 0.0);
+/// assert_eq!(kernel_parameter(2, 5), 0.5);
+/// assert_eq!(kernel_parameter(4, 5), 1.0);
+/// ```
+#[must_use]
+pub fn kernel_parameter(j: u32, samples: u32) -> f32 {
+    if samples > 1 && j + 1 == samples {
+        1.0
+    } else {
+        j as f32 * uniform_step(samples)
+    }
+}
+
+/// Checks what only the GPU path limits: the degree and the f32 range.
+pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<(), Error> {
+    for i in 0..batch.len() {
+        let curve = batch.curve(i);
+        let fail = |problem| Err(Error::curve(i, problem));
+        if curve.degree() > GPU_MAX_DEGREE {
+            return fail(CurveError::DegreeTooHigh {
+                degree: curve.degree(),
+                max: GPU_MAX_DEGREE,
+                evaluator: "the GPU kernels",
+            });
+        }
+        if let Some((index, &value)) = curve
+            .coords()
+            .iter()
+            .enumerate()
+            .find(|(_, v)| v.abs() > GPU_MAX_MAGNITUDE)
+        {
+            return fail(CurveError::OutOfGpuRange {
+                what: "coordinate of point",
+                point: index / curve.dimension(),
+                value,
+                range: "|x| <= 2^50",
+            });
+        }
+        if let Some(weights) = curve.weights() {
+            if let Some((point, &value)) = weights
+                .iter()
+                .enumerate()
+                .find(|(_, w)| !(GPU_MIN_WEIGHT..=GPU_MAX_MAGNITUDE).contains(*w))
+            {
+                return fail(CurveError::OutOfGpuRange {
+                    what: "weight",
+                    point,
+                    value,
+                    range: "2^-50 <= w <= 2^50",
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One chunk, packed for upload.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct PackedChunk {
+    pub info: ChunkInfo,
+    pub headers: Vec<CurveHeader>,
+    pub coords: Vec<f32>,
+    pub params: Vec<f32>,
+    pub workgroup_first_curve: Vec<u32>,
+    /// Workgroups along y (along x: `info.workgroups_x`).
+    pub workgroups_y: u32,
+    /// Where this chunk's output starts in the whole result.
+    pub first_point: usize,
+    pub first_scalar: usize,
+    pub scalar_count: usize,
+}
+
+/// Splits a batch into [`PackedChunk`]s no array of which exceeds
+/// `max_binding_bytes`.
+pub(crate) struct ChunkPlanner<'a> {
+    batch: &'a CurveBatch,
+    /// Scalars one binding holds.
+    max_scalars: usize,
+    max_headers: usize,
+    max_workgroups_per_dimension: u32,
+    curve: usize,
+    /// Next sample of `curve` to emit.
+    sample: u32,
+    next_point: usize,
+    next_scalar: usize,
+}
+
+impl<'a> ChunkPlanner<'a> {
+    pub fn new(
+        batch: &'a CurveBatch,
+        max_binding_bytes: u64,
+        max_workgroups_per_dimension: u32,
+    ) -> Self {
+        let max_binding_bytes = usize::try_from(max_binding_bytes).unwrap_or(usize::MAX);
+        // Keep u32 indices valid inside a chunk, and leave room for the
+        // largest single curve's control points (33 points x 5 scalars).
+        let max_scalars = (max_binding_bytes / 4).clamp(256, u32::MAX as usize / 4);
+        ChunkPlanner {
+            batch,
+            max_scalars,
+            max_headers: (max_binding_bytes / std::mem::size_of::<CurveHeader>()).max(1),
+            max_workgroups_per_dimension: max_workgroups_per_dimension.max(1),
+            curve: 0,
+            sample: 0,
+            next_point: 0,
+            next_scalar: 0,
+        }
+    }
+
+    fn pack_next(&mut self) -> PackedChunk {
+        let batch = self.batch;
+        let entries = batch.entries();
+        let (coords_in, weights_in, params_in) =
+            (batch.raw_coords(), batch.raw_weights(), batch.raw_params());
+        let mut headers = Vec::new();
+        let mut coords = Vec::new();
+        let mut params = Vec::new();
+        let mut points = 0usize;
+        let mut scalars = 0usize;
+        while self.curve < entries.len() && headers.len() < self.max_headers {
+            let e = &entries[self.curve];
+            let dimension = e.dimension as usize;
+            let rational = e.weight_offset.is_some();
+            let stride = dimension + usize::from(rational);
+            let remaining = (e.samples - self.sample) as usize;
+            let mut take = remaining.min((self.max_scalars - scalars) / dimension);
+            if e.param_offset.is_some() {
+                take = take.min(self.max_scalars - params.len());
+            }
+            if take == 0 || coords.len() + e.points() * stride > self.max_scalars {
+                break;
+            }
+            let mut flags = 0;
+            if rational {
+                flags |= FLAG_RATIONAL;
+            }
+            if e.param_offset.is_some() {
+                flags |= FLAG_EXPLICIT_PARAMS;
+            }
+            headers.push(CurveHeader {
+                coord_offset: coords.len() as u32,
+                shape: CurveHeader::shape(e.degree, dimension as u32, flags),
+                output_point: points as u32,
+                output_scalar: scalars as u32,
+                sample_base: self.sample,
+                sample_count: e.samples,
+                param_offset: params.len() as u32,
+                step: uniform_step(e.samples),
+            });
+            for i in 0..e.points() {
+                let base = e.coord_offset + i * dimension;
+                coords.extend(
+                    coords_in[base..base + dimension]
+                        .iter()
+                        .map(|&x| to_kernel_f32(x)),
+                );
+                if let Some(w) = e.weight_offset {
+                    coords.push(to_kernel_f32(weights_in[w + i]));
+                }
+            }
+            if let Some(p) = e.param_offset {
+                let first = p + self.sample as usize;
+                params.extend(
+                    params_in[first..first + take]
+                        .iter()
+                        .map(|&t| to_kernel_f32(t)),
+                );
+            }
+            points += take;
+            scalars += take * dimension;
+            if take == remaining {
+                self.curve += 1;
+                self.sample = 0;
+            } else {
+                self.sample += take as u32;
+            }
+        }
+        let workgroups = points.div_ceil(WORKGROUP_SIZE);
+        let workgroup_first_curve = first_curve_per_workgroup(&headers, points, workgroups);
+        let workgroups_x = (workgroups as u32).clamp(1, self.max_workgroups_per_dimension);
+        let workgroups_y = (workgroups as u32).div_ceil(workgroups_x);
+        let chunk = PackedChunk {
+            info: ChunkInfo {
+                point_count: points as u32,
+                workgroups_x,
+                curve_count: headers.len() as u32,
+                _padding: 0,
+            },
+            headers,
+            coords,
+            params,
+            workgroup_first_curve,
+            workgroups_y,
+            first_point: self.next_point,
+            first_scalar: self.next_scalar,
+            scalar_count: scalars,
+        };
+        self.next_point += points;
+        self.next_scalar += scalars;
+        chunk
+    }
+}
+
+impl Iterator for ChunkPlanner<'_> {
+    type Item = PackedChunk;
+
+    fn next(&mut self) -> Option<PackedChunk> {
+        (self.curve < self.batch.len()).then(|| self.pack_next())
+    }
+}
+
+/// For workgroup `w`, the header holding point `64 w`; one more entry for
+/// the header holding the chunk's last point bounds the last search.
+fn first_curve_per_workgroup(
+    headers: &[CurveHeader],
+    points: usize,
+    workgroups: usize,
+) -> Vec<u32> {
+    let mut first = Vec::with_capacity(workgroups + 1);
+    let mut h = 0usize;
+    for w in 0..=workgroups {
+        let point = (w * WORKGROUP_SIZE).min(points.saturating_sub(1)) as u32;
+        while h + 1 < headers.len() && headers[h + 1].output_point <= point {
+            h += 1;
+        }
+        first.push(h as u32);
+    }
+    first
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::Sampling;
+
+    fn mixed_batch() -> CurveBatch {
+        let mut batch = CurveBatch::new();
+        for i in 0..200u32 {
+            let dimension = 1 + (i % 4) as usize;
+            let degree = (i % 7) as usize;
+            let coords: Vec<f64> = (0..(degree + 1) * dimension).map(|k| k as f64).collect();
+            let weights: Vec<f64> = (0..=degree).map(|k| 1.0 + k as f64).collect();
+            let params = [0.0, 0.25, 1.0];
+            let sampling = if i % 3 == 0 {
+                Sampling::Params(&params)
+            } else {
+                Sampling::Uniform(1 + i % 50)
+            };
+            batch
+                .push_flat(
+                    dimension,
+                    &coords,
+                    (i % 2 == 0).then_some(&weights[..]),
+                    sampling,
+                )
+                .unwrap();
+        }
+        batch
+    }
+
+    /// Every sample appears exactly once, in order, whatever the limit.
+    #[test]
+    fn chunks_cover_the_batch_in_order() {
+        let batch = mixed_batch();
+        for limit in [1024u64, 4096, 10_000, 1 << 20] {
+            let chunks: Vec<_> = ChunkPlanner::new(&batch, limit, 3).collect();
+            let mut next_scalar = 0;
+            let mut next_point = 0;
+            let mut samples_seen = vec![0u32; batch.len()];
+            for chunk in &chunks {
+                assert_eq!(chunk.first_scalar, next_scalar);
+                assert_eq!(chunk.first_point, next_point);
+                assert!(chunk.scalar_count * 4 <= limit as usize);
+                assert!(chunk.coords.len() * 4 <= limit as usize);
+                assert!(chunk.params.len() * 4 <= limit as usize);
+                let groups = chunk.info.workgroups_x as usize * chunk.workgroups_y as usize;
+                assert!(groups * 64 >= chunk.info.point_count as usize);
+                assert!(chunk.info.workgroups_x <= 3);
+                for (k, h) in chunk.headers.iter().enumerate() {
+                    let end = chunk
+                        .headers
+                        .get(k + 1)
+                        .map_or(chunk.info.point_count, |n| n.output_point);
+                    // The header belongs to the first curve not yet complete.
+                    let c = (0..batch.len())
+                        .find(|&c| samples_seen[c] < batch.samples(c) as u32)
+                        .unwrap();
+                    assert_eq!(
+                        h.sample_base, samples_seen[c],
+                        "curve {c} resumes where it stopped"
+                    );
+                    samples_seen[c] += end - h.output_point;
+                }
+                next_scalar += chunk.scalar_count;
+                next_point += chunk.info.point_count as usize;
+            }
+            assert_eq!(next_point, batch.total_points());
+            assert_eq!(next_scalar, batch.total_scalars());
+            for c in 0..batch.len() {
+                assert_eq!(samples_seen[c], batch.samples(c) as u32);
+            }
+        }
+    }
+
+    #[test]
+    fn workgroup_table_brackets_every_point() {
+        let batch = mixed_batch();
+        for chunk in ChunkPlanner::new(&batch, 4096, 65535) {
+            let table = &chunk.workgroup_first_curve;
+            for point in 0..chunk.info.point_count {
+                let w = (point / 64) as usize;
+                let owner = chunk
+                    .headers
+                    .iter()
+                    .rposition(|h| h.output_point <= point)
+                    .unwrap() as u32;
+                assert!(table[w] <= owner && owner <= table[w + 1], "point {point}");
+            }
+        }
+    }
+
+    #[test]
+    fn kernel_parameters_are_within_two_roundings() {
+        for n in [2u32, 3, 7, 64, 1000, 65_537] {
+            for j in 0..n {
+                let exact = f64::from(j) / f64::from(n - 1);
+                let err = (f64::from(kernel_parameter(j, n)) - exact).abs();
+                assert!(
+                    err <= 1.000_001 * 2f64.powi(-23) * exact,
+                    "t({j}, {n}) off by {err:e}"
+                );
+            }
+        }
+        assert_eq!(kernel_parameter(0, 1), 0.0);
+    }
+
+    #[test]
+    fn gpu_limits_name_the_curve() {
+        let mut batch = CurveBatch::new();
+        batch
+            .push_flat(1, &[0.0, 1.0], None, Sampling::Uniform(2))
+            .unwrap();
+        batch
+            .push_flat(
+                1,
+                &vec![0.0; GPU_MAX_DEGREE + 2],
+                None,
+                Sampling::Uniform(2),
+            )
+            .unwrap();
+        assert!(matches!(
+            check_gpu_limits(&batch),
+            Err(Error::InvalidCurve {
+                curve: 1,
+                problem: CurveError::DegreeTooHigh {
+                    degree: 33,
+                    max: 32,
+                    ..
+                }
+            })
+        ));
+        let mut batch = CurveBatch::new();
+        batch
+            .push_flat(2, &[0.0, 1.0, 1e16, 0.0], None, Sampling::Uniform(2))
+            .unwrap();
+        assert!(matches!(
+            check_gpu_limits(&batch),
+            Err(Error::InvalidCurve {
+                curve: 0,
+                problem: CurveError::OutOfGpuRange { point: 1, .. }
+            })
+        ));
+        let mut batch = CurveBatch::new();
+        batch
+            .push_flat(1, &[0.0, 1.0], Some(&[1.0, 1e-20]), Sampling::Uniform(2))
+            .unwrap();
+        assert!(matches!(
+            check_gpu_limits(&batch),
+            Err(Error::InvalidCurve {
+                curve: 0,
+                problem: CurveError::OutOfGpuRange {
+                    what: "weight",
+                    point: 1,
+                    ..
+                }
+            })
+        ));
+    }
+}

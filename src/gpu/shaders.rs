@@ -1,0 +1,106 @@
+//! The kernel table and the one function that composes WGSL sources.
+//!
+//! Kernels are plain WGSL files in `shaders/`; the helpers they share live
+//! in `shaders/shared/`. [`compose`] concatenates a kernel's parts in order.
+//! The runtime builds pipelines from its output and the naga validation
+//! test checks the very same strings, so what is tested is what runs.
+
+/// A shared WGSL part: its path under `shaders/` and its text.
+type Part = (&'static str, &'static str);
+
+const BATCH: Part = (
+    "shared/batch.wgsl",
+    include_str!("../../shaders/shared/batch.wgsl"),
+);
+const RATIONAL: Part = (
+    "shared/rational.wgsl",
+    include_str!("../../shaders/shared/rational.wgsl"),
+);
+const BERNSTEIN: Part = (
+    "shared/bernstein.wgsl",
+    include_str!("../../shaders/shared/bernstein.wgsl"),
+);
+const DE_CASTELJAU: Part = (
+    "shared/de_casteljau.wgsl",
+    include_str!("../../shaders/shared/de_casteljau.wgsl"),
+);
+
+/// Every compute kernel the engine can build.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kernel {
+    /// `shaders/eval_de_casteljau.wgsl`: ragged batch evaluation by de Casteljau.
+    EvalDeCasteljau,
+    /// `shaders/eval_bernstein.wgsl`: ragged batch evaluation by the Bernstein sum.
+    EvalBernstein,
+    /// `shaders/store_floor.wgsl`: writes the bytes of an evaluation, computing nothing.
+    StoreFloor,
+}
+
+impl Kernel {
+    /// All kernels, for tests and warm-up.
+    pub const ALL: [Kernel; 3] = [
+        Kernel::EvalDeCasteljau,
+        Kernel::EvalBernstein,
+        Kernel::StoreFloor,
+    ];
+
+    /// The entry point's name in the composed module.
+    #[must_use]
+    pub fn entry_point(self) -> &'static str {
+        match self {
+            Kernel::EvalDeCasteljau => "eval_de_casteljau",
+            Kernel::EvalBernstein => "eval_bernstein",
+            Kernel::StoreFloor => "store_floor",
+        }
+    }
+
+    /// Invocations per workgroup (the `@workgroup_size` of the entry point).
+    #[must_use]
+    pub fn workgroup_size(self) -> u32 {
+        64
+    }
+
+    /// The shared parts and the kernel file, in composition order.
+    fn parts(self) -> Vec<Part> {
+        match self {
+            Kernel::EvalDeCasteljau => vec![
+                BATCH,
+                RATIONAL,
+                DE_CASTELJAU,
+                (
+                    "eval_de_casteljau.wgsl",
+                    include_str!("../../shaders/eval_de_casteljau.wgsl"),
+                ),
+            ],
+            Kernel::EvalBernstein => vec![
+                BATCH,
+                RATIONAL,
+                BERNSTEIN,
+                (
+                    "eval_bernstein.wgsl",
+                    include_str!("../../shaders/eval_bernstein.wgsl"),
+                ),
+            ],
+            Kernel::StoreFloor => vec![(
+                "store_floor.wgsl",
+                include_str!("../../shaders/store_floor.wgsl"),
+            )],
+        }
+    }
+}
+
+/// The complete WGSL source of `kernel`: its shared parts, then its own
+/// file, each headed by a comment naming the file so that errors can be
+/// traced back.
+#[must_use]
+pub fn compose(kernel: Kernel) -> String {
+    let mut source = String::new();
+    for (path, text) in kernel.parts() {
+        source.push_str("// ---- shaders/");
+        source.push_str(path);
+        source.push_str(" ----\n");
+        source.push_str(text);
+        source.push('\n');
+    }
+    source
+}
