@@ -63,6 +63,19 @@ impl CurveSpan {
     }
 }
 
+/// The output layout of every curve of `batch`.
+pub(crate) fn spans_of(batch: &CurveBatch) -> Vec<CurveSpan> {
+    batch
+        .entries()
+        .iter()
+        .map(|e| CurveSpan {
+            offset: e.output_scalar,
+            samples: e.samples as usize,
+            dimension: e.dimension as usize,
+        })
+        .collect()
+}
+
 /// Positions (and optionally first derivatives) of every sample of a batch,
 /// in `S = f64` from the CPU reference or `S = f32` from the GPU: curve
 /// after curve, sample after sample, `dimension` scalars per sample.
@@ -77,17 +90,8 @@ impl<S: Copy> Evaluated<S> {
     /// Assembles a result; the arrays must follow the batch's layout.
     pub(crate) fn new(batch: &CurveBatch, positions: Vec<S>, derivatives: Option<Vec<S>>) -> Self {
         debug_assert_eq!(positions.len(), batch.total_scalars());
-        let spans = batch
-            .entries()
-            .iter()
-            .map(|e| CurveSpan {
-                offset: e.output_scalar,
-                samples: e.samples as usize,
-                dimension: e.dimension as usize,
-            })
-            .collect();
         Evaluated {
-            spans,
+            spans: spans_of(batch),
             positions,
             derivatives,
         }

@@ -1,16 +1,25 @@
-// From homogeneous results (N, W) and (N', W') to the curve: the
-// homogeneous division R = N / W and the quotient rule R' = (N' - R W') / W.
+// From homogeneous results to the curve: R = N / W and the quotient rule
+// R' = (N' - R W') / W. Polynomial curves skip the division (W = 1).
+
+// Position and first derivative of the homogeneous curve (N, W).
+struct HomogeneousJet {
+    position: vec4<f32>,
+    weight: f32,
+    derivative: vec4<f32>,
+    weight_derivative: f32,
+}
 
 struct Jet {
     position: vec4<f32>,
     derivative: vec4<f32>,
 }
 
-fn project_homogeneous(n: vec4<f32>, w: f32, dn: vec4<f32>, dw: f32) -> Jet {
-    var jet: Jet;
-    jet.position = n / w;
-    jet.derivative = (dn - jet.position * dw) / w;
-    return jet;
+fn project_jet(rational: bool, h: HomogeneousJet) -> Jet {
+    if (!rational) {
+        return Jet(h.position, h.derivative);
+    }
+    let position = h.position / h.weight;
+    return Jet(position, (h.derivative - position * h.weight_derivative) / h.weight);
 }
 
 fn write_jet(s: Sample, jet: Jet) {

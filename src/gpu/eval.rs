@@ -14,7 +14,7 @@ use super::Engine;
 use crate::batch::CurveBatch;
 use crate::curve::{binomial, Method};
 use crate::error::Error;
-use crate::eval::{CurveSpan, EvalOptions, Evaluated};
+use crate::eval::{spans_of, CurveSpan, EvalOptions, Evaluated};
 
 const STORAGE_READ: [bool; 8] = [false, true, true, true, true, true, false, false];
 
@@ -398,11 +398,10 @@ impl Engine {
             });
         }
         self.pop_scopes(scope, "uploading a batch")?;
-        let empty = Evaluated::<f32>::new(batch, Vec::new(), None);
         Ok(DeviceEvaluation {
             engine: self.clone(),
             pipeline,
-            spans: empty.spans().to_vec(),
+            spans: spans_of(batch),
             chunks,
             total_scalars: batch.total_scalars(),
         })

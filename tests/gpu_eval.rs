@@ -1,0 +1,277 @@
+//! GPU kernels against the f64 reference, on whatever adapter the engine
+//! finds (lavapipe in CI: `GPUTESS_REQUIRE_GPU=1 WGPU_BACKEND=vulkan`).
+
+mod common;
+
+use common::{engine, error_bounds, kernel_t, random_batch};
+use gputess::gpu::{Engine, EngineOptions, GPU_MAX_DEGREE};
+use gputess::{cpu, CurveBatch, CurveError, Error, EvalOptions, Evaluated, Method, Sampling};
+
+/// Largest |gpu - reference| / bound over every component of every sample,
+/// positions and derivatives separately; fails on the first sample whose
+/// error exceeds its bound.
+fn check_against_reference(batch: &CurveBatch, gpu: &Evaluated<f32>, method: Method) -> (f64, f64) {
+    let mut worst = (0.0f64, 0.0f64);
+    for i in 0..batch.len() {
+        let curve = batch.curve(i);
+        let d = curve.dimension();
+        let positions = gpu.curve_positions(i);
+        let derivatives = gpu.curve_derivatives(i);
+        for j in 0..batch.samples(i) {
+            let t = kernel_t(batch, i, j);
+            let (bound, bound_d) = error_bounds(batch, i, t);
+            let exact = curve.eval_with(method, t);
+            let exact_d = curve.derivative(t);
+            for c in 0..d {
+                let err = (f64::from(positions[j * d + c]) - exact[c]).abs();
+                assert!(
+                    err <= bound[c],
+                    "{method:?}: curve {i} (degree {}, dim {d}, rational {}) t={t} axis {c}: \
+                     gpu {} vs {} (error {err:e} > bound {:e})",
+                    curve.degree(),
+                    curve.is_rational(),
+                    positions[j * d + c],
+                    exact[c],
+                    bound[c]
+                );
+                worst.0 = worst.0.max(ratio(err, bound[c]));
+                if let Some(derivatives) = derivatives {
+                    let err = (f64::from(derivatives[j * d + c]) - exact_d[c]).abs();
+                    assert!(
+                        err <= bound_d[c],
+                        "{method:?} derivative: curve {i} (degree {}, dim {d}, rational {}) t={t} axis {c}: \
+                         gpu {} vs {} (error {err:e} > bound {:e})",
+                        curve.degree(),
+                        curve.is_rational(),
+                        derivatives[j * d + c],
+                        exact_d[c],
+                        bound_d[c]
+                    );
+                    worst.1 = worst.1.max(ratio(err, bound_d[c]));
+                }
+            }
+        }
+    }
+    worst
+}
+
+fn ratio(err: f64, bound: f64) -> f64 {
+    if bound > 0.0 {
+        err / bound
+    } else {
+        0.0
+    }
+}
+
+#[test]
+fn random_ragged_batches_match_the_reference_within_f32_bounds() {
+    let Some(engine) = engine() else { return };
+    // 12,000 curves: degrees 0..=32, dimensions 1..=4, half rational, half
+    // at explicit parameters.
+    let batch = random_batch(0x5eed, 12_000, GPU_MAX_DEGREE, 9);
+    for method in [Method::DeCasteljau, Method::Bernstein] {
+        let options = EvalOptions::new()
+            .with_method(method)
+            .with_derivatives(true);
+        let gpu = engine.evaluate(&batch, &options).expect("GPU evaluation");
+        let (worst, worst_d) = check_against_reference(&batch, &gpu, method);
+        eprintln!(
+            "{method:?} on {}: {} curves, {} points; worst error/bound: positions {worst:.3}, derivatives {worst_d:.3}",
+            engine.describe(),
+            batch.len(),
+            batch.total_points()
+        );
+        // Positions alone come from a pipeline without the derivative code.
+        let positions_only = engine
+            .evaluate(&batch, &EvalOptions::new().with_method(method))
+            .expect("GPU evaluation");
+        assert!(positions_only.derivatives().is_none());
+        check_against_reference(&batch, &positions_only, method);
+    }
+}
+
+#[test]
+fn many_samples_of_low_degree_curves_match_the_reference() {
+    let Some(engine) = engine() else { return };
+    let batch = random_batch(0xc0ffee, 2_000, 5, 200);
+    for method in [Method::DeCasteljau, Method::Bernstein] {
+        let options = EvalOptions::new()
+            .with_method(method)
+            .with_derivatives(true);
+        let gpu = engine.evaluate(&batch, &options).expect("GPU evaluation");
+        check_against_reference(&batch, &gpu, method);
+    }
+}
+
+/// Small chunks force curves to be split across chunks and many dispatches;
+/// the results must equal the unchunked ones bit for bit.
+#[test]
+fn tiny_chunks_give_identical_results() {
+    let Some(engine) = engine() else { return };
+    let small = Engine::from_device(
+        engine.adapter_info().clone(),
+        engine.device().clone(),
+        engine.queue().clone(),
+        &EngineOptions::new().with_max_chunk_bytes(Some(4096)),
+    )
+    .expect("engine with small chunks");
+    let batch = random_batch(7, 600, 12, 300);
+    let options = EvalOptions::new().with_derivatives(true);
+    let whole = engine.evaluate(&batch, &options).unwrap();
+    let chunked = small.evaluate(&batch, &options).unwrap();
+    assert_eq!(whole, chunked);
+    let resident = small.evaluate_on_device(&batch, &options).unwrap();
+    assert!(
+        resident.chunks().len() > 10,
+        "{} chunks",
+        resident.chunks().len()
+    );
+    assert_eq!(resident.read_back().unwrap(), whole);
+}
+
+/// 18.2 million 2D points (146 MB of positions) exceed one 128 MiB storage
+/// binding; one curve alone has 9 million samples, so it spans chunks.
+#[test]
+fn outputs_larger_than_one_binding_are_chunked() {
+    let Some(engine) = engine() else { return };
+    let mut batch = CurveBatch::new();
+    let big = [[0.0, 0.0], [1.0, 3.0], [2.0, -1.0], [3.0, 0.5]];
+    batch
+        .push_points(&big, None, Sampling::Uniform(9_000_000))
+        .unwrap();
+    for k in 0..153_000u32 {
+        let s = f64::from(k % 1000) / 1000.0;
+        let points = [[s, 1.0], [2.0, s], [s, -s], [3.0, 2.0 * s]];
+        batch
+            .push_points(&points, None, Sampling::Uniform(60))
+            .unwrap();
+    }
+    let bytes = batch.total_scalars() * 4;
+    assert!(
+        bytes as u64
+            > engine
+                .device()
+                .limits()
+                .max_storage_buffer_binding_size
+                .min(128 << 20)
+    );
+    let gpu = engine.evaluate(&batch, &EvalOptions::new()).unwrap();
+    assert_eq!(gpu.positions().len(), batch.total_scalars());
+    check_against_reference(&batch, &gpu, Method::DeCasteljau);
+}
+
+#[test]
+fn device_resident_results_are_vertex_buffers() {
+    let Some(engine) = engine() else { return };
+    let batch = random_batch(3, 500, 8, 20);
+    let options = EvalOptions::new().with_derivatives(true);
+    let resident = engine.evaluate_on_device(&batch, &options).unwrap();
+    assert_eq!(resident.chunks().len(), 1);
+    let chunk = &resident.chunks()[0];
+    let usage = chunk.positions.usage();
+    assert!(usage.contains(
+        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC
+    ));
+    assert!(chunk.derivatives.is_some());
+    assert_eq!(
+        resident.read_back().unwrap(),
+        engine.evaluate(&batch, &options).unwrap()
+    );
+}
+
+#[test]
+fn endpoints_are_exact_on_the_gpu() {
+    let Some(engine) = engine() else { return };
+    let batch = random_batch(11, 2_000, GPU_MAX_DEGREE, 2);
+    for method in [Method::DeCasteljau, Method::Bernstein] {
+        let gpu = engine
+            .evaluate(&batch, &EvalOptions::new().with_method(method))
+            .unwrap();
+        for i in (0..batch.len()).filter(|&i| !batch.curve(i).is_rational()) {
+            let curve = batch.curve(i);
+            let d = curve.dimension();
+            for j in 0..batch.samples(i) {
+                let t = common::kernel_t(&batch, i, j);
+                let expected = match t {
+                    0.0 => curve.point(0),
+                    1.0 => curve.point(curve.degree()),
+                    _ => continue,
+                };
+                let got: Vec<f64> = gpu.curve_positions(i)[j * d..(j + 1) * d]
+                    .iter()
+                    .map(|&x| f64::from(x))
+                    .collect();
+                assert_eq!(got, expected, "{method:?} curve {i} at t={t}");
+            }
+        }
+    }
+}
+
+#[test]
+fn rational_quarter_circle_on_the_gpu() {
+    let Some(engine) = engine() else { return };
+    let mut batch = CurveBatch::new();
+    let w = f64::from(std::f32::consts::FRAC_1_SQRT_2);
+    batch
+        .push_points(
+            &[[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+            Some(&[1.0, w, 1.0]),
+            Sampling::Uniform(1001),
+        )
+        .unwrap();
+    for method in [Method::DeCasteljau, Method::Bernstein] {
+        let gpu = engine
+            .evaluate(&batch, &EvalOptions::new().with_method(method))
+            .unwrap();
+        check_against_reference(&batch, &gpu, method);
+        for p in gpu.positions().chunks(2) {
+            let r = (f64::from(p[0]).powi(2) + f64::from(p[1]).powi(2)).sqrt();
+            // The f32 weight 1/sqrt(2) is off by 1.2e-8; the radius moves by less.
+            assert!((r - 1.0).abs() < 1e-6, "{method:?}: radius {r}");
+        }
+    }
+}
+
+#[test]
+fn empty_batches_give_empty_results() {
+    let batch = CurveBatch::new();
+    let reference = cpu::evaluate(&batch, &EvalOptions::new());
+    assert!(reference.is_empty() && reference.positions().is_empty());
+    let Some(engine) = engine() else { return };
+    let gpu = engine
+        .evaluate(&batch, &EvalOptions::new().with_derivatives(true))
+        .unwrap();
+    assert!(gpu.is_empty() && gpu.positions().is_empty());
+    assert_eq!(gpu.derivatives(), Some(&[][..]));
+    assert!(engine
+        .evaluate_on_device(&batch, &EvalOptions::new())
+        .unwrap()
+        .chunks()
+        .is_empty());
+}
+
+#[test]
+fn curves_over_the_kernel_limits_are_refused_by_index() {
+    let Some(engine) = engine() else { return };
+    let mut batch = random_batch(5, 3, 4, 3);
+    batch
+        .push_flat(
+            1,
+            &vec![1.0; GPU_MAX_DEGREE + 2],
+            None,
+            Sampling::Uniform(4),
+        )
+        .unwrap();
+    match engine.evaluate(&batch, &EvalOptions::new()) {
+        Err(Error::InvalidCurve {
+            curve: 3,
+            problem:
+                CurveError::DegreeTooHigh {
+                    degree: 33,
+                    max: 32,
+                    ..
+                },
+        }) => {}
+        other => panic!("expected a degree error for curve 3, got {other:?}"),
+    }
+}
