@@ -110,6 +110,12 @@ pub enum CurveError {
         /// The accepted range, in words.
         range: &'static str,
     },
+    /// A curve in a JSON document has neither `params` nor `samples`, and
+    /// no default count was given.
+    #[error(
+        "has no sampling: give `samples` or `params` (or a top-level `samples`, or --samples)"
+    )]
+    NoSampling,
     /// A curve in a JSON document has both `params` and `samples`.
     #[error("gives both `params` and `samples`; use one")]
     ParamsAndSamples,

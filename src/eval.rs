@@ -97,7 +97,10 @@ impl<S: Copy> Evaluated<S> {
         }
     }
 
-    pub(crate) fn from_spans(
+    /// Assembles a result from its parts; `positions` (and `derivatives`)
+    /// must hold exactly the scalars the spans describe.
+    #[doc(hidden)]
+    pub fn from_spans(
         spans: Vec<CurveSpan>,
         positions: Vec<S>,
         derivatives: Option<Vec<S>>,

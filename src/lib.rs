@@ -8,6 +8,7 @@ pub mod curve;
 mod error;
 pub mod eval;
 pub mod gpu;
+pub mod io;
 
 pub use batch::{CurveBatch, Sampling};
 pub use curve::{BezierCurve, Method};

@@ -9,43 +9,33 @@ use wgpu::util::DeviceExt;
 
 use super::layout::FloorInfo;
 use super::pack::{check_gpu_limits, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE};
-use super::shaders::Kernel;
+use super::shaders::{BindingKind, Kernel};
 use super::Engine;
 use crate::batch::CurveBatch;
 use crate::curve::{binomial, Method};
 use crate::error::Error;
 use crate::eval::{spans_of, CurveSpan, EvalOptions, Evaluated};
 
-const STORAGE_READ: [bool; 8] = [false, true, true, true, true, true, false, false];
-
-/// The bind group layout of every evaluation kernel (`shared/batch.wgsl`).
-pub(super) fn eval_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    let entries: Vec<wgpu::BindGroupLayoutEntry> = STORAGE_READ
+/// The bind group layout of `kernel`, from its binding table.
+pub(super) fn bind_group_layout(device: &wgpu::Device, kernel: Kernel) -> wgpu::BindGroupLayout {
+    let entries: Vec<wgpu::BindGroupLayoutEntry> = kernel
+        .bindings()
         .iter()
         .enumerate()
-        .map(|(binding, &read_only)| {
-            let ty = if binding == 0 {
-                wgpu::BufferBindingType::Uniform
-            } else {
-                wgpu::BufferBindingType::Storage { read_only }
+        .map(|(binding, kind)| {
+            let ty = match kind {
+                BindingKind::Uniform => wgpu::BufferBindingType::Uniform,
+                BindingKind::StorageRead => wgpu::BufferBindingType::Storage { read_only: true },
+                BindingKind::StorageReadWrite => {
+                    wgpu::BufferBindingType::Storage { read_only: false }
+                }
             };
             layout_entry(binding as u32, ty)
         })
         .collect();
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("gputess eval"),
+        label: Some(kernel.entry_point()),
         entries: &entries,
-    })
-}
-
-/// The bind group layout of `store_floor.wgsl`.
-pub(super) fn floor_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("gputess floor"),
-        entries: &[
-            layout_entry(0, wgpu::BufferBindingType::Uniform),
-            layout_entry(1, wgpu::BufferBindingType::Storage { read_only: false }),
-        ],
     })
 }
 

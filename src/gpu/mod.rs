@@ -142,8 +142,8 @@ impl Engine {
         options: &EngineOptions,
     ) -> Result<Self, Error> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let eval_layout = eval::eval_bind_group_layout(&device);
-        let floor_layout = eval::floor_bind_group_layout(&device);
+        let eval_layout = eval::bind_group_layout(&device, Kernel::EvalDeCasteljau);
+        let floor_layout = eval::bind_group_layout(&device, Kernel::StoreFloor);
         let pipeline_layout = |layout: &wgpu::BindGroupLayout, label| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),

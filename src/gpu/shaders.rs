@@ -25,6 +25,34 @@ const DE_CASTELJAU: Part = (
     include_str!("../../shaders/shared/de_casteljau.wgsl"),
 );
 
+/// How a kernel reads one binding of its bind group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BindingKind {
+    /// `var<uniform>`.
+    Uniform,
+    /// `var<storage, read>`.
+    StorageRead,
+    /// `var<storage, read_write>`.
+    StorageReadWrite,
+}
+
+/// The bindings of group 0 shared by the evaluation kernels
+/// (`shared/batch.wgsl`): chunk info, headers, coords, params, workgroup
+/// table, binomials, positions, derivatives.
+pub const EVAL_BINDINGS: [BindingKind; 8] = [
+    BindingKind::Uniform,
+    BindingKind::StorageRead,
+    BindingKind::StorageRead,
+    BindingKind::StorageRead,
+    BindingKind::StorageRead,
+    BindingKind::StorageRead,
+    BindingKind::StorageReadWrite,
+    BindingKind::StorageReadWrite,
+];
+
+/// The bindings of `store_floor.wgsl`: info, output.
+pub const FLOOR_BINDINGS: [BindingKind; 2] = [BindingKind::Uniform, BindingKind::StorageReadWrite];
+
 /// Every compute kernel the engine can build.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Kernel {
@@ -58,6 +86,15 @@ impl Kernel {
     #[must_use]
     pub fn workgroup_size(self) -> u32 {
         64
+    }
+
+    /// The bindings of group 0, in binding order.
+    #[must_use]
+    pub fn bindings(self) -> &'static [BindingKind] {
+        match self {
+            Kernel::StoreFloor => &FLOOR_BINDINGS,
+            _ => &EVAL_BINDINGS,
+        }
     }
 
     /// The shared parts and the kernel file, in composition order.

@@ -1,0 +1,252 @@
+//! Subcommands of the `gputess` binary. No maths here: everything is a
+//! library call.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use gputess::gpu::Engine;
+use gputess::io::{self, Scalar};
+use gputess::{cpu, CurveBatch, Error, EvalOptions, Evaluated, Method, Sampling};
+
+/// The example batch the default job evaluates (also `examples/curves.json`).
+const EMBEDDED_EXAMPLE: &str = include_str!("../examples/curves.json");
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "gputess",
+    version,
+    about = "GPU-accelerated Bézier evaluation and tessellation (wgpu), checked against an f64 CPU reference"
+)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Evaluate a JSON batch of Bézier curves (the default job runs the embedded example).
+    Eval(EvalArgs),
+    /// Evaluate the embedded example on the GPU and the CPU, compare them, and time a large batch.
+    Demo,
+    /// Print the GPU adapter and its limits.
+    Info,
+}
+
+#[derive(Debug, clap::Args)]
+struct EvalArgs {
+    /// Input JSON file, or `-` for standard input.
+    input: PathBuf,
+    /// Output file: `.npy` for an array of shape (curves, samples, dimension), anything else for JSON; `-` (default) is standard output.
+    #[arg(short, long, default_value = "-")]
+    output: PathBuf,
+    /// Uniform sample count for curves without their own `samples` or `params` (replaces the file's top-level `samples`).
+    #[arg(long)]
+    samples: Option<u32>,
+    /// Evaluation algorithm.
+    #[arg(long, value_enum, default_value_t = MethodArg::DeCasteljau)]
+    method: MethodArg,
+    /// Where to evaluate.
+    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    backend: BackendArg,
+    /// Also output first derivatives C'(t) (to `<name>.derivatives.npy` beside an NPY output).
+    #[arg(long)]
+    derivatives: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum MethodArg {
+    DeCasteljau,
+    Bernstein,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum BackendArg {
+    Gpu,
+    Cpu,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Method {
+        match m {
+            MethodArg::DeCasteljau => Method::DeCasteljau,
+            MethodArg::Bernstein => Method::Bernstein,
+        }
+    }
+}
+
+/// Runs the parsed command line.
+pub fn run(args: Args) -> Result<(), Error> {
+    match args.command {
+        None | Some(Command::Demo) => demo(),
+        Some(Command::Eval(eval)) => run_eval(&eval),
+        Some(Command::Info) => info(),
+    }
+}
+
+fn run_eval(args: &EvalArgs) -> Result<(), Error> {
+    let batch = io::read_batch(&args.input, args.samples)?.batch;
+    let options = EvalOptions::new()
+        .with_method(args.method.into())
+        .with_derivatives(args.derivatives);
+    match args.backend {
+        BackendArg::Gpu => {
+            let engine = Engine::new()?;
+            write_result(&engine.evaluate(&batch, &options)?, &args.output)
+        }
+        BackendArg::Cpu => write_result(&cpu::evaluate(&batch, &options), &args.output),
+    }
+}
+
+/// Serialises everything first, then writes, so an error leaves no output.
+fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), Error> {
+    let is_npy = output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+    if !is_npy {
+        return io::write_output(output, &io::write_json(result));
+    }
+    let positions = io::write_npy(result, false)?;
+    let derivatives = match result.derivatives() {
+        Some(_) => Some(io::write_npy(result, true)?),
+        None => None,
+    };
+    io::write_output(output, &positions)?;
+    if let Some(bytes) = derivatives {
+        io::write_output(&output.with_extension("derivatives.npy"), &bytes)?;
+    }
+    Ok(())
+}
+
+fn info() -> Result<(), Error> {
+    let engine = Engine::new()?;
+    let info = engine.adapter_info();
+    let limits = engine.device().limits();
+    println!("adapter:  {}", engine.describe());
+    println!("driver:   {} {}", info.driver, info.driver_info);
+    println!("type:     {:?}", info.device_type);
+    println!(
+        "max storage binding: {} bytes",
+        limits.max_storage_buffer_binding_size
+    );
+    println!("max buffer size:     {} bytes", limits.max_buffer_size);
+    println!(
+        "max workgroups per dimension: {}",
+        limits.max_compute_workgroups_per_dimension
+    );
+    println!("chunk size used:     {} bytes", engine.max_chunk_bytes());
+    Ok(())
+}
+
+/// The default job: the embedded example on both backends, then a timed
+/// batch of 100,000 cubic curves.
+fn demo() -> Result<(), Error> {
+    let example = io::parse_batch(EMBEDDED_EXAMPLE, None)?.batch;
+    let engine = match Engine::new() {
+        Ok(engine) => {
+            println!("GPU: {}", engine.describe());
+            Some(engine)
+        }
+        Err(e) => {
+            println!("no GPU ({e})\ncontinuing with the CPU reference only");
+            None
+        }
+    };
+    println!(
+        "\nembedded example (examples/curves.json): {} curves, {} points",
+        example.len(),
+        example.total_points()
+    );
+    let options = EvalOptions::new().with_derivatives(true);
+    let reference = cpu::evaluate(&example, &options);
+    for i in 0..example.len() {
+        let curve = example.curve(i);
+        let d = curve.dimension();
+        let points = reference.curve_positions(i);
+        let first = &points[..d];
+        let last = &points[points.len() - d..];
+        println!(
+            "  curve {i}: degree {} in {d}D{}, {} samples: C(t0) = {:?}, C(t_last) = {:?}",
+            curve.degree(),
+            if curve.is_rational() {
+                ", rational"
+            } else {
+                ""
+            },
+            example.samples(i),
+            first,
+            last
+        );
+    }
+    if let Some(engine) = &engine {
+        for method in [Method::DeCasteljau, Method::Bernstein] {
+            let options = options.with_method(method);
+            let gpu = engine.evaluate(&example, &options)?;
+            let reference = cpu::evaluate(&example, &options);
+            println!(
+                "  {method:?}: max |GPU - CPU| = {:.2e} (positions), {:.2e} (derivatives)",
+                max_difference(gpu.positions(), reference.positions()),
+                max_difference(
+                    gpu.derivatives().unwrap_or(&[]),
+                    reference.derivatives().unwrap_or(&[])
+                )
+            );
+        }
+    }
+
+    let curves = 100_000;
+    let samples = 64;
+    let batch = pseudo_random_cubics(curves, samples)?;
+    let points = batch.total_points() as f64;
+    println!(
+        "\nthroughput: {curves} cubic 2D curves x {samples} samples = {:.1} M points",
+        points / 1e6
+    );
+    let options = EvalOptions::new();
+    let start = Instant::now();
+    let reference = cpu::evaluate(&batch, &options);
+    let cpu_time = start.elapsed().as_secs_f64();
+    println!(
+        "  CPU reference (f64, one thread): {:7.1} ms, {:6.1} M points/s",
+        cpu_time * 1e3,
+        points / cpu_time / 1e6
+    );
+    if let Some(engine) = &engine {
+        engine.evaluate(&batch, &options)?; // warm-up: first dispatch compiles lazily
+        let start = Instant::now();
+        let gpu = engine.evaluate(&batch, &options)?;
+        let gpu_time = start.elapsed().as_secs_f64();
+        println!(
+            "  GPU end to end (upload, kernel, readback): {:7.1} ms, {:6.1} M points/s; max |GPU - CPU| = {:.2e}",
+            gpu_time * 1e3,
+            points / gpu_time / 1e6,
+            max_difference(gpu.positions(), reference.positions())
+        );
+    }
+    Ok(())
+}
+
+fn max_difference(a: &[f32], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(&x, &y)| (f64::from(x) - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Deterministic cubic curves with control points in [-1, 1]^2 (a 64-bit
+/// LCG; no dependence on any random crate in the binary).
+fn pseudo_random_cubics(curves: usize, samples: u32) -> Result<CurveBatch, Error> {
+    let mut state: u64 = 0x853c_49e6_748f_ea9b;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        f64::from((state >> 40) as u32) / f64::from(1u32 << 24) * 2.0 - 1.0
+    };
+    let mut batch = CurveBatch::with_capacity(curves, curves * 8);
+    for _ in 0..curves {
+        let points: [[f64; 2]; 4] = std::array::from_fn(|_| [next(), next()]);
+        batch.push_points(&points, None, Sampling::Uniform(samples))?;
+    }
+    Ok(batch)
+}

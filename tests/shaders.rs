@@ -1,0 +1,177 @@
+//! Every composed shader parses and validates with naga (no GPU needed),
+//! and every Rust struct uploaded to the GPU has naga's layout.
+
+use gputess::gpu::layout::{ChunkInfo, CurveHeader, FloorInfo};
+use gputess::gpu::shaders::{compose, BindingKind, Kernel};
+use naga::{AddressSpace, StorageAccess, TypeInner};
+use std::mem::{offset_of, size_of};
+
+fn parse_and_validate(kernel: Kernel) -> (naga::Module, String) {
+    let source = compose(kernel);
+    let module = naga::front::wgsl::parse_str(&source)
+        .unwrap_or_else(|e| panic!("{kernel:?} does not parse:\n{}", e.emit_to_string(&source)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| {
+        panic!(
+            "{kernel:?} does not validate:\n{}",
+            e.emit_to_string(&source)
+        )
+    });
+    (module, source)
+}
+
+#[test]
+fn every_kernel_validates_with_its_entry_point_and_workgroup_size() {
+    for kernel in Kernel::ALL {
+        let (module, _) = parse_and_validate(kernel);
+        let entry = module
+            .entry_points
+            .iter()
+            .find(|e| e.name == kernel.entry_point())
+            .unwrap_or_else(|| panic!("{kernel:?}: no entry point {}", kernel.entry_point()));
+        assert_eq!(entry.stage, naga::ShaderStage::Compute);
+        assert_eq!(
+            entry.workgroup_size,
+            [kernel.workgroup_size(), 1, 1],
+            "{kernel:?}"
+        );
+        assert_eq!(
+            module.entry_points.len(),
+            1,
+            "{kernel:?} has one entry point"
+        );
+    }
+}
+
+#[test]
+fn bindings_match_the_kernel_table() {
+    for kernel in Kernel::ALL {
+        let (module, _) = parse_and_validate(kernel);
+        let mut found: Vec<(u32, BindingKind)> = module
+            .global_variables
+            .iter()
+            .filter_map(|(_, var)| {
+                let binding = var.binding.as_ref()?;
+                assert_eq!(binding.group, 0, "{kernel:?}: {:?}", var.name);
+                let kind = match var.space {
+                    AddressSpace::Uniform => BindingKind::Uniform,
+                    AddressSpace::Storage { access } if access.contains(StorageAccess::STORE) => {
+                        BindingKind::StorageReadWrite
+                    }
+                    AddressSpace::Storage { .. } => BindingKind::StorageRead,
+                    other => panic!("{kernel:?}: unexpected space {other:?}"),
+                };
+                Some((binding.binding, kind))
+            })
+            .collect();
+        found.sort_by_key(|(b, _)| *b);
+        let expected: Vec<(u32, BindingKind)> = kernel
+            .bindings()
+            .iter()
+            .enumerate()
+            .map(|(i, k)| (i as u32, *k))
+            .collect();
+        assert_eq!(found, expected, "{kernel:?}");
+    }
+}
+
+#[test]
+fn composition_names_every_part() {
+    let source = compose(Kernel::EvalBernstein);
+    for part in [
+        "shared/batch.wgsl",
+        "shared/rational.wgsl",
+        "shared/bernstein.wgsl",
+        "eval_bernstein.wgsl",
+    ] {
+        assert!(
+            source.contains(&format!("// ---- shaders/{part} ----")),
+            "{part}"
+        );
+    }
+}
+
+/// naga's (offset, name) of each member and the span of struct `name`.
+fn wgsl_struct(module: &naga::Module, name: &str) -> (Vec<(u32, String)>, u32) {
+    let ty = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no struct {name}"))
+        .1;
+    match &ty.inner {
+        TypeInner::Struct { members, span } => (
+            members
+                .iter()
+                .map(|m| (m.offset, m.name.clone().unwrap_or_default()))
+                .collect(),
+            *span,
+        ),
+        other => panic!("{name} is {other:?}"),
+    }
+}
+
+macro_rules! assert_layout {
+    ($module:expr, $wgsl:literal, $rust:ty, [$($field:ident),* $(,)?]) => {{
+        let (members, span) = wgsl_struct($module, $wgsl);
+        let rust: Vec<(u32, String)> = vec![$((offset_of!($rust, $field) as u32, stringify!($field).to_string())),*];
+        assert_eq!(members, rust, "{} vs {}", $wgsl, stringify!($rust));
+        assert_eq!(span as usize, size_of::<$rust>(), "size of {}", $wgsl);
+    }};
+}
+
+#[test]
+fn host_structs_match_the_wgsl_layouts() {
+    let (module, _) = parse_and_validate(Kernel::EvalDeCasteljau);
+    assert_layout!(
+        &module,
+        "ChunkInfo",
+        ChunkInfo,
+        [point_count, workgroups_x, curve_count, _padding]
+    );
+    assert_layout!(
+        &module,
+        "CurveHeader",
+        CurveHeader,
+        [
+            coord_offset,
+            shape,
+            output_point,
+            output_scalar,
+            sample_base,
+            sample_count,
+            param_offset,
+            step
+        ]
+    );
+    let (module, _) = parse_and_validate(Kernel::StoreFloor);
+    assert_layout!(
+        &module,
+        "FloorInfo",
+        FloorInfo,
+        [point_count, workgroups_x, dimension, _padding]
+    );
+}
+
+#[test]
+fn kernel_degree_limit_matches_the_host() {
+    let (module, _) = parse_and_validate(Kernel::EvalDeCasteljau);
+    let value = |name: &str| {
+        let (_, constant) = module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("no const {name}"));
+        match module.global_expressions[constant.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => v as usize,
+            ref other => panic!("{name} = {other:?}"),
+        }
+    };
+    assert_eq!(value("MAX_DEGREE"), gputess::gpu::GPU_MAX_DEGREE);
+    assert_eq!(value("MAX_POINTS"), gputess::gpu::GPU_MAX_DEGREE + 1);
+    assert_eq!(value("WORKGROUP_SIZE"), 64);
+}
