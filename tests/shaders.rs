@@ -1,7 +1,7 @@
 //! Every composed shader parses and validates with naga (no GPU needed),
 //! and every Rust struct uploaded to the GPU has naga's layout.
 
-use gputess::gpu::layout::{ChunkInfo, CurveHeader, FloorInfo};
+use gputess::gpu::layout::{ChunkInfo, CurveHeader, FloorInfo, Tile};
 use gputess::gpu::shaders::{compose, BindingKind, Kernel};
 use naga::{AddressSpace, StorageAccess, TypeInner};
 use std::mem::{offset_of, size_of};
@@ -40,9 +40,8 @@ fn every_kernel_validates_with_its_entry_point_and_workgroup_size() {
             "{kernel:?}"
         );
         assert_eq!(
-            module.entry_points.len(),
-            1,
-            "{kernel:?} has one entry point"
+            kernel.workgroup_size() as usize,
+            gputess::gpu::WORKGROUP_SIZE
         );
     }
 }
@@ -81,7 +80,7 @@ fn bindings_match_the_kernel_table() {
 
 #[test]
 fn composition_names_every_part() {
-    let source = compose(Kernel::EvalBernstein);
+    let source = compose(Kernel::Bernstein);
     for part in [
         "shared/batch.wgsl",
         "shared/rational.wgsl",
@@ -126,13 +125,19 @@ macro_rules! assert_layout {
 
 #[test]
 fn host_structs_match_the_wgsl_layouts() {
-    let (module, _) = parse_and_validate(Kernel::EvalDeCasteljau);
+    let (module, _) = parse_and_validate(Kernel::DeCasteljau);
     assert_layout!(
         &module,
         "ChunkInfo",
         ChunkInfo,
-        [point_count, workgroups_x, curve_count, _padding]
+        [
+            low_tile_count,
+            tile_count,
+            low_workgroups_x,
+            general_workgroups_x
+        ]
     );
+    assert_layout!(&module, "Tile", Tile, [first_point, curve_and_count]);
     assert_layout!(
         &module,
         "CurveHeader",
@@ -159,7 +164,7 @@ fn host_structs_match_the_wgsl_layouts() {
 
 #[test]
 fn kernel_degree_limit_matches_the_host() {
-    let (module, _) = parse_and_validate(Kernel::EvalDeCasteljau);
+    let (module, _) = parse_and_validate(Kernel::DeCasteljau);
     let value = |name: &str| {
         let (_, constant) = module
             .constants
@@ -173,5 +178,7 @@ fn kernel_degree_limit_matches_the_host() {
     };
     assert_eq!(value("MAX_DEGREE"), gputess::gpu::GPU_MAX_DEGREE);
     assert_eq!(value("MAX_POINTS"), gputess::gpu::GPU_MAX_DEGREE + 1);
-    assert_eq!(value("WORKGROUP_SIZE"), 64);
+    assert_eq!(value("WORKGROUP_SIZE"), gputess::gpu::WORKGROUP_SIZE);
+    assert_eq!(value("TILE_POINTS"), gputess::gpu::TILE_POINTS);
+    assert_eq!(value("LOW_DEGREE_MAX"), gputess::gpu::LOW_DEGREE_MAX);
 }

@@ -1,11 +1,16 @@
 // The ragged batch layout shared by every curve-evaluation kernel.
 //
-// One invocation evaluates one (curve, parameter) pair. Output points of a
-// chunk are numbered 0..point_count in curve order; each workgroup finds
-// its curves through `workgroup_first_curve` (the curve holding the
-// workgroup's first point, plus a sentinel), then a short binary search.
+// A chunk's output points are numbered 0..point_count in curve order. The
+// host cuts every curve's points into tiles of at most TILE_POINTS
+// consecutive samples; one invocation evaluates one tile, so the header
+// and control points are loaded once per tile rather than once per point
+// (loads dominate on software rasterisers). Tiles of curves of degree
+// <= LOW_DEGREE_MAX come first and run a kernel that keeps the control
+// points in registers; the rest run the general kernel.
 
 const WORKGROUP_SIZE: u32 = 64u;
+const TILE_POINTS: u32 = 16u;
+const LOW_DEGREE_MAX: u32 = 3u;
 const MAX_DEGREE: u32 = 32u;
 const MAX_POINTS: u32 = 33u; // MAX_DEGREE + 1
 
@@ -14,10 +19,12 @@ const FLAG_EXPLICIT_PARAMS: u32 = 2u;
 
 // Mirrored by `gpu::layout::ChunkInfo`.
 struct ChunkInfo {
-    point_count: u32,
-    workgroups_x: u32,
-    curve_count: u32,
-    _padding: u32,
+    // Tiles [0, low_tile_count) are low-degree, [low_tile_count, tile_count) general.
+    low_tile_count: u32,
+    tile_count: u32,
+    // Workgroups along x of each kernel's 2D dispatch.
+    low_workgroups_x: u32,
+    general_workgroups_x: u32,
 }
 
 // Mirrored by `gpu::layout::CurveHeader`: one curve, or the part of a
@@ -41,11 +48,19 @@ struct CurveHeader {
     step: f32,
 }
 
+// Mirrored by `gpu::layout::Tile`.
+struct Tile {
+    // Chunk-local index of the tile's first output point.
+    first_point: u32,
+    // Header index | (points in the tile - 1) << 28.
+    curve_and_count: u32,
+}
+
 @group(0) @binding(0) var<uniform> chunk: ChunkInfo;
 @group(0) @binding(1) var<storage, read> headers: array<CurveHeader>;
 @group(0) @binding(2) var<storage, read> coords: array<f32>;
 @group(0) @binding(3) var<storage, read> params: array<f32>;
-@group(0) @binding(4) var<storage, read> workgroup_first_curve: array<u32>;
+@group(0) @binding(4) var<storage, read> tiles: array<Tile>;
 @group(0) @binding(5) var<storage, read> binomials: array<f32>;
 @group(0) @binding(6) var<storage, read_write> positions: array<f32>;
 @group(0) @binding(7) var<storage, read_write> derivatives: array<f32>;
@@ -53,80 +68,100 @@ struct CurveHeader {
 // Set per pipeline: whether C'(t) is written to `derivatives`.
 override WITH_DERIVATIVES: bool = false;
 
-struct Sample {
+// One tile, decoded: which curve, which samples, where they go.
+struct TileWork {
     coord_offset: u32,
     degree: u32,
     dimension: u32,
     rational: bool,
-    t: f32,
-    // First output scalar of this sample.
+    explicit_params: bool,
+    // Points in this tile.
+    count: u32,
+    // Sample index of the first point within the whole curve.
+    first_sample: u32,
+    sample_count: u32,
+    step: f32,
+    // Index in `params` of the first point's t (explicit sampling).
+    param_offset: u32,
+    // First output scalar of the tile.
     output: u32,
 }
 
-// Linear workgroup index of a 2D dispatch (x runs fastest).
-fn linear_workgroup(id: vec3<u32>) -> u32 {
-    return id.y * chunk.workgroups_x + id.x;
+// Linear index of a 2D dispatch (x runs fastest).
+fn linear_invocation(workgroup: vec3<u32>, workgroups_x: u32, lane: u32) -> u32 {
+    return (workgroup.y * workgroups_x + workgroup.x) * WORKGROUP_SIZE + lane;
 }
 
-fn locate_sample(workgroup: u32, point: u32) -> Sample {
-    // Largest curve c in [lo, hi] with headers[c].output_point <= point.
-    var lo = workgroup_first_curve[workgroup];
-    var hi = workgroup_first_curve[workgroup + 1u];
-    while (lo < hi) {
-        let mid = (lo + hi + 1u) / 2u;
-        if (headers[mid].output_point <= point) {
-            lo = mid;
-        } else {
-            hi = mid - 1u;
-        }
-    }
-    let header = headers[lo];
-    let local = point - header.output_point;
+fn tile_work(index: u32) -> TileWork {
+    let tile = tiles[index];
+    let header = headers[tile.curve_and_count & 0x0fffffffu];
+    let local = tile.first_point - header.output_point;
     let flags = header.shape >> 16u;
-    let j = header.sample_base + local;
-    var t: f32;
-    if ((flags & FLAG_EXPLICIT_PARAMS) != 0u) {
-        t = params[header.param_offset + local];
-    } else if (header.sample_count > 1u && j + 1u == header.sample_count) {
-        // The last uniform sample is exactly t = 1, so C(1) = P_n.
-        t = 1.0;
-    } else {
-        t = f32(j) * header.step;
+    var w: TileWork;
+    w.coord_offset = header.coord_offset;
+    w.degree = header.shape & 0xffu;
+    w.dimension = (header.shape >> 8u) & 0xffu;
+    w.rational = (flags & FLAG_RATIONAL) != 0u;
+    w.explicit_params = (flags & FLAG_EXPLICIT_PARAMS) != 0u;
+    w.count = (tile.curve_and_count >> 28u) + 1u;
+    w.first_sample = header.sample_base + local;
+    w.sample_count = header.sample_count;
+    w.step = header.step;
+    w.param_offset = header.param_offset + local;
+    w.output = header.output_scalar + local * w.dimension;
+    return w;
+}
+
+// The parameter of point k of the tile.
+fn tile_parameter(w: TileWork, k: u32) -> f32 {
+    if (w.explicit_params) {
+        return params[w.param_offset + k];
     }
-    var s: Sample;
-    s.coord_offset = header.coord_offset;
-    s.degree = header.shape & 0xffu;
-    s.dimension = (header.shape >> 8u) & 0xffu;
-    s.rational = (flags & FLAG_RATIONAL) != 0u;
-    s.t = t;
-    s.output = header.output_scalar + local * s.dimension;
-    return s;
+    let j = w.first_sample + k;
+    if (w.sample_count > 1u && j + 1u == w.sample_count) {
+        // The last uniform sample is exactly t = 1, so C(1) = P_n.
+        return 1.0;
+    }
+    return f32(j) * w.step;
 }
 
-// Scalars per stored control point.
-fn point_stride(s: Sample) -> u32 {
-    return s.dimension + select(0u, 1u, s.rational);
+// A homogeneous control point (w P, w); (P, 1) for polynomial curves.
+struct Homogeneous {
+    point: vec4<f32>,
+    weight: f32,
 }
 
-// The coordinates of the control point stored at `base`, zero-padded.
-fn load_coords(base: u32, dimension: u32) -> vec4<f32> {
+// Control point i of the tile's curve, zero-padded to four coordinates.
+fn load_homogeneous(w: TileWork, i: u32) -> Homogeneous {
+    let base = w.coord_offset + i * (w.dimension + select(0u, 1u, w.rational));
     var p = vec4<f32>(coords[base], 0.0, 0.0, 0.0);
-    if (dimension > 1u) { p.y = coords[base + 1u]; }
-    if (dimension > 2u) { p.z = coords[base + 2u]; }
-    if (dimension > 3u) { p.w = coords[base + 3u]; }
-    return p;
+    if (w.dimension > 1u) { p.y = coords[base + 1u]; }
+    if (w.dimension > 2u) { p.z = coords[base + 2u]; }
+    if (w.dimension > 3u) { p.w = coords[base + 3u]; }
+    if (w.rational) {
+        let weight = coords[base + w.dimension];
+        return Homogeneous(p * weight, weight);
+    }
+    return Homogeneous(p, 1.0);
 }
 
-fn store_position(s: Sample, value: vec4<f32>) {
-    positions[s.output] = value.x;
-    if (s.dimension > 1u) { positions[s.output + 1u] = value.y; }
-    if (s.dimension > 2u) { positions[s.output + 2u] = value.z; }
-    if (s.dimension > 3u) { positions[s.output + 3u] = value.w; }
+// (1 - t) a + t b on both parts, with u = 1 - t computed once by the caller.
+fn blend(a: Homogeneous, b: Homogeneous, t: f32, u: f32) -> Homogeneous {
+    return Homogeneous(a.point * u + b.point * t, a.weight * u + b.weight * t);
 }
 
-fn store_derivative(s: Sample, value: vec4<f32>) {
-    derivatives[s.output] = value.x;
-    if (s.dimension > 1u) { derivatives[s.output + 1u] = value.y; }
-    if (s.dimension > 2u) { derivatives[s.output + 2u] = value.z; }
-    if (s.dimension > 3u) { derivatives[s.output + 3u] = value.w; }
+fn store_position(w: TileWork, k: u32, value: vec4<f32>) {
+    let o = w.output + k * w.dimension;
+    positions[o] = value.x;
+    if (w.dimension > 1u) { positions[o + 1u] = value.y; }
+    if (w.dimension > 2u) { positions[o + 2u] = value.z; }
+    if (w.dimension > 3u) { positions[o + 3u] = value.w; }
+}
+
+fn store_derivative(w: TileWork, k: u32, value: vec4<f32>) {
+    let o = w.output + k * w.dimension;
+    derivatives[o] = value.x;
+    if (w.dimension > 1u) { derivatives[o + 1u] = value.y; }
+    if (w.dimension > 2u) { derivatives[o + 2u] = value.z; }
+    if (w.dimension > 3u) { derivatives[o + 3u] = value.w; }
 }

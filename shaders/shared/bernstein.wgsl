@@ -1,60 +1,65 @@
-// The explicit Bernstein sum on one curve of the batch:
+// The explicit Bernstein sum:
 // C(t) = sum_i P_i C(n, i) t^i (1 - t)^(n - i), and
 // C'(t) = n sum_i (P_{i+1} - P_i) C(n-1, i) t^i (1 - t)^(n-1-i),
 // on homogeneous points (w_i P_i, w_i) for rational curves.
 //
 // `binomials` holds rows 0..=MAX_DEGREE of Pascal's triangle (row n starts
 // at n (n + 1) / 2), rounded once to f32 on the host: exact for n <= 26.
-// Only the powers of (1 - t) are kept in an array; the powers of t grow
-// with the loop.
 
 fn binomial(n: u32, i: u32) -> f32 {
     return binomials[n * (n + 1u) / 2u + i];
 }
 
-fn bernstein_jet(s: Sample) -> HomogeneousJet {
-    let n = s.degree;
-    let stride = point_stride(s);
-    let t = s.t;
+fn scale(p: Homogeneous, s: f32) -> Homogeneous {
+    return Homogeneous(p.point * s, p.weight * s);
+}
+
+fn add(a: Homogeneous, b: Homogeneous) -> Homogeneous {
+    return Homogeneous(a.point + b.point, a.weight + b.weight);
+}
+
+fn difference(a: Homogeneous, b: Homogeneous) -> Homogeneous {
+    return Homogeneous(a.point - b.point, a.weight - b.weight);
+}
+
+fn jet_of(position: Homogeneous, derivative: Homogeneous) -> HomogeneousJet {
+    return HomogeneousJet(position.point, position.weight, derivative.point, derivative.weight);
+}
+
+// Degrees 0 to 3 with the control points in registers and the basis
+// written out: B = (u^3, 3 t u^2, 3 t^2 u, t^3) for the cubic, and so on.
+fn bernstein_low_degree(
+    degree: u32,
+    p0: Homogeneous,
+    p1: Homogeneous,
+    p2: Homogeneous,
+    p3: Homogeneous,
+    t: f32,
+) -> HomogeneousJet {
     let u = 1.0 - t;
-
-    // complement[k] = (1 - t)^k
-    var complement: array<f32, MAX_POINTS>;
-    complement[0] = 1.0;
-    for (var k = 1u; k <= n; k++) {
-        complement[k] = complement[k - 1u] * u;
-    }
-
-    var jet = HomogeneousJet(vec4<f32>(0.0), 0.0, vec4<f32>(0.0), 0.0);
-    var previous = vec4<f32>(0.0);
-    var previous_weight = 0.0;
-    // t^i and t^(i-1).
-    var t_power = 1.0;
-    var t_power_below = 1.0;
-    for (var i = 0u; i <= n; i++) {
-        let base = s.coord_offset + i * stride;
-        var h = load_coords(base, s.dimension);
-        var h_weight = 1.0;
-        if (s.rational) {
-            h_weight = coords[base + s.dimension];
-            h = h * h_weight;
+    switch degree {
+        case 0u: {
+            return HomogeneousJet(p0.point, p0.weight, vec4<f32>(0.0), 0.0);
         }
-        let basis = binomial(n, i) * t_power * complement[n - i];
-        jet.position += h * basis;
-        jet.weight += h_weight * basis;
-        if (WITH_DERIVATIVES && i > 0u) {
-            // B_{i-1,n-1}(t) = C(n-1, i-1) t^(i-1) (1-t)^(n-i)
-            let lower = binomial(n - 1u, i - 1u) * t_power_below * complement[n - i];
-            jet.derivative += (h - previous) * lower;
-            jet.weight_derivative += (h_weight - previous_weight) * lower;
+        case 1u: {
+            let position = add(scale(p0, u), scale(p1, t));
+            return jet_of(position, difference(p1, p0));
         }
-        previous = h;
-        previous_weight = h_weight;
-        t_power_below = t_power;
-        t_power *= t;
+        case 2u: {
+            let position = add(add(scale(p0, u * u), scale(p1, 2.0 * t * u)), scale(p2, t * t));
+            let derivative = add(scale(difference(p1, p0), u), scale(difference(p2, p1), t));
+            return jet_of(position, scale(derivative, 2.0));
+        }
+        default: {
+            let position = add(
+                add(scale(p0, u * u * u), scale(p1, 3.0 * t * u * u)),
+                add(scale(p2, 3.0 * t * t * u), scale(p3, t * t * t)),
+            );
+            let derivative = add(
+                add(scale(difference(p1, p0), u * u), scale(difference(p2, p1), 2.0 * t * u)),
+                scale(difference(p3, p2), t * t),
+            );
+            return jet_of(position, scale(derivative, 3.0));
+        }
     }
-    let degree = f32(n);
-    jet.derivative *= degree;
-    jet.weight_derivative *= degree;
-    return jet;
 }

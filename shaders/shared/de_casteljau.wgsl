@@ -1,56 +1,39 @@
-// De Casteljau's algorithm on one curve of the batch: repeated convex
-// combinations b_i <- (1 - t) b_i + t b_{i+1} (backward stable), on
-// homogeneous points (w_i P_i, w_i) for rational curves. The derivative
-// comes from the second-to-last level: C'(t) = n (b_1^{n-1} - b_0^{n-1}).
-//
-// The working arrays are local to this function: passing them by pointer
-// to helpers miscompiled on the GL backend.
+// De Casteljau's algorithm: repeated convex combinations
+// b_i <- (1 - t) b_i + t b_{i+1} (backward stable), on homogeneous points
+// (w_i P_i, w_i) for rational curves. The derivative comes from the
+// second-to-last level: C'(t) = n (b_1^{n-1} - b_0^{n-1}).
 
-fn de_casteljau_jet(s: Sample) -> HomogeneousJet {
-    let n = s.degree;
-    let stride = point_stride(s);
-    var b: array<vec4<f32>, MAX_POINTS>;
-    var w: array<f32, MAX_POINTS>;
-    for (var k = 0u; k <= n; k++) {
-        let base = s.coord_offset + k * stride;
-        let p = load_coords(base, s.dimension);
-        var weight = 1.0;
-        if (s.rational) {
-            weight = coords[base + s.dimension];
-        }
-        b[k] = select(p, p * weight, s.rational);
-        w[k] = weight;
-    }
+// The last step from level n - 1 (b0, b1): the point and n (b1 - b0).
+fn jet_from_last_level(b0: Homogeneous, b1: Homogeneous, t: f32, u: f32, degree: f32) -> HomogeneousJet {
+    let p = blend(b0, b1, t, u);
+    return HomogeneousJet(p.point, p.weight, degree * (b1.point - b0.point), degree * (b1.weight - b0.weight));
+}
 
-    let t = s.t;
+// Degrees 0 to 3 with the control points in registers.
+fn de_casteljau_low_degree(
+    degree: u32,
+    p0: Homogeneous,
+    p1: Homogeneous,
+    p2: Homogeneous,
+    p3: Homogeneous,
+    t: f32,
+) -> HomogeneousJet {
     let u = 1.0 - t;
-    // Reduce n + 1 points to the two of level n - 1: level by level, each
-    // replacing b_0 .. b_{count-1}. One flat loop over the triangle rather
-    // than two nested ones: llvmpipe's GL compiler got the nested form wrong.
-    var count = n;
-    var i = 0u;
-    while (count > 1u) {
-        b[i] = b[i] * u + b[i + 1u] * t;
-        w[i] = w[i] * u + w[i + 1u] * t;
-        i++;
-        if (i == count) {
-            i = 0u;
-            count--;
+    switch degree {
+        case 0u: {
+            return HomogeneousJet(p0.point, p0.weight, vec4<f32>(0.0), 0.0);
+        }
+        case 1u: {
+            return jet_from_last_level(p0, p1, t, u, 1.0);
+        }
+        case 2u: {
+            return jet_from_last_level(blend(p0, p1, t, u), blend(p1, p2, t, u), t, u, 2.0);
+        }
+        default: {
+            let a0 = blend(p0, p1, t, u);
+            let a1 = blend(p1, p2, t, u);
+            let a2 = blend(p2, p3, t, u);
+            return jet_from_last_level(blend(a0, a1, t, u), blend(a1, a2, t, u), t, u, 3.0);
         }
     }
-
-    var jet = HomogeneousJet(b[0], 1.0, vec4<f32>(0.0), 0.0);
-    if (s.rational) {
-        jet.weight = w[0];
-    }
-    if (n > 0u) {
-        let degree = f32(n);
-        jet.position = b[0] * u + b[1] * t;
-        jet.derivative = degree * (b[1] - b[0]);
-        if (s.rational) {
-            jet.weight = w[0] * u + w[1] * t;
-            jet.weight_derivative = degree * (w[1] - w[0]);
-        }
-    }
-    return jet;
 }

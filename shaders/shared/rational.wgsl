@@ -22,9 +22,10 @@ fn project_jet(rational: bool, h: HomogeneousJet) -> Jet {
     return Jet(position, (h.derivative - position * h.weight_derivative) / h.weight);
 }
 
-fn write_jet(s: Sample, jet: Jet) {
-    store_position(s, jet.position);
+fn write_jet(w: TileWork, k: u32, h: HomogeneousJet) {
+    let jet = project_jet(w.rational, h);
+    store_position(w, k, jet.position);
     if (WITH_DERIVATIVES) {
-        store_derivative(s, jet.derivative);
+        store_derivative(w, k, jet.derivative);
     }
 }

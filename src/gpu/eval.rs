@@ -8,7 +8,7 @@ use bytemuck::Pod;
 use wgpu::util::DeviceExt;
 
 use super::layout::FloorInfo;
-use super::pack::{check_gpu_limits, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE};
+use super::pack::{check_gpu_limits, workgroup_grid, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE};
 use super::shaders::{BindingKind, Kernel};
 use super::Engine;
 use crate::batch::CurveBatch;
@@ -94,7 +94,7 @@ pub struct DeviceChunk {
     /// Derivatives in the same layout, when requested.
     pub derivatives: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
-    workgroups: (u32, u32),
+    grids: [(u32, u32); 2],
 }
 
 /// Results of a batch that stay on the device: one [`DeviceChunk`] per
@@ -105,7 +105,7 @@ pub struct DeviceChunk {
 #[derive(Debug)]
 pub struct DeviceEvaluation {
     engine: Engine,
-    pipeline: wgpu::ComputePipeline,
+    pipelines: [wgpu::ComputePipeline; 2],
     spans: Vec<CurveSpan>,
     chunks: Vec<DeviceChunk>,
     total_scalars: usize,
@@ -133,11 +133,11 @@ impl DeviceEvaluation {
         let engine = &self.engine;
         let mut encoder = engine.device().create_command_encoder(&Default::default());
         for chunk in &self.chunks {
-            encode_dispatch(
+            encode_chunk(
                 &mut encoder,
-                &self.pipeline,
+                &self.pipelines,
                 &chunk.bind_group,
-                chunk.workgroups,
+                chunk.grids,
             );
         }
         engine.queue().submit([encoder.finish()]);
@@ -196,6 +196,18 @@ impl StoreFloor {
     }
 }
 
+/// The low-degree kernel over the chunk's first tiles, the general one over the rest.
+fn encode_chunk(
+    encoder: &mut wgpu::CommandEncoder,
+    pipelines: &[wgpu::ComputePipeline; 2],
+    bind_group: &wgpu::BindGroup,
+    grids: [(u32, u32); 2],
+) {
+    for (pipeline, grid) in pipelines.iter().zip(grids) {
+        encode_dispatch(encoder, pipeline, bind_group, grid);
+    }
+}
+
 fn encode_dispatch(
     encoder: &mut wgpu::CommandEncoder,
     pipeline: &wgpu::ComputePipeline,
@@ -220,7 +232,7 @@ struct ChunkInputs {
     headers: wgpu::Buffer,
     coords: wgpu::Buffer,
     params: wgpu::Buffer,
-    workgroup_first_curve: wgpu::Buffer,
+    tiles: wgpu::Buffer,
 }
 
 /// Buffers reused across the chunks of a streamed evaluation; each grows
@@ -262,7 +274,7 @@ impl Engine {
         options: &EvalOptions,
     ) -> Result<Evaluated<f32>, Error> {
         check_gpu_limits(batch)?;
-        let pipeline = self.pipeline(kernel_for(options.method), options.derivatives)?;
+        let pipelines = self.eval_pipelines(options)?;
         let total = batch.total_scalars();
         let mut positions = Vec::with_capacity(total);
         let mut derivatives = options.derivatives.then(|| Vec::with_capacity(total));
@@ -301,11 +313,11 @@ impl Engine {
                 .inner
                 .device
                 .create_command_encoder(&Default::default());
-            encode_dispatch(
+            encode_chunk(
                 &mut encoder,
-                &pipeline,
+                &pipelines,
                 &bind_group,
-                (chunk.info.workgroups_x, chunk.workgroups_y),
+                [chunk.low_grid, chunk.general_grid],
             );
             self.inner.queue.submit([encoder.finish()]);
             self.pop_scopes(scope, "evaluating a chunk")?;
@@ -350,7 +362,7 @@ impl Engine {
         options: &EvalOptions,
     ) -> Result<DeviceEvaluation, Error> {
         check_gpu_limits(batch)?;
-        let pipeline = self.pipeline(kernel_for(options.method), options.derivatives)?;
+        let pipelines = self.eval_pipelines(options)?;
         let scope = self.push_scopes();
         let device = &self.inner.device;
         let mut chunks = Vec::new();
@@ -378,19 +390,19 @@ impl Engine {
             let bind_group = self.eval_bind_group(&inputs, &positions, der);
             chunks.push(DeviceChunk {
                 first_point: chunk.first_point,
-                point_count: chunk.info.point_count as usize,
+                point_count: chunk.point_count,
                 first_scalar: chunk.first_scalar,
                 scalar_count: chunk.scalar_count,
                 positions,
                 derivatives,
                 bind_group,
-                workgroups: (chunk.info.workgroups_x, chunk.workgroups_y),
+                grids: [chunk.low_grid, chunk.general_grid],
             });
         }
         self.pop_scopes(scope, "uploading a batch")?;
         Ok(DeviceEvaluation {
             engine: self.clone(),
-            pipeline,
+            pipelines,
             spans: spans_of(batch),
             chunks,
             total_scalars: batch.total_scalars(),
@@ -419,7 +431,13 @@ impl Engine {
                 OUTPUT_USAGE,
                 "floor",
             );
-            let (x, y) = self.workgroup_grid(count);
+            let (x, y) = workgroup_grid(
+                count,
+                self.inner
+                    .device
+                    .limits()
+                    .max_compute_workgroups_per_dimension,
+            );
             let info = FloorInfo {
                 point_count: count as u32,
                 workgroups_x: x,
@@ -454,6 +472,18 @@ impl Engine {
         })
     }
 
+    /// The low-degree and the general kernel of `options.method`.
+    fn eval_pipelines(&self, options: &EvalOptions) -> Result<[wgpu::ComputePipeline; 2], Error> {
+        let (low, general) = match options.method {
+            Method::DeCasteljau => (Kernel::DeCasteljauLowDegree, Kernel::DeCasteljau),
+            Method::Bernstein => (Kernel::BernsteinLowDegree, Kernel::Bernstein),
+        };
+        Ok([
+            self.pipeline(low, options.derivatives)?,
+            self.pipeline(general, options.derivatives)?,
+        ])
+    }
+
     fn planner<'a>(&self, batch: &'a CurveBatch) -> ChunkPlanner<'a> {
         let limits = self.inner.device.limits();
         ChunkPlanner::new(
@@ -461,18 +491,6 @@ impl Engine {
             self.inner.max_chunk_bytes,
             limits.max_compute_workgroups_per_dimension,
         )
-    }
-
-    fn workgroup_grid(&self, points: usize) -> (u32, u32) {
-        let max = self
-            .inner
-            .device
-            .limits()
-            .max_compute_workgroups_per_dimension
-            .max(1);
-        let groups = points.div_ceil(64) as u32;
-        let x = groups.clamp(1, max);
-        (x, groups.div_ceil(x))
     }
 
     fn init_buffer<T: Pod>(
@@ -511,11 +529,7 @@ impl Engine {
             headers: self.init_buffer(&chunk.headers, storage, "headers"),
             coords: self.init_buffer(&chunk.coords, storage, "coords"),
             params: self.init_buffer(&chunk.params, storage, "params"),
-            workgroup_first_curve: self.init_buffer(
-                &chunk.workgroup_first_curve,
-                storage,
-                "workgroup first curve",
-            ),
+            tiles: self.init_buffer(&chunk.tiles, storage, "workgroup first curve"),
         }
     }
 
@@ -525,7 +539,7 @@ impl Engine {
             bytes_of_len::<super::layout::CurveHeader>(chunk.headers.len()),
             bytes_of_len::<f32>(chunk.coords.len()),
             bytes_of_len::<f32>(chunk.params.len()),
-            bytes_of_len::<u32>(chunk.workgroup_first_curve.len()),
+            bytes_of_len::<super::layout::Tile>(chunk.tiles.len()),
         ];
         let fits = buffers
             .inputs
@@ -544,12 +558,7 @@ impl Engine {
                 headers: create_buffer(device, needed[0], usage, "headers"),
                 coords: create_buffer(device, needed[1], usage, "coords"),
                 params: create_buffer(device, needed[2], usage, "params"),
-                workgroup_first_curve: create_buffer(
-                    device,
-                    needed[3],
-                    usage,
-                    "workgroup first curve",
-                ),
+                tiles: create_buffer(device, needed[3], usage, "workgroup first curve"),
             };
             buffers.inputs = Some((inputs, needed));
         }
@@ -561,17 +570,13 @@ impl Engine {
         queue.write_buffer(&inputs.headers, 0, bytemuck::cast_slice(&chunk.headers));
         queue.write_buffer(&inputs.coords, 0, bytemuck::cast_slice(&chunk.coords));
         queue.write_buffer(&inputs.params, 0, bytemuck::cast_slice(&chunk.params));
-        queue.write_buffer(
-            &inputs.workgroup_first_curve,
-            0,
-            bytemuck::cast_slice(&chunk.workgroup_first_curve),
-        );
+        queue.write_buffer(&inputs.tiles, 0, bytemuck::cast_slice(&chunk.tiles));
         ChunkInputs {
             info: inputs.info.clone(),
             headers: inputs.headers.clone(),
             coords: inputs.coords.clone(),
             params: inputs.params.clone(),
-            workgroup_first_curve: inputs.workgroup_first_curve.clone(),
+            tiles: inputs.tiles.clone(),
         }
     }
 
@@ -586,7 +591,7 @@ impl Engine {
             &inputs.headers,
             &inputs.coords,
             &inputs.params,
-            &inputs.workgroup_first_curve,
+            &inputs.tiles,
             &self.inner.binomials,
             positions,
             derivatives,
@@ -694,13 +699,6 @@ impl Engine {
             Some(e) => Err(Error::Device(format!("{what}: {e}"))),
             None => Ok(()),
         }
-    }
-}
-
-fn kernel_for(method: Method) -> Kernel {
-    match method {
-        Method::DeCasteljau => Kernel::EvalDeCasteljau,
-        Method::Bernstein => Kernel::EvalBernstein,
     }
 }
 

@@ -13,14 +13,40 @@ pub const FLAG_EXPLICIT_PARAMS: u32 = 2;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
 pub struct ChunkInfo {
-    /// Output points in this chunk.
-    pub point_count: u32,
-    /// Workgroups along x of the 2D dispatch.
-    pub workgroups_x: u32,
-    /// Headers in this chunk.
-    pub curve_count: u32,
-    /// Pads the uniform to 16 bytes.
-    pub _padding: u32,
+    /// Tiles `0..low_tile_count` hold curves of degree <= 3.
+    pub low_tile_count: u32,
+    /// Tiles `low_tile_count..tile_count` hold the others.
+    pub tile_count: u32,
+    /// Workgroups along x of the low-degree kernel's 2D dispatch.
+    pub low_workgroups_x: u32,
+    /// Workgroups along x of the general kernel's 2D dispatch.
+    pub general_workgroups_x: u32,
+}
+
+/// Mirrors `Tile` in `shaders/shared/batch.wgsl`: up to
+/// [`crate::gpu::TILE_POINTS`] consecutive samples of one curve, evaluated
+/// by one invocation.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct Tile {
+    /// Chunk-local index of the first output point.
+    pub first_point: u32,
+    /// Header index `| (points - 1) << 28`.
+    pub curve_and_count: u32,
+}
+
+impl Tile {
+    /// Header index of the tile's curve.
+    #[must_use]
+    pub fn curve(&self) -> u32 {
+        self.curve_and_count & 0x0fff_ffff
+    }
+
+    /// Points in the tile.
+    #[must_use]
+    pub fn count(&self) -> u32 {
+        (self.curve_and_count >> 28) + 1
+    }
 }
 
 /// Mirrors `CurveHeader` in `shaders/shared/batch.wgsl`: one curve, or the

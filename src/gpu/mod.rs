@@ -18,7 +18,7 @@ use shaders::{compose, Kernel};
 pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use pack::{
     kernel_parameter, to_kernel_f32, uniform_step, GPU_MAX_DEGREE, GPU_MAX_MAGNITUDE,
-    GPU_MIN_WEIGHT,
+    GPU_MIN_WEIGHT, LOW_DEGREE_MAX, TILE_POINTS, WORKGROUP_SIZE,
 };
 
 /// How an [`Engine`] is opened.
@@ -142,7 +142,7 @@ impl Engine {
         options: &EngineOptions,
     ) -> Result<Self, Error> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let eval_layout = eval::bind_group_layout(&device, Kernel::EvalDeCasteljau);
+        let eval_layout = eval::bind_group_layout(&device, Kernel::DeCasteljau);
         let floor_layout = eval::bind_group_layout(&device, Kernel::StoreFloor);
         let pipeline_layout = |layout: &wgpu::BindGroupLayout, label| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

@@ -7,7 +7,7 @@
 //! batch's output order, so chunk `k`'s output is one contiguous range of
 //! the whole result.
 
-use super::layout::{ChunkInfo, CurveHeader, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL};
+use super::layout::{ChunkInfo, CurveHeader, Tile, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL};
 use crate::batch::CurveBatch;
 use crate::error::{CurveError, Error};
 
@@ -24,7 +24,19 @@ pub const GPU_MAX_MAGNITUDE: f64 = 1_125_899_906_842_624.0;
 /// The smallest weight the GPU path accepts, `2^-50`; see [`GPU_MAX_MAGNITUDE`].
 pub const GPU_MIN_WEIGHT: f64 = 1.0 / GPU_MAX_MAGNITUDE;
 
-const WORKGROUP_SIZE: usize = 64;
+/// Invocations per workgroup of every kernel.
+pub const WORKGROUP_SIZE: usize = 64;
+
+/// Samples one invocation evaluates: the header and control points are
+/// loaded once per tile of up to this many consecutive samples.
+pub const TILE_POINTS: usize = 16;
+
+/// Curves up to this degree run the kernels that keep their control points
+/// in registers; higher degrees run the general kernels.
+pub const LOW_DEGREE_MAX: usize = 3;
+
+/// Headers per chunk must fit the 28 bits a [`Tile`] gives them.
+const MAX_HEADERS: usize = 1 << 28;
 
 /// Rounds to the nearest f32, flushing values below f32's normal range to
 /// zero (subnormals are undefined on software rasterisers). The flush moves
@@ -118,9 +130,12 @@ pub(crate) struct PackedChunk {
     pub headers: Vec<CurveHeader>,
     pub coords: Vec<f32>,
     pub params: Vec<f32>,
-    pub workgroup_first_curve: Vec<u32>,
-    /// Workgroups along y (along x: `info.workgroups_x`).
-    pub workgroups_y: u32,
+    /// Low-degree tiles first, then general ones.
+    pub tiles: Vec<Tile>,
+    /// Workgroup grids of the low-degree and the general dispatch.
+    pub low_grid: (u32, u32),
+    pub general_grid: (u32, u32),
+    pub point_count: usize,
     /// Where this chunk's output starts in the whole result.
     pub first_point: usize,
     pub first_scalar: usize,
@@ -134,6 +149,7 @@ pub(crate) struct ChunkPlanner<'a> {
     /// Scalars one binding holds.
     max_scalars: usize,
     max_headers: usize,
+    max_tiles: usize,
     max_workgroups_per_dimension: u32,
     curve: usize,
     /// Next sample of `curve` to emit.
@@ -155,7 +171,9 @@ impl<'a> ChunkPlanner<'a> {
         ChunkPlanner {
             batch,
             max_scalars,
-            max_headers: (max_binding_bytes / std::mem::size_of::<CurveHeader>()).max(1),
+            max_headers: (max_binding_bytes / std::mem::size_of::<CurveHeader>())
+                .clamp(1, MAX_HEADERS),
+            max_tiles: (max_binding_bytes / std::mem::size_of::<Tile>()).max(1),
             max_workgroups_per_dimension: max_workgroups_per_dimension.max(1),
             curve: 0,
             sample: 0,
@@ -172,6 +190,8 @@ impl<'a> ChunkPlanner<'a> {
         let mut headers = Vec::new();
         let mut coords = Vec::new();
         let mut params = Vec::new();
+        let mut low_tiles = Vec::new();
+        let mut general_tiles = Vec::new();
         let mut points = 0usize;
         let mut scalars = 0usize;
         while self.curve < entries.len() && headers.len() < self.max_headers {
@@ -184,6 +204,8 @@ impl<'a> ChunkPlanner<'a> {
             if e.param_offset.is_some() {
                 take = take.min(self.max_scalars - params.len());
             }
+            let tiles_so_far = low_tiles.len() + general_tiles.len();
+            take = take.min((self.max_tiles - tiles_so_far) * TILE_POINTS);
             if take == 0 || coords.len() + e.points() * stride > self.max_scalars {
                 break;
             }
@@ -215,6 +237,19 @@ impl<'a> ChunkPlanner<'a> {
                     coords.push(to_kernel_f32(weights_in[w + i]));
                 }
             }
+            let header_index = (headers.len() - 1) as u32;
+            let tiles = if e.degree as usize <= LOW_DEGREE_MAX {
+                &mut low_tiles
+            } else {
+                &mut general_tiles
+            };
+            for first in (0..take).step_by(TILE_POINTS) {
+                let count = TILE_POINTS.min(take - first) as u32;
+                tiles.push(Tile {
+                    first_point: (points + first) as u32,
+                    curve_and_count: header_index | ((count - 1) << 28),
+                });
+            }
             if let Some(p) = e.param_offset {
                 let first = p + self.sample as usize;
                 params.extend(
@@ -232,22 +267,25 @@ impl<'a> ChunkPlanner<'a> {
                 self.sample += take as u32;
             }
         }
-        let workgroups = points.div_ceil(WORKGROUP_SIZE);
-        let workgroup_first_curve = first_curve_per_workgroup(&headers, points, workgroups);
-        let workgroups_x = (workgroups as u32).clamp(1, self.max_workgroups_per_dimension);
-        let workgroups_y = (workgroups as u32).div_ceil(workgroups_x);
+        let low_grid = workgroup_grid(low_tiles.len(), self.max_workgroups_per_dimension);
+        let general_grid = workgroup_grid(general_tiles.len(), self.max_workgroups_per_dimension);
+        let low_tile_count = low_tiles.len() as u32;
+        let mut tiles = low_tiles;
+        tiles.append(&mut general_tiles);
         let chunk = PackedChunk {
             info: ChunkInfo {
-                point_count: points as u32,
-                workgroups_x,
-                curve_count: headers.len() as u32,
-                _padding: 0,
+                low_tile_count,
+                tile_count: tiles.len() as u32,
+                low_workgroups_x: low_grid.0,
+                general_workgroups_x: general_grid.0,
             },
             headers,
             coords,
             params,
-            workgroup_first_curve,
-            workgroups_y,
+            tiles,
+            low_grid,
+            general_grid,
+            point_count: points,
             first_point: self.next_point,
             first_scalar: self.next_scalar,
             scalar_count: scalars,
@@ -266,23 +304,15 @@ impl Iterator for ChunkPlanner<'_> {
     }
 }
 
-/// For workgroup `w`, the header holding point `64 w`; one more entry for
-/// the header holding the chunk's last point bounds the last search.
-fn first_curve_per_workgroup(
-    headers: &[CurveHeader],
-    points: usize,
-    workgroups: usize,
-) -> Vec<u32> {
-    let mut first = Vec::with_capacity(workgroups + 1);
-    let mut h = 0usize;
-    for w in 0..=workgroups {
-        let point = (w * WORKGROUP_SIZE).min(points.saturating_sub(1)) as u32;
-        while h + 1 < headers.len() && headers[h + 1].output_point <= point {
-            h += 1;
-        }
-        first.push(h as u32);
+/// A 2D grid of workgroups with at least one invocation per item: x as
+/// wide as the device allows, y as tall as needed. `(0, 0)` for no items.
+pub(crate) fn workgroup_grid(items: usize, max_per_dimension: u32) -> (u32, u32) {
+    let groups = items.div_ceil(WORKGROUP_SIZE);
+    if groups == 0 {
+        return (0, 0);
     }
-    first
+    let x = groups.min(max_per_dimension as usize);
+    (x as u32, groups.div_ceil(x) as u32)
 }
 
 #[cfg(test)]
@@ -315,7 +345,8 @@ mod tests {
         batch
     }
 
-    /// Every sample appears exactly once, in order, whatever the limit.
+    /// Every sample appears exactly once, in order, in tiles of one curve,
+    /// whatever the limit.
     #[test]
     fn chunks_cover_the_batch_in_order() {
         let batch = mixed_batch();
@@ -327,17 +358,54 @@ mod tests {
             for chunk in &chunks {
                 assert_eq!(chunk.first_scalar, next_scalar);
                 assert_eq!(chunk.first_point, next_point);
-                assert!(chunk.scalar_count * 4 <= limit as usize);
-                assert!(chunk.coords.len() * 4 <= limit as usize);
-                assert!(chunk.params.len() * 4 <= limit as usize);
-                let groups = chunk.info.workgroups_x as usize * chunk.workgroups_y as usize;
-                assert!(groups * 64 >= chunk.info.point_count as usize);
-                assert!(chunk.info.workgroups_x <= 3);
+                for bytes in [
+                    chunk.scalar_count * 4,
+                    chunk.coords.len() * 4,
+                    chunk.params.len() * 4,
+                    chunk.tiles.len() * 8,
+                    chunk.headers.len() * 32,
+                ] {
+                    assert!(
+                        bytes <= limit as usize,
+                        "{bytes} bytes over the limit {limit}"
+                    );
+                }
+                let (low, all) = (
+                    chunk.info.low_tile_count as usize,
+                    chunk.info.tile_count as usize,
+                );
+                assert_eq!(all, chunk.tiles.len());
+                for (grid, tiles) in [(chunk.low_grid, low), (chunk.general_grid, all - low)] {
+                    assert!(grid.0 <= 3);
+                    assert!(grid.0 as usize * grid.1 as usize * WORKGROUP_SIZE >= tiles);
+                }
+                // Tiles partition the chunk's points; each lies in one header.
+                let mut covered = vec![false; chunk.point_count];
+                for (k, tile) in chunk.tiles.iter().enumerate() {
+                    let header = &chunk.headers[tile.curve() as usize];
+                    assert_eq!(k < low, (header.shape & 0xff) as usize <= LOW_DEGREE_MAX);
+                    let end = chunk
+                        .headers
+                        .get(tile.curve() as usize + 1)
+                        .map_or(chunk.point_count as u32, |h| h.output_point);
+                    assert!(
+                        header.output_point <= tile.first_point
+                            && tile.first_point + tile.count() <= end
+                    );
+                    assert!(tile.count() as usize <= TILE_POINTS);
+                    for p in tile.first_point..tile.first_point + tile.count() {
+                        assert!(
+                            !std::mem::replace(&mut covered[p as usize], true),
+                            "point {p} twice"
+                        );
+                    }
+                }
+                assert!(covered.iter().all(|&c| c));
                 for (k, h) in chunk.headers.iter().enumerate() {
                     let end = chunk
                         .headers
                         .get(k + 1)
-                        .map_or(chunk.info.point_count, |n| n.output_point);
+                        .map_or(chunk.point_count as u32, |n| n.output_point);
                     // The header belongs to the first curve not yet complete.
                     let c = (0..batch.len())
                         .find(|&c| samples_seen[c] < batch.samples(c) as u32)
@@ -349,29 +417,12 @@ mod tests {
                     samples_seen[c] += end - h.output_point;
                 }
                 next_scalar += chunk.scalar_count;
-                next_point += chunk.info.point_count as usize;
+                next_point += chunk.point_count;
             }
             assert_eq!(next_point, batch.total_points());
             assert_eq!(next_scalar, batch.total_scalars());
             for c in 0..batch.len() {
                 assert_eq!(samples_seen[c], batch.samples(c) as u32);
-            }
-        }
-    }
-
-    #[test]
-    fn workgroup_table_brackets_every_point() {
-        let batch = mixed_batch();
-        for chunk in ChunkPlanner::new(&batch, 4096, 65535) {
-            let table = &chunk.workgroup_first_curve;
-            for point in 0..chunk.info.point_count {
-                let w = (point / 64) as usize;
-                let owner = chunk
-                    .headers
-                    .iter()
-                    .rposition(|h| h.output_point <= point)
-                    .unwrap() as u32;
-                assert!(table[w] <= owner && owner <= table[w + 1], "point {point}");
             }
         }
     }

@@ -37,8 +37,8 @@ pub enum BindingKind {
 }
 
 /// The bindings of group 0 shared by the evaluation kernels
-/// (`shared/batch.wgsl`): chunk info, headers, coords, params, workgroup
-/// table, binomials, positions, derivatives.
+/// (`shared/batch.wgsl`): chunk info, headers, coords, params, tiles,
+/// binomials, positions, derivatives.
 pub const EVAL_BINDINGS: [BindingKind; 8] = [
     BindingKind::Uniform,
     BindingKind::StorageRead,
@@ -53,22 +53,31 @@ pub const EVAL_BINDINGS: [BindingKind; 8] = [
 /// The bindings of `store_floor.wgsl`: info, output.
 pub const FLOOR_BINDINGS: [BindingKind; 2] = [BindingKind::Uniform, BindingKind::StorageReadWrite];
 
-/// Every compute kernel the engine can build.
+/// Every compute kernel the engine can build: an entry point of a file in
+/// `shaders/`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Kernel {
-    /// `shaders/eval_de_casteljau.wgsl`: ragged batch evaluation by de Casteljau.
-    EvalDeCasteljau,
-    /// `shaders/eval_bernstein.wgsl`: ragged batch evaluation by the Bernstein sum.
-    EvalBernstein,
-    /// `shaders/store_floor.wgsl`: writes the bytes of an evaluation, computing nothing.
+    /// `eval_de_casteljau_low_degree` in `shaders/eval_de_casteljau.wgsl`:
+    /// tiles of curves of degree <= 3, control points in registers.
+    DeCasteljauLowDegree,
+    /// `eval_de_casteljau` in `shaders/eval_de_casteljau.wgsl`: any degree.
+    DeCasteljau,
+    /// `eval_bernstein_low_degree` in `shaders/eval_bernstein.wgsl`.
+    BernsteinLowDegree,
+    /// `eval_bernstein` in `shaders/eval_bernstein.wgsl`: any degree.
+    Bernstein,
+    /// `store_floor` in `shaders/store_floor.wgsl`: writes the bytes of an
+    /// evaluation, computing nothing.
     StoreFloor,
 }
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 3] = [
-        Kernel::EvalDeCasteljau,
-        Kernel::EvalBernstein,
+    pub const ALL: [Kernel; 5] = [
+        Kernel::DeCasteljauLowDegree,
+        Kernel::DeCasteljau,
+        Kernel::BernsteinLowDegree,
+        Kernel::Bernstein,
         Kernel::StoreFloor,
     ];
 
@@ -76,8 +85,10 @@ impl Kernel {
     #[must_use]
     pub fn entry_point(self) -> &'static str {
         match self {
-            Kernel::EvalDeCasteljau => "eval_de_casteljau",
-            Kernel::EvalBernstein => "eval_bernstein",
+            Kernel::DeCasteljauLowDegree => "eval_de_casteljau_low_degree",
+            Kernel::DeCasteljau => "eval_de_casteljau",
+            Kernel::BernsteinLowDegree => "eval_bernstein_low_degree",
+            Kernel::Bernstein => "eval_bernstein",
             Kernel::StoreFloor => "store_floor",
         }
     }
@@ -100,7 +111,7 @@ impl Kernel {
     /// The shared parts and the kernel file, in composition order.
     fn parts(self) -> Vec<Part> {
         match self {
-            Kernel::EvalDeCasteljau => vec![
+            Kernel::DeCasteljauLowDegree | Kernel::DeCasteljau => vec![
                 BATCH,
                 RATIONAL,
                 DE_CASTELJAU,
@@ -109,7 +120,7 @@ impl Kernel {
                     include_str!("../../shaders/eval_de_casteljau.wgsl"),
                 ),
             ],
-            Kernel::EvalBernstein => vec![
+            Kernel::BernsteinLowDegree | Kernel::Bernstein => vec![
                 BATCH,
                 RATIONAL,
                 BERNSTEIN,
