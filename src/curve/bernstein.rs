@@ -276,9 +276,13 @@ mod tests {
         for n in 0..=16 {
             let m = bezier_matrix(n);
             let inv = bezier_matrix_inverse(n);
-            for r in 0..=n {
+            for (r, row) in m.iter().enumerate() {
                 for c in 0..=n {
-                    let dot: f64 = (0..=n).map(|k| m[r][k] * inv[k][c]).sum();
+                    let dot: f64 = row
+                        .iter()
+                        .zip(&inv)
+                        .map(|(a, inv_row)| a * inv_row[c])
+                        .sum();
                     let expected = if r == c { 1.0 } else { 0.0 };
                     assert!((dot - expected).abs() < 1e-9, "n={n} ({r},{c}) = {dot}");
                 }

@@ -53,7 +53,7 @@ pub(crate) fn validate(
     if coords.is_empty() {
         return Err(CurveError::NoPoints);
     }
-    if coords.len() % dimension != 0 {
+    if !coords.len().is_multiple_of(dimension) {
         return Err(CurveError::RaggedCoordinates {
             len: coords.len(),
             dimension,
@@ -511,7 +511,7 @@ impl BezierCurve {
     }
 
     /// Builds a curve from homogeneous points, dividing out the weights.
-    fn from_homogeneous(&self, points: &[Lanes]) -> BezierCurve {
+    fn with_homogeneous_points(&self, points: &[Lanes]) -> BezierCurve {
         let d = self.dimension;
         let rational = self.is_rational();
         let coords = points
@@ -558,7 +558,10 @@ impl BezierCurve {
             right.push(work[level - 1]);
         }
         right.reverse();
-        (self.from_homogeneous(&left), self.from_homogeneous(&right))
+        (
+            self.with_homogeneous_points(&left),
+            self.with_homogeneous_points(&right),
+        )
     }
 
     /// Raises the degree by one without changing the curve:
@@ -586,7 +589,7 @@ impl BezierCurve {
                 lanes(|c| a * prev[c] + (1.0 - a) * here[c])
             })
             .collect();
-        Ok(self.from_homogeneous(&raised))
+        Ok(self.with_homogeneous_points(&raised))
     }
 
     /// The monomial (power-basis) form `C(t) = sum_k A_k t^k`, `A = M P`

@@ -421,8 +421,8 @@ mod tests {
             }
             assert_eq!(next_point, batch.total_points());
             assert_eq!(next_scalar, batch.total_scalars());
-            for c in 0..batch.len() {
-                assert_eq!(samples_seen[c], batch.samples(c) as u32);
+            for (c, &seen) in samples_seen.iter().enumerate() {
+                assert_eq!(seen, batch.samples(c) as u32);
             }
         }
     }

@@ -133,7 +133,7 @@ pub fn write_json<S: Scalar>(result: &Evaluated<S>) -> Vec<u8> {
         }
         out.push(b'}');
     }
-    if result.len() > 0 {
+    if !result.is_empty() {
         out.push(b'\n');
     }
     out.extend_from_slice(b"]}\n");

@@ -60,7 +60,7 @@ pub fn write_npy<S: Scalar>(result: &Evaluated<S>, derivatives: bool) -> Result<
     // is a multiple of 64.
     let unpadded = 10 + dict.len() + 1;
     let header_len = unpadded.next_multiple_of(64) - 10;
-    let mut out = Vec::with_capacity(10 + header_len + data.len() * std::mem::size_of::<S>());
+    let mut out = Vec::with_capacity(10 + header_len + std::mem::size_of_val(data));
     out.extend_from_slice(b"\x93NUMPY\x01\x00");
     out.extend_from_slice(&(header_len as u16).to_le_bytes());
     out.extend_from_slice(dict.as_bytes());
