@@ -61,7 +61,7 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements(points as u64));
     let options = EvalOptions::new();
     group.bench_function("cpu_reference", |b| {
-        b.iter(|| cpu::evaluate(&batch, &options))
+        b.iter(|| cpu::evaluate(&batch, &options).expect("evaluate"))
     });
     if let Some(engine) = engine() {
         for method in [Method::DeCasteljau, Method::Bernstein] {
@@ -148,7 +148,9 @@ fn summary(batch: &CurveBatch, output_bytes: u64) {
             drop(engine.evaluate(batch, &options).expect("evaluate"))
         }));
         if round < 3 {
-            cpu_times.push(time(&mut || drop(cpu::evaluate(batch, &options))));
+            cpu_times.push(time(&mut || {
+                drop(cpu::evaluate(batch, &options).expect("evaluate"))
+            }));
         }
     }
     drop(kernels);

@@ -94,7 +94,7 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
             let engine = Engine::new()?;
             write_result(&engine.evaluate(&batch, &options)?, &args.output)
         }
-        BackendArg::Cpu => write_result(&cpu::evaluate(&batch, &options), &args.output),
+        BackendArg::Cpu => write_result(&cpu::evaluate(&batch, &options)?, &args.output),
     }
 }
 
@@ -158,7 +158,7 @@ fn demo() -> Result<(), Error> {
         example.total_points()
     );
     let options = EvalOptions::new().with_derivatives(true);
-    let reference = cpu::evaluate(&example, &options);
+    let reference = cpu::evaluate(&example, &options)?;
     for i in 0..example.len() {
         let curve = example.curve(i);
         let d = curve.dimension();
@@ -182,7 +182,7 @@ fn demo() -> Result<(), Error> {
         for method in [Method::DeCasteljau, Method::Bernstein] {
             let options = options.with_method(method);
             let gpu = engine.evaluate(&example, &options)?;
-            let reference = cpu::evaluate(&example, &options);
+            let reference = cpu::evaluate(&example, &options)?;
             println!(
                 "  {method:?}: max |GPU - CPU| = {:.2e} (positions), {:.2e} (derivatives)",
                 max_difference(gpu.positions(), reference.positions()),
@@ -204,7 +204,7 @@ fn demo() -> Result<(), Error> {
     );
     let options = EvalOptions::new();
     let start = Instant::now();
-    let reference = cpu::evaluate(&batch, &options);
+    let reference = cpu::evaluate(&batch, &options)?;
     let cpu_time = start.elapsed().as_secs_f64();
     println!(
         "  CPU reference (f64, one thread): {:7.1} ms, {:6.1} M points/s",

@@ -19,7 +19,7 @@
 //!                   Sampling::Params(&[0.0, 0.5, 1.0]))?;
 //!
 //! let options = EvalOptions::new().with_derivatives(true);
-//! let reference = cpu::evaluate(&batch, &options); // f64
+//! let reference = cpu::evaluate(&batch, &options)?; // f64
 //! assert_eq!(reference.curve_positions(0).len(), 64 * 2);
 //!
 //! // The same batch on the GPU (f32), when an adapter is present.

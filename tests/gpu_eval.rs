@@ -235,7 +235,7 @@ fn rational_quarter_circle_on_the_gpu() {
 #[test]
 fn empty_batches_give_empty_results() {
     let batch = CurveBatch::new();
-    let reference = cpu::evaluate(&batch, &EvalOptions::new());
+    let reference = cpu::evaluate(&batch, &EvalOptions::new()).unwrap();
     assert!(reference.is_empty() && reference.positions().is_empty());
     let Some(engine) = engine() else { return };
     let gpu = engine
@@ -274,4 +274,31 @@ fn curves_over_the_kernel_limits_are_refused_by_index() {
         }) => {}
         other => panic!("expected a degree error for curve 3, got {other:?}"),
     }
+}
+
+#[test]
+fn one_engine_serves_several_threads() {
+    fn shareable<T: Send + Sync + Clone>() {}
+    shareable::<Engine>();
+    let Some(engine) = engine() else { return };
+    let batches: Vec<CurveBatch> = (0..4)
+        .map(|seed| random_batch(100 + seed, 400, 12, 20))
+        .collect();
+    std::thread::scope(|scope| {
+        for (k, batch) in batches.iter().enumerate() {
+            let engine = engine.clone();
+            let method = if k % 2 == 0 {
+                Method::DeCasteljau
+            } else {
+                Method::Bernstein
+            };
+            scope.spawn(move || {
+                let options = EvalOptions::new()
+                    .with_method(method)
+                    .with_derivatives(true);
+                let gpu = engine.evaluate(batch, &options).expect("GPU evaluation");
+                check_against_reference(batch, &gpu, method);
+            });
+        }
+    });
 }

@@ -12,6 +12,7 @@ use super::pack::{check_gpu_limits, workgroup_grid, ChunkPlanner, PackedChunk, G
 use super::shaders::{BindingKind, Kernel};
 use super::Engine;
 use crate::batch::CurveBatch;
+use crate::cpu::allocate_output;
 use crate::curve::{binomial, Method};
 use crate::error::Error;
 use crate::eval::{spans_of, CurveSpan, EvalOptions, Evaluated};
@@ -149,9 +150,11 @@ impl DeviceEvaluation {
     /// # Errors
     /// [`Error::Device`] if a copy or mapping fails.
     pub fn read_back(&self) -> Result<Evaluated<f32>, Error> {
-        let mut positions = Vec::with_capacity(self.total_scalars);
+        let mut positions = allocate_output(self.total_scalars)?;
         let has_derivatives = self.chunks.first().is_some_and(|c| c.derivatives.is_some());
-        let mut derivatives = has_derivatives.then(|| Vec::with_capacity(self.total_scalars));
+        let mut derivatives = has_derivatives
+            .then(|| allocate_output(self.total_scalars))
+            .transpose()?;
         for chunk in &self.chunks {
             let bytes = chunk.scalar_count as u64 * 4;
             self.engine
@@ -276,8 +279,11 @@ impl Engine {
         check_gpu_limits(batch)?;
         let pipelines = self.eval_pipelines(options)?;
         let total = batch.total_scalars();
-        let mut positions = Vec::with_capacity(total);
-        let mut derivatives = options.derivatives.then(|| Vec::with_capacity(total));
+        let mut positions = allocate_output(total)?;
+        let mut derivatives = options
+            .derivatives
+            .then(|| allocate_output(total))
+            .transpose()?;
         let mut buffers = StreamBuffers::default();
         for chunk in self.planner(batch) {
             let out_bytes = chunk.scalar_count as u64 * 4;

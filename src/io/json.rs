@@ -112,7 +112,7 @@ pub fn read_batch(path: &Path, default_samples: Option<u32>) -> Result<JsonBatch
 /// use gputess::{cpu, io, CurveBatch, EvalOptions, Sampling};
 /// let mut batch = CurveBatch::new();
 /// batch.push_points(&[[0.0, 0.0], [1.0, 0.5]], None, Sampling::Uniform(2))?;
-/// let json = io::write_json(&cpu::evaluate(&batch, &EvalOptions::new()));
+/// let json = io::write_json(&cpu::evaluate(&batch, &EvalOptions::new())?);
 /// assert_eq!(String::from_utf8(json).unwrap(), "{\"curves\": [\n{\"points\": [[0.0, 0.0], [1.0, 0.5]]}\n]}\n");
 /// # Ok::<(), gputess::Error>(())
 /// ```
@@ -302,7 +302,7 @@ mod tests {
     fn an_empty_batch_is_fine() {
         let batch = parse_batch(r#"{"curves": []}"#, None).unwrap().batch;
         assert!(batch.is_empty());
-        let out = crate::cpu::evaluate(&batch, &crate::EvalOptions::new());
+        let out = crate::cpu::evaluate(&batch, &crate::EvalOptions::new()).unwrap();
         assert_eq!(write_json(&out), b"{\"curves\": [\n]}\n");
     }
 
@@ -317,7 +317,8 @@ mod tests {
             )
             .unwrap();
         let reference =
-            crate::cpu::evaluate(&batch, &crate::EvalOptions::new().with_derivatives(true));
+            crate::cpu::evaluate(&batch, &crate::EvalOptions::new().with_derivatives(true))
+                .unwrap();
         let text = String::from_utf8(write_json(&reference)).unwrap();
         let value: serde_json::Value = serde_json::from_str(&text).unwrap();
         let curve = &value["curves"][0];

@@ -12,7 +12,7 @@ use crate::eval::Evaluated;
 /// use gputess::{cpu, io, CurveBatch, EvalOptions, Sampling};
 /// let mut batch = CurveBatch::new();
 /// batch.push_points(&[[0.0, 0.0], [1.0, 1.0]], None, Sampling::Uniform(3))?;
-/// let npy = io::write_npy(&cpu::evaluate(&batch, &EvalOptions::new()), false)?;
+/// let npy = io::write_npy(&cpu::evaluate(&batch, &EvalOptions::new())?, false)?;
 /// assert!(npy.starts_with(b"\x93NUMPY"));
 /// assert_eq!(npy.len(), 128 + 6 * 8);
 /// # Ok::<(), gputess::Error>(())
@@ -89,7 +89,7 @@ mod tests {
                 )
                 .unwrap();
         }
-        let result = cpu::evaluate(&batch, &EvalOptions::new().with_derivatives(true));
+        let result = cpu::evaluate(&batch, &EvalOptions::new().with_derivatives(true)).unwrap();
         let npy = write_npy(&result, false).unwrap();
         let header_len = u16::from_le_bytes([npy[8], npy[9]]) as usize;
         assert_eq!((10 + header_len) % 64, 0);
@@ -117,7 +117,7 @@ mod tests {
         batch
             .push_points(&[[0.0], [1.0]], None, Sampling::Uniform(5))
             .unwrap();
-        let result = cpu::evaluate(&batch, &EvalOptions::new());
+        let result = cpu::evaluate(&batch, &EvalOptions::new()).unwrap();
         match write_npy(&result, false) {
             Err(Error::Format { reason, .. }) => {
                 assert!(reason.starts_with("curve 1 has 5 samples"), "{reason}")
