@@ -280,7 +280,10 @@ async fn request_adapter() -> Result<wgpu::Adapter, Error> {
         }
     }
     let requested = match from_env {
-        Some(b) => format!("WGPU_BACKEND selects {b:?}"),
+        Some(_) => format!(
+            "WGPU_BACKEND={}",
+            std::env::var("WGPU_BACKEND").unwrap_or_default()
+        ),
         None => "tried Vulkan, then OpenGL".to_string(),
     };
     Err(Error::NoAdapter {
