@@ -7,23 +7,14 @@ fn eval_de_casteljau_low_degree(
     @builtin(workgroup_id) workgroup: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let index = linear_invocation(workgroup, chunk.low_workgroups_x, lane);
-    if (index >= chunk.low_tile_count) {
+    let index = low_degree_tile(workgroup, lane);
+    if (index == NO_TILE) {
         return;
     }
     let w = tile_work(index);
-    let n = w.degree;
-    let zero = Homogeneous(vec4<f32>(0.0), 0.0);
-    let p0 = load_homogeneous(w, 0u);
-    var p1 = zero;
-    var p2 = zero;
-    var p3 = zero;
-    if (n >= 1u) { p1 = load_homogeneous(w, 1u); }
-    if (n >= 2u) { p2 = load_homogeneous(w, 2u); }
-    if (n >= 3u) { p3 = load_homogeneous(w, 3u); }
+    let control = load_low_degree(w);
     for (var k = 0u; k < w.count; k++) {
-        let t = tile_parameter(w, k);
-        write_jet(w, k, de_casteljau_low_degree(n, p0, p1, p2, p3, t));
+        write_jet(w, k, de_casteljau_low_degree(w.degree, control, tile_parameter(w, k)));
     }
 }
 
@@ -35,8 +26,8 @@ fn eval_de_casteljau(
     @builtin(workgroup_id) workgroup: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let index = chunk.low_tile_count + linear_invocation(workgroup, chunk.general_workgroups_x, lane);
-    if (index >= chunk.tile_count) {
+    let index = general_tile(workgroup, lane);
+    if (index == NO_TILE) {
         return;
     }
     let w = tile_work(index);

@@ -7,7 +7,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 use gputess::gpu::Engine;
 use gputess::io::{self, Scalar};
-use gputess::{cpu, CurveBatch, Error, EvalOptions, Evaluated, Method, Sampling};
+use gputess::{cpu, Error, EvalOptions, Evaluated, Method};
 
 /// The example batch the default job evaluates (also `examples/curves.json`).
 const EMBEDDED_EXAMPLE: &str = include_str!("../examples/curves.json");
@@ -31,6 +31,8 @@ enum Command {
     Demo,
     /// Print the GPU adapter and its limits.
     Info,
+    /// Time the kernels, the store-only floor, the end-to-end call and the CPU reference side by side on random cubic 2D curves.
+    Bench(BenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -52,6 +54,22 @@ struct EvalArgs {
     /// Also output first derivatives C'(t) (to `<name>.derivatives.npy` beside an NPY output).
     #[arg(long)]
     derivatives: bool,
+}
+
+#[derive(Debug, clap::Args)]
+struct BenchArgs {
+    /// Number of cubic curves.
+    #[arg(long, default_value_t = 1_000_000)]
+    curves: usize,
+    /// Uniform samples per curve.
+    #[arg(long, default_value_t = 64)]
+    samples: u32,
+    /// Interleaved rounds the medians are taken over.
+    #[arg(long, default_value_t = 5)]
+    rounds: usize,
+    /// Rounds that also time the (slow) CPU reference; 0 skips it.
+    #[arg(long, default_value_t = 1)]
+    cpu_rounds: usize,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -81,6 +99,7 @@ pub fn run(args: Args) -> Result<(), Error> {
         None | Some(Command::Demo) => demo(),
         Some(Command::Eval(eval)) => run_eval(&eval),
         Some(Command::Info) => info(),
+        Some(Command::Bench(bench)) => run_bench(&bench),
     }
 }
 
@@ -115,6 +134,16 @@ fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), E
     if let Some(bytes) = derivatives {
         io::write_output(&output.with_extension("derivatives.npy"), &bytes)?;
     }
+    Ok(())
+}
+
+fn run_bench(args: &BenchArgs) -> Result<(), Error> {
+    let engine = Engine::new()?;
+    let batch = gputess::bench::random_cubics(args.curves, args.samples)?;
+    println!(
+        "{}",
+        gputess::bench::measure(&engine, &batch, args.rounds, args.cpu_rounds)?
+    );
     Ok(())
 }
 
@@ -196,7 +225,7 @@ fn demo() -> Result<(), Error> {
 
     let curves = 100_000;
     let samples = 64;
-    let batch = pseudo_random_cubics(curves, samples)?;
+    let batch = gputess::bench::random_cubics(curves, samples)?;
     let points = batch.total_points() as f64;
     println!(
         "\nthroughput: {curves} cubic 2D curves x {samples} samples = {:.1} M points",
@@ -231,22 +260,4 @@ fn max_difference(a: &[f32], b: &[f64]) -> f64 {
         .zip(b)
         .map(|(&x, &y)| (f64::from(x) - y).abs())
         .fold(0.0, f64::max)
-}
-
-/// Deterministic cubic curves with control points in [-1, 1]^2 (a 64-bit
-/// LCG; no dependence on any random crate in the binary).
-fn pseudo_random_cubics(curves: usize, samples: u32) -> Result<CurveBatch, Error> {
-    let mut state: u64 = 0x853c_49e6_748f_ea9b;
-    let mut next = move || {
-        state = state
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        f64::from((state >> 40) as u32) / f64::from(1u32 << 24) * 2.0 - 1.0
-    };
-    let mut batch = CurveBatch::with_capacity(curves, curves * 8);
-    for _ in 0..curves {
-        let points: [[f64; 2]; 4] = std::array::from_fn(|_| [next(), next()]);
-        batch.push_points(&points, None, Sampling::Uniform(samples))?;
-    }
-    Ok(batch)
 }

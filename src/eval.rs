@@ -99,8 +99,7 @@ impl<S: Copy> Evaluated<S> {
 
     /// Assembles a result from its parts; `positions` (and `derivatives`)
     /// must hold exactly the scalars the spans describe.
-    #[doc(hidden)]
-    pub fn from_spans(
+    pub(crate) fn from_spans(
         spans: Vec<CurveSpan>,
         positions: Vec<S>,
         derivatives: Option<Vec<S>>,

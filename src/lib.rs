@@ -38,6 +38,7 @@
 //! [`eval`] (their shared output), [`io`] (JSON and NPY).
 
 pub mod batch;
+pub mod bench;
 pub mod cpu;
 pub mod curve;
 mod error;

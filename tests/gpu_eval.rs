@@ -130,10 +130,19 @@ fn tiny_chunks_give_identical_results() {
 }
 
 /// 18.2 million 2D points (146 MB of positions) exceed one 128 MiB storage
-/// binding; one curve alone has 9 million samples, so it spans chunks.
+/// binding (lavapipe's limit and wgpu's default; the engine is capped there
+/// so that devices with larger bindings chunk too); one curve alone has 9
+/// million samples, so it spans chunks.
 #[test]
 fn outputs_larger_than_one_binding_are_chunked() {
-    let Some(engine) = engine() else { return };
+    let Some(shared) = engine() else { return };
+    let engine = Engine::from_device(
+        shared.adapter_info().clone(),
+        shared.device().clone(),
+        shared.queue().clone(),
+        &EngineOptions::new().with_max_chunk_bytes(Some(128 << 20)),
+    )
+    .expect("engine capped at 128 MiB");
     let mut batch = CurveBatch::new();
     let big = [[0.0, 0.0], [1.0, 3.0], [2.0, -1.0], [3.0, 0.5]];
     batch
@@ -147,14 +156,7 @@ fn outputs_larger_than_one_binding_are_chunked() {
             .unwrap();
     }
     let bytes = batch.total_scalars() * 4;
-    assert!(
-        bytes as u64
-            > engine
-                .device()
-                .limits()
-                .max_storage_buffer_binding_size
-                .min(128 << 20)
-    );
+    assert!(bytes as u64 > engine.max_chunk_bytes());
     let gpu = engine.evaluate(&batch, &EvalOptions::new()).unwrap();
     assert_eq!(gpu.positions().len(), batch.total_scalars());
     check_against_reference(&batch, &gpu, Method::DeCasteljau);

@@ -87,9 +87,24 @@ struct TileWork {
     output: u32,
 }
 
+// Returned by the tile lookups past the end of their dispatch.
+const NO_TILE: u32 = 0xffffffffu;
+
 // Linear index of a 2D dispatch (x runs fastest).
 fn linear_invocation(workgroup: vec3<u32>, workgroups_x: u32, lane: u32) -> u32 {
     return (workgroup.y * workgroups_x + workgroup.x) * WORKGROUP_SIZE + lane;
+}
+
+// This invocation's tile in the low-degree dispatch, or NO_TILE.
+fn low_degree_tile(workgroup: vec3<u32>, lane: u32) -> u32 {
+    let index = linear_invocation(workgroup, chunk.low_workgroups_x, lane);
+    return select(NO_TILE, index, index < chunk.low_tile_count);
+}
+
+// This invocation's tile in the general dispatch, or NO_TILE.
+fn general_tile(workgroup: vec3<u32>, lane: u32) -> u32 {
+    let index = chunk.low_tile_count + linear_invocation(workgroup, chunk.general_workgroups_x, lane);
+    return select(NO_TILE, index, index < chunk.tile_count);
 }
 
 fn tile_work(index: u32) -> TileWork {
@@ -143,6 +158,24 @@ fn load_homogeneous(w: TileWork, i: u32) -> Homogeneous {
         return Homogeneous(p * weight, weight);
     }
     return Homogeneous(p, 1.0);
+}
+
+// The control points of a curve of degree <= LOW_DEGREE_MAX, in registers;
+// the unused ones are zero.
+struct LowDegreeControl {
+    p0: Homogeneous,
+    p1: Homogeneous,
+    p2: Homogeneous,
+    p3: Homogeneous,
+}
+
+fn load_low_degree(w: TileWork) -> LowDegreeControl {
+    let zero = Homogeneous(vec4<f32>(0.0), 0.0);
+    var c = LowDegreeControl(load_homogeneous(w, 0u), zero, zero, zero);
+    if (w.degree >= 1u) { c.p1 = load_homogeneous(w, 1u); }
+    if (w.degree >= 2u) { c.p2 = load_homogeneous(w, 2u); }
+    if (w.degree >= 3u) { c.p3 = load_homogeneous(w, 3u); }
+    return c;
 }
 
 // (1 - t) a + t b on both parts, with u = 1 - t computed once by the caller.

@@ -28,15 +28,12 @@ fn jet_of(position: Homogeneous, derivative: Homogeneous) -> HomogeneousJet {
 
 // Degrees 0 to 3 with the control points in registers and the basis
 // written out: B = (u^3, 3 t u^2, 3 t^2 u, t^3) for the cubic, and so on.
-fn bernstein_low_degree(
-    degree: u32,
-    p0: Homogeneous,
-    p1: Homogeneous,
-    p2: Homogeneous,
-    p3: Homogeneous,
-    t: f32,
-) -> HomogeneousJet {
+fn bernstein_low_degree(degree: u32, c: LowDegreeControl, t: f32) -> HomogeneousJet {
     let u = 1.0 - t;
+    let p0 = c.p0;
+    let p1 = c.p1;
+    let p2 = c.p2;
+    let p3 = c.p3;
     switch degree {
         case 0u: {
             return HomogeneousJet(p0.point, p0.weight, vec4<f32>(0.0), 0.0);

@@ -10,15 +10,12 @@ fn jet_from_last_level(b0: Homogeneous, b1: Homogeneous, t: f32, u: f32, degree:
 }
 
 // Degrees 0 to 3 with the control points in registers.
-fn de_casteljau_low_degree(
-    degree: u32,
-    p0: Homogeneous,
-    p1: Homogeneous,
-    p2: Homogeneous,
-    p3: Homogeneous,
-    t: f32,
-) -> HomogeneousJet {
+fn de_casteljau_low_degree(degree: u32, c: LowDegreeControl, t: f32) -> HomogeneousJet {
     let u = 1.0 - t;
+    let p0 = c.p0;
+    let p1 = c.p1;
+    let p2 = c.p2;
+    let p3 = c.p3;
     switch degree {
         case 0u: {
             return HomogeneousJet(p0.point, p0.weight, vec4<f32>(0.0), 0.0);

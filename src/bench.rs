@@ -1,0 +1,213 @@
+//! Side-by-side measurements of the backends on one batch, shared by
+//! `gputess bench` and `cargo bench`: the store-only floor, each kernel
+//! alone, the GPU end to end, the CPU reference, and the peak host memory
+//! of the end-to-end call.
+//!
+//! Every variant runs once per round, interleaved, and the medians are
+//! compared, so that a noisy machine slows all of them alike.
+
+use std::fmt;
+use std::time::Instant;
+
+use crate::batch::{CurveBatch, Sampling};
+use crate::cpu;
+use crate::error::Error;
+use crate::eval::{EvalOptions, Method};
+use crate::gpu::Engine;
+
+/// `curves` cubic 2D curves with control points in `[-1, 1]^2`, each at
+/// `samples` uniform parameters, from a fixed-seed generator (the same
+/// batch on every machine).
+///
+/// ```
+/// let batch = gputess::bench::random_cubics(10, 64)?;
+/// assert_eq!(batch.total_points(), 640);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::InvalidCurve`] only if `samples` is 0.
+pub fn random_cubics(curves: usize, samples: u32) -> Result<CurveBatch, Error> {
+    // A 64-bit LCG (Knuth's MMIX constants); the top 24 bits are uniform.
+    let mut state: u64 = 0x853c_49e6_748f_ea9b;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        f64::from((state >> 40) as u32) / f64::from(1u32 << 24) * 2.0 - 1.0
+    };
+    let mut batch = CurveBatch::with_capacity(curves, curves * 8);
+    for _ in 0..curves {
+        let points: [[f64; 2]; 4] = std::array::from_fn(|_| [next(), next()]);
+        batch.push_points(&points, None, Sampling::Uniform(samples))?;
+    }
+    Ok(batch)
+}
+
+/// The result of [`measure`]: medians in seconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measurements {
+    /// The adapter, as [`Engine::describe`] puts it.
+    pub adapter: String,
+    /// Curves in the batch.
+    pub curves: usize,
+    /// Output points.
+    pub points: usize,
+    /// Bytes of f32 positions written.
+    pub output_bytes: u64,
+    /// Rounds the medians are taken over.
+    pub rounds: usize,
+    /// The store-only kernel writing the same bytes.
+    pub floor: f64,
+    /// Each method's kernels alone (inputs uploaded beforehand).
+    pub kernels: Vec<(Method, f64)>,
+    /// `Engine::evaluate` with de Casteljau: packing, upload, kernels, readback.
+    pub end_to_end: f64,
+    /// `cpu::evaluate` (f64, one thread), if it was measured.
+    pub cpu_reference: Option<f64>,
+    /// Host memory the end-to-end call added at its peak (Linux only).
+    pub peak_host_bytes: Option<u64>,
+}
+
+/// Times every variant `rounds` times, interleaved (the CPU reference only
+/// in the first `cpu_rounds` rounds, as it is much slower), and returns the
+/// medians.
+///
+/// # Errors
+/// Whatever the evaluations return.
+pub fn measure(
+    engine: &Engine,
+    batch: &CurveBatch,
+    rounds: usize,
+    cpu_rounds: usize,
+) -> Result<Measurements, Error> {
+    let rounds = rounds.max(1);
+    let options = EvalOptions::new();
+    let methods = [Method::DeCasteljau, Method::Bernstein];
+    let floor = engine.store_floor(batch.total_points(), 2)?;
+    let kernels = methods
+        .iter()
+        .map(|&m| engine.upload(batch, &options.with_method(m)))
+        .collect::<Result<Vec<_>, _>>()?;
+    // Warm-up: the first dispatch of a pipeline compiles lazily.
+    floor.compute()?;
+    for kernel in &kernels {
+        kernel.compute()?;
+    }
+    let mut floor_times = Vec::new();
+    let mut kernel_times = vec![Vec::new(); kernels.len()];
+    let mut end_to_end = Vec::new();
+    let mut cpu_times = Vec::new();
+    for round in 0..rounds {
+        floor_times.push(seconds(|| floor.compute())?);
+        for (times, kernel) in kernel_times.iter_mut().zip(&kernels) {
+            times.push(seconds(|| kernel.compute())?);
+        }
+        end_to_end.push(seconds(|| engine.evaluate(batch, &options).map(drop))?);
+        if round < cpu_rounds {
+            cpu_times.push(seconds(|| cpu::evaluate(batch, &options).map(drop))?);
+        }
+    }
+    drop(kernels);
+    drop(floor);
+    let peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
+    Ok(Measurements {
+        adapter: engine.describe(),
+        curves: batch.len(),
+        points: batch.total_points(),
+        output_bytes: batch.total_scalars() as u64 * 4,
+        rounds,
+        floor: median(floor_times),
+        kernels: methods
+            .into_iter()
+            .zip(kernel_times.into_iter().map(median))
+            .collect(),
+        end_to_end: median(end_to_end),
+        cpu_reference: (!cpu_times.is_empty()).then(|| median(cpu_times)),
+        peak_host_bytes,
+    })
+}
+
+fn seconds(f: impl FnOnce() -> Result<(), Error>) -> Result<f64, Error> {
+    let start = Instant::now();
+    f()?;
+    Ok(start.elapsed().as_secs_f64())
+}
+
+fn median(mut times: Vec<f64>) -> f64 {
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+/// Runs `f` and returns how far the resident set rose above its level
+/// before the call, at its peak, while `f`'s result was still alive.
+/// `None` where `/proc/self` cannot reset and report the peak (non-Linux).
+fn peak_memory_of<T>(f: impl FnOnce() -> Result<T, Error>) -> Result<Option<u64>, Error> {
+    // Writing 5 to clear_refs resets VmHWM to the current RSS (Linux >= 4.0).
+    if std::fs::write("/proc/self/clear_refs", "5").is_err() {
+        return f().map(|_| None);
+    }
+    let Some((_, before)) = memory() else {
+        return f().map(|_| None);
+    };
+    let result = f()?;
+    let peak = memory().map(|(peak, _)| peak.saturating_sub(before));
+    drop(result);
+    Ok(peak)
+}
+
+/// (VmHWM, VmRSS) in bytes.
+fn memory() -> Option<(u64, u64)> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let field = |name: &str| {
+        status
+            .lines()
+            .find(|l| l.starts_with(name))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|kb| kb.parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    };
+    Some((field("VmHWM:")?, field("VmRSS:")?))
+}
+
+impl fmt::Display for Measurements {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "{} curves, {} points, {:.1} MB of f32 positions, on {}; medians of {} interleaved rounds",
+            self.curves,
+            self.points,
+            self.output_bytes as f64 / 1e6,
+            self.adapter,
+            self.rounds
+        )?;
+        let points = self.points as f64;
+        let row = |f: &mut fmt::Formatter<'_>, name: &str, t: f64| {
+            writeln!(
+                f,
+                "  {name:<32} {:9.1} ms {:9.1} M points/s {:6.2} GB/s {:6.2}x floor",
+                t * 1e3,
+                points / t / 1e6,
+                self.output_bytes as f64 / t / 1e9,
+                t / self.floor
+            )
+        };
+        row(f, "store-only floor (same bytes)", self.floor)?;
+        for (method, t) in &self.kernels {
+            row(f, &format!("kernel {method:?}"), *t)?;
+        }
+        row(f, "GPU end to end (DeCasteljau)", self.end_to_end)?;
+        if let Some(t) = self.cpu_reference {
+            row(f, "CPU reference (f64, 1 thread)", t)?;
+        }
+        match self.peak_host_bytes {
+            Some(peak) => write!(
+                f,
+                "  peak host memory of the end-to-end call: {:.1} MB = {:.2}x the output",
+                peak as f64 / 1e6,
+                peak as f64 / self.output_bytes as f64
+            ),
+            None => write!(f, "  peak host memory: not measurable here"),
+        }
+    }
+}
