@@ -84,6 +84,11 @@ pub fn measure(
     let rounds = rounds.max(1);
     let options = EvalOptions::new();
     let methods = [Method::DeCasteljau, Method::Bernstein];
+    // Memory first, while the allocator holds nothing freed by earlier
+    // rounds that the call could reuse unseen; a tiny batch compiles the
+    // pipelines beforehand so that their memory is not counted.
+    engine.evaluate(&random_cubics(1, 2)?, &options)?;
+    let peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
     let floor = engine.store_floor(batch.total_points(), 2)?;
     let kernels = methods
         .iter()
@@ -108,9 +113,6 @@ pub fn measure(
             cpu_times.push(seconds(|| cpu::evaluate(batch, &options).map(drop))?);
         }
     }
-    drop(kernels);
-    drop(floor);
-    let peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
     Ok(Measurements {
         adapter: engine.describe(),
         curves: batch.len(),

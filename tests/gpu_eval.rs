@@ -160,6 +160,13 @@ fn outputs_larger_than_one_binding_are_chunked() {
     let gpu = engine.evaluate(&batch, &EvalOptions::new()).unwrap();
     assert_eq!(gpu.positions().len(), batch.total_scalars());
     check_against_reference(&batch, &gpu, Method::DeCasteljau);
+    // Kept on the device, the output needs two 128 MiB buffers.
+    let resident = engine.upload(&batch, &EvalOptions::new()).unwrap();
+    assert_eq!(resident.chunks().len(), 2);
+    assert!(resident
+        .chunks()
+        .iter()
+        .all(|c| c.scalar_count as u64 * 4 <= 128 << 20));
 }
 
 #[test]

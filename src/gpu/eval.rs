@@ -70,6 +70,20 @@ const OUTPUT_USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
     .union(wgpu::BufferUsages::VERTEX)
     .union(wgpu::BufferUsages::COPY_SRC);
 
+/// Chunk size of streamed evaluation: the device buffers of one chunk (its
+/// output and the staging copy) are what host memory holds beyond the result
+/// itself on unified-memory devices, so they are kept small against large
+/// outputs; the submissions this adds cost well under a millisecond each.
+const STREAM_CHUNK_BYTES: u64 = 32 << 20;
+
+/// Smallest chunk of streamed evaluation (below it, per-submission costs
+/// dominate); between the two, chunks are an eighth of the output so that
+/// reading back overlaps with evaluating.
+const MIN_STREAM_CHUNK_BYTES: u64 = 4 << 20;
+
+const STAGING_USAGE: wgpu::BufferUsages =
+    wgpu::BufferUsages::MAP_READ.union(wgpu::BufferUsages::COPY_DST);
+
 /// Smallest buffer we create: bindings of runtime-sized arrays of the
 /// 32-byte `CurveHeader` need at least one element.
 const MIN_BUFFER_BYTES: u64 = 32;
@@ -246,16 +260,26 @@ struct StreamBuffers {
     positions: Option<wgpu::Buffer>,
     derivatives: Option<wgpu::Buffer>,
     staging: Option<wgpu::Buffer>,
+    staging_derivatives: Option<wgpu::Buffer>,
+}
+
+/// A chunk's results copied into staging buffers by `submission`, not yet read.
+struct PendingReadback {
+    staging: wgpu::Buffer,
+    staging_derivatives: Option<wgpu::Buffer>,
+    bytes: u64,
+    submission: wgpu::SubmissionIndex,
 }
 
 impl Engine {
     /// Evaluates every curve of `batch` on the GPU and reads the results
     /// back; the output layout is that of [`crate::cpu::evaluate`].
     ///
-    /// Batches larger than one storage binding are split into chunks that
-    /// are uploaded, evaluated and read back one after the other through
-    /// the same buffers, so host memory stays near the output size plus one
-    /// chunk.
+    /// The batch is streamed in chunks of at most 32 MiB of output (an
+    /// eighth of the output, 4 MiB at least), through two sets of buffers
+    /// reused throughout: the host reads chunk `k` back while the device
+    /// evaluates chunk `k + 1`. Host memory stays near the output size plus
+    /// four chunk buffers.
     ///
     /// ```no_run
     /// use gputess::{gpu::Engine, CurveBatch, EvalOptions, Sampling};
@@ -284,60 +308,77 @@ impl Engine {
             .derivatives
             .then(|| allocate_output(total))
             .transpose()?;
-        let mut buffers = StreamBuffers::default();
-        for chunk in self.planner(batch) {
+        // Two sets of buffers: the host reads chunk k back while the device
+        // evaluates chunk k + 1.
+        let chunk_bytes = (total as u64 * 4 / 8).clamp(MIN_STREAM_CHUNK_BYTES, STREAM_CHUNK_BYTES);
+        let mut slots = [StreamBuffers::default(), StreamBuffers::default()];
+        let mut pending: Option<PendingReadback> = None;
+        for (k, chunk) in self.planner(batch, chunk_bytes).enumerate() {
+            let slot = &mut slots[k % 2];
             let out_bytes = chunk.scalar_count as u64 * 4;
             let scope = self.push_scopes();
-            let inputs = self.stream_inputs(&mut buffers, &chunk);
+            let device = &self.inner.device;
+            let inputs = self.stream_inputs(slot, &chunk);
             let pos = grow(
-                &self.inner.device,
-                &mut buffers.positions,
+                device,
+                &mut slot.positions,
                 out_bytes,
                 OUTPUT_USAGE,
                 "positions",
             );
-            let der = if options.derivatives {
+            // Bound but never written when WITH_DERIVATIVES is false.
+            let der_bytes = if options.derivatives { out_bytes } else { 4 };
+            let der = grow(
+                device,
+                &mut slot.derivatives,
+                der_bytes,
+                OUTPUT_USAGE,
+                "derivatives",
+            );
+            let staging = grow(
+                device,
+                &mut slot.staging,
+                out_bytes,
+                STAGING_USAGE,
+                "staging",
+            );
+            let staging_derivatives = options.derivatives.then(|| {
                 grow(
-                    &self.inner.device,
-                    &mut buffers.derivatives,
+                    device,
+                    &mut slot.staging_derivatives,
                     out_bytes,
-                    OUTPUT_USAGE,
-                    "derivatives",
+                    STAGING_USAGE,
+                    "staging",
                 )
-            } else {
-                // Bound but never written when WITH_DERIVATIVES is false.
-                grow(
-                    &self.inner.device,
-                    &mut buffers.derivatives,
-                    4,
-                    OUTPUT_USAGE,
-                    "derivatives",
-                )
-            };
+            });
             let bind_group = self.eval_bind_group(&inputs, &pos, &der);
-            let mut encoder = self
-                .inner
-                .device
-                .create_command_encoder(&Default::default());
+            let mut encoder = device.create_command_encoder(&Default::default());
             encode_chunk(
                 &mut encoder,
                 &pipelines,
                 &bind_group,
                 [chunk.low_grid, chunk.general_grid],
             );
-            self.inner.queue.submit([encoder.finish()]);
-            self.pop_scopes(scope, "evaluating a chunk")?;
-            let staging = grow(
-                &self.inner.device,
-                &mut buffers.staging,
-                out_bytes,
-                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                "staging",
-            );
-            self.copy_out(&pos, &staging, out_bytes, &mut positions)?;
-            if let Some(d) = derivatives.as_mut() {
-                self.copy_out(&der, &staging, out_bytes, d)?;
+            if out_bytes > 0 {
+                encoder.copy_buffer_to_buffer(&pos, 0, &staging, 0, out_bytes);
+                if let Some(target) = &staging_derivatives {
+                    encoder.copy_buffer_to_buffer(&der, 0, target, 0, out_bytes);
+                }
             }
+            let submission = self.inner.queue.submit([encoder.finish()]);
+            self.pop_scopes(scope, "evaluating a chunk")?;
+            let this = PendingReadback {
+                staging,
+                staging_derivatives,
+                bytes: out_bytes,
+                submission,
+            };
+            if let Some(previous) = pending.replace(this) {
+                self.finish_readback(previous, &mut positions, derivatives.as_mut())?;
+            }
+        }
+        if let Some(last) = pending {
+            self.finish_readback(last, &mut positions, derivatives.as_mut())?;
         }
         Ok(Evaluated::new(batch, positions, derivatives))
     }
@@ -372,7 +413,7 @@ impl Engine {
         let scope = self.push_scopes();
         let device = &self.inner.device;
         let mut chunks = Vec::new();
-        for chunk in self.planner(batch) {
+        for chunk in self.planner(batch, u64::MAX) {
             let inputs = self.create_inputs(&chunk);
             let out_bytes = bytes_of_len::<f32>(chunk.scalar_count);
             let output = |label| {
@@ -490,11 +531,12 @@ impl Engine {
         ])
     }
 
-    fn planner<'a>(&self, batch: &'a CurveBatch) -> ChunkPlanner<'a> {
+    /// Chunks of at most `max_bytes` per array (and the engine's limit).
+    fn planner<'a>(&self, batch: &'a CurveBatch, max_bytes: u64) -> ChunkPlanner<'a> {
         let limits = self.inner.device.limits();
         ChunkPlanner::new(
             batch,
-            self.inner.max_chunk_bytes,
+            self.inner.max_chunk_bytes.min(max_bytes),
             limits.max_compute_workgroups_per_dimension,
         )
     }
@@ -619,61 +661,79 @@ impl Engine {
             })
     }
 
-    /// Copies the first `bytes` of `src` through `staging` onto the end of `out`.
-    fn copy_out(
+    /// Waits for `pending.submission` and appends its staging buffers to the outputs.
+    fn finish_readback(
         &self,
-        src: &wgpu::Buffer,
-        staging: &wgpu::Buffer,
-        bytes: u64,
-        out: &mut Vec<f32>,
+        pending: PendingReadback,
+        positions: &mut Vec<f32>,
+        derivatives: Option<&mut Vec<f32>>,
     ) -> Result<(), Error> {
-        if bytes == 0 {
-            return Ok(());
+        let mut reads = vec![(&pending.staging, positions)];
+        if let (Some(staging), Some(out)) = (&pending.staging_derivatives, derivatives) {
+            reads.push((staging, out));
         }
-        let mut encoder = self
-            .inner
-            .device
-            .create_command_encoder(&Default::default());
-        encoder.copy_buffer_to_buffer(src, 0, staging, 0, bytes);
-        self.inner.queue.submit([encoder.finish()]);
-        self.map_and_append(staging, bytes, out)
+        self.map_and_append(reads, pending.bytes, Some(pending.submission))
     }
 
     /// Reads the first `bytes` of a `COPY_SRC` buffer onto the end of `out`.
     fn read_buffer(&self, src: &wgpu::Buffer, bytes: u64, out: &mut Vec<f32>) -> Result<(), Error> {
-        let staging = create_buffer(
-            &self.inner.device,
-            bytes.max(4),
-            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            "staging",
-        );
-        self.copy_out(src, &staging, bytes, out)
+        if bytes == 0 {
+            return Ok(());
+        }
+        let staging = create_buffer(&self.inner.device, bytes, STAGING_USAGE, "staging");
+        let mut encoder = self
+            .inner
+            .device
+            .create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(src, 0, &staging, 0, bytes);
+        let submission = self.inner.queue.submit([encoder.finish()]);
+        self.map_and_append(vec![(&staging, out)], bytes, Some(submission))
     }
 
+    /// Maps the first `bytes` of each staging buffer once `after` has
+    /// completed and appends them to their output.
     fn map_and_append(
         &self,
-        staging: &wgpu::Buffer,
+        reads: Vec<(&wgpu::Buffer, &mut Vec<f32>)>,
         bytes: u64,
-        out: &mut Vec<f32>,
+        after: Option<wgpu::SubmissionIndex>,
     ) -> Result<(), Error> {
-        let slice = staging.slice(..bytes);
-        let (sender, receiver) = mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |result| {
-            // The receiver waits below; a failed send only means it gave up.
-            let _ = sender.send(result);
-        });
-        self.wait()?;
-        receiver
-            .recv()
-            .map_err(|_| Error::Device("buffer mapping was cancelled".into()))?
-            .map_err(|e| Error::Device(format!("mapping a readback buffer: {e}")))?;
-        {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| Error::Device(format!("reading a mapped buffer: {e}")))?;
-            out.extend_from_slice(bytemuck::cast_slice(&view));
+        if bytes == 0 {
+            return Ok(());
         }
-        staging.unmap();
+        let (sender, receiver) = mpsc::channel();
+        for (staging, _) in &reads {
+            let sender = sender.clone();
+            staging
+                .slice(..bytes)
+                .map_async(wgpu::MapMode::Read, move |result| {
+                    // The receiver waits below; a failed send only means it gave up.
+                    let _ = sender.send(result);
+                });
+        }
+        self.inner
+            .device
+            .poll(wgpu::PollType::Wait {
+                submission_index: after,
+                timeout: None,
+            })
+            .map_err(|e| Error::Device(format!("waiting for the GPU: {e}")))?;
+        for _ in &reads {
+            receiver
+                .recv()
+                .map_err(|_| Error::Device("buffer mapping was cancelled".into()))?
+                .map_err(|e| Error::Device(format!("mapping a readback buffer: {e}")))?;
+        }
+        for (staging, out) in reads {
+            {
+                let view = staging
+                    .slice(..bytes)
+                    .get_mapped_range()
+                    .map_err(|e| Error::Device(format!("reading a mapped buffer: {e}")))?;
+                out.extend_from_slice(bytemuck::cast_slice(&view));
+            }
+            staging.unmap();
+        }
         Ok(())
     }
 
