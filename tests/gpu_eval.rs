@@ -103,23 +103,36 @@ fn many_samples_of_low_degree_curves_match_the_reference() {
     }
 }
 
-/// Small chunks force curves to be split across chunks and many dispatches;
-/// the results must equal the unchunked ones bit for bit.
+/// Small chunks force curves to be split across chunks and many dispatches,
+/// and a cap on workgroups per dimension forces 2D dispatches; the results
+/// must equal the unchunked ones bit for bit.
 #[test]
-fn tiny_chunks_give_identical_results() {
+fn tiny_chunks_and_2d_dispatches_give_identical_results() {
     let Some(engine) = engine() else { return };
     let small = Engine::from_device(
         engine.adapter_info().clone(),
         engine.device().clone(),
         engine.queue().clone(),
-        &EngineOptions::new().with_max_chunk_bytes(Some(4096)),
+        &EngineOptions::new()
+            .with_max_chunk_bytes(Some(4096))
+            .with_max_workgroups_per_dimension(Some(3)),
     )
     .expect("engine with small chunks");
+    let narrow = Engine::from_device(
+        engine.adapter_info().clone(),
+        engine.device().clone(),
+        engine.queue().clone(),
+        &EngineOptions::new().with_max_workgroups_per_dimension(Some(2)),
+    )
+    .expect("engine with narrow dispatches");
     let batch = random_batch(7, 600, 12, 300);
     let options = EvalOptions::new().with_derivatives(true);
     let whole = engine.evaluate(&batch, &options).unwrap();
     let chunked = small.evaluate(&batch, &options).unwrap();
     assert_eq!(whole, chunked);
+    // 600 curves x up to 300 samples: thousands of tiles, so dozens of
+    // workgroups stacked along y.
+    assert_eq!(narrow.evaluate(&batch, &options).unwrap(), whole);
     let resident = small.evaluate_on_device(&batch, &options).unwrap();
     assert!(
         resident.chunks().len() > 10,

@@ -478,13 +478,7 @@ impl Engine {
                 OUTPUT_USAGE,
                 "floor",
             );
-            let (x, y) = workgroup_grid(
-                count,
-                self.inner
-                    .device
-                    .limits()
-                    .max_compute_workgroups_per_dimension,
-            );
+            let (x, y) = workgroup_grid(count, self.inner.max_workgroups_per_dimension);
             let info = FloorInfo {
                 point_count: count as u32,
                 workgroups_x: x,
@@ -533,11 +527,10 @@ impl Engine {
 
     /// Chunks of at most `max_bytes` per array (and the engine's limit).
     fn planner<'a>(&self, batch: &'a CurveBatch, max_bytes: u64) -> ChunkPlanner<'a> {
-        let limits = self.inner.device.limits();
         ChunkPlanner::new(
             batch,
             self.inner.max_chunk_bytes.min(max_bytes),
-            limits.max_compute_workgroups_per_dimension,
+            self.inner.max_workgroups_per_dimension,
         )
     }
 

@@ -33,6 +33,10 @@ pub struct EngineOptions {
     /// Caps the bytes of every per-chunk array below the device's binding
     /// limit (smaller chunks: less memory in flight, more dispatches).
     pub max_chunk_bytes: Option<u64>,
+    /// Caps the workgroups per dispatch dimension below the device's limit
+    /// (65,535), so that small batches exercise the 2D dispatch that large
+    /// ones need.
+    pub max_workgroups_per_dimension: Option<u32>,
 }
 
 impl EngineOptions {
@@ -41,6 +45,7 @@ impl EngineOptions {
     pub const fn new() -> Self {
         EngineOptions {
             max_chunk_bytes: None,
+            max_workgroups_per_dimension: None,
         }
     }
 
@@ -48,6 +53,13 @@ impl EngineOptions {
     #[must_use]
     pub const fn with_max_chunk_bytes(mut self, bytes: Option<u64>) -> Self {
         self.max_chunk_bytes = bytes;
+        self
+    }
+
+    /// Sets [`EngineOptions::max_workgroups_per_dimension`].
+    #[must_use]
+    pub const fn with_max_workgroups_per_dimension(mut self, workgroups: Option<u32>) -> Self {
+        self.max_workgroups_per_dimension = workgroups;
         self
     }
 }
@@ -75,6 +87,7 @@ struct Inner {
     /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
     binomials: wgpu::Buffer,
     max_chunk_bytes: u64,
+    max_workgroups_per_dimension: u32,
 }
 
 impl std::fmt::Debug for Engine {
@@ -166,6 +179,10 @@ impl Engine {
         let max_chunk_bytes = options
             .max_chunk_bytes
             .map_or(device_bytes, |cap| cap.clamp(1024, device_bytes));
+        let device_workgroups = limits.max_compute_workgroups_per_dimension.max(1);
+        let max_workgroups_per_dimension = options
+            .max_workgroups_per_dimension
+            .map_or(device_workgroups, |cap| cap.clamp(1, device_workgroups));
         Ok(Engine {
             inner: Arc::new(Inner {
                 adapter_info,
@@ -178,6 +195,7 @@ impl Engine {
                 pipelines: Mutex::new(HashMap::new()),
                 binomials,
                 max_chunk_bytes,
+                max_workgroups_per_dimension,
             }),
         })
     }
