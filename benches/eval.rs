@@ -36,7 +36,7 @@ fn engine() -> Option<Engine> {
 }
 
 fn bench(c: &mut Criterion) {
-    let batch = gputess::bench::random_cubics(curves(), SAMPLES).expect("valid batch");
+    let batch = gputess::bench::random_curves(curves(), 3, SAMPLES).expect("valid batch");
     let points = batch.total_points();
     let mut group = c.benchmark_group(format!("cubic2d_{}x{SAMPLES}", batch.len()));
     group

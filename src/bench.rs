@@ -15,19 +15,20 @@ use crate::error::Error;
 use crate::eval::{EvalOptions, Method};
 use crate::gpu::Engine;
 
-/// `curves` cubic 2D curves with control points in `[-1, 1]^2`, each at
-/// `samples` uniform parameters, from a fixed-seed generator (the same
-/// batch on every machine).
+/// `curves` 2D Bézier curves of `degree` with control points in
+/// `[-1, 1]^2`, each at `samples` uniform parameters, from a fixed-seed
+/// generator (the same batch on every machine).
 ///
 /// ```
-/// let batch = gputess::bench::random_cubics(10, 64)?;
-/// assert_eq!(batch.total_points(), 640);
+/// let batch = gputess::bench::random_curves(10, 3, 64)?;
+/// assert_eq!((batch.len(), batch.total_points()), (10, 640));
 /// # Ok::<(), gputess::Error>(())
 /// ```
 ///
 /// # Errors
-/// [`Error::InvalidCurve`] only if `samples` is 0.
-pub fn random_cubics(curves: usize, samples: u32) -> Result<CurveBatch, Error> {
+/// [`Error::InvalidCurve`] if `samples` is 0 or `degree` is over
+/// [`crate::curve::MAX_DEGREE`].
+pub fn random_curves(curves: usize, degree: usize, samples: u32) -> Result<CurveBatch, Error> {
     // A 64-bit LCG (Knuth's MMIX constants); the top 24 bits are uniform.
     let mut state: u64 = 0x853c_49e6_748f_ea9b;
     let mut next = move || {
@@ -36,10 +37,13 @@ pub fn random_cubics(curves: usize, samples: u32) -> Result<CurveBatch, Error> {
             .wrapping_add(1_442_695_040_888_963_407);
         f64::from((state >> 40) as u32) / f64::from(1u32 << 24) * 2.0 - 1.0
     };
-    let mut batch = CurveBatch::with_capacity(curves, curves * 8);
+    let coords_per_curve = (degree + 1) * 2;
+    let mut batch = CurveBatch::with_capacity(curves, curves * coords_per_curve);
+    let mut coords = Vec::with_capacity(coords_per_curve);
     for _ in 0..curves {
-        let points: [[f64; 2]; 4] = std::array::from_fn(|_| [next(), next()]);
-        batch.push_points(&points, None, Sampling::Uniform(samples))?;
+        coords.clear();
+        coords.extend((0..coords_per_curve).map(|_| next()));
+        batch.push_flat(2, &coords, None, Sampling::Uniform(samples))?;
     }
     Ok(batch)
 }
@@ -85,9 +89,12 @@ pub fn measure(
     let options = EvalOptions::new();
     let methods = [Method::DeCasteljau, Method::Bernstein];
     // Memory first, while the allocator holds nothing freed by earlier
-    // rounds that the call could reuse unseen; a tiny batch compiles the
-    // pipelines beforehand so that their memory is not counted.
-    engine.evaluate(&random_cubics(1, 2)?, &options)?;
+    // rounds that the call could reuse unseen; a tiny batch (one low-degree
+    // and one general curve) compiles the pipelines beforehand so that their
+    // memory is not counted.
+    let mut warm_up = random_curves(1, 1, 2)?;
+    warm_up.push_flat(1, &[0.0; 6], None, Sampling::Uniform(2))?;
+    engine.evaluate(&warm_up, &options)?;
     let peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
     let floor = engine.store_floor(batch.total_points(), 2)?;
     let kernels = methods

@@ -31,7 +31,7 @@ enum Command {
     Demo,
     /// Print the GPU adapter and its limits.
     Info,
-    /// Time the kernels, the store-only floor, the end-to-end call and the CPU reference side by side on random cubic 2D curves.
+    /// Time the kernels, the store-only floor, the end-to-end call and the CPU reference side by side on random 2D curves.
     Bench(BenchArgs),
 }
 
@@ -61,6 +61,9 @@ struct BenchArgs {
     /// Number of cubic curves.
     #[arg(long, default_value_t = 1_000_000)]
     curves: usize,
+    /// Degree of every curve (0 to 32).
+    #[arg(long, default_value_t = 3)]
+    degree: usize,
     /// Uniform samples per curve.
     #[arg(long, default_value_t = 64)]
     samples: u32,
@@ -139,7 +142,7 @@ fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), E
 
 fn run_bench(args: &BenchArgs) -> Result<(), Error> {
     let engine = Engine::new()?;
-    let batch = gputess::bench::random_cubics(args.curves, args.samples)?;
+    let batch = gputess::bench::random_curves(args.curves, args.degree, args.samples)?;
     println!(
         "{}",
         gputess::bench::measure(&engine, &batch, args.rounds, args.cpu_rounds)?
@@ -225,7 +228,7 @@ fn demo() -> Result<(), Error> {
 
     let curves = 100_000;
     let samples = 64;
-    let batch = gputess::bench::random_cubics(curves, samples)?;
+    let batch = gputess::bench::random_curves(curves, 3, samples)?;
     let points = batch.total_points() as f64;
     println!(
         "\nthroughput: {curves} cubic 2D curves x {samples} samples = {:.1} M points",
