@@ -18,8 +18,26 @@ fn eval_bernstein_low_degree(
     }
 }
 
-// Any degree up to MAX_DEGREE: the control points sit in a local array; the
-// powers of (1 - t) are tabulated per point, the powers of t grow with the sum.
+
+// Curves of degree LOW_DEGREE_MAX + 1 to MEDIUM_DEGREE_MAX: eight registers.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_bernstein_medium_degree(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let index = medium_degree_tile(workgroup, lane);
+    if (index == NO_TILE) {
+        return;
+    }
+    let w = tile_work(index);
+    let coefficients = bernstein_coefficients(w.degree, load_medium_degree(w));
+    for (var k = 0u; k < w.count; k++) {
+        write_jet(w, k, bernstein_medium_degree(w.degree, coefficients, tile_parameter(w, k)));
+    }
+}
+
+// Any degree up to MAX_DEGREE: q and e sit in local arrays, formed once per
+// tile; each point nests over them in order.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn eval_bernstein(
     @builtin(workgroup_id) workgroup: vec3<u32>,
@@ -31,38 +49,36 @@ fn eval_bernstein(
     }
     let w = tile_work(index);
     let n = w.degree;
-    var control: array<vec4<f32>, MAX_POINTS>;
-    var control_weights: array<f32, MAX_POINTS>;
-    for (var i = 0u; i <= n; i++) {
+    var q: array<vec4<f32>, MAX_POINTS>;
+    var q_weights: array<f32, MAX_POINTS>;
+    var e: array<vec4<f32>, MAX_POINTS>;
+    var e_weights: array<f32, MAX_POINTS>;
+    var previous = load_homogeneous(w, 0u);
+    q[0] = previous.point;
+    q_weights[0] = previous.weight;
+    for (var i = 1u; i <= n; i++) {
         let h = load_homogeneous(w, i);
-        control[i] = h.point;
-        control_weights[i] = h.weight;
+        let qi = scale(h, binomial(n, i));
+        q[i] = qi.point;
+        q_weights[i] = qi.weight;
+        let ej = scale(difference(h, previous), binomial(n - 1u, i - 1u));
+        e[i - 1u] = ej.point;
+        e_weights[i - 1u] = ej.weight;
+        previous = h;
     }
-    // complement[k] = (1 - t)^k
-    var complement: array<f32, MAX_POINTS>;
     for (var k = 0u; k < w.count; k++) {
         let t = tile_parameter(w, k);
         let u = 1.0 - t;
-        complement[0] = 1.0;
-        for (var e = 1u; e <= n; e++) {
-            complement[e] = complement[e - 1u] * u;
-        }
-        var position = Homogeneous(vec4<f32>(0.0), 0.0);
-        var derivative = Homogeneous(vec4<f32>(0.0), 0.0);
-        // t^i and t^(i-1).
+        var position = Homogeneous(q[0], q_weights[0]);
+        var derivative = Homogeneous(e[0], e_weights[0]);
         var t_power = 1.0;
-        var t_power_below = 1.0;
-        for (var i = 0u; i <= n; i++) {
-            let h = Homogeneous(control[i], control_weights[i]);
-            position = add(position, scale(h, binomial(n, i) * t_power * complement[n - i]));
-            if (WITH_DERIVATIVES && i > 0u) {
-                // B_{i-1,n-1}(t) = C(n-1, i-1) t^(i-1) (1-t)^(n-i)
-                let lower = binomial(n - 1u, i - 1u) * t_power_below * complement[n - i];
-                let previous = Homogeneous(control[i - 1u], control_weights[i - 1u]);
-                derivative = add(derivative, scale(difference(h, previous), lower));
+        for (var i = 1u; i <= n; i++) {
+            // t^(i-1) weights e_{i-1}, t^i weights q_i.
+            if (WITH_DERIVATIVES && i < n) {
+                derivative = nest(derivative, u, Homogeneous(e[i], e_weights[i]), t_power * t);
             }
-            t_power_below = t_power;
             t_power *= t;
+            position = nest(position, u, Homogeneous(q[i], q_weights[i]), t_power);
         }
         write_jet(w, k, jet_of(position, scale(derivative, f32(n))));
     }

@@ -18,6 +18,24 @@ fn eval_de_casteljau_low_degree(
     }
 }
 
+
+// Curves of degree LOW_DEGREE_MAX + 1 to MEDIUM_DEGREE_MAX: eight registers.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_de_casteljau_medium_degree(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let index = medium_degree_tile(workgroup, lane);
+    if (index == NO_TILE) {
+        return;
+    }
+    let w = tile_work(index);
+    let control = load_medium_degree(w);
+    for (var k = 0u; k < w.count; k++) {
+        write_jet(w, k, de_casteljau_medium_degree(w.degree, control, tile_parameter(w, k)));
+    }
+}
+
 // Any degree up to MAX_DEGREE: the control points sit in a local array and
 // are copied into a working array for each point. The triangle runs as one
 // flat loop: llvmpipe's GL compiler got the nested form wrong.

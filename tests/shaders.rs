@@ -131,10 +131,14 @@ fn host_structs_match_the_wgsl_layouts() {
         "ChunkInfo",
         ChunkInfo,
         [
-            low_tile_count,
+            low_end,
+            medium_end,
             tile_count,
+            _padding0,
             low_workgroups_x,
-            general_workgroups_x
+            medium_workgroups_x,
+            general_workgroups_x,
+            _padding1
         ]
     );
     assert_layout!(&module, "Tile", Tile, [first_point, curve_and_count]);
@@ -181,4 +185,5 @@ fn kernel_degree_limit_matches_the_host() {
     assert_eq!(value("WORKGROUP_SIZE"), gputess::gpu::WORKGROUP_SIZE);
     assert_eq!(value("TILE_POINTS"), gputess::gpu::TILE_POINTS);
     assert_eq!(value("LOW_DEGREE_MAX"), gputess::gpu::LOW_DEGREE_MAX);
+    assert_eq!(value("MEDIUM_DEGREE_MAX"), gputess::gpu::MEDIUM_DEGREE_MAX);
 }

@@ -4,13 +4,15 @@
 // host cuts every curve's points into tiles of at most TILE_POINTS
 // consecutive samples; one invocation evaluates one tile, so the header
 // and control points are loaded once per tile rather than once per point
-// (loads dominate on software rasterisers). Tiles of curves of degree
-// <= LOW_DEGREE_MAX come first and run a kernel that keeps the control
-// points in registers; the rest run the general kernel.
+// (loads dominate on software rasterisers). Tiles come in three tiers, each
+// with its own kernel: degree <= LOW_DEGREE_MAX (control points in four
+// registers), <= MEDIUM_DEGREE_MAX (eight registers), and the rest (local
+// arrays, which software rasterisers keep in memory).
 
 const WORKGROUP_SIZE: u32 = 64u;
 const TILE_POINTS: u32 = 16u;
 const LOW_DEGREE_MAX: u32 = 3u;
+const MEDIUM_DEGREE_MAX: u32 = 7u;
 const MAX_DEGREE: u32 = 32u;
 const MAX_POINTS: u32 = 33u; // MAX_DEGREE + 1
 
@@ -19,12 +21,17 @@ const FLAG_EXPLICIT_PARAMS: u32 = 2u;
 
 // Mirrored by `gpu::layout::ChunkInfo`.
 struct ChunkInfo {
-    // Tiles [0, low_tile_count) are low-degree, [low_tile_count, tile_count) general.
-    low_tile_count: u32,
+    // Tiles [0, low_end) are low-degree, [low_end, medium_end) medium,
+    // [medium_end, tile_count) general.
+    low_end: u32,
+    medium_end: u32,
     tile_count: u32,
-    // Workgroups along x of each kernel's 2D dispatch.
+    _padding0: u32,
+    // Workgroups along x of each tier's 2D dispatch.
     low_workgroups_x: u32,
+    medium_workgroups_x: u32,
     general_workgroups_x: u32,
+    _padding1: u32,
 }
 
 // Mirrored by `gpu::layout::CurveHeader`: one curve, or the part of a
@@ -95,16 +102,22 @@ fn linear_invocation(workgroup: vec3<u32>, workgroups_x: u32, lane: u32) -> u32 
     return (workgroup.y * workgroups_x + workgroup.x) * WORKGROUP_SIZE + lane;
 }
 
-// This invocation's tile in the low-degree dispatch, or NO_TILE.
-fn low_degree_tile(workgroup: vec3<u32>, lane: u32) -> u32 {
-    let index = linear_invocation(workgroup, chunk.low_workgroups_x, lane);
-    return select(NO_TILE, index, index < chunk.low_tile_count);
+// This invocation's tile in a tier's dispatch over tiles [first, end), or NO_TILE.
+fn tier_tile(workgroup: vec3<u32>, lane: u32, first: u32, end: u32, workgroups_x: u32) -> u32 {
+    let index = first + linear_invocation(workgroup, workgroups_x, lane);
+    return select(NO_TILE, index, index < end);
 }
 
-// This invocation's tile in the general dispatch, or NO_TILE.
+fn low_degree_tile(workgroup: vec3<u32>, lane: u32) -> u32 {
+    return tier_tile(workgroup, lane, 0u, chunk.low_end, chunk.low_workgroups_x);
+}
+
+fn medium_degree_tile(workgroup: vec3<u32>, lane: u32) -> u32 {
+    return tier_tile(workgroup, lane, chunk.low_end, chunk.medium_end, chunk.medium_workgroups_x);
+}
+
 fn general_tile(workgroup: vec3<u32>, lane: u32) -> u32 {
-    let index = chunk.low_tile_count + linear_invocation(workgroup, chunk.general_workgroups_x, lane);
-    return select(NO_TILE, index, index < chunk.tile_count);
+    return tier_tile(workgroup, lane, chunk.medium_end, chunk.tile_count, chunk.general_workgroups_x);
 }
 
 fn tile_work(index: u32) -> TileWork {
@@ -170,17 +183,57 @@ struct LowDegreeControl {
 }
 
 fn load_low_degree(w: TileWork) -> LowDegreeControl {
-    let zero = Homogeneous(vec4<f32>(0.0), 0.0);
-    var c = LowDegreeControl(load_homogeneous(w, 0u), zero, zero, zero);
+    let z = Homogeneous(vec4<f32>(0.0), 0.0);
+    var c = LowDegreeControl(load_homogeneous(w, 0u), z, z, z);
     if (w.degree >= 1u) { c.p1 = load_homogeneous(w, 1u); }
     if (w.degree >= 2u) { c.p2 = load_homogeneous(w, 2u); }
     if (w.degree >= 3u) { c.p3 = load_homogeneous(w, 3u); }
     return c;
 }
 
+// Eight registers for degrees <= MEDIUM_DEGREE_MAX; the unused ones are zero.
+struct MediumDegreeControl {
+    p0: Homogeneous,
+    p1: Homogeneous,
+    p2: Homogeneous,
+    p3: Homogeneous,
+    p4: Homogeneous,
+    p5: Homogeneous,
+    p6: Homogeneous,
+    p7: Homogeneous,
+}
+
+fn load_medium_degree(w: TileWork) -> MediumDegreeControl {
+    let z = Homogeneous(vec4<f32>(0.0), 0.0);
+    var c = MediumDegreeControl(z, z, z, z, z, z, z, z);
+    let n = w.degree;
+    c.p0 = load_homogeneous(w, 0u);
+    c.p1 = load_homogeneous(w, 1u);
+    c.p2 = load_homogeneous(w, 2u);
+    c.p3 = load_homogeneous(w, 3u);
+    c.p4 = load_homogeneous(w, 4u);
+    if (n >= 5u) { c.p5 = load_homogeneous(w, 5u); }
+    if (n >= 6u) { c.p6 = load_homogeneous(w, 6u); }
+    if (n >= 7u) { c.p7 = load_homogeneous(w, 7u); }
+    return c;
+}
+
+fn scale(p: Homogeneous, s: f32) -> Homogeneous {
+    return Homogeneous(p.point * s, p.weight * s);
+}
+
+fn difference(a: Homogeneous, b: Homogeneous) -> Homogeneous {
+    return Homogeneous(a.point - b.point, a.weight - b.weight);
+}
+
+// a u + b s: one step of the Horner-like nestings below.
+fn nest(a: Homogeneous, u: f32, b: Homogeneous, s: f32) -> Homogeneous {
+    return Homogeneous(a.point * u + b.point * s, a.weight * u + b.weight * s);
+}
+
 // (1 - t) a + t b on both parts, with u = 1 - t computed once by the caller.
 fn blend(a: Homogeneous, b: Homogeneous, t: f32, u: f32) -> Homogeneous {
-    return Homogeneous(a.point * u + b.point * t, a.weight * u + b.weight * t);
+    return nest(a, u, b, t);
 }
 
 fn store_position(w: TileWork, k: u32, value: vec4<f32>) {

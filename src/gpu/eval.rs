@@ -109,7 +109,7 @@ pub struct DeviceChunk {
     /// Derivatives in the same layout, when requested.
     pub derivatives: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
-    grids: [(u32, u32); 2],
+    grids: [(u32, u32); 3],
 }
 
 /// Results of a batch that stay on the device: one [`DeviceChunk`] per
@@ -120,7 +120,7 @@ pub struct DeviceChunk {
 #[derive(Debug)]
 pub struct DeviceEvaluation {
     engine: Engine,
-    pipelines: [wgpu::ComputePipeline; 2],
+    pipelines: [wgpu::ComputePipeline; 3],
     spans: Vec<CurveSpan>,
     chunks: Vec<DeviceChunk>,
     total_scalars: usize,
@@ -213,12 +213,12 @@ impl StoreFloor {
     }
 }
 
-/// The low-degree kernel over the chunk's first tiles, the general one over the rest.
+/// Each tier's kernel over its range of the chunk's tiles.
 fn encode_chunk(
     encoder: &mut wgpu::CommandEncoder,
-    pipelines: &[wgpu::ComputePipeline; 2],
+    pipelines: &[wgpu::ComputePipeline; 3],
     bind_group: &wgpu::BindGroup,
-    grids: [(u32, u32); 2],
+    grids: [(u32, u32); 3],
 ) {
     for (pipeline, grid) in pipelines.iter().zip(grids) {
         encode_dispatch(encoder, pipeline, bind_group, grid);
@@ -353,12 +353,7 @@ impl Engine {
             });
             let bind_group = self.eval_bind_group(&inputs, &pos, &der);
             let mut encoder = device.create_command_encoder(&Default::default());
-            encode_chunk(
-                &mut encoder,
-                &pipelines,
-                &bind_group,
-                [chunk.low_grid, chunk.general_grid],
-            );
+            encode_chunk(&mut encoder, &pipelines, &bind_group, chunk.grids);
             if out_bytes > 0 {
                 encoder.copy_buffer_to_buffer(&pos, 0, &staging, 0, out_bytes);
                 if let Some(target) = &staging_derivatives {
@@ -443,7 +438,7 @@ impl Engine {
                 positions,
                 derivatives,
                 bind_group,
-                grids: [chunk.low_grid, chunk.general_grid],
+                grids: chunk.grids,
             });
         }
         self.pop_scopes(scope, "uploading a batch")?;
@@ -513,15 +508,24 @@ impl Engine {
         })
     }
 
-    /// The low-degree and the general kernel of `options.method`.
-    fn eval_pipelines(&self, options: &EvalOptions) -> Result<[wgpu::ComputePipeline; 2], Error> {
-        let (low, general) = match options.method {
-            Method::DeCasteljau => (Kernel::DeCasteljauLowDegree, Kernel::DeCasteljau),
-            Method::Bernstein => (Kernel::BernsteinLowDegree, Kernel::Bernstein),
+    /// The low, medium and general kernels of `options.method`.
+    fn eval_pipelines(&self, options: &EvalOptions) -> Result<[wgpu::ComputePipeline; 3], Error> {
+        let tiers = match options.method {
+            Method::DeCasteljau => [
+                Kernel::DeCasteljauLowDegree,
+                Kernel::DeCasteljauMediumDegree,
+                Kernel::DeCasteljau,
+            ],
+            Method::Bernstein => [
+                Kernel::BernsteinLowDegree,
+                Kernel::BernsteinMediumDegree,
+                Kernel::Bernstein,
+            ],
         };
         Ok([
-            self.pipeline(low, options.derivatives)?,
-            self.pipeline(general, options.derivatives)?,
+            self.pipeline(tiers[0], options.derivatives)?,
+            self.pipeline(tiers[1], options.derivatives)?,
+            self.pipeline(tiers[2], options.derivatives)?,
         ])
     }
 

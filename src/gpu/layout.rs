@@ -13,14 +13,22 @@ pub const FLAG_EXPLICIT_PARAMS: u32 = 2;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
 pub struct ChunkInfo {
-    /// Tiles `0..low_tile_count` hold curves of degree <= 3.
-    pub low_tile_count: u32,
-    /// Tiles `low_tile_count..tile_count` hold the others.
+    /// Tiles `0..low_end` hold curves of degree <= [`crate::gpu::LOW_DEGREE_MAX`].
+    pub low_end: u32,
+    /// Tiles `low_end..medium_end` hold curves of degree <= [`crate::gpu::MEDIUM_DEGREE_MAX`].
+    pub medium_end: u32,
+    /// Tiles `medium_end..tile_count` hold the others.
     pub tile_count: u32,
+    /// Pads to 16 bytes.
+    pub _padding0: u32,
     /// Workgroups along x of the low-degree kernel's 2D dispatch.
     pub low_workgroups_x: u32,
+    /// Workgroups along x of the medium-degree kernel's 2D dispatch.
+    pub medium_workgroups_x: u32,
     /// Workgroups along x of the general kernel's 2D dispatch.
     pub general_workgroups_x: u32,
+    /// Pads to 32 bytes.
+    pub _padding1: u32,
 }
 
 /// Mirrors `Tile` in `shaders/shared/batch.wgsl`: up to

@@ -18,7 +18,7 @@ use shaders::{compose, Kernel};
 pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use pack::{
     kernel_parameter, to_kernel_f32, uniform_step, GPU_MAX_DEGREE, GPU_MAX_MAGNITUDE,
-    GPU_MIN_WEIGHT, LOW_DEGREE_MAX, TILE_POINTS, WORKGROUP_SIZE,
+    GPU_MIN_WEIGHT, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS, WORKGROUP_SIZE,
 };
 
 /// How an [`Engine`] is opened.

@@ -32,8 +32,24 @@ pub const WORKGROUP_SIZE: usize = 64;
 pub const TILE_POINTS: usize = 16;
 
 /// Curves up to this degree run the kernels that keep their control points
-/// in registers; higher degrees run the general kernels.
+/// in four registers, written out.
 pub const LOW_DEGREE_MAX: usize = 3;
+
+/// Curves above [`LOW_DEGREE_MAX`] and up to this degree run kernels with
+/// eight registers; higher degrees run the general kernels, whose local
+/// arrays software rasterisers keep in memory.
+pub const MEDIUM_DEGREE_MAX: usize = 7;
+
+/// The kernel tier of a curve of `degree`: 0 low, 1 medium, 2 general.
+pub(crate) fn tier(degree: usize) -> usize {
+    if degree <= LOW_DEGREE_MAX {
+        0
+    } else if degree <= MEDIUM_DEGREE_MAX {
+        1
+    } else {
+        2
+    }
+}
 
 /// Headers per chunk must fit the 28 bits a [`Tile`] gives them.
 const MAX_HEADERS: usize = 1 << 28;
@@ -130,11 +146,10 @@ pub(crate) struct PackedChunk {
     pub headers: Vec<CurveHeader>,
     pub coords: Vec<f32>,
     pub params: Vec<f32>,
-    /// Low-degree tiles first, then general ones.
+    /// Low-degree tiles first, then medium, then general ones.
     pub tiles: Vec<Tile>,
-    /// Workgroup grids of the low-degree and the general dispatch.
-    pub low_grid: (u32, u32),
-    pub general_grid: (u32, u32),
+    /// Workgroup grids of the low, medium and general dispatch.
+    pub grids: [(u32, u32); 3],
     pub point_count: usize,
     /// Where this chunk's output starts in the whole result.
     pub first_point: usize,
@@ -190,8 +205,7 @@ impl<'a> ChunkPlanner<'a> {
         let mut headers = Vec::new();
         let mut coords = Vec::new();
         let mut params = Vec::new();
-        let mut low_tiles = Vec::new();
-        let mut general_tiles = Vec::new();
+        let mut tier_tiles: [Vec<Tile>; 3] = Default::default();
         let mut points = 0usize;
         let mut scalars = 0usize;
         while self.curve < entries.len() && headers.len() < self.max_headers {
@@ -204,7 +218,7 @@ impl<'a> ChunkPlanner<'a> {
             if e.param_offset.is_some() {
                 take = take.min(self.max_scalars - params.len());
             }
-            let tiles_so_far = low_tiles.len() + general_tiles.len();
+            let tiles_so_far: usize = tier_tiles.iter().map(Vec::len).sum();
             take = take.min((self.max_tiles - tiles_so_far) * TILE_POINTS);
             if take == 0 || coords.len() + e.points() * stride > self.max_scalars {
                 break;
@@ -238,11 +252,7 @@ impl<'a> ChunkPlanner<'a> {
                 }
             }
             let header_index = (headers.len() - 1) as u32;
-            let tiles = if e.degree as usize <= LOW_DEGREE_MAX {
-                &mut low_tiles
-            } else {
-                &mut general_tiles
-            };
+            let tiles = &mut tier_tiles[tier(e.degree as usize)];
             for first in (0..take).step_by(TILE_POINTS) {
                 let count = TILE_POINTS.min(take - first) as u32;
                 tiles.push(Tile {
@@ -267,24 +277,28 @@ impl<'a> ChunkPlanner<'a> {
                 self.sample += take as u32;
             }
         }
-        let low_grid = workgroup_grid(low_tiles.len(), self.max_workgroups_per_dimension);
-        let general_grid = workgroup_grid(general_tiles.len(), self.max_workgroups_per_dimension);
-        let low_tile_count = low_tiles.len() as u32;
-        let mut tiles = low_tiles;
-        tiles.append(&mut general_tiles);
+        let grids = tier_tiles
+            .each_ref()
+            .map(|tiles| workgroup_grid(tiles.len(), self.max_workgroups_per_dimension));
+        let low_end = tier_tiles[0].len() as u32;
+        let medium_end = low_end + tier_tiles[1].len() as u32;
+        let tiles = tier_tiles.concat();
         let chunk = PackedChunk {
             info: ChunkInfo {
-                low_tile_count,
+                low_end,
+                medium_end,
                 tile_count: tiles.len() as u32,
-                low_workgroups_x: low_grid.0,
-                general_workgroups_x: general_grid.0,
+                _padding0: 0,
+                low_workgroups_x: grids[0].0,
+                medium_workgroups_x: grids[1].0,
+                general_workgroups_x: grids[2].0,
+                _padding1: 0,
             },
             headers,
             coords,
             params,
             tiles,
-            low_grid,
-            general_grid,
+            grids,
             point_count: points,
             first_point: self.next_point,
             first_scalar: self.next_scalar,
@@ -324,7 +338,7 @@ mod tests {
         let mut batch = CurveBatch::new();
         for i in 0..200u32 {
             let dimension = 1 + (i % 4) as usize;
-            let degree = (i % 7) as usize;
+            let degree = (i % 11) as usize;
             let coords: Vec<f64> = (0..(degree + 1) * dimension).map(|k| k as f64).collect();
             let weights: Vec<f64> = (0..=degree).map(|k| 1.0 + k as f64).collect();
             let params = [0.0, 0.25, 1.0];
@@ -370,20 +384,25 @@ mod tests {
                         "{bytes} bytes over the limit {limit}"
                     );
                 }
-                let (low, all) = (
-                    chunk.info.low_tile_count as usize,
-                    chunk.info.tile_count as usize,
-                );
-                assert_eq!(all, chunk.tiles.len());
-                for (grid, tiles) in [(chunk.low_grid, low), (chunk.general_grid, all - low)] {
+                let info = chunk.info;
+                let ends = [info.low_end, info.medium_end, info.tile_count].map(|e| e as usize);
+                assert_eq!(ends[2], chunk.tiles.len());
+                let starts = [0, ends[0], ends[1]];
+                for (k, grid) in chunk.grids.iter().enumerate() {
                     assert!(grid.0 <= 3);
-                    assert!(grid.0 as usize * grid.1 as usize * WORKGROUP_SIZE >= tiles);
+                    assert!(
+                        grid.0 as usize * grid.1 as usize * WORKGROUP_SIZE >= ends[k] - starts[k]
+                    );
                 }
                 // Tiles partition the chunk's points; each lies in one header.
                 let mut covered = vec![false; chunk.point_count];
                 for (k, tile) in chunk.tiles.iter().enumerate() {
                     let header = &chunk.headers[tile.curve() as usize];
-                    assert_eq!(k < low, (header.shape & 0xff) as usize <= LOW_DEGREE_MAX);
+                    let expected = tier((header.shape & 0xff) as usize);
+                    assert!(
+                        starts[expected] <= k && k < ends[expected],
+                        "tile {k} in the wrong tier"
+                    );
                     let end = chunk
                         .headers
                         .get(tile.curve() as usize + 1)

@@ -60,10 +60,14 @@ pub enum Kernel {
     /// `eval_de_casteljau_low_degree` in `shaders/eval_de_casteljau.wgsl`:
     /// tiles of curves of degree <= 3, control points in registers.
     DeCasteljauLowDegree,
+    /// `eval_de_casteljau_medium_degree`: degrees 4 to 7, eight registers.
+    DeCasteljauMediumDegree,
     /// `eval_de_casteljau` in `shaders/eval_de_casteljau.wgsl`: any degree.
     DeCasteljau,
     /// `eval_bernstein_low_degree` in `shaders/eval_bernstein.wgsl`.
     BernsteinLowDegree,
+    /// `eval_bernstein_medium_degree`: degrees 4 to 7, eight registers.
+    BernsteinMediumDegree,
     /// `eval_bernstein` in `shaders/eval_bernstein.wgsl`: any degree.
     Bernstein,
     /// `store_floor` in `shaders/store_floor.wgsl`: writes the bytes of an
@@ -73,10 +77,12 @@ pub enum Kernel {
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 5] = [
+    pub const ALL: [Kernel; 7] = [
         Kernel::DeCasteljauLowDegree,
+        Kernel::DeCasteljauMediumDegree,
         Kernel::DeCasteljau,
         Kernel::BernsteinLowDegree,
+        Kernel::BernsteinMediumDegree,
         Kernel::Bernstein,
         Kernel::StoreFloor,
     ];
@@ -86,8 +92,10 @@ impl Kernel {
     pub fn entry_point(self) -> &'static str {
         match self {
             Kernel::DeCasteljauLowDegree => "eval_de_casteljau_low_degree",
+            Kernel::DeCasteljauMediumDegree => "eval_de_casteljau_medium_degree",
             Kernel::DeCasteljau => "eval_de_casteljau",
             Kernel::BernsteinLowDegree => "eval_bernstein_low_degree",
+            Kernel::BernsteinMediumDegree => "eval_bernstein_medium_degree",
             Kernel::Bernstein => "eval_bernstein",
             Kernel::StoreFloor => "store_floor",
         }
@@ -111,7 +119,9 @@ impl Kernel {
     /// The shared parts and the kernel file, in composition order.
     fn parts(self) -> Vec<Part> {
         match self {
-            Kernel::DeCasteljauLowDegree | Kernel::DeCasteljau => vec![
+            Kernel::DeCasteljauLowDegree
+            | Kernel::DeCasteljauMediumDegree
+            | Kernel::DeCasteljau => vec![
                 BATCH,
                 RATIONAL,
                 DE_CASTELJAU,
@@ -120,7 +130,7 @@ impl Kernel {
                     include_str!("../../shaders/eval_de_casteljau.wgsl"),
                 ),
             ],
-            Kernel::BernsteinLowDegree | Kernel::Bernstein => vec![
+            Kernel::BernsteinLowDegree | Kernel::BernsteinMediumDegree | Kernel::Bernstein => vec![
                 BATCH,
                 RATIONAL,
                 BERNSTEIN,
