@@ -186,4 +186,8 @@ fn kernel_degree_limit_matches_the_host() {
     assert_eq!(value("TILE_POINTS"), gputess::gpu::TILE_POINTS);
     assert_eq!(value("LOW_DEGREE_MAX"), gputess::gpu::LOW_DEGREE_MAX);
     assert_eq!(value("MEDIUM_DEGREE_MAX"), gputess::gpu::MEDIUM_DEGREE_MAX);
+    assert_eq!(
+        value("TILE_COUNT_SHIFT"),
+        gputess::gpu::layout::TILE_COUNT_SHIFT as usize
+    );
 }

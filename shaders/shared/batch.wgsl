@@ -10,7 +10,8 @@
 // arrays, which software rasterisers keep in memory).
 
 const WORKGROUP_SIZE: u32 = 64u;
-const TILE_POINTS: u32 = 16u;
+const TILE_POINTS: u32 = 32u;
+const TILE_COUNT_SHIFT: u32 = 27u;
 const LOW_DEGREE_MAX: u32 = 3u;
 const MEDIUM_DEGREE_MAX: u32 = 7u;
 const MAX_DEGREE: u32 = 32u;
@@ -59,7 +60,7 @@ struct CurveHeader {
 struct Tile {
     // Chunk-local index of the tile's first output point.
     first_point: u32,
-    // Header index | (points in the tile - 1) << 28.
+    // Header index | (points in the tile - 1) << TILE_COUNT_SHIFT.
     curve_and_count: u32,
 }
 
@@ -122,7 +123,7 @@ fn general_tile(workgroup: vec3<u32>, lane: u32) -> u32 {
 
 fn tile_work(index: u32) -> TileWork {
     let tile = tiles[index];
-    let header = headers[tile.curve_and_count & 0x0fffffffu];
+    let header = headers[tile.curve_and_count & ((1u << TILE_COUNT_SHIFT) - 1u)];
     let local = tile.first_point - header.output_point;
     let flags = header.shape >> 16u;
     var w: TileWork;
@@ -131,7 +132,7 @@ fn tile_work(index: u32) -> TileWork {
     w.dimension = (header.shape >> 8u) & 0xffu;
     w.rational = (flags & FLAG_RATIONAL) != 0u;
     w.explicit_params = (flags & FLAG_EXPLICIT_PARAMS) != 0u;
-    w.count = (tile.curve_and_count >> 28u) + 1u;
+    w.count = (tile.curve_and_count >> TILE_COUNT_SHIFT) + 1u;
     w.first_sample = header.sample_base + local;
     w.sample_count = header.sample_count;
     w.step = header.step;

@@ -4,6 +4,10 @@
 
 use bytemuck::{Pod, Zeroable};
 
+/// Where a [`Tile`]'s point count starts in `curve_and_count`: 5 bits of
+/// count (up to 32 points) above 27 bits of header index.
+pub const TILE_COUNT_SHIFT: u32 = 27;
+
 /// Flag bit in [`CurveHeader::shape`]: the curve has weights.
 pub const FLAG_RATIONAL: u32 = 1;
 /// Flag bit in [`CurveHeader::shape`]: parameters come from the `params` array.
@@ -39,7 +43,7 @@ pub struct ChunkInfo {
 pub struct Tile {
     /// Chunk-local index of the first output point.
     pub first_point: u32,
-    /// Header index `| (points - 1) << 28`.
+    /// Header index `| (points - 1) << TILE_COUNT_SHIFT`.
     pub curve_and_count: u32,
 }
 
@@ -47,13 +51,13 @@ impl Tile {
     /// Header index of the tile's curve.
     #[must_use]
     pub fn curve(&self) -> u32 {
-        self.curve_and_count & 0x0fff_ffff
+        self.curve_and_count & ((1 << TILE_COUNT_SHIFT) - 1)
     }
 
     /// Points in the tile.
     #[must_use]
     pub fn count(&self) -> u32 {
-        (self.curve_and_count >> 28) + 1
+        (self.curve_and_count >> TILE_COUNT_SHIFT) + 1
     }
 }
 

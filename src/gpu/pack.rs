@@ -7,7 +7,9 @@
 //! batch's output order, so chunk `k`'s output is one contiguous range of
 //! the whole result.
 
-use super::layout::{ChunkInfo, CurveHeader, Tile, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL};
+use super::layout::{
+    ChunkInfo, CurveHeader, Tile, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL, TILE_COUNT_SHIFT,
+};
 use crate::batch::CurveBatch;
 use crate::error::{CurveError, Error};
 
@@ -29,7 +31,7 @@ pub const WORKGROUP_SIZE: usize = 64;
 
 /// Samples one invocation evaluates: the header and control points are
 /// loaded once per tile of up to this many consecutive samples.
-pub const TILE_POINTS: usize = 16;
+pub const TILE_POINTS: usize = 32;
 
 /// Curves up to this degree run the kernels that keep their control points
 /// in four registers, written out.
@@ -51,8 +53,8 @@ pub(crate) fn tier(degree: usize) -> usize {
     }
 }
 
-/// Headers per chunk must fit the 28 bits a [`Tile`] gives them.
-const MAX_HEADERS: usize = 1 << 28;
+/// Headers per chunk must fit the bits a [`Tile`] gives them.
+const MAX_HEADERS: usize = 1 << TILE_COUNT_SHIFT;
 
 /// Rounds to the nearest f32, flushing values below f32's normal range to
 /// zero (subnormals are undefined on software rasterisers). The flush moves
@@ -257,7 +259,7 @@ impl<'a> ChunkPlanner<'a> {
                 let count = TILE_POINTS.min(take - first) as u32;
                 tiles.push(Tile {
                     first_point: (points + first) as u32,
-                    curve_and_count: header_index | ((count - 1) << 28),
+                    curve_and_count: header_index | ((count - 1) << TILE_COUNT_SHIFT),
                 });
             }
             if let Some(p) = e.param_offset {

@@ -101,14 +101,25 @@ pub fn gamma(k: usize) -> f64 {
     ku / (1.0 - ku)
 }
 
-/// The rounding count both kernels stay under for degree `n`.
+/// The rounding count every kernel stays under for degree `n`, per term
+/// of `S` below.
 ///
-/// de Casteljau: each of the `n` levels rounds `b_i (1-t)`, `b_{i+1} t` and
-/// their sum, and `1 - t` itself once: at most `3n` per path. Bernstein:
-/// `t^i` and `(1-t)^(n-i)` by repeated products (`n` roundings, counting
-/// `1 - t`), two products with the binomial and one with the point, plus up
-/// to `n` in the running sum: `2n + 3`. Rational curves add one for
-/// `w_i P_i`, binomials above row 26 one more. `3n + 6` covers all cases.
+/// de Casteljau (all tiers): each of the `n` levels rounds `b_i (1-t)`,
+/// `b_{i+1} t` and their sum, and `1 - t` itself once: at most `3n` per path
+/// from `P_i` to the result.
+///
+/// Bernstein, degrees 0..=3 (the basis written out): `t^i (1-t)^(n-i)` and
+/// the binomial take at most `n + 2` products, `1 - t` one more, then the
+/// product with the point and `n` additions: at most `2n + 4`.
+///
+/// Bernstein, degrees 4..=32 (nested: `h_i = h_{i-1} (1-t) + q_i t^i`,
+/// `q_i = C(n,i) P_i`): term `i` takes 1 for `q_i`, `i - 1` for `t^i`, 1 for
+/// the product, 1 for its addition, then `n - i` products with `1 - t`
+/// (plus the rounding of `1 - t` in each) and `n - i` additions:
+/// `3 + i + 3 (n - i) <= 3n + 3`.
+///
+/// Rational curves add one for `w_i P_i`, binomials above row 26 one for
+/// their rounding to f32. `3n + 6` covers every case.
 pub fn rounding_count(n: usize) -> usize {
     3 * n + 6
 }
