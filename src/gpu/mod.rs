@@ -3,6 +3,13 @@
 //!
 //! [`Engine`] is cheap to clone (an `Arc`) and safe to share across
 //! threads; build it once and reuse it for every call.
+//!
+//! A batch goes to the device in chunks that fit one storage binding; a
+//! chunk's samples are cut into tiles of up to [`TILE_POINTS`] samples of
+//! one curve, one tile per invocation, and the tiles of each degree tier
+//! (0-3, 4-7, 8-32) run their own kernel (see [`shaders::Kernel`]). The
+//! f32 results obey the bounds derived in the crate's tests: componentwise
+//! `|gpu - exact| <= gamma_{3n+6} sum_i |P_i| B_{i,n}(t)` for positions.
 
 mod eval;
 pub mod layout;

@@ -6,6 +6,13 @@
 //! control points are then uploaded with each part. Chunks follow the
 //! batch's output order, so chunk `k`'s output is one contiguous range of
 //! the whole result.
+//!
+//! Inside a chunk, every curve's samples are cut into [`Tile`]s of at most
+//! [`TILE_POINTS`] consecutive samples; one kernel invocation evaluates one
+//! tile, so it loads the curve's header and control points once for up to
+//! 32 points. Tiles are grouped by degree into three tiers (degree <=
+//! [`LOW_DEGREE_MAX`], <= [`MEDIUM_DEGREE_MAX`], the rest), each dispatched
+//! to its own kernel.
 
 use super::layout::{
     ChunkInfo, CurveHeader, Tile, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL, TILE_COUNT_SHIFT,
