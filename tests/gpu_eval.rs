@@ -103,6 +103,20 @@ fn many_samples_of_low_degree_curves_match_the_reference() {
     }
 }
 
+/// Every tier with curves long enough to span several tiles.
+#[test]
+fn many_samples_of_high_degree_curves_match_the_reference() {
+    let Some(engine) = engine() else { return };
+    let batch = random_batch(0xbead, 400, GPU_MAX_DEGREE, 120);
+    for method in [Method::DeCasteljau, Method::Bernstein] {
+        let options = EvalOptions::new()
+            .with_method(method)
+            .with_derivatives(true);
+        let gpu = engine.evaluate(&batch, &options).expect("GPU evaluation");
+        check_against_reference(&batch, &gpu, method);
+    }
+}
+
 /// Small chunks force curves to be split across chunks and many dispatches,
 /// and a cap on workgroups per dimension forces 2D dispatches; the results
 /// must equal the unchunked ones bit for bit.
