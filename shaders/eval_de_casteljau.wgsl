@@ -36,9 +36,12 @@ fn eval_de_casteljau_medium_degree(
     }
 }
 
-// Any degree up to MAX_DEGREE: the control points sit in a local array and
-// are copied into a working array for each point. The triangle runs as one
-// flat loop: llvmpipe's GL compiler got the nested form wrong.
+// Degrees above MEDIUM_DEGREE_MAX (up to MAX_DEGREE; the host routes
+// nothing lower here): the control points sit in a local array.
+// The first level reads them and writes the working array; the later levels
+// run in place, carrying b_{i+1} in a register so each step loads one point.
+// The triangle is one flat loop: llvmpipe's GL compiler got nested loops
+// over it wrong.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn eval_de_casteljau(
     @builtin(workgroup_id) workgroup: vec3<u32>,
@@ -62,28 +65,34 @@ fn eval_de_casteljau(
     for (var k = 0u; k < w.count; k++) {
         let t = tile_parameter(w, k);
         let u = 1.0 - t;
-        for (var i = 0u; i <= n; i++) {
-            b[i] = control[i];
-            bw[i] = control_weights[i];
+        // Level 1: b_i = (1 - t) P_i + t P_{i+1}, i < n.
+        var left = Homogeneous(control[0], control_weights[0]);
+        for (var i = 0u; i < n; i++) {
+            let right = Homogeneous(control[i + 1u], control_weights[i + 1u]);
+            let blended = blend(left, right, t, u);
+            b[i] = blended.point;
+            bw[i] = blended.weight;
+            left = right;
         }
-        // Level by level down to the two points of level n - 1, each level
-        // replacing b_0 .. b_{count-1}.
-        var count = n;
+        // Levels 2 .. n - 1, each replacing b_0 .. b_{count-1}, down to the
+        // two points of level n - 1.
+        var count = n - 1u;
         var i = 0u;
+        left = Homogeneous(b[0], bw[0]);
         while (count > 1u) {
-            b[i] = b[i] * u + b[i + 1u] * t;
-            bw[i] = bw[i] * u + bw[i + 1u] * t;
+            let right = Homogeneous(b[i + 1u], bw[i + 1u]);
+            let blended = blend(left, right, t, u);
+            b[i] = blended.point;
+            bw[i] = blended.weight;
+            left = right;
             i++;
             if (i == count) {
                 i = 0u;
                 count--;
+                left = Homogeneous(b[0], bw[0]);
             }
         }
-        if (n == 0u) {
-            write_jet(w, k, HomogeneousJet(b[0], bw[0], vec4<f32>(0.0), 0.0));
-        } else {
-            let jet = jet_from_last_level(Homogeneous(b[0], bw[0]), Homogeneous(b[1], bw[1]), t, u, f32(n));
-            write_jet(w, k, jet);
-        }
+        let jet = jet_from_last_level(Homogeneous(b[0], bw[0]), Homogeneous(b[1], bw[1]), t, u, f32(n));
+        write_jet(w, k, jet);
     }
 }
