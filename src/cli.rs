@@ -167,6 +167,7 @@ fn info() -> Result<(), Error> {
         limits.max_compute_workgroups_per_dimension
     );
     println!("chunk size used:     {} bytes", engine.max_chunk_bytes());
+    println!("zero-copy readback:  {}", engine.zero_copy_readback());
     Ok(())
 }
 

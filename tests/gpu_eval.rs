@@ -147,6 +147,16 @@ fn tiny_chunks_and_2d_dispatches_give_identical_results() {
     // 600 curves x up to 300 samples: thousands of tiles, so dozens of
     // workgroups stacked along y.
     assert_eq!(narrow.evaluate(&batch, &options).unwrap(), whole);
+    // Readback through staging copies gives the same as mapping the outputs.
+    let staged = Engine::from_device(
+        engine.adapter_info().clone(),
+        engine.device().clone(),
+        engine.queue().clone(),
+        &EngineOptions::new().with_zero_copy_readback(false),
+    )
+    .expect("engine with staging readback");
+    assert!(!staged.zero_copy_readback());
+    assert_eq!(staged.evaluate(&batch, &options).unwrap(), whole);
     let resident = small.evaluate_on_device(&batch, &options).unwrap();
     assert!(
         resident.chunks().len() > 10,

@@ -263,7 +263,8 @@ struct StreamBuffers {
     staging_derivatives: Option<wgpu::Buffer>,
 }
 
-/// A chunk's results copied into staging buffers by `submission`, not yet read.
+/// A chunk's results, written (to the output buffers themselves, with
+/// zero-copy readback, else to staging copies) by `submission`, not yet read.
 struct PendingReadback {
     staging: wgpu::Buffer,
     staging_derivatives: Option<wgpu::Buffer>,
@@ -319,11 +320,19 @@ impl Engine {
             let scope = self.push_scopes();
             let device = &self.inner.device;
             let inputs = self.stream_inputs(slot, &chunk);
+            // With zero-copy readback the output buffers are mapped directly;
+            // otherwise they are copied into staging buffers first.
+            let zero_copy = self.inner.zero_copy_readback;
+            let output_usage = if zero_copy {
+                OUTPUT_USAGE | wgpu::BufferUsages::MAP_READ
+            } else {
+                OUTPUT_USAGE
+            };
             let pos = grow(
                 device,
                 &mut slot.positions,
                 out_bytes,
-                OUTPUT_USAGE,
+                output_usage,
                 "positions",
             );
             // Bound but never written when WITH_DERIVATIVES is false.
@@ -332,34 +341,39 @@ impl Engine {
                 device,
                 &mut slot.derivatives,
                 der_bytes,
-                OUTPUT_USAGE,
+                output_usage,
                 "derivatives",
             );
-            let staging = grow(
-                device,
-                &mut slot.staging,
-                out_bytes,
-                STAGING_USAGE,
-                "staging",
-            );
-            let staging_derivatives = options.derivatives.then(|| {
-                grow(
-                    device,
-                    &mut slot.staging_derivatives,
-                    out_bytes,
-                    STAGING_USAGE,
-                    "staging",
-                )
-            });
             let bind_group = self.eval_bind_group(&inputs, &pos, &der);
             let mut encoder = device.create_command_encoder(&Default::default());
             encode_chunk(&mut encoder, &pipelines, &bind_group, chunk.grids);
-            if out_bytes > 0 {
-                encoder.copy_buffer_to_buffer(&pos, 0, &staging, 0, out_bytes);
-                if let Some(target) = &staging_derivatives {
-                    encoder.copy_buffer_to_buffer(&der, 0, target, 0, out_bytes);
+            let (staging, staging_derivatives) = if zero_copy {
+                (pos.clone(), options.derivatives.then(|| der.clone()))
+            } else {
+                let staging = grow(
+                    device,
+                    &mut slot.staging,
+                    out_bytes,
+                    STAGING_USAGE,
+                    "staging",
+                );
+                let staging_derivatives = options.derivatives.then(|| {
+                    grow(
+                        device,
+                        &mut slot.staging_derivatives,
+                        out_bytes,
+                        STAGING_USAGE,
+                        "staging",
+                    )
+                });
+                if out_bytes > 0 {
+                    encoder.copy_buffer_to_buffer(&pos, 0, &staging, 0, out_bytes);
+                    if let Some(target) = &staging_derivatives {
+                        encoder.copy_buffer_to_buffer(&der, 0, target, 0, out_bytes);
+                    }
                 }
-            }
+                (staging, staging_derivatives)
+            };
             let submission = self.inner.queue.submit([encoder.finish()]);
             self.pop_scopes(scope, "evaluating a chunk")?;
             let this = PendingReadback {

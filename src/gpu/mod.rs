@@ -44,6 +44,11 @@ pub struct EngineOptions {
     /// (65,535), so that small batches exercise the 2D dispatch that large
     /// ones need.
     pub max_workgroups_per_dimension: Option<u32>,
+    /// On adapters that share memory with the host (CPU and integrated
+    /// ones, lavapipe among them) and support `MAPPABLE_PRIMARY_BUFFERS`,
+    /// [`Engine::evaluate`] maps its output buffers directly instead of
+    /// copying them into staging buffers first. On by default.
+    pub zero_copy_readback: bool,
 }
 
 impl EngineOptions {
@@ -53,6 +58,7 @@ impl EngineOptions {
         EngineOptions {
             max_chunk_bytes: None,
             max_workgroups_per_dimension: None,
+            zero_copy_readback: true,
         }
     }
 
@@ -67,6 +73,13 @@ impl EngineOptions {
     #[must_use]
     pub const fn with_max_workgroups_per_dimension(mut self, workgroups: Option<u32>) -> Self {
         self.max_workgroups_per_dimension = workgroups;
+        self
+    }
+
+    /// Sets [`EngineOptions::zero_copy_readback`].
+    #[must_use]
+    pub const fn with_zero_copy_readback(mut self, zero_copy: bool) -> Self {
+        self.zero_copy_readback = zero_copy;
         self
     }
 }
@@ -95,6 +108,7 @@ struct Inner {
     binomials: wgpu::Buffer,
     max_chunk_bytes: u64,
     max_workgroups_per_dimension: u32,
+    zero_copy_readback: bool,
 }
 
 impl std::fmt::Debug for Engine {
@@ -134,7 +148,7 @@ impl Engine {
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("gputess"),
-                required_features: wgpu::Features::empty(),
+                required_features: zero_copy_features(&adapter),
                 required_limits: adapter.limits(),
                 experimental_features: wgpu::ExperimentalFeatures::disabled(),
                 memory_hints: wgpu::MemoryHints::Performance,
@@ -187,6 +201,7 @@ impl Engine {
             .max_chunk_bytes
             .map_or(device_bytes, |cap| cap.clamp(1024, device_bytes));
         let device_workgroups = limits.max_compute_workgroups_per_dimension.max(1);
+        let device_features = device.features();
         let max_workgroups_per_dimension = options
             .max_workgroups_per_dimension
             .map_or(device_workgroups, |cap| cap.clamp(1, device_workgroups));
@@ -203,6 +218,8 @@ impl Engine {
                 binomials,
                 max_chunk_bytes,
                 max_workgroups_per_dimension,
+                zero_copy_readback: options.zero_copy_readback
+                    && device_features.contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS),
             }),
         })
     }
@@ -230,6 +247,13 @@ impl Engine {
     #[must_use]
     pub fn queue(&self) -> &wgpu::Queue {
         &self.inner.queue
+    }
+
+    /// Whether [`Engine::evaluate`] maps its output buffers directly (see
+    /// [`EngineOptions::zero_copy_readback`]).
+    #[must_use]
+    pub fn zero_copy_readback(&self) -> bool {
+        self.inner.zero_copy_readback
     }
 
     /// The largest array one chunk uploads or writes, in bytes.
@@ -282,6 +306,21 @@ impl Engine {
         }
         cache.insert((kernel, derivatives), pipeline.clone());
         Ok(pipeline)
+    }
+}
+
+/// `MAPPABLE_PRIMARY_BUFFERS` where the adapter has it and shares memory
+/// with the host, so that mapping an output buffer costs no copy; elsewhere
+/// the feature would slow every output buffer down.
+fn zero_copy_features(adapter: &wgpu::Adapter) -> wgpu::Features {
+    let shares_memory = matches!(
+        adapter.get_info().device_type,
+        wgpu::DeviceType::Cpu | wgpu::DeviceType::IntegratedGpu
+    );
+    if shares_memory {
+        adapter.features() & wgpu::Features::MAPPABLE_PRIMARY_BUFFERS
+    } else {
+        wgpu::Features::empty()
     }
 }
 
