@@ -90,31 +90,28 @@ fn random_ragged_batches_match_the_reference_within_f32_bounds() {
     }
 }
 
-#[test]
-fn many_samples_of_low_degree_curves_match_the_reference() {
-    let Some(engine) = engine() else { return };
-    let batch = random_batch(0xc0ffee, 2_000, 5, 200);
+/// Both methods with derivatives on `batch`, each against the reference.
+fn check_both_methods(engine: &Engine, batch: &CurveBatch) {
     for method in [Method::DeCasteljau, Method::Bernstein] {
         let options = EvalOptions::new()
             .with_method(method)
             .with_derivatives(true);
-        let gpu = engine.evaluate(&batch, &options).expect("GPU evaluation");
-        check_against_reference(&batch, &gpu, method);
+        let gpu = engine.evaluate(batch, &options).expect("GPU evaluation");
+        check_against_reference(batch, &gpu, method);
     }
+}
+
+#[test]
+fn many_samples_of_low_degree_curves_match_the_reference() {
+    let Some(engine) = engine() else { return };
+    check_both_methods(engine, &random_batch(0xc0ffee, 2_000, 5, 200));
 }
 
 /// Every tier with curves long enough to span several tiles.
 #[test]
 fn many_samples_of_high_degree_curves_match_the_reference() {
     let Some(engine) = engine() else { return };
-    let batch = random_batch(0xbead, 400, GPU_MAX_DEGREE, 120);
-    for method in [Method::DeCasteljau, Method::Bernstein] {
-        let options = EvalOptions::new()
-            .with_method(method)
-            .with_derivatives(true);
-        let gpu = engine.evaluate(&batch, &options).expect("GPU evaluation");
-        check_against_reference(&batch, &gpu, method);
-    }
+    check_both_methods(engine, &random_batch(0xbead, 400, GPU_MAX_DEGREE, 120));
 }
 
 /// Small chunks force curves to be split across chunks and many dispatches,
