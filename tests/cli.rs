@@ -29,6 +29,17 @@ fn gputess(args: &[&str], stdin: Option<&str>) -> Output {
     child.wait_with_output().unwrap()
 }
 
+/// Runs a command that must succeed and parses its standard output as JSON.
+fn json_output(args: &[&str], stdin: Option<&str>) -> serde_json::Value {
+    let out = gputess(args, stdin);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on standard output")
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gputess-cli-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -54,16 +65,10 @@ fn points_of(json: &serde_json::Value, curve: usize, key: &str) -> Vec<Vec<f64>>
 
 #[test]
 fn cpu_eval_writes_the_documented_json() {
-    let out = gputess(
+    let json = json_output(
         &["eval", "-", "--backend", "cpu", "--derivatives"],
         Some(EXAMPLE),
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["curves"].as_array().unwrap().len(), 3);
     let cubic = points_of(&json, 0, "points");
     assert_eq!(cubic.len(), 16);
@@ -81,7 +86,7 @@ fn cpu_eval_writes_the_documented_json() {
 
 #[test]
 fn samples_flag_and_methods() {
-    let out = gputess(
+    let json = json_output(
         &[
             "eval",
             "-",
@@ -94,12 +99,6 @@ fn samples_flag_and_methods() {
         ],
         Some(EXAMPLE),
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(points_of(&json, 0, "points").len(), 5);
     assert_eq!(
         points_of(&json, 2, "points").len(),
@@ -114,17 +113,8 @@ fn gpu_eval_matches_the_cpu() {
     if common::engine().is_none() {
         return;
     }
-    let cpu = gputess(&["eval", "-", "--backend", "cpu"], Some(EXAMPLE));
-    let gpu = gputess(&["eval", "-", "--backend", "gpu"], Some(EXAMPLE));
-    assert!(
-        gpu.status.success(),
-        "{}",
-        String::from_utf8_lossy(&gpu.stderr)
-    );
-    let (cpu, gpu): (serde_json::Value, serde_json::Value) = (
-        serde_json::from_slice(&cpu.stdout).unwrap(),
-        serde_json::from_slice(&gpu.stdout).unwrap(),
-    );
+    let cpu = json_output(&["eval", "-", "--backend", "cpu"], Some(EXAMPLE));
+    let gpu = json_output(&["eval", "-", "--backend", "gpu"], Some(EXAMPLE));
     for curve in 0..3 {
         for (c, g) in points_of(&cpu, curve, "points")
             .iter()
