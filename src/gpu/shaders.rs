@@ -104,7 +104,7 @@ impl Kernel {
     /// Invocations per workgroup (the `@workgroup_size` of the entry point).
     #[must_use]
     pub fn workgroup_size(self) -> u32 {
-        64
+        super::WORKGROUP_SIZE as u32
     }
 
     /// The bindings of group 0, in binding order.
