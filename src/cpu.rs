@@ -1,14 +1,18 @@
 //! The CPU backend: the f64 reference applied to a whole batch.
 
 use crate::batch::CurveBatch;
-use crate::curve::Method;
+use crate::curve::{BezierView, Method};
 use crate::error::Error;
 use crate::eval::{EvalOptions, Evaluated};
+use crate::scale::{largest_exponent, scale_by_power_of_two};
 
 /// Evaluates every curve of `batch` at its parameters in f64.
 ///
 /// This is the specification the GPU kernels are tested against: plain
-/// loops over the reference maths of [`crate::curve::BezierView`].
+/// loops over the reference maths of [`crate::curve::BezierView`]. A curve
+/// whose coordinates or weights are far from 1 is first scaled by powers
+/// of two (exact), so that no intermediate overflows or underflows f64
+/// where the result itself is representable.
 ///
 /// ```
 /// use gputess::{cpu, CurveBatch, EvalOptions, Sampling};
@@ -21,8 +25,13 @@ use crate::eval::{EvalOptions, Evaluated};
 /// ```
 ///
 /// # Errors
-/// [`Error::TooLarge`] when the output cannot be allocated.
+/// [`Error::OutputTooLarge`] when the output would exceed
+/// [`EvalOptions::output_cap`], [`Error::TooLarge`] when it cannot be
+/// allocated, [`Error::InvalidCurve`] with
+/// [`crate::CurveError::ResultOverflow`] when a result exceeds f64 (a
+/// derivative of a curve spanning nearly the whole f64 range).
 pub fn evaluate(batch: &CurveBatch, options: &EvalOptions) -> Result<Evaluated<f64>, Error> {
+    options.check_output_size::<f64>(batch)?;
     let mut positions = allocate_output(batch.total_scalars())?;
     let mut derivatives = options
         .derivatives
@@ -30,21 +39,57 @@ pub fn evaluate(batch: &CurveBatch, options: &EvalOptions) -> Result<Evaluated<f
         .transpose()?;
     let order = u8::from(options.derivatives);
     let mut work = Vec::new();
+    let mut scaled = ScaledCurve::default();
     for i in 0..batch.len() {
-        let curve = batch.curve(i);
+        let (curve, exponent) = scaled.of(batch.curve(i));
         for j in 0..batch.samples(i) {
             let t = batch.parameter(i, j);
             let jet = match options.method {
                 Method::DeCasteljau => curve.jet_de_casteljau(t, order, &mut work),
                 Method::Bernstein => curve.jet_bernstein(t, order),
             };
-            positions.extend_from_slice(&jet.position);
+            let back = |x: &f64| scale_by_power_of_two(*x, exponent);
+            positions.extend(jet.position.iter().map(back));
             if let Some(d) = derivatives.as_mut() {
-                d.extend_from_slice(&jet.first);
+                d.extend(jet.first.iter().map(back));
             }
         }
     }
-    Ok(Evaluated::new(batch, positions, derivatives))
+    Evaluated::new(batch, positions, derivatives).check_finite(batch)
+}
+
+/// Storage for a curve scaled by powers of two, reused from curve to curve.
+#[derive(Default)]
+struct ScaledCurve {
+    coords: Vec<f64>,
+    weights: Vec<f64>,
+}
+
+impl ScaledCurve {
+    /// `curve` itself when its largest coordinate and weight are within
+    /// `2^±256` of 1 (no f64 intermediate can then overflow), else a copy
+    /// with coordinates times `2^-a` and weights times `2^-b`, and `a`
+    /// (results are multiplied by `2^a`).
+    fn of<'a>(&'a mut self, curve: BezierView<'a>) -> (BezierView<'a>, i32) {
+        let a = largest_exponent(curve.coords());
+        let b = curve.weights().map_or(0, largest_exponent);
+        if a.abs() <= 256 && b.abs() <= 256 {
+            return (curve, 0);
+        }
+        self.coords.clear();
+        self.coords
+            .extend(curve.coords().iter().map(|&x| scale_by_power_of_two(x, -a)));
+        let weights = curve.weights().map(|w| {
+            self.weights.clear();
+            self.weights
+                .extend(w.iter().map(|&x| scale_by_power_of_two(x, -b)));
+            &self.weights[..]
+        });
+        (
+            BezierView::new_unchecked(curve.dimension(), &self.coords, weights),
+            a,
+        )
+    }
 }
 
 /// An empty vector with room for `scalars` values, or an error naming the

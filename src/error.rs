@@ -40,7 +40,7 @@ pub enum CurveError {
         dimension: usize,
     },
     /// A coordinate is NaN or infinite.
-    #[error("point {point} coordinate {axis} is not finite ({value})")]
+    #[error("point {point} coordinate {axis} is not finite ({value:?})")]
     NonFiniteCoordinate {
         /// Index of the offending point.
         point: usize,
@@ -50,7 +50,7 @@ pub enum CurveError {
         value: f64,
     },
     /// A weight is NaN or infinite.
-    #[error("weight {point} is not finite ({value})")]
+    #[error("weight {point} is not finite ({value:?})")]
     NonFiniteWeight {
         /// Index of the offending point.
         point: usize,
@@ -58,7 +58,7 @@ pub enum CurveError {
         value: f64,
     },
     /// A weight is zero or negative (rational curves need `w_i > 0`).
-    #[error("weight {point} is {value}; weights must be positive")]
+    #[error("weight {point} is {value:?}; weights must be positive")]
     NonPositiveWeight {
         /// Index of the offending point.
         point: usize,
@@ -84,7 +84,7 @@ pub enum CurveError {
         evaluator: &'static str,
     },
     /// An explicit parameter is outside `[0, 1]` or not finite.
-    #[error("parameter {index} is {value}; parameters must be finite and in [0, 1]")]
+    #[error("parameter {index} is {value:?}; parameters must be finite and in [0, 1]")]
     ParameterOutOfRange {
         /// Index of the parameter in the curve's list.
         index: usize,
@@ -97,18 +97,38 @@ pub enum CurveError {
         /// The count given.
         samples: i64,
     },
-    /// A value that f32 GPU arithmetic cannot carry without overflow or
-    /// underflow (see `gpu::GPU_MAX_MAGNITUDE`).
-    #[error("{what} {point} is {value}, outside the range the f32 GPU kernels accept ({range})")]
+    /// A coordinate larger than the largest f32 (about 3.4e38): the GPU's
+    /// f32 output could not hold the curve's end points (see
+    /// `gpu::GPU_MAX_MAGNITUDE`; the CPU backend takes any finite value).
+    #[error("point {point} has coordinate {value:?}, beyond the f32 range of the GPU output (|x| <= 3.4028235e38); use the CPU backend")]
     OutOfGpuRange {
-        /// `"coordinate of point"` or `"weight"`.
-        what: &'static str,
         /// Index of the offending point.
         point: usize,
         /// The value found.
         value: f64,
-        /// The accepted range, in words.
-        range: &'static str,
+    },
+    /// The largest weight over the smallest exceeds what the f32 kernels
+    /// resolve (`gpu::GPU_MAX_WEIGHT_RATIO`).
+    #[error("has weights from {min:?} to {max:?}, a ratio over the GPU kernels' limit of 2^40 (about 1.1e12); use the CPU backend")]
+    WeightRatioTooLarge {
+        /// The smallest weight.
+        min: f64,
+        /// The largest weight.
+        max: f64,
+    },
+    /// A result that the output type cannot represent: a position or
+    /// derivative whose magnitude exceeds the largest f32 (GPU) or f64
+    /// (CPU).
+    #[error("sample {sample} (t = {t:?}): the {quantity} overflows {output}")]
+    ResultOverflow {
+        /// Index of the sample within the curve.
+        sample: usize,
+        /// Its parameter.
+        t: f64,
+        /// `"position"` or `"derivative"`.
+        quantity: &'static str,
+        /// `"f32"` or `"f64"`.
+        output: &'static str,
     },
     /// A curve in a JSON document has neither `params` nor `samples`, and
     /// no default count was given.
@@ -167,12 +187,40 @@ pub enum Error {
         /// How to get one.
         hint: &'static str,
     },
-    /// The device refused an operation (out of memory, device lost, ...).
+    /// The device refused an operation (a validation error, an internal
+    /// error of the driver).
     #[error("GPU device error: {0}")]
     Device(String),
-    /// A batch is larger than this build can index.
+    /// The device ran out of memory.
+    #[error("GPU out of memory: {0}")]
+    DeviceOutOfMemory(String),
+    /// The device was lost (driver reset, crash); the engine cannot be used
+    /// any more.
+    #[error("GPU device lost: {0}")]
+    DeviceLost(String),
+    /// A batch is larger than this build can index, or its output cannot be
+    /// allocated.
     #[error("batch too large: {0}")]
     TooLarge(String),
+    /// The output of an evaluation would exceed the cap of
+    /// [`crate::EvalOptions::max_output_bytes`]; nothing was allocated.
+    #[error("curve {curve}: the output reaches {bytes} bytes at this curve, over the cap of {cap} bytes (raise it with --max-output or EvalOptions::with_max_output_bytes)")]
+    OutputTooLarge {
+        /// The first curve whose output crosses the cap.
+        curve: usize,
+        /// The output size up to and including that curve.
+        bytes: u64,
+        /// The cap.
+        cap: u64,
+    },
+    /// A command-line or API option has an unusable value.
+    #[error("invalid {option}: {reason}")]
+    InvalidOption {
+        /// The option, e.g. `"--curves"`.
+        option: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 impl Error {

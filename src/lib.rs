@@ -45,6 +45,7 @@ mod error;
 pub mod eval;
 pub mod gpu;
 pub mod io;
+mod scale;
 
 pub use batch::{CurveBatch, Sampling};
 pub use curve::{BezierCurve, Method};

@@ -3,48 +3,55 @@
 
 mod common;
 
-use common::{engine, error_bounds, kernel_t, random_batch};
+use common::{at_kernel_parameters, engine, error_bounds, extreme_batch, kernel_t, random_batch};
 use gputess::gpu::{Engine, EngineOptions, GPU_MAX_DEGREE};
 use gputess::{cpu, CurveBatch, CurveError, Error, EvalOptions, Evaluated, Method, Sampling};
 
 /// Largest |gpu - reference| / bound over every component of every sample,
 /// positions and derivatives separately; fails on the first sample whose
-/// error exceeds its bound.
+/// error exceeds its bound. The reference is `cpu::evaluate` (f64, scaled
+/// by powers of two like the kernels, so extreme curves neither overflow
+/// nor underflow there) at the kernels' own f32 parameters.
 fn check_against_reference(batch: &CurveBatch, gpu: &Evaluated<f32>, method: Method) -> (f64, f64) {
+    let options = EvalOptions::new()
+        .with_method(method)
+        .with_derivatives(true);
+    let reference = cpu::evaluate(&at_kernel_parameters(batch), &options).expect("reference");
     let mut worst = (0.0f64, 0.0f64);
     for i in 0..batch.len() {
         let curve = batch.curve(i);
         let d = curve.dimension();
-        let positions = gpu.curve_positions(i);
+        let describe = || {
+            format!(
+                "{method:?}: curve {i} (degree {}, dim {d}, rational {})",
+                curve.degree(),
+                curve.is_rational()
+            )
+        };
         let derivatives = gpu.curve_derivatives(i);
         for j in 0..batch.samples(i) {
             let t = kernel_t(batch, i, j);
             let (bound, bound_d) = error_bounds(batch, i, t);
-            let exact = curve.eval_with(method, t);
-            let exact_d = curve.derivative(t);
             for c in 0..d {
-                let err = (f64::from(positions[j * d + c]) - exact[c]).abs();
+                let k = j * d + c;
+                let got = gpu.curve_positions(i)[k];
+                let expected = reference.curve_positions(i)[k];
+                let err = (f64::from(got) - expected).abs();
                 assert!(
                     err <= bound[c],
-                    "{method:?}: curve {i} (degree {}, dim {d}, rational {}) t={t} axis {c}: \
-                     gpu {} vs {} (error {err:e} > bound {:e})",
-                    curve.degree(),
-                    curve.is_rational(),
-                    positions[j * d + c],
-                    exact[c],
+                    "{} t={t} axis {c}: gpu {got:e} vs {expected:e} (error {err:e} > bound {:e})",
+                    describe(),
                     bound[c]
                 );
                 worst.0 = worst.0.max(ratio(err, bound[c]));
                 if let Some(derivatives) = derivatives {
-                    let err = (f64::from(derivatives[j * d + c]) - exact_d[c]).abs();
+                    let got = derivatives[k];
+                    let expected = reference.curve_derivatives(i).expect("derivatives")[k];
+                    let err = (f64::from(got) - expected).abs();
                     assert!(
                         err <= bound_d[c],
-                        "{method:?} derivative: curve {i} (degree {}, dim {d}, rational {}) t={t} axis {c}: \
-                         gpu {} vs {} (error {err:e} > bound {:e})",
-                        curve.degree(),
-                        curve.is_rational(),
-                        derivatives[j * d + c],
-                        exact_d[c],
+                        "{} derivative t={t} axis {c}: gpu {got:e} vs {expected:e} (error {err:e} > bound {:e})",
+                        describe(),
                         bound_d[c]
                     );
                     worst.1 = worst.1.max(ratio(err, bound_d[c]));
@@ -87,6 +94,29 @@ fn random_ragged_batches_match_the_reference_within_f32_bounds() {
             .expect("GPU evaluation");
         assert!(positions_only.derivatives().is_none());
         check_against_reference(&batch, &positions_only, method);
+    }
+}
+
+/// Curves of every magnitude the GPU path takes (2^-149 to 2^120), with
+/// coordinates spread over 30 orders of magnitude within a curve and
+/// weights from 2^-1000 to 2^1000: the power-of-two scaling keeps them all
+/// within the bounds of `gputess::gpu::accuracy`.
+#[test]
+fn curves_at_the_limits_of_f32_match_the_reference_within_their_bounds() {
+    let Some(engine) = engine() else { return };
+    let batch = extreme_batch(0x11_3175, 25_000, GPU_MAX_DEGREE, 7);
+    for method in [Method::DeCasteljau, Method::Bernstein] {
+        let options = EvalOptions::new()
+            .with_method(method)
+            .with_derivatives(true);
+        let gpu = engine.evaluate(&batch, &options).expect("GPU evaluation");
+        let (worst, worst_d) = check_against_reference(&batch, &gpu, method);
+        eprintln!(
+            "extremes, {method:?} on {}: {} curves, {} points; worst error/bound: positions {worst:.3}, derivatives {worst_d:.3}",
+            engine.describe(),
+            batch.len(),
+            batch.total_points()
+        );
     }
 }
 

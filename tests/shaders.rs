@@ -154,7 +154,8 @@ fn host_structs_match_the_wgsl_layouts() {
             sample_base,
             sample_count,
             param_offset,
-            step
+            step,
+            output_scale
         ]
     );
     let (module, _) = parse_and_validate(Kernel::StoreFloor);

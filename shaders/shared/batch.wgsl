@@ -54,6 +54,10 @@ struct CurveHeader {
     param_offset: u32,
     // Uniform sampling: t_j = f32(j) * step, step = f32(1 / (n - 1)).
     step: f32,
+    // 2^a: the host uploads coordinates as x 2^-a (and weights scaled by
+    // another power of two) so every intermediate stays near 1; results
+    // are multiplied back by this exact power of two.
+    output_scale: f32,
 }
 
 // Mirrored by `gpu::layout::Tile`.
@@ -93,6 +97,7 @@ struct TileWork {
     param_offset: u32,
     // First output scalar of the tile.
     output: u32,
+    output_scale: f32,
 }
 
 // Returned by the tile lookups past the end of their dispatch.
@@ -138,6 +143,7 @@ fn tile_work(index: u32) -> TileWork {
     w.step = header.step;
     w.param_offset = header.param_offset + local;
     w.output = header.output_scalar + local * w.dimension;
+    w.output_scale = header.output_scale;
     return w;
 }
 

@@ -24,8 +24,8 @@ fn project_jet(rational: bool, h: HomogeneousJet) -> Jet {
 
 fn write_jet(w: TileWork, k: u32, h: HomogeneousJet) {
     let jet = project_jet(w.rational, h);
-    store_position(w, k, jet.position);
+    store_position(w, k, jet.position * w.output_scale);
     if (WITH_DERIVATIVES) {
-        store_derivative(w, k, jet.derivative);
+        store_derivative(w, k, jet.derivative * w.output_scale);
     }
 }

@@ -11,7 +11,7 @@ use super::layout::FloorInfo;
 use super::pack::{check_gpu_limits, workgroup_grid, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE};
 use super::shaders::{BindingKind, Kernel};
 use super::Engine;
-use crate::batch::CurveBatch;
+use crate::batch::{uniform_parameter, CurveBatch};
 use crate::cpu::allocate_output;
 use crate::curve::{binomial, Method};
 use crate::error::Error;
@@ -122,6 +122,10 @@ pub struct DeviceEvaluation {
     engine: Engine,
     pipelines: [wgpu::ComputePipeline; 3],
     spans: Vec<CurveSpan>,
+    /// Where each curve's explicit parameters start in `params` (for the
+    /// messages of [`DeviceEvaluation::read_back`]).
+    param_offsets: Vec<Option<usize>>,
+    params: Vec<f64>,
     chunks: Vec<DeviceChunk>,
     total_scalars: usize,
 }
@@ -162,7 +166,10 @@ impl DeviceEvaluation {
     /// Copies the results to the host.
     ///
     /// # Errors
-    /// [`Error::Device`] if a copy or mapping fails.
+    /// [`Error::Device`] if a copy or mapping fails;
+    /// [`crate::CurveError::ResultOverflow`] naming the curve and sample
+    /// of the first value past the f32 range (the device buffers hold
+    /// infinity there).
     pub fn read_back(&self) -> Result<Evaluated<f32>, Error> {
         let mut positions = allocate_output(self.total_scalars)?;
         let has_derivatives = self.chunks.first().is_some_and(|c| c.derivatives.is_some());
@@ -177,11 +184,12 @@ impl DeviceEvaluation {
                 self.engine.read_buffer(src, bytes, dst)?;
             }
         }
-        Ok(Evaluated::from_spans(
-            self.spans.clone(),
-            positions,
-            derivatives,
-        ))
+        Evaluated::from_spans(self.spans.clone(), positions, derivatives).check_finite_with(
+            |curve, sample| match self.param_offsets[curve] {
+                Some(first) => self.params[first + sample],
+                None => uniform_parameter(sample, self.spans[curve].samples),
+            },
+        )
     }
 }
 
@@ -302,6 +310,7 @@ impl Engine {
         options: &EvalOptions,
     ) -> Result<Evaluated<f32>, Error> {
         check_gpu_limits(batch)?;
+        options.check_output_size::<f32>(batch)?;
         let pipelines = self.eval_pipelines(options)?;
         let total = batch.total_scalars();
         let mut positions = allocate_output(total)?;
@@ -389,7 +398,7 @@ impl Engine {
         if let Some(last) = pending {
             self.finish_readback(last, &mut positions, derivatives.as_mut())?;
         }
-        Ok(Evaluated::new(batch, positions, derivatives))
+        Evaluated::new(batch, positions, derivatives).check_finite(batch)
     }
 
     /// Evaluates `batch` and keeps the results on the device, one output
@@ -418,6 +427,7 @@ impl Engine {
         options: &EvalOptions,
     ) -> Result<DeviceEvaluation, Error> {
         check_gpu_limits(batch)?;
+        options.check_output_size::<f32>(batch)?;
         let pipelines = self.eval_pipelines(options)?;
         let scope = self.push_scopes();
         let device = &self.inner.device;
@@ -460,6 +470,8 @@ impl Engine {
             engine: self.clone(),
             pipelines,
             spans: spans_of(batch),
+            param_offsets: batch.entries().iter().map(|e| e.param_offset).collect(),
+            params: batch.raw_params().to_vec(),
             chunks,
             total_scalars: batch.total_scalars(),
         })

@@ -82,6 +82,8 @@ pub struct CurveHeader {
     pub param_offset: u32,
     /// Uniform sampling: `t_j = f32(j) * step`.
     pub step: f32,
+    /// `2^a`, by which results are multiplied (see [`crate::gpu::KernelScaling`]).
+    pub output_scale: f32,
 }
 
 impl CurveHeader {

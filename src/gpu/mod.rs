@@ -7,10 +7,14 @@
 //! A batch goes to the device in chunks that fit one storage binding; a
 //! chunk's samples are cut into tiles of up to [`TILE_POINTS`] samples of
 //! one curve, one tile per invocation, and the tiles of each degree tier
-//! (0-3, 4-7, 8-32) run their own kernel (see [`shaders::Kernel`]). The
-//! f32 results obey the bounds derived in the crate's tests: componentwise
-//! `|gpu - exact| <= gamma_{3n+6} sum_i |P_i| B_{i,n}(t)` for positions.
+//! (0-3, 4-7, 8-32) run their own kernel (see [`shaders::Kernel`]). Each
+//! curve is scaled by powers of two on the way in ([`KernelScaling`]), so
+//! any coordinate up to the largest f32 works. The f32 results obey the
+//! bounds derived in [`accuracy`]: componentwise
+//! `|gpu - exact| <= gamma_{3n+6} sum_i |P_i| B_{i,n}(t)` for positions,
+//! plus terms of the order of `2^-126` for results that underflow.
 
+pub mod accuracy;
 mod eval;
 pub mod layout;
 mod pack;
@@ -24,8 +28,9 @@ use shaders::{compose, Kernel};
 
 pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use pack::{
-    kernel_parameter, to_kernel_f32, uniform_step, GPU_MAX_DEGREE, GPU_MAX_MAGNITUDE,
-    GPU_MIN_WEIGHT, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS, WORKGROUP_SIZE,
+    kernel_parameter, to_kernel_f32, uniform_step, KernelScaling, GPU_MAX_DEGREE,
+    GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS,
+    WORKGROUP_SIZE,
 };
 
 /// How an [`Engine`] is opened.

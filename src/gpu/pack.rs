@@ -18,20 +18,26 @@ use super::layout::{
     ChunkInfo, CurveHeader, Tile, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL, TILE_COUNT_SHIFT,
 };
 use crate::batch::CurveBatch;
+use crate::curve::BezierView;
 use crate::error::{CurveError, Error};
+use crate::scale::{largest_exponent, power_of_two, scale_by_power_of_two};
 
 /// The largest degree the GPU kernels evaluate (their per-invocation
 /// arrays hold `GPU_MAX_DEGREE + 1` points).
 pub const GPU_MAX_DEGREE: usize = 32;
 
-/// The largest coordinate magnitude the GPU path accepts, `2^50`. With
-/// weights in `[2^-50, 2^50]` every intermediate of the f32 kernels (sums of
-/// 33 homogeneous terms, derivatives scaled by the degree) stays below
-/// `2^112`, far from f32 overflow at `2^128`.
-pub const GPU_MAX_MAGNITUDE: f64 = 1_125_899_906_842_624.0;
+/// The largest coordinate magnitude the GPU path accepts: the largest
+/// f32, since the f32 output must hold the curve's end points. Inside that
+/// range any magnitude works: every curve is scaled by powers of two (see
+/// [`KernelScaling`]) so that the kernels' intermediates stay near 1.
+pub const GPU_MAX_MAGNITUDE: f64 = f32::MAX as f64;
 
-/// The smallest weight the GPU path accepts, `2^-50`; see [`GPU_MAX_MAGNITUDE`].
-pub const GPU_MIN_WEIGHT: f64 = 1.0 / GPU_MAX_MAGNITUDE;
+/// The largest ratio `max w_i / min w_i` of a rational curve's weights on
+/// the GPU, `2^40`. After scaling, the weights lie in `[2^-41, 1]`, so that
+/// every homogeneous product `w_i P_i` that could flush to zero in f32 is
+/// below `2^-126` and its loss, divided by `W(t) >= 2^-41`, stays under
+/// `2^-85` of the curve's size (see [`super::accuracy`]).
+pub const GPU_MAX_WEIGHT_RATIO: f64 = 1_099_511_627_776.0;
 
 /// Invocations per workgroup of every kernel.
 pub const WORKGROUP_SIZE: usize = 64;
@@ -105,6 +111,68 @@ pub fn kernel_parameter(j: u32, samples: u32) -> f32 {
     }
 }
 
+/// The powers of two that bring a curve into the f32 kernels' comfortable
+/// range, whatever its magnitude.
+///
+/// On the host, coordinates are multiplied by `2^-a` and weights by `2^-b`
+/// (exact in binary floating point), so that `max |x_i| 2^-a` and
+/// `max w_i 2^-b` lie in `[0.5, 1)`; the kernel multiplies its results by
+/// `2^a` (exact unless the result leaves the f32 range) and the weight
+/// scaling cancels in `R = N / W`. Every intermediate of the kernels (sums
+/// of at most 33 terms times binomials below `2^30`) then stays far from
+/// f32 overflow, and underflow can only touch terms below `2^-126` of the
+/// curve's size. `a` is clamped to `[-126, 127]` so that `2^a` is a normal
+/// f32.
+///
+/// ```
+/// use gputess::{gpu::KernelScaling, BezierCurve};
+/// let curve = BezierCurve::new(1, vec![3.0e30, -1.0]).unwrap().with_weights(vec![1e-20, 4e-20]).unwrap();
+/// let scaling = KernelScaling::of(&curve.view());
+/// assert_eq!(scaling.coordinate_exponent, 102); // 3e30 = 0.59 * 2^102
+/// assert_eq!(scaling.weight_exponent, -64); // 4e-20 = 0.74 * 2^-64
+/// assert_eq!(scaling.output_scale(), 2f32.powi(102));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KernelScaling {
+    /// `a`: coordinates are uploaded as `x 2^-a`, results multiplied by `2^a`.
+    pub coordinate_exponent: i32,
+    /// `b`: weights are uploaded as `w 2^-b` (0 for polynomial curves).
+    pub weight_exponent: i32,
+}
+
+impl KernelScaling {
+    /// The scaling of `curve`: from its largest coordinate magnitude and
+    /// its largest weight (`a = 0` when every coordinate is zero).
+    #[must_use]
+    pub fn of(curve: &BezierView<'_>) -> Self {
+        let coordinate_exponent = largest_exponent(curve.coords()).clamp(-126, 127);
+        let weight_exponent = curve.weights().map_or(0, largest_exponent);
+        KernelScaling {
+            coordinate_exponent,
+            weight_exponent,
+        }
+    }
+
+    /// A coordinate as the kernel sees it: `f32(x 2^-a)`, flushed to zero
+    /// below f32's normal range.
+    #[must_use]
+    pub fn kernel_coordinate(&self, x: f64) -> f32 {
+        to_kernel_f32(scale_by_power_of_two(x, -self.coordinate_exponent))
+    }
+
+    /// A weight as the kernel sees it: `f32(w 2^-b)`.
+    #[must_use]
+    pub fn kernel_weight(&self, w: f64) -> f32 {
+        to_kernel_f32(scale_by_power_of_two(w, -self.weight_exponent))
+    }
+
+    /// `2^a`, by which the kernel multiplies its results.
+    #[must_use]
+    pub fn output_scale(&self) -> f32 {
+        power_of_two(self.coordinate_exponent) as f32
+    }
+}
+
 /// Checks what only the GPU path limits: the degree and the f32 range.
 pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<(), Error> {
     for i in 0..batch.len() {
@@ -124,24 +192,15 @@ pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<(), Error> {
             .find(|(_, v)| v.abs() > GPU_MAX_MAGNITUDE)
         {
             return fail(CurveError::OutOfGpuRange {
-                what: "coordinate of point",
                 point: index / curve.dimension(),
                 value,
-                range: "|x| <= 2^50",
             });
         }
         if let Some(weights) = curve.weights() {
-            if let Some((point, &value)) = weights
-                .iter()
-                .enumerate()
-                .find(|(_, w)| !(GPU_MIN_WEIGHT..=GPU_MAX_MAGNITUDE).contains(*w))
-            {
-                return fail(CurveError::OutOfGpuRange {
-                    what: "weight",
-                    point,
-                    value,
-                    range: "2^-50 <= w <= 2^50",
-                });
+            let min = weights.iter().fold(f64::INFINITY, |m, &w| m.min(w));
+            let max = weights.iter().fold(0.0f64, |m, &w| m.max(w));
+            if max > min * GPU_MAX_WEIGHT_RATIO {
+                return fail(CurveError::WeightRatioTooLarge { min, max });
             }
         }
     }
@@ -239,6 +298,7 @@ impl<'a> ChunkPlanner<'a> {
             if e.param_offset.is_some() {
                 flags |= FLAG_EXPLICIT_PARAMS;
             }
+            let scaling = KernelScaling::of(&batch.curve(self.curve));
             headers.push(CurveHeader {
                 coord_offset: coords.len() as u32,
                 shape: CurveHeader::shape(e.degree, dimension as u32, flags),
@@ -248,16 +308,17 @@ impl<'a> ChunkPlanner<'a> {
                 sample_count: e.samples,
                 param_offset: params.len() as u32,
                 step: uniform_step(e.samples),
+                output_scale: scaling.output_scale(),
             });
             for i in 0..e.points() {
                 let base = e.coord_offset + i * dimension;
                 coords.extend(
                     coords_in[base..base + dimension]
                         .iter()
-                        .map(|&x| to_kernel_f32(x)),
+                        .map(|&x| scaling.kernel_coordinate(x)),
                 );
                 if let Some(w) = e.weight_offset {
-                    coords.push(to_kernel_f32(weights_in[w + i]));
+                    coords.push(scaling.kernel_weight(weights_in[w + i]));
                 }
             }
             let header_index = (headers.len() - 1) as u32;
@@ -386,7 +447,7 @@ mod tests {
                     chunk.coords.len() * 4,
                     chunk.params.len() * 4,
                     chunk.tiles.len() * 8,
-                    chunk.headers.len() * 32,
+                    chunk.headers.len() * std::mem::size_of::<CurveHeader>(),
                 ] {
                     assert!(
                         bytes <= limit as usize,
@@ -497,7 +558,7 @@ mod tests {
         ));
         let mut batch = CurveBatch::new();
         batch
-            .push_flat(2, &[0.0, 1.0, 1e16, 0.0], None, Sampling::Uniform(2))
+            .push_flat(2, &[0.0, 1.0, 1e39, 0.0], None, Sampling::Uniform(2))
             .unwrap();
         assert!(matches!(
             check_gpu_limits(&batch),
@@ -514,12 +575,30 @@ mod tests {
             check_gpu_limits(&batch),
             Err(Error::InvalidCurve {
                 curve: 0,
-                problem: CurveError::OutOfGpuRange {
-                    what: "weight",
-                    point: 1,
-                    ..
-                }
+                problem: CurveError::WeightRatioTooLarge { .. }
             })
         ));
+        // Any magnitude is fine as long as the ratio is.
+        let mut batch = CurveBatch::new();
+        batch
+            .push_flat(
+                1,
+                &[1e38, 1e-300],
+                Some(&[1e300, 1e290]),
+                Sampling::Uniform(2),
+            )
+            .unwrap();
+        assert_eq!(check_gpu_limits(&batch), Ok(()));
+    }
+
+    #[test]
+    fn kernel_scaling_keeps_2_to_the_a_a_normal_f32() {
+        // Clamped so that 2^a stays a normal f32.
+        let tiny = crate::BezierCurve::new(1, vec![1e-45, 0.0]).unwrap();
+        let scaling = KernelScaling::of(&tiny.view());
+        assert_eq!(scaling.coordinate_exponent, -126);
+        assert!(scaling.output_scale().is_normal());
+        let zero = crate::BezierCurve::new(2, vec![0.0; 4]).unwrap();
+        assert_eq!(KernelScaling::of(&zero.view()).coordinate_exponent, 0);
     }
 }

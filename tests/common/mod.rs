@@ -5,7 +5,7 @@
 use std::sync::OnceLock;
 
 use gputess::gpu::{kernel_parameter, Engine};
-use gputess::{curve::bernstein, CurveBatch, Sampling};
+use gputess::{CurveBatch, Sampling};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
@@ -92,96 +92,104 @@ pub fn kernel_t(batch: &CurveBatch, i: usize, j: usize) -> f64 {
     }
 }
 
-/// Unit roundoff of f32.
-pub const U: f64 = 1.0 / 16_777_216.0;
-
-/// `gamma_k = k u / (1 - k u)`.
-pub fn gamma(k: usize) -> f64 {
-    let ku = k as f64 * U;
-    ku / (1.0 - ku)
-}
-
-/// The rounding count every kernel stays under for degree `n`, per term
-/// of `S` below.
-///
-/// de Casteljau (all tiers): each of the `n` levels rounds `b_i (1-t)`,
-/// `b_{i+1} t` and their sum, and `1 - t` itself once: at most `3n` per path
-/// from `P_i` to the result.
-///
-/// Bernstein, degrees 0..=3 (the basis written out): `t^i (1-t)^(n-i)` and
-/// the binomial take at most `n + 2` products, `1 - t` one more, then the
-/// product with the point and `n` additions: at most `2n + 4`.
-///
-/// Bernstein, degrees 4..=32 (nested: `h_i = h_{i-1} (1-t) + q_i t^i`,
-/// `q_i = C(n,i) P_i`): term `i` takes 1 for `q_i`, `i - 1` for `t^i`, 1 for
-/// the product, 1 for its addition, then `n - i` products with `1 - t`
-/// (plus the rounding of `1 - t` in each) and `n - i` additions:
-/// `3 + i + 3 (n - i) <= 3n + 3`.
-///
-/// Rational curves add one for `w_i P_i`, binomials above row 26 one for
-/// their rounding to f32. `3n + 6` covers every case.
-pub fn rounding_count(n: usize) -> usize {
-    3 * n + 6
-}
-
-/// Componentwise bounds on |gpu - exact| for the position and the first
-/// derivative of curve `i` at `t`, from the f32 analysis above:
-///
-/// - polynomial: `|dC| <= g S` with `S = sum |P_i| B_{i,n}(t)`, and
-///   `|dC'| <= n g (S0 + S1) + 2u |C'|` with `S0`, `S1` the sums of the two
-///   end points of each leg against `B_{i,n-1}(t)` (the difference and the
-///   scaling by `n` round once each);
-/// - rational: the same for the homogeneous `N`, `W`, `N'`, `W'`, carried
-///   through `R = N / W` (division within 2.5 ulp <= 5u) and the quotient
-///   rule `R' = (N' - R W') / W` to first order.
-pub fn error_bounds(batch: &CurveBatch, i: usize, t: f64) -> (Vec<f64>, Vec<f64>) {
-    let curve = batch.curve(i);
-    let n = curve.degree();
-    let d = curve.dimension();
-    let g = gamma(rounding_count(n));
-    let w = |k: usize| curve.weight(k);
-    let b = |k: usize| bernstein(k, n, t);
-    let b1 = |k: usize| if n == 0 { 0.0 } else { bernstein(k, n - 1, t) };
-    // Sums over homogeneous components: `value(k)` is h_k for one lane.
-    let sums = |value: &dyn Fn(usize) -> f64| {
-        let s: f64 = (0..=n).map(|k| value(k).abs() * b(k)).sum();
-        let exact: f64 = (0..=n).map(|k| value(k) * b(k)).sum();
-        let s_legs: f64 = (0..n)
-            .map(|k| (value(k).abs() + value(k + 1).abs()) * b1(k))
-            .sum();
-        let derivative: f64 = (0..n)
-            .map(|k| n as f64 * (value(k + 1) - value(k)) * b1(k))
-            .sum();
-        let err = g * s;
-        let err_d = n as f64 * g * s_legs + 2.0 * U * derivative.abs();
-        (exact, err, derivative, err_d)
-    };
-    let mut position_bounds = Vec::with_capacity(d);
-    let mut derivative_bounds = Vec::with_capacity(d);
-    let (weight, e_weight, weight_d, e_weight_d) = sums(&|k| w(k));
-    for c in 0..d {
-        let h = |k: usize| {
-            let p = curve.point(k)[c];
-            if curve.is_rational() {
-                w(k) * p
-            } else {
-                p
-            }
-        };
-        let (num, e_num, num_d, e_num_d) = sums(&h);
-        if curve.is_rational() {
-            let r = num / weight;
-            let r_d = (num_d - r * weight_d) / weight;
-            let e_r = (e_num + r.abs() * e_weight) / weight + 6.0 * U * r.abs();
-            let e_r_d = (e_num_d + e_r * weight_d.abs() + r.abs() * e_weight_d) / weight
-                + (2.0 * U * r.abs() * weight_d.abs() + U * num_d.abs()) / weight
-                + 6.0 * U * r_d.abs();
-            position_bounds.push(e_r);
-            derivative_bounds.push(e_r_d);
-        } else {
-            position_bounds.push(e_num);
-            derivative_bounds.push(e_num_d);
-        }
+/// `batch` with every curve sampled explicitly at the parameters the
+/// kernels use (uniform ones are rounded to f32 there), so that
+/// `cpu::evaluate` gives the reference at exactly those parameters.
+pub fn at_kernel_parameters(batch: &CurveBatch) -> CurveBatch {
+    let mut exact = CurveBatch::new();
+    for i in 0..batch.len() {
+        let curve = batch.curve(i);
+        let params: Vec<f64> = (0..batch.samples(i))
+            .map(|j| kernel_t(batch, i, j))
+            .collect();
+        exact
+            .push_flat(
+                curve.dimension(),
+                curve.coords(),
+                curve.weights(),
+                Sampling::Params(&params),
+            )
+            .expect("a valid batch stays valid");
     }
-    (position_bounds, derivative_bounds)
+    exact
+}
+
+/// The bounds of `gputess::gpu::accuracy` (derived in its docs) for
+/// curve `i` of `batch` at `t`: (positions, derivatives).
+pub fn error_bounds(batch: &CurveBatch, i: usize, t: f64) -> (Vec<f64>, Vec<f64>) {
+    let bounds = gputess::gpu::accuracy::error_bounds(&batch.curve(i), t);
+    (bounds.position, bounds.derivative)
+}
+
+/// `m 2^k` for an f32 mantissa `m` in `[1, 2)` with a random sign: exact in
+/// f64 (and in f32 when `-149 <= k <= 127`), so the reference and the
+/// kernels see the same value.
+fn signed_power(rng: &mut StdRng, k: i32) -> f64 {
+    let m = f32_exact(rng, 1.0, 2.0);
+    let sign = if rng.random_bool(0.5) { -1.0 } else { 1.0 };
+    sign * m * 2f64.powi(k / 2) * 2f64.powi(k - k / 2)
+}
+
+/// A batch at the limits of the GPU path: every curve has its own
+/// magnitude, from `2^-149` (f32 subnormals) to `2^120` (1.3e36), and its
+/// coordinates spread over 30 orders of magnitude below its largest (some
+/// exactly 0); weights anywhere from `2^-1000` to `2^1000` with a ratio up
+/// to `2^40` within a curve; explicit parameters include values next to 0
+/// and 1. Rational curves stay below `2^40` so that their derivatives
+/// (up to `n (max w / min w)^2` times the coordinates) fit in f32.
+pub fn extreme_batch(seed: u64, curves: usize, max_degree: usize, max_samples: u32) -> CurveBatch {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut batch = CurveBatch::new();
+    for _ in 0..curves {
+        let degree = rng.random_range(0..=max_degree);
+        let dimension = rng.random_range(1..=4);
+        let rational = rng.random_bool(0.5);
+        let top = if rational {
+            rng.random_range(-149..=40)
+        } else {
+            rng.random_range(-149..=120)
+        };
+        let coords: Vec<f64> = (0..(degree + 1) * dimension)
+            .map(|_| match rng.random_range(0..10) {
+                0 => 0.0,
+                1..=4 => signed_power(&mut rng, top - 1),
+                _ => {
+                    let k = (top - rng.random_range(0..100)).max(-149);
+                    signed_power(&mut rng, k)
+                }
+            })
+            .collect();
+        let weight_top = rng.random_range(-1000..=1000);
+        let weights: Vec<f64> = (0..=degree)
+            .map(|_| {
+                let k = weight_top - rng.random_range(0..40);
+                signed_power(&mut rng, k).abs()
+            })
+            .collect();
+        let samples = rng.random_range(1..=max_samples);
+        let params: Vec<f64> = (0..samples)
+            .map(|k| match k {
+                0 => 0.0,
+                1 => 1.0,
+                2 => f64::from(f32::MIN_POSITIVE) * 4.0,
+                3 => 1.0 - f64::from(f32::EPSILON) / 2.0,
+                4 => 1e-30f32.into(),
+                _ => f32_exact(&mut rng, 0.0, 1.0),
+            })
+            .collect();
+        let sampling = if rng.random_bool(0.5) {
+            Sampling::Uniform(samples)
+        } else {
+            Sampling::Params(&params)
+        };
+        batch
+            .push_flat(
+                dimension,
+                &coords,
+                rational.then_some(&weights[..]),
+                sampling,
+            )
+            .expect("generated curves are valid");
+    }
+    batch
 }

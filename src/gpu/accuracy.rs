@@ -1,0 +1,213 @@
+//! What the f32 kernels guarantee: componentwise error bounds for every
+//! position and derivative they write, derived here once. The GPU-vs-CPU
+//! tests assert exactly these bounds.
+//!
+//! # Model
+//! Let `u = 2^-24` (f32's unit roundoff), `lambda = 2^-126` (its smallest
+//! normal number) and `gamma_k = k u / (1 - k u)`. Every f32 operation of
+//! the kernels obeys `fl(x op y) = (x op y)(1 + d) + e` with `|d| <= u` and
+//! `|e| <= lambda` (the `e` covers results that software rasterisers flush
+//! to zero; there is no fused multiply-add on them, so none is assumed).
+//! Division is within 2.5 ulp, i.e. `|d| <= 5u`. The bounds are stated for
+//! the inputs the kernels see: coordinates, weights and parameters rounded
+//! to f32 (add `u S` for the rounding of f64 inputs).
+//!
+//! Every curve is scaled first ([`KernelScaling`]): the kernel evaluates
+//! the curve with coordinates `x 2^-a` and weights `w 2^-b`, both at most 1
+//! in magnitude, then multiplies by `2^a`. Scaling by powers of two is
+//! exact, so the bounds below hold in the scaled units and are multiplied
+//! by `2^a`; only the absolute terms (the `lambda`s) do not scale away.
+//!
+//! # Positions of a polynomial curve of degree `n`
+//! `|fl(C(t)) - C(t)| <= gamma_k S + 2^a A + lambda`, with
+//! `S = sum_i |P_i| B_{i,n}(t)` and `k = 3n + 6`:
+//! - **de Casteljau** (all tiers): each of the `n` levels rounds `(1-t) b_i`,
+//!   `t b_{i+1}` and their sum, and `1 - t` rounds once: at most `3n`
+//!   relative errors on every path from `P_i` to the result (Mainar and
+//!   Peña's backward-stability argument).
+//! - **Bernstein, degrees 0 to 3** (basis written out): `t^i (1-t)^(n-i)`
+//!   and the binomial take at most `n + 2` products, `1 - t` one more, then
+//!   the product with the point and `n` additions: at most `2n + 4`.
+//! - **Bernstein, degrees 4 to 32** (nested, `h_i = h_{i-1} (1-t) + q_i t^i`
+//!   with `q_i = C(n, i) P_i`): term `i` takes 1 for `q_i`, `i - 1` for `t^i`,
+//!   1 for the product and 1 for its addition, then `n - i` products with
+//!   `1 - t` (whose own rounding counts once more each) and `n - i`
+//!   additions: `3 + i + 3 (n - i) <= 3n + 3`.
+//! - Rational curves add one for `w_i P_i`; binomials above row 26 add one
+//!   for their rounding to f32. `3n + 6` covers every case.
+//!
+//! The absolute term `A` (scaled units) collects the flushes to zero:
+//! inside the kernels at most `(n + 3) 2^(n+1) lambda` (every operand is at
+//! most `C(n, i) <= 2^n` in magnitude, and the terms the nested Bernstein
+//! sum carries add up to `2^(n-1) (n + 2)` lost `lambda`s; de Casteljau's
+//! convex combinations lose at most `3n lambda`), plus `lambda` for the
+//! coordinates flushed on upload, `lambda` for a flushed product `w_i P_i`
+//! and `2n lambda` for an explicit parameter flushed to 0. The final
+//! `lambda` is the output's own flush when `C(t)` is below f32's normal
+//! range. For any curve whose values stay above `2^-126` of its largest
+//! coordinate the `lambda` terms are below `2^-100` of that coordinate.
+//!
+//! # Derivatives
+//! `C'(t) = n sum_i (P_{i+1} - P_i) B_{i,n-1}(t)`: both kernels form it from
+//! the second-to-last de Casteljau level or the differences, so
+//! `|fl(C') - C'| <= n gamma_k S_1 + 2u |C'| + 2^a A' + lambda`, with
+//! `S_1 = sum_i (|P_i| + |P_{i+1}|) B_{i,n-1}(t)` (the difference and the
+//! scaling by `n` round once each) and
+//! `A' = n (n + 3) 2^(n+2) lambda + (4n^2 + 4n + 2) lambda`.
+//!
+//! # Rational curves
+//! `R = N / W` with `N = sum w_i P_i B_i`, `W = sum w_i B_i`: `N`, `W`, `N'`
+//! and `W'` are polynomial curves in homogeneous coordinates with errors
+//! `e_N`, `e_W`, `e_N'`, `e_W'` as above. To first order in `u`:
+//! - `fl(N / W)` (with `fl(W) = W + eps_W`) is off by
+//!   `e_R = (e_N + |R| e_W) / W + 6u |R|` (5u for the division, u for the
+//!   second-order remainder);
+//! - `R' = (N' - R W') / W` is computed as `fl(fl(N' - fl(fl(R) W')) / fl(W))`:
+//!   the numerator is off by `e_N' + |R| e_W' + |W'| e_R + u |R W'| + u |W R'|`
+//!   (the errors of each operand, then the product's and the subtraction's
+//!   roundings), and dividing by the computed `W` instead of `W` adds
+//!   `|R'| e_W / W`, the division itself `5u |R'|`:
+//!   `e_R' = (e_N' + |R| e_W' + |W'| e_R + u |R W'| + u |W R'|) / W
+//!   + |R'| e_W / W + 6u |R'|`.
+//!
+//! Weights are scaled into `[2^-41, 1]` (their ratio is at most
+//! [`GPU_MAX_WEIGHT_RATIO`]), so `W >= 2^-41` and dividing the `lambda` terms
+//! by `W` keeps them below `2^-60` of the curve's size.
+
+use super::pack::{KernelScaling, GPU_MAX_WEIGHT_RATIO};
+use crate::curve::{bernstein, BezierView};
+use crate::scale::scale_by_power_of_two;
+
+/// Unit roundoff of f32, `2^-24`.
+pub const UNIT_ROUNDOFF: f64 = 1.0 / 16_777_216.0;
+
+/// The smallest normal f32, `2^-126`: the most a flush to zero can lose.
+pub const SMALLEST_NORMAL: f64 = f32::MIN_POSITIVE as f64;
+
+/// `gamma_k = k u / (1 - k u)`.
+///
+/// ```
+/// use gputess::gpu::accuracy::{gamma, UNIT_ROUNDOFF};
+/// assert!(gamma(3) > 3.0 * UNIT_ROUNDOFF && gamma(3) < 3.0001 * UNIT_ROUNDOFF);
+/// ```
+#[must_use]
+pub fn gamma(k: usize) -> f64 {
+    let ku = k as f64 * UNIT_ROUNDOFF;
+    ku / (1.0 - ku)
+}
+
+/// The relative roundings every kernel stays under at degree `n`: `3n + 6`
+/// (see the module docs for the count of each kernel).
+#[must_use]
+pub const fn rounding_count(n: usize) -> usize {
+    3 * n + 6
+}
+
+/// The bound on the flushes to zero of a position, in scaled units (the
+/// module docs' `A`).
+fn flush_term(n: usize) -> f64 {
+    let n_f = n as f64;
+    ((n_f + 3.0) * 2f64.powi(n as i32 + 1) + 2.0 * n_f + 2.0) * SMALLEST_NORMAL
+}
+
+/// The bound on the flushes to zero of a derivative, in scaled units (`A'`).
+fn flush_term_derivative(n: usize) -> f64 {
+    let n_f = n as f64;
+    (n_f * (n_f + 3.0) * 2f64.powi(n as i32 + 2) + 4.0 * n_f * n_f + 4.0 * n_f + 2.0)
+        * SMALLEST_NORMAL
+}
+
+/// Componentwise bounds on `|gpu - exact|` at one parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ErrorBounds {
+    /// One bound per coordinate of `C(t)`.
+    pub position: Vec<f64>,
+    /// One bound per coordinate of `C'(t)`.
+    pub derivative: Vec<f64>,
+}
+
+/// One homogeneous lane (a coordinate of `w_i P_i`, or the weights) of a
+/// scaled curve at `t`: its value, its derivative, and their bounds.
+struct Lane {
+    value: f64,
+    derivative: f64,
+    error: f64,
+    derivative_error: f64,
+}
+
+fn lane(n: usize, t: f64, value: &dyn Fn(usize) -> f64) -> Lane {
+    let g = gamma(rounding_count(n));
+    let b = |k: usize| bernstein(k, n, t);
+    let b1 = |k: usize| if n == 0 { 0.0 } else { bernstein(k, n - 1, t) };
+    let magnitude: f64 = (0..=n).map(|k| value(k).abs() * b(k)).sum();
+    let exact: f64 = (0..=n).map(|k| value(k) * b(k)).sum();
+    let legs: f64 = (0..n)
+        .map(|k| (value(k).abs() + value(k + 1).abs()) * b1(k))
+        .sum();
+    let derivative: f64 = (0..n)
+        .map(|k| n as f64 * (value(k + 1) - value(k)) * b1(k))
+        .sum();
+    Lane {
+        value: exact,
+        derivative,
+        error: g * magnitude + flush_term(n),
+        derivative_error: n as f64 * g * legs
+            + 2.0 * UNIT_ROUNDOFF * derivative.abs()
+            + flush_term_derivative(n),
+    }
+}
+
+/// The bounds the GPU kernels (either method, any tier) meet for `curve`
+/// at the f32 parameter `t`, derived in the module docs.
+///
+/// ```
+/// use gputess::{gpu::accuracy::{error_bounds, UNIT_ROUNDOFF}, BezierCurve};
+/// let cubic = BezierCurve::new(1, vec![0.0, 1.0, 3.0, 2.0]).unwrap();
+/// let bounds = error_bounds(&cubic.view(), 0.5);
+/// // gamma_15 times S = (0 + 3 + 9 + 2) / 8 at t = 1/2.
+/// assert!((bounds.position[0] / (15.0 * UNIT_ROUNDOFF * 1.75) - 1.0).abs() < 1e-5);
+/// ```
+#[must_use]
+pub fn error_bounds(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
+    let n = curve.degree();
+    let d = curve.dimension();
+    let scaling = KernelScaling::of(curve);
+    let coordinate = |k: usize, c: usize| f64::from(scaling.kernel_coordinate(curve.point(k)[c]));
+    let weight = |k: usize| f64::from(scaling.kernel_weight(curve.weight(k)));
+    let back = |x: f64| scale_by_power_of_two(x, scaling.coordinate_exponent) + SMALLEST_NORMAL;
+    let mut bounds = ErrorBounds {
+        position: Vec::with_capacity(d),
+        derivative: Vec::with_capacity(d),
+    };
+    let u = UNIT_ROUNDOFF;
+    let w = curve.is_rational().then(|| lane(n, t, &weight));
+    for c in 0..d {
+        let (e, e_d) = match &w {
+            None => {
+                let p = lane(n, t, &|k| coordinate(k, c));
+                (p.error, p.derivative_error)
+            }
+            Some(w) => {
+                let h = lane(n, t, &|k| weight(k) * coordinate(k, c));
+                let r = h.value / w.value;
+                let r_d = (h.derivative - r * w.derivative) / w.value;
+                let e_r = (h.error + r.abs() * w.error) / w.value + 6.0 * u * r.abs();
+                let numerator = h.derivative_error
+                    + r.abs() * w.derivative_error
+                    + w.derivative.abs() * e_r
+                    + u * (r * w.derivative).abs()
+                    + u * (w.value * r_d).abs();
+                let e_r_d =
+                    numerator / w.value + r_d.abs() * w.error / w.value + 6.0 * u * r_d.abs();
+                (e_r, e_r_d)
+            }
+        };
+        bounds.position.push(back(e));
+        bounds.derivative.push(back(e_d));
+    }
+    bounds
+}
+
+/// Whether `GPU_MAX_WEIGHT_RATIO` keeps scaled weights in `[2^-41, 1]`, as
+/// the module docs assume.
+const _: () = assert!(GPU_MAX_WEIGHT_RATIO == (1u64 << 40) as f64);
