@@ -27,7 +27,8 @@ use crate::gpu::Engine;
 ///
 /// # Errors
 /// [`Error::InvalidCurve`] if `samples` is 0 or `degree` is over
-/// [`crate::curve::MAX_DEGREE`].
+/// [`crate::curve::MAX_DEGREE`]; [`Error::InvalidOption`] for no curves or
+/// more than memory holds.
 pub fn random_curves(curves: usize, degree: usize, samples: u32) -> Result<CurveBatch, Error> {
     // A 64-bit LCG (Knuth's MMIX constants); the top 24 bits are uniform.
     let mut state: u64 = 0x853c_49e6_748f_ea9b;
@@ -38,6 +39,17 @@ pub fn random_curves(curves: usize, degree: usize, samples: u32) -> Result<Curve
         f64::from((state >> 40) as u32) / f64::from(1u32 << 24) * 2.0 - 1.0
     };
     let coords_per_curve = (degree + 1) * 2;
+    let coord_bytes = curves
+        .checked_mul(coords_per_curve * 8)
+        .filter(|&b| b as u64 <= crate::eval::default_max_output_bytes());
+    if curves == 0 || coord_bytes.is_none() {
+        return Err(Error::InvalidOption {
+            option: "--curves",
+            reason: format!(
+                "{curves} curves: must be at least 1, and their control points must fit in memory"
+            ),
+        });
+    }
     let mut batch = CurveBatch::with_capacity(curves, curves * coords_per_curve);
     let mut coords = Vec::with_capacity(coords_per_curve);
     for _ in 0..curves {

@@ -1,6 +1,7 @@
 //! Subcommands of the `gputess` binary. No maths here: everything is a
 //! library call.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -16,7 +17,8 @@ const EMBEDDED_EXAMPLE: &str = include_str!("../examples/curves.json");
 #[command(
     name = "gputess",
     version,
-    about = "GPU-accelerated Bézier evaluation and tessellation (wgpu), checked against an f64 CPU reference"
+    about = "GPU-accelerated Bézier evaluation and tessellation (wgpu), checked against an f64 CPU reference",
+    after_help = "Exit status: 0 on success, 1 when the input, a file or the device fails (the message names the curve), 2 for unusable arguments."
 )]
 pub struct Args {
     #[command(subcommand)]
@@ -54,6 +56,33 @@ struct EvalArgs {
     /// Also output first derivatives C'(t) (to `<name>.derivatives.npy` beside an NPY output).
     #[arg(long)]
     derivatives: bool,
+    /// Refuse batches whose output (positions and derivatives in memory) would exceed this many bytes; accepts K, M, G, T suffixes (powers of 1024). Default: half the memory available to the process.
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    max_output: Option<u64>,
+}
+
+/// `123`, `64K`, `512M`, `2G`, `1T` (powers of 1024).
+fn parse_bytes(text: &str) -> Result<u64, String> {
+    let text = text.trim();
+    let (digits, multiplier) = match text.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => {
+            let shift = match c.to_ascii_uppercase() {
+                'K' => 10,
+                'M' => 20,
+                'G' => 30,
+                'T' => 40,
+                _ => return Err(format!("unknown size suffix {c:?} (use K, M, G or T)")),
+            };
+            (&text[..i], 1u64 << shift)
+        }
+        _ => (text, 1),
+    };
+    let value: u64 = digits
+        .parse()
+        .map_err(|_| format!("{text:?} is not a byte count such as 1048576, 512M or 4G"))?;
+    value
+        .checked_mul(multiplier)
+        .ok_or_else(|| format!("{text:?} is more bytes than 2^64"))
 }
 
 #[derive(Debug, clap::Args)]
@@ -108,9 +137,12 @@ pub fn run(args: Args) -> Result<(), Error> {
 
 fn run_eval(args: &EvalArgs) -> Result<(), Error> {
     let batch = io::read_batch(&args.input, args.samples)?.batch;
-    let options = EvalOptions::new()
+    let mut options = EvalOptions::new()
         .with_method(args.method.into())
         .with_derivatives(args.derivatives);
+    if let Some(cap) = args.max_output {
+        options = options.with_max_output_bytes(cap);
+    }
     match args.backend {
         BackendArg::Gpu => {
             let engine = Engine::new()?;
@@ -120,27 +152,44 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
     }
 }
 
-/// Serialises everything first, then writes, so an error leaves no output.
+/// Streams the result to `output` (JSON, or NPY by extension); with NPY
+/// and derivatives, both files are written or neither.
 fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), Error> {
     let is_npy = output
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
     if !is_npy {
-        return io::write_output(output, &io::write_json(result));
+        return io::write_outputs(&mut [(output, &mut |mut w: &mut dyn Write| {
+            io::write_json(result, &mut w)
+        })]);
     }
-    let positions = io::write_npy(result, false)?;
-    let derivatives = match result.derivatives() {
-        Some(_) => Some(io::write_npy(result, true)?),
-        None => None,
-    };
-    io::write_output(output, &positions)?;
-    if let Some(bytes) = derivatives {
-        io::write_output(&output.with_extension("derivatives.npy"), &bytes)?;
+    io::check_npy(result, false)?;
+    let derivatives_path = output.with_extension("derivatives.npy");
+    let mut positions = |mut w: &mut dyn Write| io::write_npy(result, false, &mut w);
+    let mut derivatives = |mut w: &mut dyn Write| io::write_npy(result, true, &mut w);
+    match result.derivatives() {
+        None => io::write_outputs(&mut [(output, &mut positions)]),
+        Some(_) => io::write_outputs(&mut [
+            (output, &mut positions),
+            (&derivatives_path, &mut derivatives),
+        ]),
     }
-    Ok(())
 }
 
 fn run_bench(args: &BenchArgs) -> Result<(), Error> {
+    let positive = |option, value: usize| {
+        if value == 0 {
+            Err(Error::InvalidOption {
+                option,
+                reason: "must be at least 1".into(),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    positive("--curves", args.curves)?;
+    positive("--samples", args.samples as usize)?;
+    positive("--rounds", args.rounds)?;
     let engine = Engine::new()?;
     let batch = gputess::bench::random_curves(args.curves, args.degree, args.samples)?;
     println!(

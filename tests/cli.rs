@@ -277,3 +277,221 @@ fn degree_over_the_gpu_limit_is_refused_by_index() {
     );
     assert!(out.stdout.is_empty());
 }
+
+/// Runs a command that must fail with status 1 and a message containing
+/// `message`, writing nothing to standard output; returns the message.
+fn refused(args: &[&str], stdin: Option<&str>, message: &str) -> String {
+    let out = gputess(args, stdin);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(message),
+        "{args:?}: expected '{message}' in '{stderr}'"
+    );
+    assert!(out.stdout.is_empty(), "{args:?}: output on failure");
+    stderr
+}
+
+#[test]
+fn results_past_the_output_type_are_errors_not_numbers() {
+    let input = r#"{"samples": 3, "curves": [{"points": [[1e308], [-1e308]]}]}"#;
+    refused(
+        &["eval", "-", "--backend", "cpu", "--derivatives"],
+        Some(input),
+        "curve 0: sample 0 (t = 0.0): the derivative overflows f64",
+    );
+    // The positions themselves are representable and come out exactly.
+    let json = json_output(&["eval", "-", "--backend", "cpu"], Some(input));
+    assert_eq!(points_of(&json, 0, "points"), [[1e308], [0.0], [-1e308]]);
+    if common::engine().is_some() {
+        refused(
+            &["eval", "-", "--backend", "gpu"],
+            Some(input),
+            "beyond the f32 range of the GPU output",
+        );
+        let input = r#"{"samples": 3, "curves": [{"points": [[3e38], [-3e38]]}]}"#;
+        refused(
+            &["eval", "-", "--backend", "gpu", "--derivatives"],
+            Some(input),
+            "curve 0: sample 0 (t = 0.0): the derivative overflows f32",
+        );
+    }
+}
+
+#[test]
+fn extreme_weights_and_coordinates_evaluate_exactly_where_the_maths_is_exact() {
+    // Weights of 1e300 times coordinates of 1e10 overflow a naive
+    // homogeneous product; the line from 1e10 to 3e10 has its midpoint
+    // at 2e10 exactly (all three values are sums of powers of two scaled
+    // alike).
+    let input = r#"{"curves": [{"points": [[1e10], [3e10]], "weights": [1e300, 1e300], "params": [0, 0.5, 1]}]}"#;
+    let json = json_output(&["eval", "-", "--backend", "cpu"], Some(input));
+    assert_eq!(points_of(&json, 0, "points"), [[1e10], [2e10], [3e10]]);
+    if common::engine().is_none() {
+        return;
+    }
+    // f32 results print as the shortest decimal of the f32 value.
+    let json = json_output(&["eval", "-", "--backend", "gpu"], Some(input));
+    let single: Vec<f32> = points_of(&json, 0, "points")
+        .iter()
+        .map(|p| p[0] as f32)
+        .collect();
+    assert_eq!(single, [1e10f32, 2e10, 3e10]);
+    // Degree 32, rational, every coordinate and weight 2^50: the
+    // Bernstein sum's binomials times w x reach 2^129 unscaled. Every
+    // point is the same, so R = N / W = 2^50 exactly at every t.
+    let big = 2f64.powi(50);
+    let points: Vec<String> = (0..33).map(|_| format!("[{big}, {big}]")).collect();
+    let weights: Vec<String> = (0..33).map(|_| big.to_string()).collect();
+    let input = format!(
+        r#"{{"samples": 9, "curves": [{{"points": [{}], "weights": [{}]}}]}}"#,
+        points.join(", "),
+        weights.join(", ")
+    );
+    for method in ["bernstein", "de-casteljau"] {
+        let json = json_output(
+            &[
+                "eval",
+                "-",
+                "--backend",
+                "gpu",
+                "--method",
+                method,
+                "--derivatives",
+            ],
+            Some(&input),
+        );
+        let as_f32 = |key| -> Vec<Vec<f32>> {
+            points_of(&json, 0, key)
+                .iter()
+                .map(|p| p.iter().map(|&x| x as f32).collect())
+                .collect()
+        };
+        assert_eq!(as_f32("points"), vec![vec![big as f32; 2]; 9], "{method}");
+        assert_eq!(as_f32("derivatives"), vec![vec![0.0; 2]; 9], "{method}");
+    }
+}
+
+#[test]
+fn an_oversized_output_is_refused_before_anything_is_allocated() {
+    let huge = r#"{"samples": 4294967295, "curves": [{"points": [[0], [1]]}]}"#;
+    refused(
+        &["eval", "-", "--backend", "cpu"],
+        Some(huge),
+        "curve 0: the output reaches 34359738360 bytes",
+    );
+    if common::engine().is_some() {
+        refused(
+            &["eval", "-", "--backend", "gpu"],
+            Some(huge),
+            "curve 0: the output reaches 17179869180 bytes",
+        );
+    }
+    // The example's curves output 256, 256 and 72 bytes of f64.
+    refused(
+        &["eval", "-", "--backend", "cpu", "--max-output", "300"],
+        Some(EXAMPLE),
+        "curve 1: the output reaches 512 bytes at this curve, over the cap of 300 bytes",
+    );
+    let json = json_output(
+        &["eval", "-", "--backend", "cpu", "--max-output", "1K"],
+        Some(EXAMPLE),
+    );
+    assert_eq!(json["curves"].as_array().unwrap().len(), 3);
+    let bad = gputess(&["eval", "-", "--max-output", "12Q"], Some(EXAMPLE));
+    assert_eq!(bad.status.code(), Some(2), "argument errors exit with 2");
+}
+
+/// Under an address-space limit of 1.2 GB, outputs of 1.6 GB are refused
+/// with a message (exit 1), by the default cap (which reads the limit) or,
+/// with the cap lifted, by the failed allocation: never an abort (134).
+#[test]
+fn an_address_space_limit_gives_a_message_not_an_abort() {
+    let dir = temp_dir("rlimit");
+    let input = dir.join("big.json");
+    std::fs::write(
+        &input,
+        r#"{"samples": 100000000, "curves": [{"points": [[0, 0], [1, 1]]}]}"#,
+    )
+    .unwrap();
+    let run = |extra: &str| {
+        let script = format!(
+            "ulimit -v 1200000 && exec '{}' eval '{}' --backend cpu --derivatives -o '{}' {extra}",
+            env!("CARGO_BIN_EXE_gputess"),
+            input.display(),
+            dir.join("out.json").display()
+        );
+        let out = Command::new("bash").args(["-c", &script]).output().unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (status, stderr) = run("");
+    assert_eq!(status, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("curve 0: the output reaches 3200000000 bytes"),
+        "{stderr}"
+    );
+    let (status, stderr) = run("--max-output 100G");
+    assert_eq!(status, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("more than this host can allocate"),
+        "{stderr}"
+    );
+    assert!(!dir.join("out.json").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn npy_with_derivatives_writes_both_files_or_neither() {
+    let dir = temp_dir("both");
+    let output = dir.join("d.npy");
+    // A directory where the derivatives file should go makes its write fail.
+    std::fs::create_dir_all(dir.join("d.derivatives.npy")).unwrap();
+    let input = r#"{"samples": 4, "curves": [{"points": [[0, 0], [1, 1]]}]}"#;
+    refused(
+        &[
+            "eval",
+            "-",
+            "--backend",
+            "cpu",
+            "--derivatives",
+            "-o",
+            output.to_str().unwrap(),
+        ],
+        Some(input),
+        "d.derivatives.npy",
+    );
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert_eq!(
+        left,
+        ["d.derivatives.npy"],
+        "only the blocking directory remains"
+    );
+    std::fs::remove_dir_all(dir.join("d.derivatives.npy")).unwrap();
+    let ok = gputess(
+        &[
+            "eval",
+            "-",
+            "--backend",
+            "cpu",
+            "--derivatives",
+            "-o",
+            output.to_str().unwrap(),
+        ],
+        Some(input),
+    );
+    assert!(ok.status.success());
+    assert!(output.exists() && dir.join("d.derivatives.npy").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bench_refuses_empty_work() {
+    refused(&["bench", "--curves", "0"], None, "invalid --curves");
+    refused(&["bench", "--samples", "0"], None, "invalid --samples");
+}

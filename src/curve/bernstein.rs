@@ -5,11 +5,16 @@
 
 /// `C(n, k)`, the binomial coefficient, as an `f64`.
 ///
-/// Exact while the result is below 2^53 (every `n <= 56`); 0 when `k > n`.
+/// Exact while the result is below 2^53 (every `n <= 56`), correctly
+/// rounded up to `n = 120`, and within a relative `k 2^-53` beyond (no
+/// overflow for any `n`: values past f64, from about `n = 1030`, come out
+/// as infinity); 0 when `k > n`.
 ///
 /// ```
 /// assert_eq!(gputess::curve::binomial(5, 2), 10.0);
 /// assert_eq!(gputess::curve::binomial(3, 4), 0.0);
+/// let c = gputess::curve::binomial(200, 100); // 9.054851465610328e58
+/// assert!((c / 9.054851465610328e58 - 1.0).abs() < 1e-13);
 /// ```
 #[must_use]
 pub fn binomial(n: usize, k: usize) -> f64 {
@@ -18,10 +23,21 @@ pub fn binomial(n: usize, k: usize) -> f64 {
     }
     let k = k.min(n - k);
     // Multiplicative formula in u128: every partial product C(n-k+i, i) is
-    // an integer, so the division is exact; u128 holds C(128, 64).
+    // an integer, so the division is exact while the product fits (for
+    // every n <= 120); past that, the same formula continues in f64, within
+    // a relative k u.
     let mut c: u128 = 1;
-    for i in 1..=k as u128 {
-        c = c * (n as u128 - k as u128 + i) / i;
+    for i in 1..=k {
+        match c.checked_mul((n - k + i) as u128) {
+            Some(product) => c = product / i as u128,
+            None => {
+                let mut f = c as f64;
+                for j in i..=k {
+                    f = f * (n - k + j) as f64 / j as f64;
+                }
+                return f;
+            }
+        }
     }
     c as f64
 }

@@ -139,6 +139,9 @@ impl<'a> BezierView<'a> {
     }
 
     /// Control point `i` as a slice of `dimension` coordinates.
+    ///
+    /// # Panics
+    /// If `i > self.degree()`.
     #[must_use]
     pub fn point(&self, i: usize) -> &'a [f64] {
         &self.coords[i * self.dimension..(i + 1) * self.dimension]
@@ -157,6 +160,9 @@ impl<'a> BezierView<'a> {
     }
 
     /// Weight `i` (1 for polynomial curves).
+    ///
+    /// # Panics
+    /// If the curve is rational and `i > self.degree()`.
     #[must_use]
     pub fn weight(&self, i: usize) -> f64 {
         self.weights.map_or(1.0, |w| w[i])
@@ -449,6 +455,9 @@ impl BezierCurve {
     }
 
     /// Control point `i`.
+    ///
+    /// # Panics
+    /// If `i > self.degree()`.
     #[must_use]
     pub fn point(&self, i: usize) -> &[f64] {
         self.view().point(i)

@@ -9,7 +9,7 @@
 //! ```
 //! Output: `{"curves": [{"points": [[x, y], ...], "derivatives": [...]}, ...]}`.
 
-use std::io::Read;
+use std::io::{Read, Write};
 use std::path::Path;
 
 use serde::Deserialize;
@@ -105,62 +105,89 @@ pub fn read_batch(path: &Path, default_samples: Option<u32>) -> Result<JsonBatch
     parse_batch(&text, default_samples)
 }
 
-/// Serialises results as `{"curves": [{"points": [[..], ..], "derivatives": ..}, ..]}`,
-/// every number in the shortest form that reads back to the same value.
+/// Writes results as `{"curves": [{"points": [[..], ..], "derivatives": ..}, ..]}`,
+/// every number in the shortest form that reads back to the same value,
+/// streaming (nothing beyond the writer's buffer is held in memory).
 ///
 /// ```
 /// use gputess::{cpu, io, CurveBatch, EvalOptions, Sampling};
 /// let mut batch = CurveBatch::new();
 /// batch.push_points(&[[0.0, 0.0], [1.0, 0.5]], None, Sampling::Uniform(2))?;
-/// let json = io::write_json(&cpu::evaluate(&batch, &EvalOptions::new())?);
+/// let mut json = Vec::new();
+/// io::write_json(&cpu::evaluate(&batch, &EvalOptions::new())?, &mut json).unwrap();
 /// assert_eq!(String::from_utf8(json).unwrap(), "{\"curves\": [\n{\"points\": [[0.0, 0.0], [1.0, 0.5]]}\n]}\n");
 /// # Ok::<(), gputess::Error>(())
 /// ```
-#[must_use]
-pub fn write_json<S: Scalar>(result: &Evaluated<S>) -> Vec<u8> {
-    let mut out = Vec::with_capacity(result.positions().len() * 12 + 64);
-    out.extend_from_slice(b"{\"curves\": [\n");
+///
+/// # Errors
+/// The writer's error; [`std::io::ErrorKind::InvalidData`] for a non-finite
+/// value (which [`crate::cpu::evaluate`] and the GPU never return).
+pub fn write_json<S: Scalar>(result: &Evaluated<S>, out: &mut impl Write) -> std::io::Result<()> {
+    out.write_all(b"{\"curves\": [\n")?;
     for i in 0..result.len() {
         if i > 0 {
-            out.extend_from_slice(b",\n");
+            out.write_all(b",\n")?;
         }
         let dimension = result.span(i).dimension;
-        out.extend_from_slice(b"{\"points\": ");
-        write_points(&mut out, result.curve_positions(i), dimension);
+        out.write_all(b"{\"points\": ")?;
+        write_points(out, result.curve_positions(i), dimension)?;
         if let Some(derivatives) = result.curve_derivatives(i) {
-            out.extend_from_slice(b", \"derivatives\": ");
-            write_points(&mut out, derivatives, dimension);
+            out.write_all(b", \"derivatives\": ")?;
+            write_points(out, derivatives, dimension)?;
         }
-        out.push(b'}');
+        out.write_all(b"}")?;
     }
     if !result.is_empty() {
-        out.push(b'\n');
+        out.write_all(b"\n")?;
     }
-    out.extend_from_slice(b"]}\n");
-    out
+    out.write_all(b"]}\n")
 }
 
-fn write_points<S: Scalar>(out: &mut Vec<u8>, scalars: &[S], dimension: usize) {
-    out.push(b'[');
+fn write_points<S: Scalar>(
+    out: &mut impl Write,
+    scalars: &[S],
+    dimension: usize,
+) -> std::io::Result<()> {
+    out.write_all(b"[")?;
     for (k, point) in scalars.chunks(dimension).enumerate() {
         if k > 0 {
-            out.extend_from_slice(b", ");
+            out.write_all(b", ")?;
         }
-        out.push(b'[');
+        out.write_all(b"[")?;
         for (c, &x) in point.iter().enumerate() {
             if c > 0 {
-                out.extend_from_slice(b", ");
+                out.write_all(b", ")?;
             }
-            x.write_shortest(out);
+            x.write_shortest(out)?;
         }
-        out.push(b']');
+        out.write_all(b"]")?;
     }
-    out.push(b']');
+    out.write_all(b"]")
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn json_of<S: Scalar>(result: &Evaluated<S>) -> Vec<u8> {
+        let mut out = Vec::new();
+        write_json(result, &mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn non_finite_values_are_refused_not_printed() {
+        let spans = vec![crate::CurveSpan {
+            offset: 0,
+            samples: 2,
+            dimension: 1,
+        }];
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let result = Evaluated::from_spans(spans.clone(), vec![0.5, bad], None);
+            let err = write_json(&result, &mut Vec::new()).unwrap_err();
+            assert_eq!(err.kind(), std::io::ErrorKind::InvalidData);
+        }
+    }
 
     fn curve_error(text: &str) -> (usize, CurveError) {
         match parse_batch(text, None) {
@@ -303,7 +330,7 @@ mod tests {
         let batch = parse_batch(r#"{"curves": []}"#, None).unwrap().batch;
         assert!(batch.is_empty());
         let out = crate::cpu::evaluate(&batch, &crate::EvalOptions::new()).unwrap();
-        assert_eq!(write_json(&out), b"{\"curves\": [\n]}\n");
+        assert_eq!(json_of(&out), b"{\"curves\": [\n]}\n");
     }
 
     #[test]
@@ -319,7 +346,7 @@ mod tests {
         let reference =
             crate::cpu::evaluate(&batch, &crate::EvalOptions::new().with_derivatives(true))
                 .unwrap();
-        let text = String::from_utf8(write_json(&reference)).unwrap();
+        let text = String::from_utf8(json_of(&reference)).unwrap();
         let value: serde_json::Value = serde_json::from_str(&text).unwrap();
         let curve = &value["curves"][0];
         let read: Vec<f64> = curve["points"]
@@ -333,7 +360,7 @@ mod tests {
         // f32 results print as the shortest decimal of the f32 value.
         let f32_values: Vec<f32> = reference.positions().iter().map(|&x| x as f32).collect();
         let single = Evaluated::from_spans(reference.spans().to_vec(), f32_values.clone(), None);
-        let text = String::from_utf8(write_json(&single)).unwrap();
+        let text = String::from_utf8(json_of(&single)).unwrap();
         let value: serde_json::Value = serde_json::from_str(&text).unwrap();
         let read: Vec<f32> = value["curves"][0]["points"]
             .as_array()

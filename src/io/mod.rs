@@ -4,63 +4,124 @@ mod json;
 mod npy;
 
 pub use json::{parse_batch, read_batch, write_json, JsonBatch};
-pub use npy::write_npy;
+pub use npy::{check_npy, write_npy};
 
 use crate::error::Error;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A scalar the writers know how to print and store.
-pub trait Scalar: Copy {
+pub trait Scalar: crate::eval::OutputScalar {
     /// The NPY `descr` of this type (`<f4`, `<f8`).
     const NPY_DESCR: &'static str;
-    /// Appends the shortest decimal that reads back to exactly this value.
-    fn write_shortest(self, out: &mut Vec<u8>);
-    /// Appends the little-endian bytes.
-    fn write_le(self, out: &mut Vec<u8>);
+    /// Writes the shortest decimal that reads back to exactly this value;
+    /// refuses a non-finite value (JSON has no number for it).
+    ///
+    /// # Errors
+    /// [`std::io::ErrorKind::InvalidData`] for NaN or infinity, else the
+    /// writer's error.
+    fn write_shortest(self, out: &mut impl Write) -> std::io::Result<()>;
+    /// The little-endian bytes.
+    fn to_le(self) -> impl AsRef<[u8]>;
+}
+
+fn non_finite() -> std::io::Error {
+    std::io::Error::new(
+        std::io::ErrorKind::InvalidData,
+        "a non-finite value has no JSON number",
+    )
 }
 
 impl Scalar for f32 {
     const NPY_DESCR: &'static str = "<f4";
-    fn write_shortest(self, out: &mut Vec<u8>) {
-        out.extend_from_slice(ryu::Buffer::new().format_finite(self).as_bytes());
+    fn write_shortest(self, out: &mut impl Write) -> std::io::Result<()> {
+        if !self.is_finite() {
+            return Err(non_finite());
+        }
+        out.write_all(ryu::Buffer::new().format_finite(self).as_bytes())
     }
-    fn write_le(self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.to_le_bytes());
+    fn to_le(self) -> impl AsRef<[u8]> {
+        self.to_le_bytes()
     }
 }
 
 impl Scalar for f64 {
     const NPY_DESCR: &'static str = "<f8";
-    fn write_shortest(self, out: &mut Vec<u8>) {
-        out.extend_from_slice(ryu::Buffer::new().format_finite(self).as_bytes());
+    fn write_shortest(self, out: &mut impl Write) -> std::io::Result<()> {
+        if !self.is_finite() {
+            return Err(non_finite());
+        }
+        out.write_all(ryu::Buffer::new().format_finite(self).as_bytes())
     }
-    fn write_le(self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.to_le_bytes());
+    fn to_le(self) -> impl AsRef<[u8]> {
+        self.to_le_bytes()
     }
 }
 
-/// Writes `bytes` to `path` (or standard output for `-`) all at once,
-/// through a temporary file renamed into place, so a failure leaves no
-/// partial output.
+/// Writes each `(path, contents)` through a temporary file beside it,
+/// renamed into place only when every file was written, so that a failure
+/// leaves none of them (all files or none). `-` is standard output,
+/// written directly.
+///
+/// ```
+/// use gputess::io::write_outputs;
+/// use std::io::Write;
+/// let dir = std::env::temp_dir().join(format!("gputess-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let (a, b) = (dir.join("a.txt"), dir.join("b.txt"));
+/// write_outputs(&mut [
+///     (a.as_path(), &mut |w: &mut dyn Write| w.write_all(b"one") as std::io::Result<()>),
+///     (b.as_path(), &mut |w: &mut dyn Write| w.write_all(b"two")),
+/// ])?;
+/// assert_eq!(std::fs::read(&b).unwrap(), b"two");
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// # Ok::<(), gputess::Error>(())
+/// ```
 ///
 /// # Errors
-/// [`Error::Io`] naming the path.
-pub fn write_output(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    if path == Path::new("-") {
-        let mut stdout = std::io::stdout().lock();
-        return stdout
-            .write_all(bytes)
-            .and_then(|()| stdout.flush())
-            .map_err(|e| Error::io("standard output", e));
+/// [`Error::Io`] naming the path that failed.
+pub fn write_outputs(outputs: &mut [(&Path, &mut WriteContents<'_>)]) -> Result<(), Error> {
+    let mut written: Vec<(PathBuf, &Path)> = Vec::with_capacity(outputs.len());
+    let cleanup = |written: &[(PathBuf, &Path)]| {
+        for (temporary, _) in written {
+            let _ = std::fs::remove_file(temporary);
+        }
+    };
+    for (path, contents) in outputs.iter_mut() {
+        let path: &Path = path;
+        if path == Path::new("-") {
+            let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
+            contents(&mut stdout)
+                .and_then(|()| stdout.flush())
+                .map_err(|e| Error::io("standard output", e))?;
+            continue;
+        }
+        let mut temporary = path.as_os_str().to_owned();
+        temporary.push(".partial");
+        let temporary = PathBuf::from(temporary);
+        let result = std::fs::File::create(&temporary).and_then(|file| {
+            let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
+            contents(&mut out)?;
+            out.into_inner().map_err(|e| e.into_error())?.sync_data()
+        });
+        written.push((temporary, path));
+        if let Err(e) = result {
+            cleanup(&written);
+            return Err(Error::io(path.display(), e));
+        }
     }
-    let mut temporary = path.as_os_str().to_owned();
-    temporary.push(".partial");
-    let temporary = std::path::PathBuf::from(temporary);
-    std::fs::write(&temporary, bytes)
-        .and_then(|()| std::fs::rename(&temporary, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&temporary);
-            Error::io(path.display(), e)
-        })
+    for (k, (temporary, path)) in written.iter().enumerate() {
+        if let Err(e) = std::fs::rename(temporary, path) {
+            // Take back the files already in place: all or none.
+            for (_, done) in &written[..k] {
+                let _ = std::fs::remove_file(done);
+            }
+            cleanup(&written[k..]);
+            return Err(Error::io(path.display(), e));
+        }
+    }
+    Ok(())
 }
+
+/// Writes one output's contents to the stream it is given.
+pub type WriteContents<'a> = dyn FnMut(&mut dyn Write) -> std::io::Result<()> + 'a;

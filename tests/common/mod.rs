@@ -23,14 +23,30 @@ pub fn engine() -> Option<&'static Engine> {
             }
             Err(e) => {
                 assert!(
-                    std::env::var("GPUTESS_REQUIRE_GPU").as_deref() != Ok("1"),
-                    "GPUTESS_REQUIRE_GPU=1 but no GPU adapter: {e}"
+                    !gpu_required(std::env::var("GPUTESS_REQUIRE_GPU").ok().as_deref()),
+                    "GPUTESS_REQUIRE_GPU is set but there is no GPU adapter: {e}"
                 );
                 eprintln!("SKIPPED: no GPU adapter ({e})");
                 None
             }
         })
         .as_ref()
+}
+
+/// Whether `GPUTESS_REQUIRE_GPU` asks for a GPU: `1`, `true` or `yes`
+/// (any case).
+pub fn gpu_required(value: Option<&str>) -> bool {
+    value.is_some_and(|v| ["1", "true", "yes"].contains(&v.trim().to_ascii_lowercase().as_str()))
+}
+
+#[test]
+fn require_gpu_accepts_the_usual_spellings() {
+    for yes in ["1", "true", "TRUE", "yes", " Yes "] {
+        assert!(gpu_required(Some(yes)), "{yes:?}");
+    }
+    for no in [None, Some(""), Some("0"), Some("false"), Some("no")] {
+        assert!(!gpu_required(no), "{no:?}");
+    }
 }
 
 /// A value that is exactly representable in f32, so the reference and the
