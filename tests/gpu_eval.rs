@@ -375,3 +375,29 @@ fn one_engine_serves_several_threads() {
         }
     });
 }
+
+/// A device error inside an operation comes back as a typed error, not a
+/// message on stderr and an `Ok` with whatever the buffer held; the engine
+/// keeps working for other batches.
+#[test]
+fn device_errors_are_returned_not_lost() {
+    let Some(engine) = engine() else { return };
+    let batch = random_batch(9, 50, 5, 10);
+    let options = EvalOptions::new().with_derivatives(true);
+    let resident = engine.evaluate_on_device(&batch, &options).unwrap();
+    resident.chunks()[0].positions.destroy();
+    match resident.compute() {
+        Err(Error::Device(message)) => {
+            assert!(message.contains("running the kernels"), "{message}")
+        }
+        other => panic!("compute on a destroyed buffer gave {other:?}"),
+    }
+    match resident.read_back() {
+        Err(Error::Device(message)) => {
+            assert!(message.contains("reading results back"), "{message}")
+        }
+        other => panic!("read_back of a destroyed buffer gave {other:?}"),
+    }
+    let gpu = engine.evaluate(&batch, &options).unwrap();
+    check_against_reference(&batch, &gpu, Method::DeCasteljau);
+}

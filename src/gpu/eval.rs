@@ -150,17 +150,19 @@ impl DeviceEvaluation {
     /// [`Error::Device`] if the device fails.
     pub fn compute(&self) -> Result<(), Error> {
         let engine = &self.engine;
-        let mut encoder = engine.device().create_command_encoder(&Default::default());
-        for chunk in &self.chunks {
-            encode_chunk(
-                &mut encoder,
-                &self.pipelines,
-                &chunk.bind_group,
-                chunk.grids,
-            );
-        }
-        engine.queue().submit([encoder.finish()]);
-        engine.wait()
+        engine.scoped("running the kernels", || {
+            let mut encoder = engine.device().create_command_encoder(&Default::default());
+            for chunk in &self.chunks {
+                encode_chunk(
+                    &mut encoder,
+                    &self.pipelines,
+                    &chunk.bind_group,
+                    chunk.grids,
+                );
+            }
+            engine.queue().submit([encoder.finish()]);
+            engine.wait()
+        })
     }
 
     /// Copies the results to the host.
@@ -176,14 +178,17 @@ impl DeviceEvaluation {
         let mut derivatives = has_derivatives
             .then(|| allocate_output(self.total_scalars))
             .transpose()?;
-        for chunk in &self.chunks {
-            let bytes = chunk.scalar_count as u64 * 4;
-            self.engine
-                .read_buffer(&chunk.positions, bytes, &mut positions)?;
-            if let (Some(src), Some(dst)) = (&chunk.derivatives, derivatives.as_mut()) {
-                self.engine.read_buffer(src, bytes, dst)?;
+        self.engine.scoped("reading results back", || {
+            for chunk in &self.chunks {
+                let bytes = chunk.scalar_count as u64 * 4;
+                self.engine
+                    .read_buffer(&chunk.positions, bytes, &mut positions)?;
+                if let (Some(src), Some(dst)) = (&chunk.derivatives, derivatives.as_mut()) {
+                    self.engine.read_buffer(src, bytes, dst)?;
+                }
             }
-        }
+            Ok(())
+        })?;
         Evaluated::from_spans(self.spans.clone(), positions, derivatives).check_finite_with(
             |curve, sample| match self.param_offsets[curve] {
                 Some(first) => self.params[first + sample],
@@ -209,15 +214,17 @@ impl StoreFloor {
     /// # Errors
     /// [`Error::Device`] if the device fails.
     pub fn compute(&self) -> Result<(), Error> {
-        let mut encoder = self
-            .engine
-            .device()
-            .create_command_encoder(&Default::default());
-        for (bind_group, workgroups) in &self.dispatches {
-            encode_dispatch(&mut encoder, &self.pipeline, bind_group, *workgroups);
-        }
-        self.engine.queue().submit([encoder.finish()]);
-        self.engine.wait()
+        self.engine.scoped("running the store floor", || {
+            let mut encoder = self
+                .engine
+                .device()
+                .create_command_encoder(&Default::default());
+            for (bind_group, workgroups) in &self.dispatches {
+                encode_dispatch(&mut encoder, &self.pipeline, bind_group, *workgroups);
+            }
+            self.engine.queue().submit([encoder.finish()]);
+            self.engine.wait()
+        })
     }
 }
 
@@ -392,11 +399,15 @@ impl Engine {
                 submission,
             };
             if let Some(previous) = pending.replace(this) {
-                self.finish_readback(previous, &mut positions, derivatives.as_mut())?;
+                self.scoped("reading a chunk back", || {
+                    self.finish_readback(previous, &mut positions, derivatives.as_mut())
+                })?;
             }
         }
         if let Some(last) = pending {
-            self.finish_readback(last, &mut positions, derivatives.as_mut())?;
+            self.scoped("reading the last chunk back", || {
+                self.finish_readback(last, &mut positions, derivatives.as_mut())
+            })?;
         }
         Evaluated::new(batch, positions, derivatives).check_finite(batch)
     }
@@ -769,25 +780,65 @@ impl Engine {
             .map_err(|e| Error::Device(format!("waiting for the GPU: {e}")))
     }
 
-    fn push_scopes(&self) -> [wgpu::ErrorScopeGuard; 2] {
+    /// Error scopes for every kind of device error, popped by
+    /// [`Engine::pop_scopes`] on the same thread.
+    pub(super) fn push_scopes(&self) -> [wgpu::ErrorScopeGuard; 3] {
         let device = &self.inner.device;
         [
+            device.push_error_scope(wgpu::ErrorFilter::Internal),
             device.push_error_scope(wgpu::ErrorFilter::OutOfMemory),
             device.push_error_scope(wgpu::ErrorFilter::Validation),
         ]
     }
 
-    fn pop_scopes(
+    /// Pops the scopes of [`Engine::push_scopes`]; the first error caught
+    /// (or one that escaped earlier, or the loss of the device) becomes a
+    /// typed error saying what was being done.
+    pub(super) fn pop_scopes(
         &self,
-        [memory, validation]: [wgpu::ErrorScopeGuard; 2],
+        [internal, memory, validation]: [wgpu::ErrorScopeGuard; 3],
         what: &str,
     ) -> Result<(), Error> {
         let validation = pollster::block_on(validation.pop());
         let memory = pollster::block_on(memory.pop());
-        match validation.or(memory) {
-            Some(e) => Err(Error::Device(format!("{what}: {e}"))),
+        let internal = pollster::block_on(internal.pop());
+        if let Some(e) = validation.or(memory).or(internal) {
+            return Err(match super::device_error(&e) {
+                Error::DeviceOutOfMemory(m) => Error::DeviceOutOfMemory(format!("{what}: {m}")),
+                _ => Error::Device(format!("{what}: {e}")),
+            });
+        }
+        self.check_escaped()
+    }
+
+    /// The error a callback recorded since the engine was built, if any
+    /// (device loss stays recorded: every later call fails the same way).
+    pub(super) fn check_escaped(&self) -> Result<(), Error> {
+        let slot = self
+            .inner
+            .escaped
+            .lock()
+            .map_err(|_| Error::Device("error slot poisoned by a panic".into()))?;
+        match slot.as_ref() {
+            Some(e) => Err(e.clone()),
             None => Ok(()),
         }
+    }
+
+    /// Runs `operation` inside error scopes: its device errors come back
+    /// as typed errors instead of escaping, in preference to the
+    /// operation's own.
+    pub(super) fn scoped<T>(
+        &self,
+        what: &str,
+        operation: impl FnOnce() -> Result<T, Error>,
+    ) -> Result<T, Error> {
+        let scopes = self.push_scopes();
+        let result = operation();
+        // The error a scope caught is the cause; a failure of the operation
+        // itself (a wait on a submission that never ran) is its consequence.
+        self.pop_scopes(scopes, what)?;
+        result
     }
 }
 

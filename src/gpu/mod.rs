@@ -114,6 +114,9 @@ struct Inner {
     max_chunk_bytes: u64,
     max_workgroups_per_dimension: u32,
     zero_copy_readback: bool,
+    /// The first error that escaped every error scope, or the loss of the
+    /// device, as reported by wgpu's callbacks; every operation checks it.
+    escaped: Arc<Mutex<Option<Error>>>,
 }
 
 impl std::fmt::Debug for Engine {
@@ -161,12 +164,17 @@ impl Engine {
             })
             .await
             .map_err(|e| Error::Device(format!("request_device failed: {e}")))?;
-        // Every operation is wrapped in an error scope; anything that still
-        // escapes is reported rather than aborting the process.
-        device.on_uncaptured_error(Arc::new(|e| {
-            eprintln!("gputess: uncaptured GPU error: {e}")
-        }));
-        Self::from_device(adapter.get_info(), device, queue, options)
+        // Every operation is wrapped in error scopes; anything that still
+        // escapes, and the loss of the device, is kept and returned by the
+        // next operation rather than printed or lost.
+        let escaped: Arc<Mutex<Option<Error>>> = Arc::default();
+        let slot = Arc::clone(&escaped);
+        device.on_uncaptured_error(Arc::new(move |e| record(&slot, device_error(&e))));
+        let slot = Arc::clone(&escaped);
+        device.set_device_lost_callback(move |reason, message| {
+            record(&slot, Error::DeviceLost(format!("{reason:?}: {message}")));
+        });
+        Self::build(adapter.get_info(), device, queue, options, escaped)
     }
 
     /// Builds an engine on a device the caller already has (it must allow
@@ -174,11 +182,24 @@ impl Engine {
     ///
     /// # Errors
     /// [`Error::Device`] when a resource cannot be created.
+    ///
+    /// The caller keeps its own uncaptured-error and device-lost handlers;
+    /// the engine's operations still catch their errors in error scopes.
     pub fn from_device(
         adapter_info: wgpu::AdapterInfo,
         device: wgpu::Device,
         queue: wgpu::Queue,
         options: &EngineOptions,
+    ) -> Result<Self, Error> {
+        Self::build(adapter_info, device, queue, options, Arc::default())
+    }
+
+    fn build(
+        adapter_info: wgpu::AdapterInfo,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        options: &EngineOptions,
+        escaped: Arc<Mutex<Option<Error>>>,
     ) -> Result<Self, Error> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let eval_layout = eval::bind_group_layout(&device, Kernel::DeCasteljau);
@@ -225,6 +246,7 @@ impl Engine {
                 max_workgroups_per_dimension,
                 zero_copy_readback: options.zero_copy_readback
                     && device_features.contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS),
+                escaped,
             }),
         })
     }
@@ -311,6 +333,21 @@ impl Engine {
         }
         cache.insert((kernel, derivatives), pipeline.clone());
         Ok(pipeline)
+    }
+}
+
+/// Keeps the first error reported by a callback.
+fn record(slot: &Mutex<Option<Error>>, error: Error) {
+    if let Ok(mut slot) = slot.lock() {
+        slot.get_or_insert(error);
+    }
+}
+
+/// The typed form of a wgpu error.
+fn device_error(e: &wgpu::Error) -> Error {
+    match e {
+        wgpu::Error::OutOfMemory { .. } => Error::DeviceOutOfMemory(e.to_string()),
+        _ => Error::Device(e.to_string()),
     }
 }
 
