@@ -34,6 +34,17 @@ pub(crate) struct CurveEntry {
     pub output_scalar: usize,
 }
 
+/// A curve already validated in place in flat arrays (see
+/// [`CurveBatch::from_validated_parts`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct FlatCurve {
+    pub coord_offset: usize,
+    pub dimension: usize,
+    pub weight_offset: Option<usize>,
+    pub samples: u32,
+    pub param_offset: Option<usize>,
+}
+
 impl CurveEntry {
     pub fn points(&self) -> usize {
         self.degree as usize + 1
@@ -173,6 +184,42 @@ impl CurveBatch {
         self.total_points += samples as usize;
         self.total_scalars += samples as usize * dimension;
         Ok(index)
+    }
+
+    /// A batch over flat arrays that a reader filled and validated curve by
+    /// curve (coordinates, weights and parameters checked as
+    /// [`CurveBatch::push_flat`] would), without copying them. Curve `k`'s
+    /// coordinates run to the next curve's `coord_offset`.
+    pub(crate) fn from_validated_parts(
+        coords: Vec<f64>,
+        weights: Vec<f64>,
+        params: Vec<f64>,
+        curves: &[FlatCurve],
+    ) -> Self {
+        let mut batch = CurveBatch {
+            entries: Vec::with_capacity(curves.len()),
+            ..Self::default()
+        };
+        for (k, c) in curves.iter().enumerate() {
+            let end = curves.get(k + 1).map_or(coords.len(), |n| n.coord_offset);
+            let points = (end - c.coord_offset) / c.dimension;
+            batch.entries.push(CurveEntry {
+                coord_offset: c.coord_offset,
+                weight_offset: c.weight_offset,
+                degree: (points - 1) as u32,
+                dimension: c.dimension as u8,
+                samples: c.samples,
+                param_offset: c.param_offset,
+                output_point: batch.total_points,
+                output_scalar: batch.total_scalars,
+            });
+            batch.total_points += c.samples as usize;
+            batch.total_scalars += c.samples as usize * c.dimension;
+        }
+        batch.coords = coords;
+        batch.weights = weights;
+        batch.params = params;
+        batch
     }
 
     /// Number of curves.

@@ -12,29 +12,14 @@
 use std::io::{Read, Write};
 use std::path::Path;
 
+use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::Deserialize;
 
 use super::Scalar;
-use crate::batch::{CurveBatch, Sampling};
-use crate::curve::BezierCurve;
+use crate::batch::CurveBatch;
+use crate::curve::{validate, MAX_DEGREE, MAX_DIMENSION};
 use crate::error::{CurveError, Error};
 use crate::eval::Evaluated;
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Document {
-    samples: Option<i64>,
-    curves: Vec<CurveRecord>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CurveRecord {
-    points: Vec<Vec<f64>>,
-    weights: Option<Vec<f64>>,
-    params: Option<Vec<f64>>,
-    samples: Option<i64>,
-}
 
 /// A parsed batch file.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,6 +32,11 @@ pub struct JsonBatch {
 /// replaces the document's top-level `samples`; a curve's own `samples` or
 /// `params` take precedence over both.
 ///
+/// The document is parsed straight into the batch's flat arrays, and each
+/// curve is validated as soon as it has been read (a curve with too many
+/// points is refused at the first point over the limit), so memory stays
+/// near the size of the numbers themselves.
+///
 /// ```
 /// let doc = r#"{"samples": 4, "curves": [{"points": [[0, 0], [1, 1]]}]}"#;
 /// let parsed = gputess::io::parse_batch(doc, None)?;
@@ -58,51 +48,451 @@ pub struct JsonBatch {
 /// [`Error::Json`] with line and column for malformed JSON or wrong types;
 /// [`Error::InvalidCurve`] naming the curve for invalid data.
 pub fn parse_batch(text: &str, default_samples: Option<u32>) -> Result<JsonBatch, Error> {
-    let document: Document = serde_json::from_str(text).map_err(|e| Error::Json {
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })?;
-    let fallback = default_samples.map(i64::from).or(document.samples);
-    let mut batch = CurveBatch::with_capacity(document.curves.len(), 0);
-    for (index, record) in document.curves.iter().enumerate() {
-        let fail = |problem| Error::curve(index, problem);
-        let mut curve = BezierCurve::from_slices(&record.points).map_err(fail)?;
-        if let Some(weights) = &record.weights {
-            curve = curve.with_weights(weights.clone()).map_err(fail)?;
-        }
-        let sampling = match (&record.params, record.samples) {
-            (Some(_), Some(_)) => return Err(fail(CurveError::ParamsAndSamples)),
-            (Some(params), None) => Sampling::Params(params),
-            (None, own) => {
-                let samples = own.or(fallback).ok_or(fail(CurveError::NoSampling))?;
-                let samples = u32::try_from(samples)
-                    .ok()
-                    .filter(|&n| n >= 1)
-                    .ok_or(fail(CurveError::InvalidSampleCount { samples }))?;
-                Sampling::Uniform(samples)
-            }
-        };
-        batch.push(&curve, sampling)?;
-    }
-    Ok(JsonBatch { batch })
+    let mut deserializer = serde_json::Deserializer::from_str(text);
+    parse_from(&mut deserializer, default_samples)
 }
 
-/// Reads and parses a batch file, or standard input for `-`.
+/// Reads and parses a batch file, or standard input for `-`, streaming:
+/// the text is never held in memory whole.
 ///
 /// # Errors
 /// [`Error::Io`] when the file cannot be read, else as [`parse_batch`].
 pub fn read_batch(path: &Path, default_samples: Option<u32>) -> Result<JsonBatch, Error> {
-    let text = if path == Path::new("-") {
-        let mut text = String::new();
-        std::io::stdin()
-            .read_to_string(&mut text)
-            .map_err(|e| Error::io("standard input", e))?;
-        text
-    } else {
-        std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?
+    let io_error = |e: std::io::Error| {
+        let name = if path == Path::new("-") {
+            "standard input".to_string()
+        } else {
+            path.display().to_string()
+        };
+        Error::io(name, e)
     };
-    parse_batch(&text, default_samples)
+    let reader: Box<dyn Read> = if path == Path::new("-") {
+        Box::new(std::io::stdin().lock())
+    } else {
+        Box::new(std::fs::File::open(path).map_err(io_error)?)
+    };
+    let mut deserializer =
+        serde_json::Deserializer::from_reader(std::io::BufReader::with_capacity(1 << 16, reader));
+    parse_from(&mut deserializer, default_samples).map_err(|e| match e {
+        Error::Json { message, .. } if message.starts_with("io error") => Error::Io {
+            path: path.display().to_string(),
+            message,
+        },
+        other => other,
+    })
+}
+
+fn parse_from<'de, R: serde_json::de::Read<'de>>(
+    deserializer: &mut serde_json::Deserializer<R>,
+    default_samples: Option<u32>,
+) -> Result<JsonBatch, Error> {
+    let mut builder = Builder::default();
+    let parsed = DocumentSeed(&mut builder)
+        .deserialize(&mut *deserializer)
+        .and_then(|()| deserializer.end());
+    if let Err(e) = parsed {
+        // A typed error found while reading comes first; the parser's own
+        // error only carries its text.
+        return Err(builder.error.take().unwrap_or_else(|| json_error(&e)));
+    }
+    builder.finish(default_samples)
+}
+
+/// The parser's error with its position; the message drops serde's own
+/// "at line L column C" (the position is given already) and is cut short
+/// when it quotes a long piece of the input.
+fn json_error(e: &serde_json::Error) -> Error {
+    const LONGEST: usize = 160;
+    let mut message = e.to_string();
+    if let Some(at) = message.rfind(" at line ") {
+        message.truncate(at);
+    }
+    if message.len() > LONGEST {
+        let mut cut = LONGEST;
+        while !message.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        message.truncate(cut);
+        message.push_str("...");
+    }
+    Error::Json {
+        line: e.line(),
+        column: e.column(),
+        message,
+    }
+}
+
+/// How a curve read from the document is sampled.
+#[derive(Debug, Clone, Copy)]
+enum PendingSampling {
+    /// Its own `samples` (not yet checked).
+    Own(i64),
+    /// Its `params`, at `offset..offset + len` of the parameter array.
+    Params { offset: usize, len: usize },
+    /// Neither: the top-level `samples` or the caller's default applies.
+    Default,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PendingCurve {
+    coord_offset: usize,
+    dimension: usize,
+    weight_offset: Option<usize>,
+    sampling: PendingSampling,
+}
+
+/// The batch's flat arrays as the document is read.
+#[derive(Default)]
+struct Builder {
+    coords: Vec<f64>,
+    weights: Vec<f64>,
+    params: Vec<f64>,
+    curves: Vec<PendingCurve>,
+    top_samples: Option<i64>,
+    /// A typed error found inside a visitor (serde's errors carry only text).
+    error: Option<Error>,
+}
+
+impl Builder {
+    /// Records a typed error for curve `curve` and returns the serde error
+    /// that stops the parser.
+    fn fail<E: de::Error>(&mut self, curve: usize, problem: CurveError) -> E {
+        let message = problem.to_string();
+        self.error = Some(Error::curve(curve, problem));
+        E::custom(message)
+    }
+
+    fn finish(self, default_samples: Option<u32>) -> Result<JsonBatch, Error> {
+        let fallback = default_samples.map(i64::from).or(self.top_samples);
+        let mut entries = Vec::new();
+        entries
+            .try_reserve_exact(self.curves.len())
+            .map_err(|_| Error::TooLarge(format!("{} curves", self.curves.len())))?;
+        for (index, curve) in self.curves.iter().enumerate() {
+            let fail = |problem| Error::curve(index, problem);
+            let (samples, params) = match curve.sampling {
+                PendingSampling::Params { offset, len } => (len, Some(offset)),
+                PendingSampling::Own(n) => (sample_count(n).map_err(fail)?, None),
+                PendingSampling::Default => {
+                    let n = fallback.ok_or(fail(CurveError::NoSampling))?;
+                    (sample_count(n).map_err(fail)?, None)
+                }
+            };
+            let samples = u32::try_from(samples).map_err(|_| {
+                fail(CurveError::InvalidSampleCount {
+                    samples: samples as i64,
+                })
+            })?;
+            entries.push(crate::batch::FlatCurve {
+                coord_offset: curve.coord_offset,
+                dimension: curve.dimension,
+                weight_offset: curve.weight_offset,
+                samples,
+                param_offset: params,
+            });
+        }
+        Ok(JsonBatch {
+            batch: CurveBatch::from_validated_parts(
+                self.coords,
+                self.weights,
+                self.params,
+                &entries,
+            ),
+        })
+    }
+}
+
+fn sample_count(n: i64) -> Result<usize, CurveError> {
+    u32::try_from(n)
+        .ok()
+        .filter(|&n| n >= 1)
+        .map(|n| n as usize)
+        .ok_or(CurveError::InvalidSampleCount { samples: n })
+}
+
+/// The top-level object: `samples` and `curves`, in any order.
+struct DocumentSeed<'a>(&'a mut Builder);
+
+impl<'de> DeserializeSeed<'de> for DocumentSeed<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<(), D::Error> {
+        deserializer.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for DocumentSeed<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("an object with `curves` and optionally `samples`")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        let mut seen_curves = false;
+        let mut seen_samples = false;
+        while let Some(key) = map.next_key::<Key>()? {
+            match key.0.as_str() {
+                "samples" if !seen_samples => {
+                    seen_samples = true;
+                    self.0.top_samples = map.next_value()?;
+                }
+                "curves" if !seen_curves => {
+                    seen_curves = true;
+                    map.next_value_seed(CurvesSeed(&mut *self.0))?;
+                }
+                "samples" | "curves" => {
+                    return Err(de::Error::custom(format!("duplicate field `{}`", key.0)))
+                }
+                other => return Err(de::Error::unknown_field(other, &["samples", "curves"])),
+            }
+        }
+        if !seen_curves {
+            return Err(de::Error::missing_field("curves"));
+        }
+        Ok(())
+    }
+}
+
+/// A key of an object, owned (the reader may not lend its text).
+struct Key(String);
+
+impl<'de> Deserialize<'de> for Key {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        String::deserialize(deserializer).map(Key)
+    }
+}
+
+/// The `curves` array.
+struct CurvesSeed<'a>(&'a mut Builder);
+
+impl<'de> DeserializeSeed<'de> for CurvesSeed<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<(), D::Error> {
+        deserializer.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for CurvesSeed<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("an array of curves")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        loop {
+            let index = self.0.curves.len();
+            match seq.next_element_seed(CurveSeed {
+                builder: &mut *self.0,
+                index,
+            })? {
+                Some(curve) => self.0.curves.push(curve),
+                None => return Ok(()),
+            }
+        }
+    }
+}
+
+/// One curve object: `points`, optional `weights`, `params` or `samples`.
+struct CurveSeed<'a> {
+    builder: &'a mut Builder,
+    index: usize,
+}
+
+impl<'de> DeserializeSeed<'de> for CurveSeed<'_> {
+    type Value = PendingCurve;
+    fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<PendingCurve, D::Error> {
+        deserializer.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for CurveSeed<'_> {
+    type Value = PendingCurve;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a curve object with `points`")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<PendingCurve, A::Error> {
+        const FIELDS: &[&str] = &["points", "weights", "params", "samples"];
+        let builder = self.builder;
+        let index = self.index;
+        let coord_offset = builder.coords.len();
+        let mut dimension = None;
+        let mut weights: Option<(usize, usize)> = None;
+        let mut params: Option<(usize, usize)> = None;
+        let mut samples: Option<i64> = None;
+        while let Some(key) = map.next_key::<Key>()? {
+            let duplicate = match key.0.as_str() {
+                "points" => dimension.is_some(),
+                "weights" => weights.is_some(),
+                "params" => params.is_some(),
+                "samples" => samples.is_some(),
+                other => return Err(de::Error::unknown_field(other, FIELDS)),
+            };
+            if duplicate {
+                return Err(de::Error::custom(format!("duplicate field `{}`", key.0)));
+            }
+            match key.0.as_str() {
+                "points" => {
+                    dimension = Some(map.next_value_seed(PointsSeed {
+                        builder: &mut *builder,
+                        curve: index,
+                    })?);
+                }
+                "weights" => {
+                    let offset = builder.weights.len();
+                    let len = map.next_value_seed(NumbersSeed {
+                        target: &mut builder.weights,
+                        limit: MAX_DEGREE + 1,
+                    })?;
+                    weights = Some((offset, len));
+                }
+                "params" => {
+                    let offset = builder.params.len();
+                    let len = map.next_value_seed(NumbersSeed {
+                        target: &mut builder.params,
+                        limit: usize::MAX,
+                    })?;
+                    params = Some((offset, len));
+                }
+                _ => samples = Some(map.next_value()?),
+            }
+        }
+        let Some(dimension) = dimension else {
+            return Err(de::Error::missing_field("points"));
+        };
+        let curve_weights = weights.map(|(offset, len)| &builder.weights[offset..offset + len]);
+        if let Err(problem) = validate(dimension, &builder.coords[coord_offset..], curve_weights) {
+            return Err(builder.fail(index, problem));
+        }
+        let sampling = match (params, samples) {
+            (Some(_), Some(_)) => return Err(builder.fail(index, CurveError::ParamsAndSamples)),
+            (Some((offset, len)), None) => {
+                if let Err(problem) = check_params(&builder.params[offset..offset + len]) {
+                    return Err(builder.fail(index, problem));
+                }
+                PendingSampling::Params { offset, len }
+            }
+            (None, Some(n)) => PendingSampling::Own(n),
+            (None, None) => PendingSampling::Default,
+        };
+        Ok(PendingCurve {
+            coord_offset,
+            dimension,
+            weight_offset: weights.map(|(offset, _)| offset),
+            sampling,
+        })
+    }
+}
+
+fn check_params(params: &[f64]) -> Result<(), CurveError> {
+    if params.is_empty() {
+        return Err(CurveError::InvalidSampleCount { samples: 0 });
+    }
+    match params
+        .iter()
+        .enumerate()
+        .find(|(_, t)| !(0.0..=1.0).contains(*t))
+    {
+        Some((index, &value)) => Err(CurveError::ParameterOutOfRange { index, value }),
+        None => Ok(()),
+    }
+}
+
+/// The `points` array: appends every coordinate to the batch, checks the
+/// dimension point by point and the count as it grows; returns the
+/// dimension.
+struct PointsSeed<'a> {
+    builder: &'a mut Builder,
+    curve: usize,
+}
+
+impl<'de> DeserializeSeed<'de> for PointsSeed<'_> {
+    type Value = usize;
+    fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<usize, D::Error> {
+        deserializer.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for PointsSeed<'_> {
+    type Value = usize;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("an array of points, each an array of 1 to 4 numbers")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<usize, A::Error> {
+        let builder = self.builder;
+        let start = builder.coords.len();
+        let mut dimension = 0;
+        let mut point = 0;
+        loop {
+            let before = builder.coords.len();
+            let seed = NumbersSeed {
+                target: &mut builder.coords,
+                limit: MAX_DIMENSION + 1,
+            };
+            let Some(found) = seq.next_element_seed(seed)? else {
+                break;
+            };
+            let problem = if point == 0 && !(1..=MAX_DIMENSION).contains(&found) {
+                Some(CurveError::UnsupportedDimension { dimension: found })
+            } else if point > 0 && found != dimension {
+                Some(CurveError::MixedDimension {
+                    point,
+                    expected: dimension,
+                    found,
+                })
+            } else if point > MAX_DEGREE {
+                Some(CurveError::DegreeTooHigh {
+                    degree: point,
+                    max: MAX_DEGREE,
+                    evaluator: "the CPU reference",
+                })
+            } else {
+                None
+            };
+            if let Some(problem) = problem {
+                builder.coords.truncate(start);
+                return Err(builder.fail(self.curve, problem));
+            }
+            dimension = found;
+            point += 1;
+            debug_assert_eq!(builder.coords.len(), before + found);
+        }
+        if point == 0 {
+            return Err(builder.fail(self.curve, CurveError::NoPoints));
+        }
+        Ok(dimension)
+    }
+}
+
+/// An array of numbers appended to `target`; returns how many. More than
+/// `limit` is refused at once (the array would be refused anyway).
+struct NumbersSeed<'a> {
+    target: &'a mut Vec<f64>,
+    limit: usize,
+}
+
+impl<'de> DeserializeSeed<'de> for NumbersSeed<'_> {
+    type Value = usize;
+    fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<usize, D::Error> {
+        deserializer.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for NumbersSeed<'_> {
+    type Value = usize;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("an array of numbers")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<usize, A::Error> {
+        let mut count = 0;
+        while let Some(x) = seq.next_element::<f64>()? {
+            if count == self.limit {
+                return Err(de::Error::invalid_length(count + 1, &self));
+            }
+            self.target
+                .try_reserve(1)
+                .map_err(|_| de::Error::custom("out of memory reading numbers"))?;
+            self.target.push(x);
+            count += 1;
+        }
+        Ok(count)
+    }
 }
 
 /// Writes results as `{"curves": [{"points": [[..], ..], "derivatives": ..}, ..]}`,
@@ -168,6 +558,7 @@ fn write_points<S: Scalar>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Sampling;
 
     fn json_of<S: Scalar>(result: &Evaluated<S>) -> Vec<u8> {
         let mut out = Vec::new();
