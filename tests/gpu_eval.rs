@@ -73,9 +73,9 @@ fn ratio(err: f64, bound: f64) -> f64 {
 #[test]
 fn random_ragged_batches_match_the_reference_within_f32_bounds() {
     let Some(engine) = engine() else { return };
-    // 12,000 curves: degrees 0..=32, dimensions 1..=4, half rational, half
+    // 30,000 curves: degrees 0..=32, dimensions 1..=4, half rational, half
     // at explicit parameters.
-    let batch = random_batch(0x5eed, 12_000, GPU_MAX_DEGREE, 9);
+    let batch = random_batch(0x5eed, 30_000, GPU_MAX_DEGREE, 9);
     for method in [Method::DeCasteljau, Method::Bernstein] {
         let options = EvalOptions::new()
             .with_method(method)
