@@ -316,7 +316,7 @@ impl Engine {
         batch: &CurveBatch,
         options: &EvalOptions,
     ) -> Result<Evaluated<f32>, Error> {
-        check_gpu_limits(batch)?;
+        let may_overflow = check_gpu_limits(batch)?;
         options.check_output_size::<f32>(batch)?;
         let pipelines = self.eval_pipelines(options)?;
         let total = batch.total_scalars();
@@ -409,7 +409,12 @@ impl Engine {
                 self.finish_readback(last, &mut positions, derivatives.as_mut())
             })?;
         }
-        Evaluated::new(batch, positions, derivatives).check_finite(batch)
+        let result = Evaluated::new(batch, positions, derivatives);
+        if may_overflow {
+            result.check_finite(batch)
+        } else {
+            Ok(result)
+        }
     }
 
     /// Evaluates `batch` and keeps the results on the device, one output

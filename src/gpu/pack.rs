@@ -157,7 +157,12 @@ impl KernelScaling {
     /// below f32's normal range.
     #[must_use]
     pub fn kernel_coordinate(&self, x: f64) -> f32 {
-        to_kernel_f32(scale_by_power_of_two(x, -self.coordinate_exponent))
+        to_kernel_f32(x * self.coordinate_factor())
+    }
+
+    /// `2^-a`, a normal f64 (so multiplying by it is exact).
+    pub(crate) fn coordinate_factor(&self) -> f64 {
+        power_of_two(-self.coordinate_exponent)
     }
 
     /// A weight as the kernel sees it: `f32(w 2^-b)`.
@@ -173,8 +178,18 @@ impl KernelScaling {
     }
 }
 
-/// Checks what only the GPU path limits: the degree and the f32 range.
-pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<(), Error> {
+/// Checks what only the GPU path limits (the degree, the f32 range, the
+/// weight ratio) and says whether any result of the batch could exceed
+/// f32 and so needs the scan of [`crate::Evaluated`]'s finiteness check.
+///
+/// Results stay far from overflow when `8 n r M < 2^127` for every curve,
+/// with `M = max |P_i|` and `r = max w / min w` (1 when polynomial): by the
+/// convex hull `|C(t)| <= M`, and `R' = (N' - R W') / W` with
+/// `|N'| <= 2n w_max M`, `|W'| <= n w_max` and `W >= w_min` gives
+/// `|R'| <= 3n r M` (polynomial: `|C'| <= 2n M`); the factor 8 covers the
+/// rounding and the scaling.
+pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<bool, Error> {
+    let mut may_overflow = false;
     for i in 0..batch.len() {
         let curve = batch.curve(i);
         let fail = |problem| Err(Error::curve(i, problem));
@@ -196,16 +211,25 @@ pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<(), Error> {
                 value,
             });
         }
+        let mut ratio = 1.0;
         if let Some(weights) = curve.weights() {
             let min = weights.iter().fold(f64::INFINITY, |m, &w| m.min(w));
             let max = weights.iter().fold(0.0f64, |m, &w| m.max(w));
             if max > min * GPU_MAX_WEIGHT_RATIO {
                 return fail(CurveError::WeightRatioTooLarge { min, max });
             }
+            ratio = max / min;
         }
+        let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let growth = (8 * curve.degree().max(1)) as f64 * ratio;
+        may_overflow |= largest * growth >= SAFE_RESULT_MAGNITUDE;
     }
-    Ok(())
+    Ok(may_overflow)
 }
+
+/// `2^127`: results below it cannot reach f32's infinity (see
+/// [`check_gpu_limits`]).
+const SAFE_RESULT_MAGNITUDE: f64 = 1.7014118346046923e38;
 
 /// One chunk, packed for upload.
 #[derive(Debug, Clone, PartialEq)]
@@ -299,6 +323,7 @@ impl<'a> ChunkPlanner<'a> {
                 flags |= FLAG_EXPLICIT_PARAMS;
             }
             let scaling = KernelScaling::of(&batch.curve(self.curve));
+            let coordinate_factor = scaling.coordinate_factor();
             headers.push(CurveHeader {
                 coord_offset: coords.len() as u32,
                 shape: CurveHeader::shape(e.degree, dimension as u32, flags),
@@ -315,7 +340,7 @@ impl<'a> ChunkPlanner<'a> {
                 coords.extend(
                     coords_in[base..base + dimension]
                         .iter()
-                        .map(|&x| scaling.kernel_coordinate(x)),
+                        .map(|&x| to_kernel_f32(x * coordinate_factor)),
                 );
                 if let Some(w) = e.weight_offset {
                     coords.push(scaling.kernel_weight(weights_in[w + i]));
@@ -588,7 +613,12 @@ mod tests {
                 Sampling::Uniform(2),
             )
             .unwrap();
-        assert_eq!(check_gpu_limits(&batch), Ok(()));
+        assert_eq!(check_gpu_limits(&batch), Ok(true));
+        let mut batch = CurveBatch::new();
+        batch
+            .push_flat(1, &[1e30, -1e30], Some(&[1.0, 1e6]), Sampling::Uniform(2))
+            .unwrap();
+        assert_eq!(check_gpu_limits(&batch), Ok(false));
     }
 
     #[test]
