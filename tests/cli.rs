@@ -450,19 +450,16 @@ fn npy_with_derivatives_writes_both_files_or_neither() {
     // A directory where the derivatives file should go makes its write fail.
     std::fs::create_dir_all(dir.join("d.derivatives.npy")).unwrap();
     let input = r#"{"samples": 4, "curves": [{"points": [[0, 0], [1, 1]]}]}"#;
-    refused(
-        &[
-            "eval",
-            "-",
-            "--backend",
-            "cpu",
-            "--derivatives",
-            "-o",
-            output.to_str().unwrap(),
-        ],
-        Some(input),
-        "d.derivatives.npy",
-    );
+    let args = [
+        "eval",
+        "-",
+        "--backend",
+        "cpu",
+        "--derivatives",
+        "-o",
+        output.to_str().unwrap(),
+    ];
+    refused(&args, Some(input), "d.derivatives.npy");
     let left: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
@@ -473,18 +470,7 @@ fn npy_with_derivatives_writes_both_files_or_neither() {
         "only the blocking directory remains"
     );
     std::fs::remove_dir_all(dir.join("d.derivatives.npy")).unwrap();
-    let ok = gputess(
-        &[
-            "eval",
-            "-",
-            "--backend",
-            "cpu",
-            "--derivatives",
-            "-o",
-            output.to_str().unwrap(),
-        ],
-        Some(input),
-    );
+    let ok = gputess(&args, Some(input));
     assert!(ok.status.success());
     assert!(output.exists() && dir.join("d.derivatives.npy").exists());
     std::fs::remove_dir_all(&dir).unwrap();

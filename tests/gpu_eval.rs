@@ -62,6 +62,22 @@ fn check_against_reference(batch: &CurveBatch, gpu: &Evaluated<f32>, method: Met
     worst
 }
 
+/// Evaluates `batch` with derivatives by `method`, checks it against the
+/// reference and prints the worst error/bound ratios.
+fn check_and_report(engine: &Engine, batch: &CurveBatch, method: Method, label: &str) {
+    let options = EvalOptions::new()
+        .with_method(method)
+        .with_derivatives(true);
+    let gpu = engine.evaluate(batch, &options).expect("GPU evaluation");
+    let (worst, worst_d) = check_against_reference(batch, &gpu, method);
+    eprintln!(
+        "{label}, {method:?} on {}: {} curves, {} points; worst error/bound: positions {worst:.3}, derivatives {worst_d:.3}",
+        engine.describe(),
+        batch.len(),
+        batch.total_points()
+    );
+}
+
 fn ratio(err: f64, bound: f64) -> f64 {
     if bound > 0.0 {
         err / bound
@@ -77,17 +93,7 @@ fn random_ragged_batches_match_the_reference_within_f32_bounds() {
     // at explicit parameters.
     let batch = random_batch(0x5eed, 30_000, GPU_MAX_DEGREE, 9);
     for method in [Method::DeCasteljau, Method::Bernstein] {
-        let options = EvalOptions::new()
-            .with_method(method)
-            .with_derivatives(true);
-        let gpu = engine.evaluate(&batch, &options).expect("GPU evaluation");
-        let (worst, worst_d) = check_against_reference(&batch, &gpu, method);
-        eprintln!(
-            "{method:?} on {}: {} curves, {} points; worst error/bound: positions {worst:.3}, derivatives {worst_d:.3}",
-            engine.describe(),
-            batch.len(),
-            batch.total_points()
-        );
+        check_and_report(engine, &batch, method, "random");
         // Positions alone come from a pipeline without the derivative code.
         let positions_only = engine
             .evaluate(&batch, &EvalOptions::new().with_method(method))
@@ -106,17 +112,7 @@ fn curves_at_the_limits_of_f32_match_the_reference_within_their_bounds() {
     let Some(engine) = engine() else { return };
     let batch = extreme_batch(0x11_3175, 25_000, GPU_MAX_DEGREE, 7);
     for method in [Method::DeCasteljau, Method::Bernstein] {
-        let options = EvalOptions::new()
-            .with_method(method)
-            .with_derivatives(true);
-        let gpu = engine.evaluate(&batch, &options).expect("GPU evaluation");
-        let (worst, worst_d) = check_against_reference(&batch, &gpu, method);
-        eprintln!(
-            "extremes, {method:?} on {}: {} curves, {} points; worst error/bound: positions {worst:.3}, derivatives {worst_d:.3}",
-            engine.describe(),
-            batch.len(),
-            batch.total_points()
-        );
+        check_and_report(engine, &batch, method, "extremes");
     }
 }
 

@@ -308,9 +308,14 @@ impl Engine {
     /// ```
     ///
     /// # Errors
-    /// [`Error::InvalidCurve`] for curves the f32 kernels cannot take (degree
-    /// over [`super::GPU_MAX_DEGREE`], values out of f32 range), before any
-    /// work is done; [`Error::Device`] if the device fails.
+    /// Before any work is done: [`Error::InvalidCurve`] for curves the f32
+    /// kernels cannot take (degree over [`super::GPU_MAX_DEGREE`],
+    /// coordinates past [`super::GPU_MAX_MAGNITUDE`], weight ratios past
+    /// [`super::GPU_MAX_WEIGHT_RATIO`]), [`Error::OutputTooLarge`] over
+    /// [`EvalOptions::output_cap`]. After: [`crate::CurveError::ResultOverflow`]
+    /// naming the curve and sample of a result past f32;
+    /// [`Error::Device`], [`Error::DeviceOutOfMemory`] or
+    /// [`Error::DeviceLost`] if the device fails.
     pub fn evaluate(
         &self,
         batch: &CurveBatch,

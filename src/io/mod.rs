@@ -32,31 +32,26 @@ fn non_finite() -> std::io::Error {
     )
 }
 
-impl Scalar for f32 {
-    const NPY_DESCR: &'static str = "<f4";
-    fn write_shortest(self, out: &mut impl Write) -> std::io::Result<()> {
-        if !self.is_finite() {
-            return Err(non_finite());
+/// Both float types print through ryu and store little-endian bytes.
+macro_rules! impl_scalar {
+    ($t:ty, $descr:literal) => {
+        impl Scalar for $t {
+            const NPY_DESCR: &'static str = $descr;
+            fn write_shortest(self, out: &mut impl Write) -> std::io::Result<()> {
+                if !self.is_finite() {
+                    return Err(non_finite());
+                }
+                out.write_all(ryu::Buffer::new().format_finite(self).as_bytes())
+            }
+            fn to_le(self) -> impl AsRef<[u8]> {
+                self.to_le_bytes()
+            }
         }
-        out.write_all(ryu::Buffer::new().format_finite(self).as_bytes())
-    }
-    fn to_le(self) -> impl AsRef<[u8]> {
-        self.to_le_bytes()
-    }
+    };
 }
 
-impl Scalar for f64 {
-    const NPY_DESCR: &'static str = "<f8";
-    fn write_shortest(self, out: &mut impl Write) -> std::io::Result<()> {
-        if !self.is_finite() {
-            return Err(non_finite());
-        }
-        out.write_all(ryu::Buffer::new().format_finite(self).as_bytes())
-    }
-    fn to_le(self) -> impl AsRef<[u8]> {
-        self.to_le_bytes()
-    }
-}
+impl_scalar!(f32, "<f4");
+impl_scalar!(f64, "<f8");
 
 /// Writes each `(path, contents)` through a temporary file beside it,
 /// renamed into place only when every file was written, so that a failure

@@ -81,21 +81,36 @@ pub fn random_batch(seed: u64, curves: usize, max_degree: usize, max_samples: u3
                 _ => f32_exact(&mut rng, 0.0, 1.0),
             })
             .collect();
-        let sampling = if rng.random_bool(0.5) {
-            Sampling::Uniform(samples)
-        } else {
-            Sampling::Params(&params)
-        };
-        batch
-            .push_flat(
-                dimension,
-                &coords,
-                rational.then_some(&weights[..]),
-                sampling,
-            )
-            .expect("generated curves are valid");
+        push_sampled(
+            &mut rng,
+            &mut batch,
+            dimension,
+            &coords,
+            rational.then_some(&weights[..]),
+            &params,
+        );
     }
     batch
+}
+
+/// Adds a generated curve, sampled uniformly (as many samples as
+/// `params` holds) or at `params`, either way with even odds.
+fn push_sampled(
+    rng: &mut StdRng,
+    batch: &mut CurveBatch,
+    dimension: usize,
+    coords: &[f64],
+    weights: Option<&[f64]>,
+    params: &[f64],
+) {
+    let sampling = if rng.random_bool(0.5) {
+        Sampling::Uniform(params.len() as u32)
+    } else {
+        Sampling::Params(params)
+    };
+    batch
+        .push_flat(dimension, coords, weights, sampling)
+        .expect("generated curves are valid");
 }
 
 /// The parameter the kernels evaluate sample `j` of curve `i` at: the
@@ -193,19 +208,14 @@ pub fn extreme_batch(seed: u64, curves: usize, max_degree: usize, max_samples: u
                 _ => f32_exact(&mut rng, 0.0, 1.0),
             })
             .collect();
-        let sampling = if rng.random_bool(0.5) {
-            Sampling::Uniform(samples)
-        } else {
-            Sampling::Params(&params)
-        };
-        batch
-            .push_flat(
-                dimension,
-                &coords,
-                rational.then_some(&weights[..]),
-                sampling,
-            )
-            .expect("generated curves are valid");
+        push_sampled(
+            &mut rng,
+            &mut batch,
+            dimension,
+            &coords,
+            rational.then_some(&weights[..]),
+            &params,
+        );
     }
     batch
 }
