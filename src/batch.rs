@@ -93,6 +93,22 @@ impl CurveBatch {
         }
     }
 
+    /// Reserves room for `curves` more curves and `coords` more coordinates,
+    /// so that pushing them allocates nothing.
+    ///
+    /// # Errors
+    /// [`Error::TooLarge`] when the host cannot provide the memory.
+    pub fn try_reserve(&mut self, curves: usize, coords: usize) -> Result<(), Error> {
+        self.entries
+            .try_reserve(curves)
+            .and_then(|()| self.coords.try_reserve(coords))
+            .map_err(|_| {
+                Error::TooLarge(format!(
+                    "{curves} curves with {coords} coordinates do not fit in this host's memory"
+                ))
+            })
+    }
+
     /// Adds a curve; returns its index.
     ///
     /// # Errors

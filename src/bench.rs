@@ -50,7 +50,8 @@ pub fn random_curves(curves: usize, degree: usize, samples: u32) -> Result<Curve
             ),
         });
     }
-    let mut batch = CurveBatch::with_capacity(curves, curves * coords_per_curve);
+    let mut batch = CurveBatch::new();
+    batch.try_reserve(curves, curves * coords_per_curve)?;
     let mut coords = Vec::with_capacity(coords_per_curve);
     for _ in 0..curves {
         coords.clear();

@@ -45,7 +45,7 @@ struct EvalArgs {
     #[arg(short, long, default_value = "-")]
     output: PathBuf,
     /// Uniform sample count for curves without their own `samples` or `params` (replaces the file's top-level `samples`).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     samples: Option<u32>,
     /// Evaluation algorithm.
     #[arg(long, value_enum, default_value_t = MethodArg::DeCasteljau)]
@@ -61,22 +61,27 @@ struct EvalArgs {
     max_output: Option<u64>,
 }
 
-/// `123`, `64K`, `512M`, `2G`, `1T` (powers of 1024).
+/// `123`, `64K`, `512M`, `2G`, `1T` (powers of 1024; `KiB`, `MiB`, ...
+/// and a trailing `B` are accepted too).
 fn parse_bytes(text: &str) -> Result<u64, String> {
     let text = text.trim();
-    let (digits, multiplier) = match text.char_indices().last() {
-        Some((i, c)) if c.is_ascii_alphabetic() => {
-            let shift = match c.to_ascii_uppercase() {
-                'K' => 10,
-                'M' => 20,
-                'G' => 30,
-                'T' => 40,
-                _ => return Err(format!("unknown size suffix {c:?} (use K, M, G or T)")),
-            };
-            (&text[..i], 1u64 << shift)
+    let digits_end = text
+        .find(|c: char| !c.is_ascii_digit())
+        .unwrap_or(text.len());
+    let (digits, suffix) = text.split_at(digits_end);
+    let shift = match suffix.trim().to_ascii_uppercase().as_str() {
+        "" | "B" => 0,
+        "K" | "KB" | "KIB" => 10,
+        "M" | "MB" | "MIB" => 20,
+        "G" | "GB" | "GIB" => 30,
+        "T" | "TB" | "TIB" => 40,
+        _ => {
+            return Err(format!(
+                "{text:?}: unknown size suffix {suffix:?} (use K, M, G or T, powers of 1024)"
+            ))
         }
-        _ => (text, 1),
     };
+    let multiplier = 1u64 << shift;
     let value: u64 = digits
         .parse()
         .map_err(|_| format!("{text:?} is not a byte count such as 1048576, 512M or 4G"))?;
@@ -87,18 +92,18 @@ fn parse_bytes(text: &str) -> Result<u64, String> {
 
 #[derive(Debug, clap::Args)]
 struct BenchArgs {
-    /// Number of cubic curves.
-    #[arg(long, default_value_t = 1_000_000)]
-    curves: usize,
+    /// Number of curves.
+    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u64).range(1..))]
+    curves: u64,
     /// Degree of every curve (0 to 32).
-    #[arg(long, default_value_t = 3)]
-    degree: usize,
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(0..=32))]
+    degree: u8,
     /// Uniform samples per curve.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
     samples: u32,
     /// Interleaved rounds the medians are taken over.
-    #[arg(long, default_value_t = 5)]
-    rounds: usize,
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    rounds: u64,
     /// Rounds that also time the (slow) CPU reference; 0 skips it.
     #[arg(long, default_value_t = 1)]
     cpu_rounds: usize,
@@ -137,6 +142,10 @@ pub fn run(args: Args) -> Result<(), Error> {
 
 fn run_eval(args: &EvalArgs) -> Result<(), Error> {
     let batch = io::read_batch(&args.input, args.samples)?.batch;
+    if is_npy(&args.output) {
+        // Refuse a ragged batch before evaluating it.
+        io::check_npy_batch(&batch)?;
+    }
     let mut options = EvalOptions::new()
         .with_method(args.method.into())
         .with_derivatives(args.derivatives);
@@ -155,10 +164,7 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
 /// Streams the result to `output` (JSON, or NPY by extension); with NPY
 /// and derivatives, both files are written or neither.
 fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), Error> {
-    let is_npy = output
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
-    if !is_npy {
+    if !is_npy(output) {
         return io::write_outputs(&mut [(output, &mut |mut w: &mut dyn Write| {
             io::write_json(result, &mut w)
         })]);
@@ -176,25 +182,23 @@ fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), E
     }
 }
 
+fn is_npy(output: &Path) -> bool {
+    output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"))
+}
+
 fn run_bench(args: &BenchArgs) -> Result<(), Error> {
-    let positive = |option, value: usize| {
-        if value == 0 {
-            Err(Error::InvalidOption {
-                option,
-                reason: "must be at least 1".into(),
-            })
-        } else {
-            Ok(())
-        }
-    };
-    positive("--curves", args.curves)?;
-    positive("--samples", args.samples as usize)?;
-    positive("--rounds", args.rounds)?;
+    let curves = usize::try_from(args.curves).map_err(|_| Error::InvalidOption {
+        option: "--curves",
+        reason: "more curves than this host can index".into(),
+    })?;
+    let batch = gputess::bench::random_curves(curves, args.degree.into(), args.samples)?;
     let engine = Engine::new()?;
-    let batch = gputess::bench::random_curves(args.curves, args.degree, args.samples)?;
+    let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
     println!(
         "{}",
-        gputess::bench::measure(&engine, &batch, args.rounds, args.cpu_rounds)?
+        gputess::bench::measure(&engine, &batch, rounds, args.cpu_rounds)?
     );
     Ok(())
 }

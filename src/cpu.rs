@@ -25,12 +25,15 @@ use crate::scale::{largest_exponent, scale_by_power_of_two};
 /// ```
 ///
 /// # Errors
+/// [`Error::InvalidCurve`] with [`crate::CurveError::WeightRatioTooLarge`]
+/// for weights spanning more than [`MAX_WEIGHT_RATIO`];
 /// [`Error::OutputTooLarge`] when the output would exceed
 /// [`EvalOptions::output_cap`], [`Error::TooLarge`] when it cannot be
 /// allocated, [`Error::InvalidCurve`] with
 /// [`crate::CurveError::ResultOverflow`] when a result exceeds f64 (a
 /// derivative of a curve spanning nearly the whole f64 range).
 pub fn evaluate(batch: &CurveBatch, options: &EvalOptions) -> Result<Evaluated<f64>, Error> {
+    check_weight_ratios(batch)?;
     options.check_output_size::<f64>(batch)?;
     let mut positions = allocate_output(batch.total_scalars())?;
     let mut derivatives = options
@@ -56,6 +59,33 @@ pub fn evaluate(batch: &CurveBatch, options: &EvalOptions) -> Result<Evaluated<f
         }
     }
     Evaluated::new(batch, positions, derivatives).check_finite(batch)
+}
+
+/// The largest ratio `max w_i / min w_i` of a rational curve's weights
+/// that the reference takes, `2^960`: once the largest weight is scaled to
+/// about 1, the smallest stays above `2^-961`, far from f64's underflow at
+/// `2^-1022` (beyond, `W(t)` itself can underflow to zero).
+pub const MAX_WEIGHT_RATIO: f64 = f64::from_bits((960 + 1023) << 52);
+
+fn check_weight_ratios(batch: &CurveBatch) -> Result<(), Error> {
+    for i in 0..batch.len() {
+        if let Some(w) = batch.curve(i).weights() {
+            let min = w.iter().copied().fold(f64::INFINITY, f64::min);
+            let max = w.iter().copied().fold(0.0, f64::max);
+            if max > min * MAX_WEIGHT_RATIO {
+                return Err(Error::curve(
+                    i,
+                    crate::CurveError::WeightRatioTooLarge {
+                        min,
+                        max,
+                        limit: "2^960 (about 9.7e288)",
+                        evaluator: "the CPU reference",
+                    },
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Storage for a curve scaled by powers of two, reused from curve to curve.

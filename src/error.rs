@@ -91,30 +91,41 @@ pub enum CurveError {
         /// The value found.
         value: f64,
     },
-    /// A sample count below 1, or an empty parameter list.
-    #[error("asks for {samples} samples; at least 1 is needed (1 sample means t = 0)")]
+    /// A sample count outside `1..=4294967295`, or an empty parameter list.
+    #[error(
+        "asks for {samples} samples; the count must be from 1 to 4294967295 (1 sample means t = 0)"
+    )]
     InvalidSampleCount {
         /// The count given.
         samples: i64,
     },
-    /// A coordinate larger than the largest f32 (about 3.4e38): the GPU's
-    /// f32 output could not hold the curve's end points (see
-    /// `gpu::GPU_MAX_MAGNITUDE`; the CPU backend takes any finite value).
-    #[error("point {point} has coordinate {value:?}, beyond the f32 range of the GPU output (|x| <= 3.4028235e38); use the CPU backend")]
+    /// A coordinate that rounds to infinity in f32 (|x| of about 3.4e38
+    /// or more): the GPU's f32 output could not hold the curve's end
+    /// points (see `gpu::GPU_MAX_MAGNITUDE`; the CPU backend takes any
+    /// finite value).
+    #[error("point {point} has coordinate {value:?}, which rounds to infinity in f32, the GPU's output type; use the CPU backend")]
     OutOfGpuRange {
         /// Index of the offending point.
         point: usize,
         /// The value found.
         value: f64,
     },
-    /// The largest weight over the smallest exceeds what the f32 kernels
-    /// resolve (`gpu::GPU_MAX_WEIGHT_RATIO`).
-    #[error("has weights from {min:?} to {max:?}, a ratio over the GPU kernels' limit of 2^40 (about 1.1e12); use the CPU backend")]
+    /// The largest weight over the smallest exceeds what an evaluator
+    /// resolves: `2^40` for the f32 GPU kernels
+    /// (`gpu::GPU_MAX_WEIGHT_RATIO`), `2^960` for the f64 CPU reference
+    /// (`cpu::MAX_WEIGHT_RATIO`).
+    #[error(
+        "has weights from {min:?} to {max:?}, a ratio over the limit of {limit} for {evaluator}"
+    )]
     WeightRatioTooLarge {
         /// The smallest weight.
         min: f64,
         /// The largest weight.
         max: f64,
+        /// The limit, in words.
+        limit: &'static str,
+        /// Which evaluator has the limit.
+        evaluator: &'static str,
     },
     /// A result that the output type cannot represent: a position or
     /// derivative whose magnitude exceeds the largest f32 (GPU) or f64

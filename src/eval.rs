@@ -125,21 +125,36 @@ pub trait OutputScalar: Copy + Send + Sync + 'static {
     const NAME: &'static str;
     /// Whether the value is neither infinite nor NaN.
     fn is_finite(self) -> bool;
+    /// The nearest value of this type.
+    fn from_f64(x: f64) -> Self;
+    /// Whether the value is above zero (infinity included).
+    fn is_positive(self) -> bool;
+    /// Whether the value is below zero (infinity included).
+    fn is_negative(self) -> bool;
 }
 
-impl OutputScalar for f32 {
-    const NAME: &'static str = "f32";
-    fn is_finite(self) -> bool {
-        f32::is_finite(self)
-    }
+macro_rules! impl_output_scalar {
+    ($t:ty) => {
+        impl OutputScalar for $t {
+            const NAME: &'static str = stringify!($t);
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            fn from_f64(x: f64) -> Self {
+                x as $t
+            }
+            fn is_positive(self) -> bool {
+                self > 0.0
+            }
+            fn is_negative(self) -> bool {
+                self < 0.0
+            }
+        }
+    };
 }
 
-impl OutputScalar for f64 {
-    const NAME: &'static str = "f64";
-    fn is_finite(self) -> bool {
-        f64::is_finite(self)
-    }
-}
+impl_output_scalar!(f32);
+impl_output_scalar!(f64);
 
 /// The index of the first non-finite value, scanning in blocks so that the
 /// common all-finite case runs without a branch per value.
@@ -155,6 +170,18 @@ fn first_non_finite<S: OutputScalar>(values: &[S]) -> Option<usize> {
                 .position(|x| !x.is_finite())
                 .map(|k| start + k)
         })
+}
+
+fn overflow<S: OutputScalar>(curve: usize, sample: usize, t: f64, quantity: &'static str) -> Error {
+    Error::curve(
+        curve,
+        CurveError::ResultOverflow {
+            sample,
+            t,
+            quantity,
+            output: S::NAME,
+        },
+    )
 }
 
 /// Where one curve's results sit in [`Evaluated::positions`].
@@ -285,15 +312,66 @@ impl<S: Copy> Evaluated<S> {
     /// Refuses a result that holds a value the output type cannot
     /// represent (a position or derivative past the largest `S`), naming
     /// the curve and the sample.
-    pub(crate) fn check_finite(self, batch: &CurveBatch) -> Result<Self, Error>
+    ///
+    /// A position can come out infinite when the curve reaches to within
+    /// rounding of the largest `S`, although the exact `C(t)` is finite: by
+    /// the convex hull property (weights are positive) every coordinate of
+    /// `C(t)` lies between the smallest and largest of that coordinate over
+    /// the control points, so such a value is replaced by the nearer end of
+    /// that range, which is closer to `C(t)` than the computed value was.
+    /// Only a value that is NaN, or infinite beyond a range that `S` itself
+    /// cannot hold, is refused.
+    pub(crate) fn check_finite(mut self, batch: &CurveBatch) -> Result<Self, Error>
     where
         S: OutputScalar,
     {
+        let mut from = 0;
+        while let Some(k) = first_non_finite(&self.positions[from..]) {
+            let index = from + k;
+            let (curve, sample) = self.locate(index);
+            let span = self.spans[curve];
+            let axis = (index - span.offset) % span.dimension;
+            let value = self.positions[index];
+            let coordinates = batch
+                .curve(curve)
+                .coords()
+                .iter()
+                .skip(axis)
+                .step_by(span.dimension);
+            // +inf or -inf (NaN is neither above nor below zero).
+            let edge = if value.is_positive() {
+                coordinates.copied().reduce(f64::max)
+            } else if value.is_negative() {
+                coordinates.copied().reduce(f64::min)
+            } else {
+                None
+            };
+            match edge.map(S::from_f64).filter(|x| x.is_finite()) {
+                Some(clamped) => self.positions[index] = clamped,
+                None => {
+                    return Err(overflow::<S>(
+                        curve,
+                        sample,
+                        batch.parameter(curve, sample),
+                        "position",
+                    ))
+                }
+            }
+            from = index + 1;
+        }
         self.check_finite_with(|curve, sample| batch.parameter(curve, sample))
     }
 
-    /// [`Evaluated::check_finite`] with the parameter of sample `j` of
-    /// curve `i` given by `parameter(i, j)`.
+    /// The curve and sample of output scalar `index`.
+    fn locate(&self, index: usize) -> (usize, usize) {
+        let curve = self.spans.partition_point(|s| s.offset <= index) - 1;
+        let span = self.spans[curve];
+        (curve, (index - span.offset) / span.dimension)
+    }
+
+    /// Refuses a result holding a non-finite value, naming the curve and
+    /// the sample, with the parameter of sample `j` of curve `i` given by
+    /// `parameter(i, j)`.
     pub(crate) fn check_finite_with(
         self,
         parameter: impl Fn(usize, usize) -> f64,
@@ -305,17 +383,12 @@ impl<S: Copy> Evaluated<S> {
             .chain(self.derivatives.as_ref().map(|d| ("derivative", d)));
         for (quantity, values) in arrays {
             if let Some(index) = first_non_finite(values) {
-                let curve = self.spans.partition_point(|s| s.offset <= index) - 1;
-                let span = self.spans[curve];
-                let sample = (index - span.offset) / span.dimension;
-                return Err(Error::curve(
+                let (curve, sample) = self.locate(index);
+                return Err(overflow::<S>(
                     curve,
-                    CurveError::ResultOverflow {
-                        sample,
-                        t: parameter(curve, sample),
-                        quantity,
-                        output: S::NAME,
-                    },
+                    sample,
+                    parameter(curve, sample),
+                    quantity,
                 ));
             }
         }

@@ -30,19 +30,24 @@ fn quiet_headless_vulkan() {
     #[cfg(unix)]
     {
         use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
-        if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        // libwayland wants an absolute path; anything else counts as unset.
+        let current = std::env::var_os("XDG_RUNTIME_DIR");
+        if current.is_some_and(|d| std::path::Path::new(&d).is_absolute()) {
             return;
         }
         let Ok(uid) = std::fs::metadata("/proc/self").map(|m| m.uid()) else {
             return;
         };
-        let dir = std::env::temp_dir().join(format!("gputess-runtime-{uid}"));
-        // An existing directory is used only if it is ours and private.
-        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
-        let private = std::fs::symlink_metadata(&dir)
-            .is_ok_and(|m| m.is_dir() && m.uid() == uid && m.permissions().mode() & 0o077 == 0);
-        if private {
-            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        for base in [std::env::temp_dir(), "/tmp".into()] {
+            let dir = base.join(format!("gputess-runtime-{uid}"));
+            // An existing directory is used only if it is ours and private.
+            let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+            let private = std::fs::symlink_metadata(&dir)
+                .is_ok_and(|m| m.is_dir() && m.uid() == uid && m.permissions().mode() & 0o077 == 0);
+            if private && dir.is_absolute() {
+                std::env::set_var("XDG_RUNTIME_DIR", &dir);
+                return;
+            }
         }
     }
 }

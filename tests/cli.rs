@@ -19,12 +19,11 @@ fn gputess(args: &[&str], stdin: Option<&str>) -> Output {
     let mut child = command.spawn().expect("gputess runs");
     if let Some(text) = stdin {
         use std::io::Write;
-        child
-            .stdin
-            .take()
-            .unwrap()
-            .write_all(text.as_bytes())
-            .unwrap();
+        // A command refused on its arguments exits without reading.
+        match child.stdin.take().unwrap().write_all(text.as_bytes()) {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+            other => other.unwrap(),
+        }
     }
     child.wait_with_output().unwrap()
 }
@@ -183,7 +182,7 @@ fn ragged_npy_is_refused_and_writes_nothing() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("curve 1 has 16 samples of dimension 2") || stderr.contains("curve 2"),
+        stderr.contains("curve 2 differs from curve 0 (16 samples of dimension 2)"),
         "{stderr}"
     );
     assert!(!output.exists());
@@ -307,7 +306,7 @@ fn results_past_the_output_type_are_errors_not_numbers() {
         refused(
             &["eval", "-", "--backend", "gpu"],
             Some(input),
-            "beyond the f32 range of the GPU output",
+            "curve 0: point 0 has coordinate 1e308, which rounds to infinity in f32",
         );
         let input = r#"{"samples": 3, "curves": [{"points": [[3e38], [-3e38]]}]}"#;
         refused(
@@ -476,8 +475,203 @@ fn npy_with_derivatives_writes_both_files_or_neither() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Unusable arguments are the parser's to refuse: exit status 2.
 #[test]
-fn bench_refuses_empty_work() {
-    refused(&["bench", "--curves", "0"], None, "invalid --curves");
-    refused(&["bench", "--samples", "0"], None, "invalid --samples");
+fn unusable_arguments_exit_with_2() {
+    for args in [
+        &["bench", "--curves", "0"][..],
+        &["bench", "--samples", "0"],
+        &["bench", "--rounds", "0"],
+        &["bench", "--degree", "33"],
+        &["eval", "-", "--samples", "0"],
+        &["eval", "-", "--max-output", "12Q"],
+    ] {
+        let out = gputess(args, Some(EXAMPLE));
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let ok = gputess(
+        &["eval", "-", "--backend", "cpu", "--max-output", "1KiB"],
+        Some(EXAMPLE),
+    );
+    assert!(ok.status.success());
+}
+
+/// The bench's batch is allocated fallibly: too little memory is a
+/// message (exit 1), not an abort.
+#[test]
+fn bench_under_an_address_space_limit_gives_a_message() {
+    let script = format!(
+        "ulimit -v 1500000 && exec '{}' bench --curves 20000000 --samples 1 --rounds 1 --cpu-rounds 0",
+        env!("CARGO_BIN_EXE_gputess")
+    );
+    let out = Command::new("bash").args(["-c", &script]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("memory"), "{stderr}");
+}
+
+#[test]
+fn curves_at_the_very_top_of_the_range_evaluate() {
+    // A constant curve at f64::MAX: Bernstein's sum can round just past
+    // it, and the convex hull brings it back.
+    let max = f64::MAX;
+    let input = format!(
+        r#"{{"samples": 7, "curves": [{{"points": [[{max:?}], [{max:?}], [{max:?}], [{max:?}]]}}]}}"#
+    );
+    for method in ["bernstein", "de-casteljau"] {
+        let json = json_output(
+            &["eval", "-", "--backend", "cpu", "--method", method],
+            Some(&input),
+        );
+        for p in points_of(&json, 0, "points") {
+            assert!((p[0] - max).abs() <= 1e-15 * max, "{method}: {p:?}");
+        }
+    }
+    // Weights spanning more than 2^960 are refused by name on the CPU.
+    refused(
+        &["eval", "-", "--backend", "cpu"],
+        Some(
+            r#"{"samples": 2, "curves": [{"points": [[0], [1], [2]], "weights": [1e-300, 1e300, 1e-300]}]}"#,
+        ),
+        "curve 0: has weights from 1e-300 to 1e300, a ratio over the limit of 2^960",
+    );
+    if common::engine().is_none() {
+        return;
+    }
+    let top = f32::MAX as f64;
+    let input = format!(
+        r#"{{"samples": 5, "curves": [{{"points": [[{top:?}], [{top:?}], [{top:?}]], "weights": [1, 3, 1]}},
+            {{"points": [[3.4028235e38], [0.0]], "params": [0, 1]}}]}}"#
+    );
+    let json = json_output(&["eval", "-", "--backend", "gpu"], Some(&input));
+    let as_f32: Vec<f32> = points_of(&json, 0, "points")
+        .iter()
+        .map(|p| p[0] as f32)
+        .collect();
+    // Within rounding of f32::MAX, and finite: no overflow at the edge.
+    assert_eq!(as_f32.len(), 5);
+    for x in as_f32 {
+        assert!(
+            x.is_finite() && f64::from(f32::MAX - x) <= 1e-6 * top,
+            "{x:e}"
+        );
+    }
+    // 3.4028235e38 (f32::MAX as the GPU prints it) reads back in.
+    let second = points_of(&json, 1, "points");
+    assert_eq!(second[0][0] as f32, f32::MAX);
+    assert_eq!(second[1][0], 0.0);
+}
+
+#[test]
+fn a_ragged_npy_batch_is_refused_before_it_is_evaluated() {
+    // Evaluated, the second curve would cross the output cap first.
+    let input = r#"{"curves": [{"points": [[0], [1]], "samples": 2}, {"points": [[0], [1]], "samples": 4294967295}]}"#;
+    let dir = temp_dir("ragged-early");
+    let output = dir.join("x.npy");
+    refused(
+        &[
+            "eval",
+            "-",
+            "--backend",
+            "cpu",
+            "-o",
+            output.to_str().unwrap(),
+        ],
+        Some(input),
+        "curve 1 differs from curve 0 (2 samples of dimension 1)",
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn messages_say_what_is_wrong_in_few_words() {
+    refused(
+        &["eval", "-", "--backend", "cpu"],
+        Some(r#"{"curves": [{"points": [[0], [1]], "samples": 4294967296}]}"#),
+        "curve 0: asks for 4294967296 samples; the count must be from 1 to 4294967295",
+    );
+    refused(
+        &["eval", "-", "--backend", "cpu"],
+        Some(r#"{"curves": [{"points": [[0], [1]], "samples": 2.5}]}"#),
+        "`samples` must be a whole number from 1 to 4294967295, not 2.5",
+    );
+    let json = json_output(
+        &["eval", "-", "--backend", "cpu"],
+        Some(r#"{"samples": 3.0, "curves": [{"points": [[0], [1]]}]}"#),
+    );
+    assert_eq!(points_of(&json, 0, "points").len(), 3);
+    let dir = temp_dir("messages");
+    let stderr = refused(
+        &["eval", dir.to_str().unwrap(), "--backend", "cpu"],
+        None,
+        dir.to_str().unwrap(),
+    );
+    assert!(!stderr.contains("malformed JSON"), "{stderr}");
+    // Control characters from the input are escaped, not sent to the terminal.
+    let stderr = refused(
+        &["eval", "-", "--backend", "cpu"],
+        Some("{\"curves\": [], \"\\u001b[31mred\": 1}"),
+        "unknown field",
+    );
+    assert!(!stderr.contains('\u{1b}'), "{stderr:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Outputs go through a temporary file renamed into place, except where
+/// the path is not a regular file: a device is written, not replaced; a
+/// symbolic link's target is replaced, not the link; a user's own
+/// `.partial` file is left alone.
+#[test]
+fn output_paths_that_are_not_plain_files_are_respected() {
+    let ok = gputess(
+        &["eval", "-", "--backend", "cpu", "-o", "/dev/null"],
+        Some(EXAMPLE),
+    );
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
+    let dir = temp_dir("paths");
+    let target = dir.join("target.json");
+    let link = dir.join("link.json");
+    std::fs::write(&target, "old").unwrap();
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let keep = dir.join("target.json.partial");
+    std::fs::write(&keep, "mine").unwrap();
+    let ok = gputess(
+        &[
+            "eval",
+            "-",
+            "--backend",
+            "cpu",
+            "-o",
+            link.to_str().unwrap(),
+        ],
+        Some(EXAMPLE),
+    );
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    let written: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&target).unwrap()).unwrap();
+    assert_eq!(written["curves"].as_array().unwrap().len(), 3);
+    assert_eq!(std::fs::read(&keep).unwrap(), b"mine");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -812,10 +812,13 @@ impl Engine {
         let validation = pollster::block_on(validation.pop());
         let memory = pollster::block_on(memory.pop());
         let internal = pollster::block_on(internal.pop());
-        if let Some(e) = validation.or(memory).or(internal) {
+        // Out of memory first: a buffer that could not be allocated makes
+        // every later use of it a validation error too.
+        if let Some(e) = memory.or(validation).or(internal) {
+            let message = format!("{what}: {}", super::one_line(&e));
             return Err(match super::device_error(&e) {
-                Error::DeviceOutOfMemory(m) => Error::DeviceOutOfMemory(format!("{what}: {m}")),
-                _ => Error::Device(format!("{what}: {e}")),
+                Error::DeviceOutOfMemory(_) => Error::DeviceOutOfMemory(message),
+                _ => Error::Device(message),
             });
         }
         self.check_escaped()

@@ -346,9 +346,20 @@ fn record(slot: &Mutex<Option<Error>>, error: Error) {
 /// The typed form of a wgpu error.
 fn device_error(e: &wgpu::Error) -> Error {
     match e {
-        wgpu::Error::OutOfMemory { .. } => Error::DeviceOutOfMemory(e.to_string()),
-        _ => Error::Device(e.to_string()),
+        wgpu::Error::OutOfMemory { .. } => Error::DeviceOutOfMemory(one_line(e)),
+        _ => Error::Device(one_line(e)),
     }
+}
+
+/// A wgpu error's report (the error and its causes) on one line.
+fn one_line(e: &wgpu::Error) -> String {
+    let text = e.to_string();
+    let parts: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    parts.join("; ")
 }
 
 /// `MAPPABLE_PRIMARY_BUFFERS` where the adapter has it and shares memory

@@ -26,11 +26,12 @@ use crate::scale::{largest_exponent, power_of_two, scale_by_power_of_two};
 /// arrays hold `GPU_MAX_DEGREE + 1` points).
 pub const GPU_MAX_DEGREE: usize = 32;
 
-/// The largest coordinate magnitude the GPU path accepts: the largest
-/// f32, since the f32 output must hold the curve's end points. Inside that
+/// The GPU path accepts coordinates of magnitude below this, `f32::MAX`
+/// plus half its ulp (`2^103`): the values that round to a finite f32,
+/// since the f32 output must hold the curve's end points. Inside that
 /// range any magnitude works: every curve is scaled by powers of two (see
 /// [`KernelScaling`]) so that the kernels' intermediates stay near 1.
-pub const GPU_MAX_MAGNITUDE: f64 = f32::MAX as f64;
+pub const GPU_MAX_MAGNITUDE: f64 = f32::MAX as f64 + 10_141_204_801_825_835_211_973_625_643_008.0;
 
 /// The largest ratio `max w_i / min w_i` of a rational curve's weights on
 /// the GPU, `2^40`. After scaling, the weights lie in `[2^-41, 1]`, so that
@@ -76,7 +77,7 @@ const MAX_HEADERS: usize = 1 << TILE_COUNT_SHIFT;
 pub fn to_kernel_f32(x: f64) -> f32 {
     let r = x as f32;
     if r.abs() < f32::MIN_POSITIVE {
-        0.0
+        0.0f32.copysign(r)
     } else {
         r
     }
@@ -204,7 +205,7 @@ pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<bool, Error> {
             .coords()
             .iter()
             .enumerate()
-            .find(|(_, v)| v.abs() > GPU_MAX_MAGNITUDE)
+            .find(|(_, v)| v.abs() >= GPU_MAX_MAGNITUDE)
         {
             return fail(CurveError::OutOfGpuRange {
                 point: index / curve.dimension(),
@@ -216,7 +217,12 @@ pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<bool, Error> {
             let min = weights.iter().fold(f64::INFINITY, |m, &w| m.min(w));
             let max = weights.iter().fold(0.0f64, |m, &w| m.max(w));
             if max > min * GPU_MAX_WEIGHT_RATIO {
-                return fail(CurveError::WeightRatioTooLarge { min, max });
+                return fail(CurveError::WeightRatioTooLarge {
+                    min,
+                    max,
+                    limit: "2^40 (about 1.1e12)",
+                    evaluator: "the GPU kernels (the CPU backend takes up to 2^960)",
+                });
             }
             ratio = max / min;
         }
@@ -583,7 +589,12 @@ mod tests {
         ));
         let mut batch = CurveBatch::new();
         batch
-            .push_flat(2, &[0.0, 1.0, 1e39, 0.0], None, Sampling::Uniform(2))
+            .push_flat(
+                2,
+                &[0.0, 1.0, 3.4028235677973366e38, 0.0],
+                None,
+                Sampling::Uniform(2),
+            )
             .unwrap();
         assert!(matches!(
             check_gpu_limits(&batch),
@@ -614,6 +625,13 @@ mod tests {
             )
             .unwrap();
         assert_eq!(check_gpu_limits(&batch), Ok(true));
+        // The largest value that rounds to f32::MAX is accepted.
+        let mut batch = CurveBatch::new();
+        batch
+            .push_flat(1, &[3.4028235677973362e38, 0.0], None, Sampling::Uniform(2))
+            .unwrap();
+        assert_eq!(check_gpu_limits(&batch), Ok(true));
+        assert_eq!(3.4028235677973362e38f64 as f32, f32::MAX);
         let mut batch = CurveBatch::new();
         batch
             .push_flat(1, &[1e30, -1e30], Some(&[1.0, 1e6]), Sampling::Uniform(2))

@@ -74,10 +74,10 @@ pub fn read_batch(path: &Path, default_samples: Option<u32>) -> Result<JsonBatch
     let mut deserializer =
         serde_json::Deserializer::from_reader(std::io::BufReader::with_capacity(1 << 16, reader));
     parse_from(&mut deserializer, default_samples).map_err(|e| match e {
-        Error::Json { message, .. } if message.starts_with("io error") => Error::Io {
-            path: path.display().to_string(),
+        Error::Io {
+            path: unnamed,
             message,
-        },
+        } if unnamed.is_empty() => io_error(std::io::Error::other(message)),
         other => other,
     })
 }
@@ -92,7 +92,11 @@ fn parse_from<'de, R: serde_json::de::Read<'de>>(
         .and_then(|()| deserializer.end());
     if let Err(e) = parsed {
         // A typed error found while reading comes first; the parser's own
-        // error only carries its text.
+        // error only carries its text. Read errors name no path here:
+        // `read_batch` adds it.
+        if e.is_io() {
+            return Err(Error::io("", e));
+        }
         return Err(builder.error.take().unwrap_or_else(|| json_error(&e)));
     }
     builder.finish(default_samples)
@@ -106,6 +110,20 @@ fn json_error(e: &serde_json::Error) -> Error {
     let mut message = e.to_string();
     if let Some(at) = message.rfind(" at line ") {
         message.truncate(at);
+    }
+    // Control characters quoted from the input (escape sequences among
+    // them) are shown escaped, not sent to the terminal.
+    if message.chars().any(char::is_control) {
+        message = message
+            .chars()
+            .map(|c| {
+                if c.is_control() {
+                    c.escape_default().to_string()
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect();
     }
     if message.len() > LONGEST {
         let mut cut = LONGEST;
@@ -232,7 +250,7 @@ impl<'de> Visitor<'de> for DocumentSeed<'_> {
             match key.0.as_str() {
                 "samples" if !seen_samples => {
                     seen_samples = true;
-                    self.0.top_samples = map.next_value()?;
+                    self.0.top_samples = map.next_value::<Option<SampleCount>>()?.map(|c| c.0);
                 }
                 "curves" if !seen_curves => {
                     seen_curves = true;
@@ -248,6 +266,39 @@ impl<'de> Visitor<'de> for DocumentSeed<'_> {
             return Err(de::Error::missing_field("curves"));
         }
         Ok(())
+    }
+}
+
+/// A `samples` value: a whole number, written as an integer or as a
+/// float with no fraction (`16`, `16.0`); its range is checked later, with
+/// the curve it belongs to.
+struct SampleCount(i64);
+
+impl<'de> Deserialize<'de> for SampleCount {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Count;
+        impl Visitor<'_> for Count {
+            type Value = SampleCount;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a whole number of samples")
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<SampleCount, E> {
+                Ok(SampleCount(v))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<SampleCount, E> {
+                Ok(SampleCount(i64::try_from(v).unwrap_or(i64::MAX)))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<SampleCount, E> {
+                if v.fract() == 0.0 && v.abs() < 9.0e18 {
+                    Ok(SampleCount(v as i64))
+                } else {
+                    Err(E::custom(format!(
+                        "`samples` must be a whole number from 1 to 4294967295, not {v:?}"
+                    )))
+                }
+            }
+        }
+        deserializer.deserialize_any(Count)
     }
 }
 
@@ -350,7 +401,7 @@ impl<'de> Visitor<'de> for CurveSeed<'_> {
                     })?;
                     params = Some((offset, len));
                 }
-                _ => samples = Some(map.next_value()?),
+                _ => samples = Some(map.next_value::<SampleCount>()?.0),
             }
         }
         let Some(dimension) = dimension else {
@@ -440,7 +491,7 @@ impl<'de> Visitor<'de> for PointsSeed<'_> {
                 Some(CurveError::DegreeTooHigh {
                     degree: point,
                     max: MAX_DEGREE,
-                    evaluator: "the CPU reference",
+                    evaluator: "any backend (the CPU reference; the GPU kernels stop at 32)",
                 })
             } else {
                 None

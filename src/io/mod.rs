@@ -4,7 +4,7 @@ mod json;
 mod npy;
 
 pub use json::{parse_batch, read_batch, write_json, JsonBatch};
-pub use npy::{check_npy, write_npy};
+pub use npy::{check_npy, check_npy_batch, write_npy};
 
 use crate::error::Error;
 use std::io::Write;
@@ -55,8 +55,10 @@ impl_scalar!(f64, "<f8");
 
 /// Writes each `(path, contents)` through a temporary file beside it,
 /// renamed into place only when every file was written, so that a failure
-/// leaves none of them (all files or none). `-` is standard output,
-/// written directly.
+/// leaves none of them (all files or none). `-` is standard output, and a
+/// path that names something other than a regular file (a device such as
+/// `/dev/null`, a pipe) is written directly; a symbolic link is followed,
+/// so its target is replaced, not the link.
 ///
 /// ```
 /// use gputess::io::write_outputs;
@@ -76,46 +78,82 @@ impl_scalar!(f64, "<f8");
 /// # Errors
 /// [`Error::Io`] naming the path that failed.
 pub fn write_outputs(outputs: &mut [(&Path, &mut WriteContents<'_>)]) -> Result<(), Error> {
-    let mut written: Vec<(PathBuf, &Path)> = Vec::with_capacity(outputs.len());
-    let cleanup = |written: &[(PathBuf, &Path)]| {
+    // (temporary file, final path) of every output written so far.
+    let mut written: Vec<(PathBuf, PathBuf)> = Vec::with_capacity(outputs.len());
+    let cleanup = |written: &[(PathBuf, PathBuf)]| {
         for (temporary, _) in written {
             let _ = std::fs::remove_file(temporary);
         }
     };
     for (path, contents) in outputs.iter_mut() {
         let path: &Path = path;
+        let fail = |e: std::io::Error, written: &[(PathBuf, PathBuf)]| {
+            cleanup(written);
+            Error::io(path.display(), e)
+        };
         if path == Path::new("-") {
             let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
             contents(&mut stdout)
                 .and_then(|()| stdout.flush())
-                .map_err(|e| Error::io("standard output", e))?;
+                .map_err(|e| fail(e, &written))?;
             continue;
         }
-        let mut temporary = path.as_os_str().to_owned();
-        temporary.push(".partial");
-        let temporary = PathBuf::from(temporary);
-        let result = std::fs::File::create(&temporary).and_then(|file| {
+        let target = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        if std::fs::metadata(&target).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+            let result = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&target)
+                .and_then(|file| {
+                    let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
+                    contents(&mut out)?;
+                    out.flush()
+                });
+            result.map_err(|e| fail(e, &written))?;
+            continue;
+        }
+        let (temporary, file) = create_temporary(&target).map_err(|e| fail(e, &written))?;
+        written.push((temporary, target));
+        let result = (|| {
             let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
             contents(&mut out)?;
             out.into_inner().map_err(|e| e.into_error())?.sync_data()
-        });
-        written.push((temporary, path));
-        if let Err(e) = result {
-            cleanup(&written);
-            return Err(Error::io(path.display(), e));
-        }
+        })();
+        result.map_err(|e| fail(e, &written))?;
     }
-    for (k, (temporary, path)) in written.iter().enumerate() {
-        if let Err(e) = std::fs::rename(temporary, path) {
+    for (k, (temporary, target)) in written.iter().enumerate() {
+        if let Err(e) = std::fs::rename(temporary, target) {
             // Take back the files already in place: all or none.
             for (_, done) in &written[..k] {
                 let _ = std::fs::remove_file(done);
             }
             cleanup(&written[k..]);
-            return Err(Error::io(path.display(), e));
+            return Err(Error::io(target.display(), e));
         }
     }
     Ok(())
+}
+
+/// A new file beside `target`, named `.NAME.PID-K.partial` with the first
+/// `K` not taken, so that it never replaces a file of the user's nor
+/// another run's.
+fn create_temporary(target: &Path) -> std::io::Result<(PathBuf, std::fs::File)> {
+    let name = target
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
+    for k in 0.. {
+        let temporary =
+            target.with_file_name(format!(".{name}.{}-{k}.partial", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temporary)
+        {
+            Ok(file) => return Ok((temporary, file)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && k < 1000 => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    unreachable!("the loop returns")
 }
 
 /// Writes one output's contents to the stream it is given.

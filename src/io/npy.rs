@@ -3,6 +3,7 @@
 use std::io::Write;
 
 use super::Scalar;
+use crate::batch::CurveBatch;
 use crate::error::Error;
 use crate::eval::Evaluated;
 
@@ -14,22 +15,7 @@ use crate::eval::Evaluated;
 /// holds rectangular arrays only; the message names the first curve that
 /// differs), or derivatives were not computed.
 pub fn check_npy<S: Scalar>(result: &Evaluated<S>, derivatives: bool) -> Result<(), Error> {
-    let (samples, dimension) = shape(result);
-    if let Some((i, span)) = result
-        .spans()
-        .iter()
-        .enumerate()
-        .find(|(_, s)| (s.samples, s.dimension) != (samples, dimension))
-    {
-        return Err(Error::Format {
-            format: "NPY",
-            reason: format!(
-                "curve {i} has {} samples of dimension {} but curve 0 has {samples} of dimension {dimension}; \
-                 an NPY array of shape (curves, samples, dimension) needs every curve to agree (write JSON instead)",
-                span.samples, span.dimension
-            ),
-        });
-    }
+    check_rectangular(result.spans().iter().map(|s| (s.samples, s.dimension)))?;
     if derivatives && result.derivatives().is_none() {
         return Err(Error::Format {
             format: "NPY",
@@ -37,6 +23,33 @@ pub fn check_npy<S: Scalar>(result: &Evaluated<S>, derivatives: bool) -> Result<
         });
     }
     Ok(())
+}
+
+/// [`check_npy`]'s shape test on a batch, before it is evaluated.
+///
+/// # Errors
+/// [`Error::Format`] naming the first curve whose sample count or dimension
+/// differs from curve 0's.
+pub fn check_npy_batch(batch: &CurveBatch) -> Result<(), Error> {
+    check_rectangular((0..batch.len()).map(|i| (batch.samples(i), batch.curve(i).dimension())))
+}
+
+/// Every `(samples, dimension)` equal to the first.
+fn check_rectangular(mut shapes: impl Iterator<Item = (usize, usize)>) -> Result<(), Error> {
+    let Some((samples, dimension)) = shapes.next() else {
+        return Ok(());
+    };
+    match shapes.position(|shape| shape != (samples, dimension)) {
+        None => Ok(()),
+        Some(k) => Err(Error::Format {
+            format: "NPY",
+            reason: format!(
+                "curve {} differs from curve 0 ({samples} samples of dimension {dimension}); \
+                 an NPY array of shape (curves, samples, dimension) needs every curve to agree (write JSON instead)",
+                k + 1
+            ),
+        }),
+    }
 }
 
 fn shape<S: Scalar>(result: &Evaluated<S>) -> (usize, usize) {
@@ -164,7 +177,10 @@ mod tests {
         let result = cpu::evaluate(&batch, &EvalOptions::new()).unwrap();
         match check_npy(&result, false) {
             Err(Error::Format { reason, .. }) => {
-                assert!(reason.starts_with("curve 1 has 5 samples"), "{reason}")
+                assert!(
+                    reason.starts_with("curve 1 differs from curve 0 (4 samples"),
+                    "{reason}"
+                )
             }
             other => panic!("{other:?}"),
         }
