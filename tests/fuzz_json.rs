@@ -183,7 +183,20 @@ fn the_json_reader_survives_100k_generated_and_mutated_documents() {
         } else {
             mutate(&mut rng, &valid)
         };
-        match io::parse_batch(&input, None) {
+        let parsed = io::parse_batch(&input, None);
+        // The streaming reader (what `gputess eval FILE` uses) agrees.
+        let streamed = io::parse_batch_reader(input.as_bytes(), None);
+        match (&parsed, &streamed) {
+            (Ok(a), Ok(b)) => assert_eq!(a, b, "case {case}: text and stream differ\n{input}"),
+            // serde_json's two readers can place an error a character
+            // apart (the stream reads one ahead); the messages agree.
+            (Err(Error::Json { message: a, .. }), Err(Error::Json { message: b, .. })) => {
+                assert_eq!(a, b, "case {case}: text and stream differ\n{input}")
+            }
+            (Err(a), Err(b)) => assert_eq!(a, b, "case {case}: text and stream differ\n{input}"),
+            _ => panic!("case {case}: text gave {parsed:?}, stream {streamed:?}\n{input}"),
+        }
+        match parsed {
             Ok(parsed) => {
                 accepted += 1;
                 let batch = parsed.batch;

@@ -58,28 +58,43 @@ pub fn parse_batch(text: &str, default_samples: Option<u32>) -> Result<JsonBatch
 /// # Errors
 /// [`Error::Io`] when the file cannot be read, else as [`parse_batch`].
 pub fn read_batch(path: &Path, default_samples: Option<u32>) -> Result<JsonBatch, Error> {
-    let io_error = |e: std::io::Error| {
-        let name = if path == Path::new("-") {
-            "standard input".to_string()
-        } else {
-            path.display().to_string()
-        };
-        Error::io(name, e)
+    let name = if path == Path::new("-") {
+        "standard input".to_string()
+    } else {
+        path.display().to_string()
     };
     let reader: Box<dyn Read> = if path == Path::new("-") {
         Box::new(std::io::stdin().lock())
     } else {
-        Box::new(std::fs::File::open(path).map_err(io_error)?)
+        Box::new(std::fs::File::open(path).map_err(|e| Error::io(&name, e))?)
     };
-    let mut deserializer =
-        serde_json::Deserializer::from_reader(std::io::BufReader::with_capacity(1 << 16, reader));
-    parse_from(&mut deserializer, default_samples).map_err(|e| match e {
+    parse_batch_reader(reader, default_samples).map_err(|e| match e {
         Error::Io {
             path: unnamed,
             message,
-        } if unnamed.is_empty() => io_error(std::io::Error::other(message)),
+        } if unnamed == READER => Error::Io {
+            path: name,
+            message,
+        },
         other => other,
     })
+}
+
+/// What [`parse_batch_reader`]'s read errors name as their path.
+const READER: &str = "the input";
+
+/// Parses a batch document from a stream (buffered here), as
+/// [`parse_batch`] does from text: the same result for the same bytes.
+///
+/// # Errors
+/// As [`parse_batch`], and [`Error::Io`] when reading fails.
+pub fn parse_batch_reader(
+    reader: impl Read,
+    default_samples: Option<u32>,
+) -> Result<JsonBatch, Error> {
+    let mut deserializer =
+        serde_json::Deserializer::from_reader(std::io::BufReader::with_capacity(1 << 16, reader));
+    parse_from(&mut deserializer, default_samples)
 }
 
 fn parse_from<'de, R: serde_json::de::Read<'de>>(
@@ -92,10 +107,10 @@ fn parse_from<'de, R: serde_json::de::Read<'de>>(
         .and_then(|()| deserializer.end());
     if let Err(e) = parsed {
         // A typed error found while reading comes first; the parser's own
-        // error only carries its text. Read errors name no path here:
-        // `read_batch` adds it.
+        // error only carries its text. Read errors name the stream
+        // generically here; `read_batch` names the file.
         if e.is_io() {
-            return Err(Error::io("", e));
+            return Err(Error::io(READER, e));
         }
         return Err(builder.error.take().unwrap_or_else(|| json_error(&e)));
     }

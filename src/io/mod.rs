@@ -3,7 +3,7 @@
 mod json;
 mod npy;
 
-pub use json::{parse_batch, read_batch, write_json, JsonBatch};
+pub use json::{parse_batch, parse_batch_reader, read_batch, write_json, JsonBatch};
 pub use npy::{check_npy, check_npy_batch, write_npy};
 
 use crate::error::Error;
