@@ -8,6 +8,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 use gputess::gpu::Engine;
 use gputess::io::{self, Scalar};
+use gputess::surface::{self, Grid};
 use gputess::{cpu, Error, EvalOptions, Evaluated, Method};
 
 /// The example batch the default job evaluates (also `examples/curves.json`).
@@ -31,6 +32,8 @@ enum Command {
     Eval(EvalArgs),
     /// Evaluate the embedded example on the GPU and the CPU, compare them, and time a large batch.
     Demo,
+    /// Tessellate Bézier patches (a BPT file; default: the Utah teapot) on a uniform grid into a triangle mesh (Wavefront OBJ), on the CPU reference.
+    Tessellate(TessellateArgs),
     /// Print the GPU adapter and its limits.
     Info,
     /// Time the kernels, the store-only floor, the end-to-end call and the CPU reference side by side on random 2D curves.
@@ -91,6 +94,39 @@ fn parse_bytes(text: &str) -> Result<u64, String> {
 }
 
 #[derive(Debug, clap::Args)]
+struct TessellateArgs {
+    /// Input BPT file (`-` for standard input); default: the embedded Utah teapot (data/teapot.bpt).
+    input: Option<PathBuf>,
+    /// Segments per patch: `N` (N x N) or `NxM` (N along u, M along v).
+    #[arg(long, default_value = "16", value_parser = parse_grid)]
+    grid: Grid,
+    /// Output file: `.obj` (Wavefront OBJ, one object per patch); `-` (default) is OBJ on standard output.
+    #[arg(short, long, default_value = "-")]
+    output: PathBuf,
+    /// Refuse meshes larger than this many bytes in memory (K, M, G, T suffixes). Default: half the memory available to the process.
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    max_output: Option<u64>,
+}
+
+/// `N` or `NxM`, each at least 1.
+fn parse_grid(text: &str) -> Result<Grid, String> {
+    let count = |s: &str| {
+        s.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| n >= 1)
+            .ok_or_else(|| format!("{text:?}: grid counts are whole numbers from 1 to 4294967295"))
+    };
+    match text.split_once(['x', 'X']) {
+        Some((u, v)) => Ok(Grid {
+            u: count(u)?,
+            v: count(v)?,
+        }),
+        None => Ok(Grid::square(count(text)?)),
+    }
+}
+
+#[derive(Debug, clap::Args)]
 struct BenchArgs {
     /// Number of curves.
     #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u64).range(1..))]
@@ -135,6 +171,7 @@ pub fn run(args: Args) -> Result<(), Error> {
     match args.command {
         None | Some(Command::Demo) => demo(),
         Some(Command::Eval(eval)) => run_eval(&eval),
+        Some(Command::Tessellate(args)) => run_tessellate(&args),
         Some(Command::Info) => info(),
         Some(Command::Bench(bench)) => run_bench(&bench),
     }
@@ -180,6 +217,59 @@ fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), E
             (&derivatives_path, &mut derivatives),
         ]),
     }
+}
+
+/// The embedded default model of `tessellate`.
+const TEAPOT: &str = include_str!("../data/teapot.bpt");
+
+fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
+    let is_obj = args.output == Path::new("-")
+        || args
+            .output
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    if !is_obj {
+        return Err(Error::InvalidOption {
+            option: "--output",
+            reason: format!(
+                "{}: meshes are written as Wavefront OBJ; name the file *.obj (or - for standard output)",
+                args.output.display()
+            ),
+        });
+    }
+    let patches = match &args.input {
+        None => io::parse_bpt(TEAPOT)?,
+        Some(path) if path == Path::new("-") => {
+            let mut text = String::new();
+            std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).map_err(|e| {
+                Error::Io {
+                    path: "standard input".into(),
+                    message: e.to_string(),
+                }
+            })?;
+            io::parse_bpt(&text)?
+        }
+        Some(path) => io::read_bpt(path)?,
+    };
+    let cap = args
+        .max_output
+        .unwrap_or_else(gputess::eval::default_max_output_bytes);
+    let start = Instant::now();
+    let mesh = surface::tessellate_uniform(&patches, args.grid, cap)?;
+    let seconds = start.elapsed().as_secs_f64();
+    io::write_outputs(&mut [(args.output.as_path(), &mut |mut w: &mut dyn Write| {
+        io::write_obj(&mesh, &mut w)
+    })])?;
+    eprintln!(
+        "{} patches on a {}x{} grid: {} vertices, {} triangles, tessellated in {:.1} ms on the CPU reference",
+        patches.len(),
+        args.grid.u,
+        args.grid.v,
+        mesh.positions.len(),
+        mesh.triangle_count(),
+        seconds * 1e3
+    );
+    Ok(())
 }
 
 fn is_npy(output: &Path) -> bool {

@@ -152,6 +152,80 @@ pub enum CurveError {
     ParamsAndSamples,
 }
 
+/// What is wrong with one patch's data (or its tessellation), independent
+/// of where it sits in a file. [`Error::InvalidPatch`] adds its index.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PatchError {
+    /// The patch has no control points.
+    #[error("has no control points")]
+    NoPoints,
+    /// A row of the net has a different number of points than row 0.
+    #[error("row {row} has {found} points but row 0 has {expected}")]
+    RaggedRows {
+        /// Index of the offending row.
+        row: usize,
+        /// Points in row 0.
+        expected: usize,
+        /// Points in this row.
+        found: usize,
+    },
+    /// The number of points does not match the degrees.
+    #[error("has {found} control points; its degrees need {expected}")]
+    PointCount {
+        /// `(n + 1) (m + 1)`.
+        expected: usize,
+        /// The number given.
+        found: usize,
+    },
+    /// A degree exceeds the limit.
+    #[error("has degree {degree}, over the limit of {max}")]
+    DegreeTooHigh {
+        /// The degree.
+        degree: usize,
+        /// The largest supported.
+        max: usize,
+    },
+    /// A coordinate is NaN or infinite.
+    #[error("point ({column}, {row}) coordinate {axis} is not finite ({value:?})")]
+    NonFiniteCoordinate {
+        /// Row (`v` index) of the point.
+        row: usize,
+        /// Column (`u` index) of the point.
+        column: usize,
+        /// Axis (0 = x).
+        axis: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// The number of weights differs from the number of points.
+    #[error("has {expected} points but {found} weights")]
+    WeightCount {
+        /// Number of points.
+        expected: usize,
+        /// Number of weights.
+        found: usize,
+    },
+    /// A weight that is not finite and positive.
+    #[error("weight of point ({column}, {row}) is {value:?}; weights must be finite and positive")]
+    InvalidWeight {
+        /// Row (`v` index).
+        row: usize,
+        /// Column (`u` index).
+        column: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// A tessellation grid with no segments in a direction.
+    #[error("a grid of {u} x {v} segments; both counts must be at least 1")]
+    InvalidGrid {
+        /// Segments along `u`.
+        u: u32,
+        /// Segments along `v`.
+        v: u32,
+    },
+}
+
 /// The crate's error type.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -163,6 +237,36 @@ pub enum Error {
         curve: usize,
         /// What is wrong with it.
         problem: CurveError,
+    },
+    /// One patch of a batch or input file is invalid.
+    #[error("patch {patch}: {problem}")]
+    InvalidPatch {
+        /// Index of the patch in its file or list.
+        patch: usize,
+        /// What is wrong with it.
+        problem: PatchError,
+    },
+    /// A mesh would exceed its size cap (or `u32` vertex indices).
+    #[error(
+        "patch {patch}: the mesh reaches {bytes} bytes at this patch, over the cap of {cap} bytes"
+    )]
+    MeshTooLarge {
+        /// The first patch whose vertices cross the cap.
+        patch: usize,
+        /// The mesh's size up to and including that patch.
+        bytes: u64,
+        /// The cap.
+        cap: u64,
+    },
+    /// A text file (BPT) could not be parsed.
+    #[error("{format} line {line}: {message}")]
+    Parse {
+        /// The format, e.g. `"BPT"`.
+        format: &'static str,
+        /// 1-based line of the problem.
+        line: usize,
+        /// What is wrong.
+        message: String,
     },
     /// A JSON document could not be parsed.
     #[error("malformed JSON at line {line}, column {column}: {message}")]

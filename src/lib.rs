@@ -46,10 +46,11 @@ pub mod eval;
 pub mod gpu;
 pub mod io;
 mod scale;
+pub mod surface;
 
 pub use batch::{CurveBatch, Sampling};
 pub use curve::{BezierCurve, Method};
-pub use error::{CurveError, Error, INSTALL_HINT};
+pub use error::{CurveError, Error, PatchError, INSTALL_HINT};
 pub use eval::{CurveSpan, EvalOptions, Evaluated};
 
 /// The README's Rust examples are compiled and run as doctests.

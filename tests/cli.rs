@@ -675,3 +675,59 @@ fn output_paths_that_are_not_plain_files_are_respected() {
     assert_eq!(std::fs::read(&keep).unwrap(), b"mine");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn tessellate_writes_the_teapot_as_obj_by_default() {
+    let dir = temp_dir("teapot");
+    let output = dir.join("teapot.obj");
+    let out = gputess(
+        &[
+            "tessellate",
+            "--grid",
+            "4x3",
+            "-o",
+            output.to_str().unwrap(),
+        ],
+        None,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    // 32 patches of 5 x 4 vertices and 4 x 3 x 2 triangles.
+    assert!(
+        stderr.contains("32 patches on a 4x3 grid: 640 vertices, 768 triangles"),
+        "{stderr}"
+    );
+    let text = std::fs::read_to_string(&output).unwrap();
+    assert_eq!(text.lines().filter(|l| l.starts_with("o ")).count(), 32);
+    assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), 640);
+    assert_eq!(text.lines().filter(|l| l.starts_with("f ")).count(), 768);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn tessellate_refuses_bad_input_by_line_and_patch() {
+    refused(
+        &["tessellate", "-", "-o", "-"],
+        Some("1\n1 1\n0 0 0\n1 0 0\n0 1\n"),
+        "BPT line 5: expected point 2 of patch 0 (x y z) (3 numbers), found 2 fields",
+    );
+    refused(
+        &["tessellate", "-", "-o", "-"],
+        Some("1\n0 0\n0 inf 0\n"),
+        "patch 0: point (0, 0) coordinate 1 is not finite (inf)",
+    );
+    refused(
+        &["tessellate", "--grid", "100000", "--max-output", "1G"],
+        None,
+        "patch 0: the mesh reaches",
+    );
+    refused(
+        &["tessellate", "-o", "teapot.stl"],
+        None,
+        "meshes are written as Wavefront OBJ",
+    );
+    for grid in ["0", "3x0", "x", "-2"] {
+        let out = gputess(&["tessellate", "--grid", grid], None);
+        assert_eq!(out.status.code(), Some(2), "--grid {grid}");
+    }
+}

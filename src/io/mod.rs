@@ -1,10 +1,14 @@
 //! Readers and writers: the JSON batch format, JSON and NPY results.
 
+mod bpt;
 mod json;
 mod npy;
+mod obj;
 
+pub use bpt::{parse_bpt, read_bpt};
 pub use json::{parse_batch, parse_batch_reader, read_batch, write_json, JsonBatch};
 pub use npy::{check_npy, check_npy_batch, write_npy};
+pub use obj::write_obj;
 
 use crate::error::Error;
 use std::io::Write;

@@ -1,0 +1,64 @@
+//! Wavefront OBJ output of meshes.
+
+use std::io::Write;
+
+use crate::surface::Mesh;
+
+/// Writes `mesh` as Wavefront OBJ: one `o patch_K` group per patch, with
+/// its `v` (position), `vt` (the patch's own `(u, v)`) and `vn` (unit
+/// normal) lines and its faces `f a/a/a b/b/b c/c/c` (1-based, shared
+/// index for all three), numbers in the shortest form that reads back to
+/// the same f64.
+///
+/// ```
+/// use gputess::surface::{tessellate_uniform, BezierPatch, Grid};
+/// let square = BezierPatch::new(1, 1, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])?;
+/// let mesh = tessellate_uniform(&[square], Grid::square(1), u64::MAX)?;
+/// let mut obj = Vec::new();
+/// gputess::io::write_obj(&mesh, &mut obj).unwrap();
+/// let text = String::from_utf8(obj).unwrap();
+/// assert!(text.contains("o patch_0\nv 0.0 0.0 0.0\n") && text.contains("f 1/1/1 2/2/2 4/4/4\n"));
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// The writer's error.
+pub fn write_obj(mesh: &Mesh, out: &mut impl Write) -> std::io::Result<()> {
+    let mut number = ryu::Buffer::new();
+    writeln!(
+        out,
+        "# gputess: {} patches, {} vertices, {} triangles",
+        mesh.patches.len(),
+        mesh.positions.len(),
+        mesh.triangle_count()
+    )?;
+    for (k, range) in mesh.patches.iter().enumerate() {
+        writeln!(out, "o patch_{k}")?;
+        let vertices =
+            range.first_vertex as usize..(range.first_vertex + range.vertex_count) as usize;
+        let mut line = |tag: &str, values: &[f64]| -> std::io::Result<()> {
+            out.write_all(tag.as_bytes())?;
+            for &x in values {
+                out.write_all(b" ")?;
+                out.write_all(number.format(x).as_bytes())?;
+            }
+            out.write_all(b"\n")
+        };
+        for i in vertices.clone() {
+            line("v", &mesh.positions[i])?;
+        }
+        for i in vertices.clone() {
+            line("vt", &mesh.uvs[i])?;
+        }
+        for i in vertices {
+            line("vn", &mesh.normals[i])?;
+        }
+        let indices = &mesh.indices
+            [range.first_index as usize..(range.first_index + range.index_count) as usize];
+        for triangle in indices.chunks(3) {
+            let [a, b, c] = [triangle[0] + 1, triangle[1] + 1, triangle[2] + 1];
+            writeln!(out, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}")?;
+        }
+    }
+    Ok(())
+}

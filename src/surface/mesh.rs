@@ -1,0 +1,240 @@
+//! Triangle meshes from patches: the CPU reference tessellation.
+
+use glam::DVec3;
+
+use super::patch::BezierPatch;
+use crate::curve::BezierView;
+use crate::error::{Error, PatchError};
+
+/// Where one patch's vertices and indices sit in a [`Mesh`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PatchRange {
+    /// Index of the patch's first vertex.
+    pub first_vertex: u32,
+    /// Its number of vertices.
+    pub vertex_count: u32,
+    /// Index of its first entry in [`Mesh::indices`].
+    pub first_index: u32,
+    /// Its number of index entries (three per triangle).
+    pub index_count: u32,
+}
+
+/// A triangle mesh of patches: per-vertex position, unit normal and the
+/// patch's own `(u, v)`, and counter-clockwise triangles (seen from the
+/// side the normal points to), one [`PatchRange`] per patch.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Mesh {
+    /// Vertex positions.
+    pub positions: Vec<[f64; 3]>,
+    /// Unit normals, one per vertex.
+    pub normals: Vec<[f64; 3]>,
+    /// Each vertex's `(u, v)` in its patch, in `[0, 1]^2`.
+    pub uvs: Vec<[f64; 2]>,
+    /// Three vertex indices per triangle.
+    pub indices: Vec<u32>,
+    /// One range per patch, in input order.
+    pub patches: Vec<PatchRange>,
+}
+
+impl Mesh {
+    /// Number of triangles.
+    #[must_use]
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+}
+
+/// Segments per patch of a uniform grid: `u` by `v`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Grid {
+    /// Segments along `u` (at least 1).
+    pub u: u32,
+    /// Segments along `v` (at least 1).
+    pub v: u32,
+}
+
+impl Grid {
+    /// `n` by `n` segments.
+    #[must_use]
+    pub const fn square(n: u32) -> Self {
+        Grid { u: n, v: n }
+    }
+
+    /// Vertices of one patch: `(u + 1) (v + 1)` (saturating).
+    #[must_use]
+    pub fn vertices(&self) -> u64 {
+        (u64::from(self.u) + 1).saturating_mul(u64::from(self.v) + 1)
+    }
+
+    /// Index entries of one patch: six per cell (saturating).
+    #[must_use]
+    pub fn index_entries(&self) -> u64 {
+        (6 * u64::from(self.u)).saturating_mul(u64::from(self.v))
+    }
+}
+
+/// The most vertices one mesh may index with `u32`.
+const MAX_VERTICES: u64 = u32::MAX as u64;
+
+/// Bytes one vertex takes in a [`Mesh`] (position, normal, uv in f64).
+const VERTEX_BYTES: u64 = 8 * 8;
+
+/// Tessellates every patch on a uniform `grid`: vertex `(k, l)` of a patch
+/// is at `(u, v) = (k / grid.u, l / grid.v)`, each cell is split into two
+/// triangles along its `(0, 0)-(1, 1)` diagonal.
+///
+/// **Watertight**: a vertex on a boundary is evaluated from that boundary
+/// curve alone (the edge row or column of the net), in the orientation
+/// shared by every patch that has this edge (the one whose first control
+/// point is smaller, lexicographically), at the same parameters. Two
+/// patches sharing an edge (same control points, either direction) thus
+/// produce bit-identical vertices along it.
+///
+/// The output is capped at `max_bytes`, checked before anything is
+/// allocated.
+///
+/// ```
+/// use gputess::surface::{tessellate_uniform, BezierPatch, Grid};
+/// let flat = BezierPatch::new(1, 1, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])?;
+/// let mesh = tessellate_uniform(&[flat], Grid::square(4), u64::MAX)?;
+/// assert_eq!((mesh.positions.len(), mesh.triangle_count()), (25, 32));
+/// assert!(mesh.normals.iter().all(|n| *n == [0.0, 0.0, 1.0]));
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::InvalidPatch`] with [`PatchError::InvalidGrid`] for a grid
+/// with a zero count; [`Error::MeshTooLarge`] (naming the patch that
+/// crosses it) over `max_bytes` or past `u32` indices.
+pub fn tessellate_uniform(
+    patches: &[BezierPatch],
+    grid: Grid,
+    max_bytes: u64,
+) -> Result<Mesh, Error> {
+    if grid.u == 0 || grid.v == 0 {
+        return Err(Error::InvalidPatch {
+            patch: 0,
+            problem: PatchError::InvalidGrid {
+                u: grid.u,
+                v: grid.v,
+            },
+        });
+    }
+    let per_patch_bytes = grid
+        .vertices()
+        .saturating_mul(VERTEX_BYTES)
+        .saturating_add(grid.index_entries().saturating_mul(4));
+    for k in 0..patches.len() as u64 {
+        let bytes = (k + 1).saturating_mul(per_patch_bytes);
+        if bytes > max_bytes || (k + 1).saturating_mul(grid.vertices()) > MAX_VERTICES {
+            return Err(Error::MeshTooLarge {
+                patch: k as usize,
+                bytes,
+                cap: max_bytes.min(MAX_VERTICES * VERTEX_BYTES),
+            });
+        }
+    }
+    let vertices = grid.vertices() as usize * patches.len();
+    let mut mesh = Mesh::default();
+    let reserve = |e: std::collections::TryReserveError| {
+        Error::TooLarge(format!("a mesh of {vertices} vertices: {e}"))
+    };
+    mesh.positions
+        .try_reserve_exact(vertices)
+        .map_err(reserve)?;
+    mesh.normals.try_reserve_exact(vertices).map_err(reserve)?;
+    mesh.uvs.try_reserve_exact(vertices).map_err(reserve)?;
+    mesh.indices
+        .try_reserve_exact(grid.index_entries() as usize * patches.len())
+        .map_err(reserve)?;
+    for patch in patches {
+        tessellate_patch(patch, grid, &mut mesh);
+    }
+    Ok(mesh)
+}
+
+/// The parameter of grid line `k` of `segments`: exactly 0 and 1 at the
+/// ends.
+fn grid_parameter(k: u32, segments: u32) -> f64 {
+    if k == segments {
+        1.0
+    } else {
+        f64::from(k) / f64::from(segments)
+    }
+}
+
+fn tessellate_patch(patch: &BezierPatch, grid: Grid, mesh: &mut Mesh) {
+    let first_vertex = mesh.positions.len() as u32;
+    let first_index = mesh.indices.len() as u32;
+    let edges: Vec<EdgeCurve> = (0..4)
+        .map(|e| EdgeCurve::new(patch.edge_curve(e)))
+        .collect();
+    for l in 0..=grid.v {
+        let v = grid_parameter(l, grid.v);
+        for k in 0..=grid.u {
+            let u = grid_parameter(k, grid.u);
+            // Boundary vertices come from their edge curve alone.
+            let position = if l == 0 {
+                edges[0].eval(k, grid.u)
+            } else if l == grid.v {
+                edges[2].eval(k, grid.u)
+            } else if k == 0 {
+                edges[3].eval(l, grid.v)
+            } else if k == grid.u {
+                edges[1].eval(l, grid.v)
+            } else {
+                patch.eval(u, v)
+            };
+            mesh.positions.push(position.to_array());
+            mesh.normals.push(patch.normal(u, v).to_array());
+            mesh.uvs.push([u, v]);
+        }
+    }
+    let row = grid.u + 1;
+    for l in 0..grid.v {
+        for k in 0..grid.u {
+            let a = first_vertex + l * row + k;
+            let (b, c, d) = (a + 1, a + row + 1, a + row);
+            mesh.indices.extend_from_slice(&[a, b, c, a, c, d]);
+        }
+    }
+    mesh.patches.push(PatchRange {
+        first_vertex,
+        vertex_count: mesh.positions.len() as u32 - first_vertex,
+        first_index,
+        index_count: mesh.indices.len() as u32 - first_index,
+    });
+}
+
+/// A boundary curve in its canonical direction (see
+/// [`tessellate_uniform`]): evaluating at grid line `k` of `n` gives the
+/// same bits whichever patch, and whichever direction, it came from.
+struct EdgeCurve {
+    homogeneous: Vec<f64>,
+    reversed: bool,
+}
+
+impl EdgeCurve {
+    fn new(forward: Vec<f64>) -> Self {
+        let points: Vec<&[f64]> = forward.chunks(4).collect();
+        let backward: Vec<&[f64]> = points.iter().rev().copied().collect();
+        // Lexicographic on the homogeneous points, first to last.
+        let reversed = backward
+            .iter()
+            .zip(&points)
+            .find_map(|(b, f)| b.partial_cmp(f).filter(|o| o.is_ne()))
+            .is_some_and(|o| o.is_lt());
+        let homogeneous = if reversed { backward.concat() } else { forward };
+        EdgeCurve {
+            homogeneous,
+            reversed,
+        }
+    }
+
+    fn eval(&self, k: u32, segments: u32) -> DVec3 {
+        let k = if self.reversed { segments - k } else { k };
+        let t = grid_parameter(k, segments);
+        let h = BezierView::new_unchecked(4, &self.homogeneous, None).eval_de_casteljau(t);
+        DVec3::new(h[0], h[1], h[2]) / h[3]
+    }
+}

@@ -1,0 +1,15 @@
+//! Tensor-product Bézier surfaces: the patch maths (f64 reference) and
+//! their tessellation into triangle meshes.
+//!
+//! `S(u, v) = sum_i sum_j P_ij B_{i,n}(u) B_{j,m}(v)`, polynomial or
+//! rational, of degrees up to [`MAX_PATCH_DEGREE`] per direction;
+//! [`BezierPatch`] evaluates positions, partial derivatives and unit normals
+//! (degenerate boundaries included) and splits, elevates and transposes its
+//! net; [`tessellate_uniform`] turns patches into a watertight [`Mesh`].
+
+mod mesh;
+mod patch;
+
+pub use crate::error::PatchError;
+pub use mesh::{tessellate_uniform, Grid, Mesh, PatchRange};
+pub use patch::{BezierPatch, SurfaceJet, MAX_PATCH_DEGREE};

@@ -1,0 +1,482 @@
+//! Bézier patches (the f64 reference), their uniform tessellation, the BPT
+//! reader and OBJ output.
+
+use glam::DVec3;
+use gputess::surface::{tessellate_uniform, BezierPatch, Grid, Mesh, PatchError};
+use gputess::{io, Error};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+const TEAPOT: &str = include_str!("../data/teapot.bpt");
+const W: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+fn random_patch(rng: &mut StdRng, rational: bool) -> BezierPatch {
+    let (n, m) = (rng.random_range(0..=6), rng.random_range(0..=6));
+    let points = (0..(n + 1) * (m + 1))
+        .map(|_| [0; 3].map(|_| rng.random_range(-10.0..10.0)))
+        .collect();
+    let patch = BezierPatch::new(n, m, points).unwrap();
+    if rational {
+        let weights = (0..(n + 1) * (m + 1))
+            .map(|_| rng.random_range(0.2..5.0))
+            .collect();
+        patch.with_weights(weights).unwrap()
+    } else {
+        patch
+    }
+}
+
+/// A surface of revolution about z: the profile `(r_j, z_j)` with weights
+/// `w_j`, swept through a quarter turn (the rational quarter circle
+/// `(1, 0), (1, 1), (0, 1)` with weights `1, 1/sqrt(2), 1`).
+fn revolve(profile: &[(f64, f64, f64)]) -> BezierPatch {
+    let arc = [(1.0, 0.0, 1.0), (1.0, 1.0, W), (0.0, 1.0, 1.0)];
+    let mut points = Vec::new();
+    let mut weights = Vec::new();
+    for &(r, z, w_profile) in profile {
+        for &(cx, cy, w_arc) in &arc {
+            points.push([r * cx, r * cy, z]);
+            weights.push(w_profile * w_arc);
+        }
+    }
+    BezierPatch::new(2, profile.len() - 1, points)
+        .unwrap()
+        .with_weights(weights)
+        .unwrap()
+}
+
+fn grid_points() -> Vec<(f64, f64)> {
+    let ts = [0.0, 0.1, 0.25, 0.5, 0.7, 0.9, 1.0];
+    ts.iter()
+        .flat_map(|&u| ts.iter().map(move |&v| (u, v)))
+        .collect()
+}
+
+#[test]
+fn corners_interpolate_and_constant_nets_stay_constant() {
+    let mut rng = StdRng::seed_from_u64(1);
+    for rational in [false, true] {
+        for _ in 0..50 {
+            let p = random_patch(&mut rng, rational);
+            let (n, m) = p.degrees();
+            for (u, v, i, j) in [
+                (0.0, 0.0, 0, 0),
+                (1.0, 0.0, n, 0),
+                (0.0, 1.0, 0, m),
+                (1.0, 1.0, n, m),
+            ] {
+                let s = p.eval(u, v).to_array();
+                let c = p.point(i, j);
+                for k in 0..3 {
+                    assert!(
+                        (s[k] - c[k]).abs() <= 1e-12 * (1.0 + c[k].abs()),
+                        "corner ({u},{v})"
+                    );
+                }
+            }
+        }
+    }
+    // Partition of unity: a net of one repeated point is that point.
+    let constant = BezierPatch::new(3, 2, vec![[1.5, -2.0, 0.25]; 12]).unwrap();
+    for (u, v) in grid_points() {
+        let s = constant.eval(u, v);
+        assert!((s - DVec3::new(1.5, -2.0, 0.25)).length() < 1e-14);
+    }
+}
+
+#[test]
+fn partial_derivatives_match_finite_differences() {
+    let mut rng = StdRng::seed_from_u64(2);
+    let h = 1e-6;
+    for rational in [false, true] {
+        for _ in 0..40 {
+            let p = random_patch(&mut rng, rational);
+            let (u, v) = (rng.random_range(0.1..0.9), rng.random_range(0.1..0.9));
+            let jet = p.jet(u, v);
+            let du = (p.eval(u + h, v) - p.eval(u - h, v)) / (2.0 * h);
+            let dv = (p.eval(u, v + h) - p.eval(u, v - h)) / (2.0 * h);
+            let duv = (p.jet(u, v + h).du - p.jet(u, v - h).du) / (2.0 * h);
+            let scale = 1.0 + jet.du.length() + jet.dv.length() + jet.duv.length();
+            assert!(
+                (jet.du - du).length() < 1e-5 * scale,
+                "S_u {:?} vs {du:?}",
+                jet.du
+            );
+            assert!(
+                (jet.dv - dv).length() < 1e-5 * scale,
+                "S_v {:?} vs {dv:?}",
+                jet.dv
+            );
+            assert!(
+                (jet.duv - duv).length() < 1e-4 * scale,
+                "S_uv {:?} vs {duv:?}",
+                jet.duv
+            );
+            let n = p.normal(u, v);
+            let cross = jet.du.cross(jet.dv);
+            if cross.length() > 1e-6 {
+                assert!((n - cross.normalize()).length() < 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn split_elevate_and_transpose_keep_the_surface() {
+    let mut rng = StdRng::seed_from_u64(3);
+    for rational in [false, true] {
+        for _ in 0..30 {
+            let p = random_patch(&mut rng, rational);
+            let t = rng.random_range(0.1..0.9);
+            let (left, right) = p.split_u(t);
+            let (low, high) = p.split_v(t);
+            let raised_u = p.elevate_u().unwrap();
+            let raised_v = p.elevate_v().unwrap();
+            let transposed = p.transpose();
+            assert_eq!(raised_u.degrees(), (p.degrees().0 + 1, p.degrees().1));
+            for (u, v) in grid_points() {
+                let s = p.eval(u, v);
+                let tol = 1e-11 * (1.0 + s.length());
+                assert!((left.eval(u, v) - p.eval(u * t, v)).length() < tol);
+                assert!((right.eval(u, v) - p.eval(t + u * (1.0 - t), v)).length() < tol);
+                assert!((low.eval(u, v) - p.eval(u, v * t)).length() < tol);
+                assert!((high.eval(u, v) - p.eval(u, t + v * (1.0 - t))).length() < tol);
+                assert!((raised_u.eval(u, v) - s).length() < tol);
+                assert!((raised_v.eval(u, v) - s).length() < tol);
+                assert!((transposed.eval(v, u) - s).length() < tol);
+            }
+        }
+    }
+}
+
+/// Exact rational surfaces: every point is on the quadric to 1e-14, and
+/// the normal is the quadric's, at the degenerate pole too.
+#[test]
+fn rational_patches_are_exact_spheres_cylinders_and_tori() {
+    let octant = revolve(&[(1.0, 0.0, 1.0), (1.0, 1.0, W), (0.0, 1.0, 1.0)]);
+    let cylinder = revolve(&[(1.0, 0.0, 1.0), (1.0, 2.0, 1.0)]);
+    let (big, small) = (3.0, 1.0);
+    let torus = revolve(&[
+        (big + small, 0.0, 1.0),
+        (big + small, small, W),
+        (big, small, 1.0),
+    ]);
+    for (u, v) in grid_points() {
+        let s = octant.eval(u, v);
+        assert!(
+            (s.length() - 1.0).abs() < 1e-14,
+            "sphere at ({u},{v}): {}",
+            s.length()
+        );
+        let n = octant.normal(u, v);
+        assert!(
+            (n - s).length() < 1e-6,
+            "sphere normal at ({u},{v}): {n:?} vs {s:?}"
+        );
+        let c = cylinder.eval(u, v);
+        assert!((c.truncate().length() - 1.0).abs() < 1e-14 && (0.0..=2.0).contains(&c.z));
+        let cn = cylinder.normal(u, v);
+        assert!(
+            (cn - DVec3::new(c.x, c.y, 0.0)).length() < 1e-12,
+            "cylinder normal {cn:?}"
+        );
+        let t = torus.eval(u, v);
+        let ring = (t.truncate().length() - big).powi(2) + t.z * t.z;
+        assert!(
+            (ring - small * small).abs() < 1e-13,
+            "torus at ({u},{v}): {ring}"
+        );
+        let centre = t.truncate().normalize_or_zero().extend(0.0) * big;
+        let tn = torus.normal(u, v);
+        assert!(
+            (tn - (t - centre) / small).length() < 1e-9,
+            "torus normal {tn:?}"
+        );
+    }
+    // The pole row collapses: S_u = 0 there, yet the normal is +z.
+    let pole = octant.jet(0.3, 1.0);
+    assert!(pole.du.length() < 1e-14);
+    assert!((octant.normal(0.3, 1.0) - DVec3::Z).length() < 1e-9);
+}
+
+fn teapot() -> Vec<BezierPatch> {
+    io::parse_bpt(TEAPOT).expect("the teapot parses")
+}
+
+#[test]
+fn the_teapot_has_32_patches_from_z_0_to_3_15() {
+    let patches = teapot();
+    assert_eq!(patches.len(), 32);
+    assert!(patches.iter().all(|p| p.degrees() == (3, 3)));
+    let mesh = tessellate_uniform(&patches, Grid::square(12), u64::MAX).unwrap();
+    let (lo, hi) = mesh
+        .positions
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p[2]), hi.max(p[2]))
+        });
+    assert!(
+        (lo - 0.0).abs() < 1e-12 && (hi - 3.15).abs() < 1e-12,
+        "z in [{lo}, {hi}]"
+    );
+    for n in &mesh.normals {
+        let length = DVec3::from_array(*n).length();
+        assert!(
+            n.iter().all(|x| x.is_finite()) && (length - 1.0).abs() < 1e-12,
+            "{n:?}"
+        );
+    }
+}
+
+/// Every edge of the teapot shared by two patches (same boundary control
+/// points, in either direction) has bit-identical vertices in both.
+#[test]
+fn the_teapot_mesh_is_watertight() {
+    let patches = teapot();
+    for grid in [Grid::square(1), Grid::square(7), Grid { u: 5, v: 9 }] {
+        let mesh = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
+        let mut shared = 0;
+        for a in 0..patches.len() {
+            for b in a + 1..patches.len() {
+                for ea in 0..4 {
+                    for eb in 0..4 {
+                        let (pa, pb) = (edge_points(&patches[a], ea), edge_points(&patches[b], eb));
+                        let reversed: Vec<_> = pb.iter().rev().copied().collect();
+                        let same = pa == pb;
+                        if !(same || pa == reversed) || pa.windows(2).all(|w| w[0] == w[1]) {
+                            continue;
+                        }
+                        shared += 1;
+                        let va = edge_vertices(&mesh, a, ea, grid);
+                        let mut vb = edge_vertices(&mesh, b, eb, grid);
+                        if !same {
+                            vb.reverse();
+                        }
+                        assert_eq!(va, vb, "patches {a} edge {ea} and {b} edge {eb}");
+                    }
+                }
+            }
+        }
+        // The body, lid, handle and spout seams: 4 patches around each
+        // ring of the body and lid, halves of the handle and spout.
+        assert!(shared >= 40, "only {shared} shared edges found");
+        eprintln!("{shared} shared edges watertight at {grid:?}");
+    }
+}
+
+/// The control points of edge `e` (0: v = 0, 1: u = 1, 2: v = 1, 3: u = 0),
+/// in increasing parameter.
+fn edge_points(p: &BezierPatch, e: usize) -> Vec<[f64; 3]> {
+    let (n, m) = p.degrees();
+    match e {
+        0 => (0..=n).map(|i| p.point(i, 0)).collect(),
+        1 => (0..=m).map(|j| p.point(n, j)).collect(),
+        2 => (0..=n).map(|i| p.point(i, m)).collect(),
+        _ => (0..=m).map(|j| p.point(0, j)).collect(),
+    }
+}
+
+/// The mesh vertices along edge `e` of patch `k`, in increasing parameter.
+fn edge_vertices(mesh: &Mesh, k: usize, e: usize, grid: Grid) -> Vec<[f64; 3]> {
+    let first = mesh.patches[k].first_vertex as usize;
+    let row = grid.u as usize + 1;
+    let at = |i: usize, j: usize| mesh.positions[first + j * row + i];
+    let (nu, nv) = (grid.u as usize, grid.v as usize);
+    match e {
+        0 => (0..=nu).map(|i| at(i, 0)).collect(),
+        1 => (0..=nv).map(|j| at(nu, j)).collect(),
+        2 => (0..=nu).map(|i| at(i, nv)).collect(),
+        _ => (0..=nv).map(|j| at(0, j)).collect(),
+    }
+}
+
+/// uv covers each patch's unit square: triangle areas in uv sum to 1 and
+/// none is inverted.
+#[test]
+fn uvs_tile_each_unit_square() {
+    let patches = teapot();
+    let mesh = tessellate_uniform(&patches, Grid { u: 6, v: 4 }, u64::MAX).unwrap();
+    for range in &mesh.patches {
+        let indices = &mesh.indices[range.first_index as usize..][..range.index_count as usize];
+        let mut area = 0.0;
+        for t in indices.chunks(3) {
+            let [a, b, c] = [t[0], t[1], t[2]].map(|i| mesh.uvs[i as usize]);
+            let signed = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
+            assert!(signed > 0.0, "inverted or empty triangle {t:?}");
+            area += signed;
+        }
+        assert!((area - 1.0).abs() < 1e-12, "uv area {area}");
+    }
+}
+
+#[test]
+fn bad_bpt_files_name_the_line() {
+    let cases: &[(&str, &str)] = &[
+        (
+            "",
+            "BPT line 1: the file ends where the number of patches should be",
+        ),
+        (
+            "x\n",
+            "BPT line 1: \"x\" is not a valid number in the number of patches",
+        ),
+        (
+            "1\n3\n",
+            "BPT line 2: expected the degrees of patch 0 (2 numbers), found 1 fields",
+        ),
+        (
+            "1\n1 1\n0 0 0\n1 0\n",
+            "BPT line 4: expected point 1 of patch 0 (x y z)",
+        ),
+        (
+            "1\n1 1\n0 0 0\n1 0 0\n",
+            "BPT line 5: the file ends where point 2 of patch 0",
+        ),
+        ("1\n0 0\n0 0 0\n9\n", "BPT line 4: text after the 1 patches"),
+        (
+            "2\n0 0\n0 0 0\n99 1\n",
+            "patch 1: has degree 99, over the limit of 64",
+        ),
+        (
+            "1\n0 0\nnan 0 0\n",
+            "patch 0: point (0, 0) coordinate 0 is not finite (NaN)",
+        ),
+        (
+            "1\n0 0\n1e999 0 0\n",
+            "patch 0: point (0, 0) coordinate 0 is not finite (inf)",
+        ),
+        (
+            "18446744073709551616\n",
+            "is not a valid number in the number of patches",
+        ),
+    ];
+    for (text, message) in cases {
+        match io::parse_bpt(text) {
+            Err(e) => assert!(e.to_string().contains(message), "{text:?}: {e}"),
+            Ok(p) => panic!("{text:?} parsed as {} patches", p.len()),
+        }
+    }
+    // A huge announced count costs nothing before the file runs out.
+    assert!(matches!(
+        io::parse_bpt("1000000000000\n0 0\n1 2 3\n"),
+        Err(Error::Parse { line: 4, .. })
+    ));
+}
+
+/// 100,000 mutated copies of the teapot's start: a patch list or a typed
+/// error, never a panic.
+#[test]
+fn the_bpt_reader_survives_100k_mutated_files() {
+    let mut rng = StdRng::seed_from_u64(0xb97);
+    // The count line and two whole patches (1 + 2 x 17 lines).
+    let seed_text: String = TEAPOT.lines().take(35).collect::<Vec<_>>().join("\n");
+    let seed_text = seed_text.replacen("32", "2", 1);
+    let (mut accepted, mut refused) = (0, 0);
+    for _ in 0..100_000 {
+        let mut bytes = seed_text.as_bytes().to_vec();
+        for _ in 0..rng.random_range(1..=3) {
+            let at = rng.random_range(0..bytes.len().max(1));
+            match rng.random_range(0..4) {
+                0 if !bytes.is_empty() => {
+                    bytes.remove(at.min(bytes.len() - 1));
+                }
+                1 => bytes.insert(
+                    at.min(bytes.len()),
+                    b"0123456789.-e \n\tx"[rng.random_range(0..17)],
+                ),
+                2 => bytes.truncate(at),
+                _ => {
+                    let end = (at + rng.random_range(1..20)).min(bytes.len());
+                    let span = bytes[at.min(end)..end].to_vec();
+                    bytes.splice(at.min(end)..at.min(end), span);
+                }
+            }
+        }
+        match io::parse_bpt(&String::from_utf8_lossy(&bytes)) {
+            Ok(patches) => {
+                accepted += 1;
+                assert!(patches.len() <= 3);
+            }
+            Err(Error::Parse { .. } | Error::InvalidPatch { .. }) => refused += 1,
+            Err(e) => panic!("untyped error {e:?}"),
+        }
+    }
+    assert!(
+        accepted > 1_000 && refused > 10_000,
+        "{accepted} accepted, {refused} refused"
+    );
+}
+
+#[test]
+fn grids_and_caps_are_checked_before_work() {
+    let patches = teapot();
+    assert!(matches!(
+        tessellate_uniform(&patches, Grid { u: 0, v: 3 }, u64::MAX),
+        Err(Error::InvalidPatch {
+            problem: PatchError::InvalidGrid { u: 0, v: 3 },
+            ..
+        })
+    ));
+    // 17 x 17 vertices of 64 bytes and 1536 indices of 4 bytes per patch:
+    // 24,640 bytes each, so the fifth patch crosses 100,000.
+    match tessellate_uniform(&patches, Grid::square(16), 100_000) {
+        Err(Error::MeshTooLarge {
+            patch: 4,
+            bytes: 123_200,
+            ..
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(
+        tessellate_uniform(&patches, Grid::square(u32::MAX), u64::MAX),
+        Err(Error::MeshTooLarge { patch: 0, .. })
+    ));
+}
+
+/// The OBJ output reads back (with a minimal reader written here) to the
+/// same mesh, bit for bit.
+#[test]
+fn obj_output_reads_back_to_the_same_mesh() {
+    let patches = teapot();
+    let mesh = tessellate_uniform(&patches[..5], Grid { u: 3, v: 2 }, u64::MAX).unwrap();
+    let mut obj = Vec::new();
+    io::write_obj(&mesh, &mut obj).unwrap();
+    let text = String::from_utf8(obj).unwrap();
+    let numbers = |line: &str| -> Vec<f64> {
+        line.split_whitespace()
+            .skip(1)
+            .map(|x| x.parse().unwrap())
+            .collect()
+    };
+    let (mut v, mut vt, mut vn, mut faces, mut objects) = (vec![], vec![], vec![], vec![], 0);
+    for line in text.lines() {
+        match line.split_whitespace().next() {
+            Some("v") => v.push(numbers(line)),
+            Some("vt") => vt.push(numbers(line)),
+            Some("vn") => vn.push(numbers(line)),
+            Some("o") => objects += 1,
+            Some("f") => {
+                for corner in line.split_whitespace().skip(1) {
+                    let ids: Vec<u32> = corner.split('/').map(|x| x.parse().unwrap()).collect();
+                    assert!(ids.iter().all(|&i| i == ids[0]), "{corner}");
+                    faces.push(ids[0] - 1);
+                }
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(objects, 5);
+    assert_eq!(
+        v,
+        mesh.positions
+            .iter()
+            .map(|p| p.to_vec())
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(vt, mesh.uvs.iter().map(|p| p.to_vec()).collect::<Vec<_>>());
+    assert_eq!(
+        vn,
+        mesh.normals.iter().map(|p| p.to_vec()).collect::<Vec<_>>()
+    );
+    assert_eq!(faces, mesh.indices);
+}
