@@ -18,7 +18,7 @@ use crate::surface::Mesh;
 /// gputess::io::write_obj(&mesh, &mut obj).unwrap();
 /// let text = String::from_utf8(obj).unwrap();
 /// assert!(text.contains("o patch_0\nv 0.0 0.0 0.0\n") && text.contains("f 1/1/1 2/2/2 4/4/4\n"));
-/// # Ok::<(), gputess::Error>(())
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 ///
 /// # Errors

@@ -99,7 +99,7 @@ const VERTEX_BYTES: u64 = 8 * 8;
 /// let mesh = tessellate_uniform(&[flat], Grid::square(4), u64::MAX)?;
 /// assert_eq!((mesh.positions.len(), mesh.triangle_count()), (25, 32));
 /// assert!(mesh.normals.iter().all(|n| *n == [0.0, 0.0, 1.0]));
-/// # Ok::<(), gputess::Error>(())
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 ///
 /// # Errors
