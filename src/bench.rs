@@ -14,6 +14,7 @@ use crate::cpu;
 use crate::error::Error;
 use crate::eval::{EvalOptions, Method};
 use crate::gpu::Engine;
+use crate::surface::{BezierPatch, Grid};
 
 /// `curves` 2D Bézier curves of `degree` with control points in
 /// `[-1, 1]^2`, each at `samples` uniform parameters, from a fixed-seed
@@ -231,5 +232,115 @@ impl fmt::Display for Measurements {
             ),
             None => write!(f, "  peak host memory: not measurable here"),
         }
+    }
+}
+
+/// The result of [`measure_tessellation`]: medians in seconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TessellationMeasurements {
+    /// The adapter, as [`Engine::describe`] puts it.
+    pub adapter: String,
+    /// Patches tessellated.
+    pub patches: usize,
+    /// The grid per patch.
+    pub grid: Grid,
+    /// Vertices of the mesh.
+    pub vertices: usize,
+    /// Bytes the kernels write (32 per vertex, 4 per index).
+    pub output_bytes: u64,
+    /// Rounds the medians are taken over.
+    pub rounds: usize,
+    /// The store-only kernel writing the same bytes.
+    pub floor: f64,
+    /// The two tessellation kernels alone (patches uploaded beforehand).
+    pub kernels: f64,
+    /// `Engine::tessellate`: packing, upload, kernels, readback into a `Mesh`.
+    pub end_to_end: f64,
+    /// `surface::tessellate_uniform` (f64, one thread), if measured.
+    pub cpu_reference: Option<f64>,
+}
+
+/// Times the GPU tessellation of `patches` on `grid` (kernels alone, and
+/// end to end), the store-only kernel writing the same bytes and, in the
+/// first `cpu_rounds` rounds, the CPU reference, interleaved; returns the
+/// medians.
+///
+/// # Errors
+/// Whatever the tessellations return.
+pub fn measure_tessellation(
+    engine: &Engine,
+    patches: &[BezierPatch],
+    grid: Grid,
+    rounds: usize,
+    cpu_rounds: usize,
+) -> Result<TessellationMeasurements, Error> {
+    let rounds = rounds.max(1);
+    let resident = engine.tessellate_on_device(patches, grid, u64::MAX)?;
+    let output_bytes = resident.output_bytes();
+    let floor = engine.store_floor((output_bytes / 16) as usize, 4)?;
+    // Warm-up: the first dispatch of a pipeline compiles lazily.
+    floor.compute()?;
+    resident.compute()?;
+    let (mut floor_times, mut kernel_times, mut end_to_end, mut cpu_times) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut vertices = 0;
+    for round in 0..rounds {
+        floor_times.push(seconds(|| floor.compute())?);
+        kernel_times.push(seconds(|| resident.compute())?);
+        end_to_end.push(seconds(|| {
+            vertices = engine.tessellate(patches, grid, u64::MAX)?.positions.len();
+            Ok(())
+        })?);
+        if round < cpu_rounds {
+            cpu_times.push(seconds(|| {
+                crate::surface::tessellate_uniform(patches, grid, u64::MAX).map(drop)
+            })?);
+        }
+    }
+    Ok(TessellationMeasurements {
+        adapter: engine.describe(),
+        patches: patches.len(),
+        grid,
+        vertices,
+        output_bytes,
+        rounds,
+        floor: median(floor_times),
+        kernels: median(kernel_times),
+        end_to_end: median(end_to_end),
+        cpu_reference: (!cpu_times.is_empty()).then(|| median(cpu_times)),
+    })
+}
+
+impl fmt::Display for TessellationMeasurements {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "{} patches at {}x{}: {} vertices, {:.1} MB of vertices and indices, on {}; medians of {} interleaved rounds",
+            self.patches,
+            self.grid.u,
+            self.grid.v,
+            self.vertices,
+            self.output_bytes as f64 / 1e6,
+            self.adapter,
+            self.rounds
+        )?;
+        let vertices = self.vertices as f64;
+        let row = |f: &mut fmt::Formatter<'_>, name: &str, t: f64| {
+            writeln!(
+                f,
+                "  {name:<32} {:9.1} ms {:9.1} M vertices/s {:6.2} GB/s {:6.2}x floor",
+                t * 1e3,
+                vertices / t / 1e6,
+                self.output_bytes as f64 / t / 1e9,
+                t / self.floor
+            )
+        };
+        row(f, "store-only floor (same bytes)", self.floor)?;
+        row(f, "tessellation kernels", self.kernels)?;
+        row(f, "GPU end to end (to a Mesh)", self.end_to_end)?;
+        if let Some(t) = self.cpu_reference {
+            row(f, "CPU reference (f64, 1 thread)", t)?;
+        }
+        Ok(())
     }
 }

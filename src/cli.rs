@@ -32,7 +32,7 @@ enum Command {
     Eval(EvalArgs),
     /// Evaluate the embedded example on the GPU and the CPU, compare them, and time a large batch.
     Demo,
-    /// Tessellate Bézier patches (a BPT file; default: the Utah teapot) on a uniform grid into a triangle mesh (Wavefront OBJ), on the CPU reference.
+    /// Tessellate Bézier patches (a BPT file; default: the Utah teapot) on a uniform grid into a triangle mesh (Wavefront OBJ).
     Tessellate(TessellateArgs),
     /// Print the GPU adapter and its limits.
     Info,
@@ -100,6 +100,9 @@ struct TessellateArgs {
     /// Segments per patch: `N` (N x N) or `NxM` (N along u, M along v).
     #[arg(long, default_value = "16", value_parser = parse_grid)]
     grid: Grid,
+    /// Where to tessellate (the GPU kernels take degrees up to 16).
+    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    backend: BackendArg,
     /// Output file: `.obj` (Wavefront OBJ, one object per patch); `-` (default) is OBJ on standard output.
     #[arg(short, long, default_value = "-")]
     output: PathBuf,
@@ -140,6 +143,9 @@ struct BenchArgs {
     /// Interleaved rounds the medians are taken over.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
     rounds: u64,
+    /// Time the tessellation of the embedded teapot at this grid (`N` or `NxM`) instead of curve evaluation.
+    #[arg(long, value_parser = parse_grid)]
+    teapot: Option<Grid>,
     /// Rounds that also time the (slow) CPU reference; 0 skips it.
     #[arg(long, default_value_t = 1)]
     cpu_rounds: usize,
@@ -255,21 +261,38 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
         .max_output
         .unwrap_or_else(gputess::eval::default_max_output_bytes);
     let start = Instant::now();
-    let mesh = surface::tessellate_uniform(&patches, args.grid, cap)?;
-    let seconds = start.elapsed().as_secs_f64();
-    io::write_outputs(&mut [(args.output.as_path(), &mut |mut w: &mut dyn Write| {
-        io::write_obj(&mesh, &mut w)
-    })])?;
+    let (vertices, triangles, seconds, on) = match args.backend {
+        BackendArg::Cpu => {
+            let mesh = surface::tessellate_uniform(&patches, args.grid, cap)?;
+            let seconds = start.elapsed().as_secs_f64();
+            write_mesh(&mesh, &args.output)?;
+            let counts = (mesh.positions.len(), mesh.triangle_count());
+            (counts.0, counts.1, seconds, "the CPU reference".to_string())
+        }
+        BackendArg::Gpu => {
+            let engine = Engine::new()?;
+            let start = Instant::now();
+            let mesh = engine.tessellate(&patches, args.grid, cap)?;
+            let seconds = start.elapsed().as_secs_f64();
+            write_mesh(&mesh, &args.output)?;
+            let counts = (mesh.positions.len(), mesh.triangle_count());
+            (counts.0, counts.1, seconds, engine.describe())
+        }
+    };
     eprintln!(
-        "{} patches on a {}x{} grid: {} vertices, {} triangles, tessellated in {:.1} ms on the CPU reference",
+        "{} patches on a {}x{} grid: {vertices} vertices, {triangles} triangles, tessellated in {:.1} ms on {on}",
         patches.len(),
         args.grid.u,
         args.grid.v,
-        mesh.positions.len(),
-        mesh.triangle_count(),
         seconds * 1e3
     );
     Ok(())
+}
+
+fn write_mesh<S: Scalar>(mesh: &surface::Mesh<S>, output: &Path) -> Result<(), Error> {
+    io::write_outputs(&mut [(output, &mut |mut w: &mut dyn Write| {
+        io::write_obj(mesh, &mut w)
+    })])
 }
 
 fn is_npy(output: &Path) -> bool {
@@ -279,6 +302,16 @@ fn is_npy(output: &Path) -> bool {
 }
 
 fn run_bench(args: &BenchArgs) -> Result<(), Error> {
+    if let Some(grid) = args.teapot {
+        let engine = Engine::new()?;
+        let patches = io::parse_bpt(TEAPOT)?;
+        let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
+        println!(
+            "{}",
+            gputess::bench::measure_tessellation(&engine, &patches, grid, rounds, args.cpu_rounds)?
+        );
+        return Ok(());
+    }
     let curves = usize::try_from(args.curves).map_err(|_| Error::InvalidOption {
         option: "--curves",
         reason: "more curves than this host can index".into(),

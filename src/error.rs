@@ -216,6 +216,34 @@ pub enum PatchError {
         /// The value found.
         value: f64,
     },
+    /// A coordinate that rounds to infinity in f32 (the GPU's output).
+    #[error("point ({column}, {row}) has coordinate {value:?}, which rounds to infinity in f32, the GPU's output type; use the CPU backend")]
+    OutOfGpuRange {
+        /// Row (`v` index).
+        row: usize,
+        /// Column (`u` index).
+        column: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// Weights spanning more than the GPU kernels resolve (`2^40`).
+    #[error("has weights from {min:?} to {max:?}, a ratio over the GPU kernels' limit of 2^40 (about 1.1e12); use the CPU backend")]
+    WeightRatioTooLarge {
+        /// The smallest weight.
+        min: f64,
+        /// The largest weight.
+        max: f64,
+    },
+    /// One patch's vertices or indices exceed a device buffer binding.
+    #[error("needs {bytes} bytes of {what}, over the device's binding limit of {limit} bytes; use a coarser grid or the CPU backend")]
+    TooLargeForDevice {
+        /// `"vertices"` or `"indices"`.
+        what: &'static str,
+        /// The bytes asked for.
+        bytes: u64,
+        /// The binding limit.
+        limit: u64,
+    },
     /// A tessellation grid with no segments in a direction.
     #[error("a grid of {u} x {v} segments; both counts must be at least 1")]
     InvalidGrid {

@@ -680,27 +680,35 @@ fn output_paths_that_are_not_plain_files_are_respected() {
 fn tessellate_writes_the_teapot_as_obj_by_default() {
     let dir = temp_dir("teapot");
     let output = dir.join("teapot.obj");
-    let out = gputess(
-        &[
-            "tessellate",
-            "--grid",
-            "4x3",
-            "-o",
-            output.to_str().unwrap(),
-        ],
-        None,
-    );
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    // 32 patches of 5 x 4 vertices and 4 x 3 x 2 triangles.
-    assert!(
-        stderr.contains("32 patches on a 4x3 grid: 640 vertices, 768 triangles"),
-        "{stderr}"
-    );
-    let text = std::fs::read_to_string(&output).unwrap();
-    assert_eq!(text.lines().filter(|l| l.starts_with("o ")).count(), 32);
-    assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), 640);
-    assert_eq!(text.lines().filter(|l| l.starts_with("f ")).count(), 768);
+    let mut backends = vec!["cpu"];
+    if common::engine().is_some() {
+        backends.push("gpu");
+    }
+    for backend in backends {
+        let out = gputess(
+            &[
+                "tessellate",
+                "--grid",
+                "4x3",
+                "--backend",
+                backend,
+                "-o",
+                output.to_str().unwrap(),
+            ],
+            None,
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{backend}: {stderr}");
+        // 32 patches of 5 x 4 vertices and 4 x 3 x 2 triangles.
+        assert!(
+            stderr.contains("32 patches on a 4x3 grid: 640 vertices, 768 triangles"),
+            "{backend}: {stderr}"
+        );
+        let text = std::fs::read_to_string(&output).unwrap();
+        assert_eq!(text.lines().filter(|l| l.starts_with("o ")).count(), 32);
+        assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), 640);
+        assert_eq!(text.lines().filter(|l| l.starts_with("f ")).count(), 768);
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -717,12 +725,20 @@ fn tessellate_refuses_bad_input_by_line_and_patch() {
         "patch 0: point (0, 0) coordinate 1 is not finite (inf)",
     );
     refused(
-        &["tessellate", "--grid", "100000", "--max-output", "1G"],
+        &[
+            "tessellate",
+            "--grid",
+            "100000",
+            "--max-output",
+            "1G",
+            "--backend",
+            "cpu",
+        ],
         None,
         "patch 0: the mesh reaches",
     );
     refused(
-        &["tessellate", "-o", "teapot.stl"],
+        &["tessellate", "-o", "teapot.stl", "--backend", "cpu"],
         None,
         "meshes are written as Wavefront OBJ",
     );

@@ -1,7 +1,9 @@
 //! Every composed shader parses and validates with naga (no GPU needed),
 //! and every Rust struct uploaded to the GPU has naga's layout.
 
-use gputess::gpu::layout::{ChunkInfo, CurveHeader, FloorInfo, Tile};
+use gputess::gpu::layout::{
+    ChunkInfo, CurveHeader, FloorInfo, PatchHeader, TessellationInfo, Tile,
+};
 use gputess::gpu::shaders::{compose, BindingKind, Kernel};
 use naga::{AddressSpace, StorageAccess, TypeInner};
 use std::mem::{offset_of, size_of};
@@ -158,6 +160,28 @@ fn host_structs_match_the_wgsl_layouts() {
             output_scale
         ]
     );
+    let (module, _) = parse_and_validate(Kernel::TessellateVertices);
+    assert_layout!(
+        &module,
+        "TessellationInfo",
+        TessellationInfo,
+        [patch_count, vertex_count, cell_count, workgroups_x]
+    );
+    assert_layout!(
+        &module,
+        "PatchHeader",
+        PatchHeader,
+        [
+            net_offset,
+            shape,
+            grid_u,
+            grid_v,
+            first_vertex,
+            first_cell,
+            output_scale,
+            degenerate_length
+        ]
+    );
     let (module, _) = parse_and_validate(Kernel::StoreFloor);
     assert_layout!(
         &module,
@@ -191,4 +215,25 @@ fn kernel_degree_limit_matches_the_host() {
         value("TILE_COUNT_SHIFT"),
         gputess::gpu::layout::TILE_COUNT_SHIFT as usize
     );
+}
+
+#[test]
+fn tessellation_limits_match_the_host() {
+    let (module, _) = parse_and_validate(Kernel::TessellateVertices);
+    let value = |name: &str| {
+        let (_, constant) = module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("no const {name}"));
+        match module.global_expressions[constant.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => v as usize,
+            ref other => panic!("{name} = {other:?}"),
+        }
+    };
+    assert_eq!(
+        value("PATCH_MAX_POINTS"),
+        gputess::gpu::PATCH_MAX_DEGREE + 1
+    );
+    assert_eq!(value("PATCH_WORKGROUP_SIZE"), gputess::gpu::WORKGROUP_SIZE);
 }

@@ -211,3 +211,96 @@ pub fn error_bounds(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
 /// Whether `GPU_MAX_WEIGHT_RATIO` keeps scaled weights in `[2^-41, 1]`, as
 /// the module docs assume.
 const _: () = assert!(GPU_MAX_WEIGHT_RATIO == (1u64 << 40) as f64);
+
+/// Bounds for the GPU tessellation of a patch at `(u, v)` (f32
+/// parameters as the kernel used them): componentwise for the position,
+/// and one bound on `|n_gpu - n|` for the unit normal, `None` where the
+/// normal is ill-conditioned (partials shorter than `1e-3` of the patch,
+/// or within `asin(0.1)` of parallel; there the fallback of
+/// [`crate::surface::BezierPatch::normal`] applies).
+///
+/// **Positions.** The kernel runs de Casteljau on every row at `u`
+/// (`3n` roundings per path), then on the column of row values at `v`
+/// (`3m` more, which also carry the rows' errors through a convex
+/// combination), on homogeneous points `f32(w 2^-b x 2^-a)` (one rounding
+/// each): `|fl(H) - H| <= gamma_{3n+3m+2} S_H`, `S_H = sum |h_ij| B_i(u)
+/// B_j(v)` per lane. Boundary vertices use one curve, `gamma_{3n}` or
+/// `gamma_{3m}`: covered. The division by the weight lane adds, as for
+/// curves, `e_R = (e_N + |R| e_W) / W + 6u |R|` (first order), and flushes
+/// to zero at most `(3(n + m) + 8) 2^-126 / W` in scaled units, then `2^-126`
+/// for the output.
+///
+/// **Normals.** `S_u = (H_u - S H_u^w) / W` with `|fl(H_u) - H_u| <=
+/// 2n gamma_{3n+3m+4} max |h_ij|` (the rows' `n (b_1 - b_0)` and the
+/// column's convex combinations), likewise `S_v` with `2m`; to first order
+/// `e(S_u) <= (e(H_u) (1 + |S|) + |H_u^w| e_R) / W + 6u |S_u|`. The unit
+/// cross product then moves by at most
+/// `2 (e(S_u) / |S_u| + e(S_v) / |S_v|) / sin(angle) + 8u`.
+#[must_use]
+pub fn patch_bounds(
+    patch: &crate::surface::BezierPatch,
+    u: f64,
+    v: f64,
+) -> ([f64; 3], Option<f64>) {
+    let (n, m) = patch.degrees();
+    let points = patch.points();
+    let flat: Vec<f64> = points.iter().flatten().copied().collect();
+    let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
+    let b = patch.weights().map_or(0, crate::scale::largest_exponent);
+    let k = 3 * n + 3 * m + 2;
+    let g = gamma(k);
+    let u_r = UNIT_ROUNDOFF;
+    let weight = |i: usize, j: usize| scale_by_power_of_two(patch.weight(i, j), -b);
+    let h = |i: usize, j: usize, c: usize| {
+        weight(i, j) * scale_by_power_of_two(patch.point(i, j)[c], -a)
+    };
+    let basis = |i: usize, j: usize| bernstein(i, n, u) * bernstein(j, m, v);
+    let sum = |f: &dyn Fn(usize, usize) -> f64| -> f64 {
+        (0..=m)
+            .flat_map(|j| (0..=n).map(move |i| (i, j)))
+            .map(|(i, j)| f(i, j))
+            .sum()
+    };
+    let w_exact = sum(&|i, j| weight(i, j) * basis(i, j));
+    let flush = (3.0 * (n + m) as f64 + 8.0) * SMALLEST_NORMAL;
+    let jet = patch.jet(u, v);
+    let scaled = |x: f64| scale_by_power_of_two(x, -a);
+    let e_w = g * w_exact + flush;
+    let mut position = [0.0; 3];
+    let mut e_r = [0.0; 3];
+    for c in 0..3 {
+        let s_h = sum(&|i, j| h(i, j, c).abs() * basis(i, j));
+        let r = scaled(jet.position[c]).abs();
+        e_r[c] = (g * s_h + flush + r * e_w) / w_exact + 6.0 * u_r * r;
+        position[c] = scale_by_power_of_two(e_r[c], a) + SMALLEST_NORMAL;
+    }
+    let extent = scaled(patch.extent());
+    let (du, dv) = (
+        jet.du / scale_by_power_of_two(1.0, a),
+        jet.dv / scale_by_power_of_two(1.0, a),
+    );
+    let sin = du.cross(dv).length() / (du.length() * dv.length());
+    if !(du.length() > 1e-3 * extent && dv.length() > 1e-3 * extent && sin > 0.1) {
+        return (position, None);
+    }
+    let max_h = (0..=m)
+        .flat_map(|j| (0..=n).map(move |i| (i, j)))
+        .map(|(i, j)| {
+            (0..3)
+                .map(|c| h(i, j, c).abs())
+                .fold(weight(i, j), f64::max)
+        })
+        .fold(0.0, f64::max);
+    let gk = gamma(k + 2);
+    let e_r_max = e_r.iter().copied().fold(0.0, f64::max);
+    let s = scaled(jet.position.length());
+    // |H_u^w| <= n max w, |H_v^w| <= m max w (differences of weights).
+    let partial_error = |degree: usize, partial: glam::DVec3| {
+        let e_h = 2.0 * degree as f64 * gk * max_h + flush;
+        (e_h * (1.0 + s) + degree as f64 * max_h * e_r_max) / w_exact + 6.0 * u_r * partial.length()
+    };
+    let normal = 2.0 * (partial_error(n, du) / du.length() + partial_error(m, dv) / dv.length())
+        / sin
+        + 8.0 * u_r;
+    (position, Some(normal))
+}

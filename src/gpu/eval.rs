@@ -66,7 +66,7 @@ pub(super) fn binomial_buffer(device: &wgpu::Device) -> wgpu::Buffer {
 }
 
 /// Usage of every output buffer: written by compute, drawable, readable.
-const OUTPUT_USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
+pub(super) const OUTPUT_USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
     .union(wgpu::BufferUsages::VERTEX)
     .union(wgpu::BufferUsages::COPY_SRC);
 
@@ -88,7 +88,7 @@ const STAGING_USAGE: wgpu::BufferUsages =
 /// 32-byte `CurveHeader` need at least one element.
 const MIN_BUFFER_BYTES: u64 = 32;
 
-fn bytes_of_len<T>(len: usize) -> u64 {
+pub(super) fn bytes_of_len<T>(len: usize) -> u64 {
     ((len * std::mem::size_of::<T>()) as u64).max(MIN_BUFFER_BYTES)
 }
 
@@ -240,7 +240,7 @@ fn encode_chunk(
     }
 }
 
-fn encode_dispatch(
+pub(super) fn encode_dispatch(
     encoder: &mut wgpu::CommandEncoder,
     pipeline: &wgpu::ComputePipeline,
     bind_group: &wgpu::BindGroup,
@@ -585,7 +585,7 @@ impl Engine {
         )
     }
 
-    fn init_buffer<T: Pod>(
+    pub(super) fn init_buffer<T: Pod>(
         &self,
         data: &[T],
         usage: wgpu::BufferUsages,
@@ -720,7 +720,12 @@ impl Engine {
     }
 
     /// Reads the first `bytes` of a `COPY_SRC` buffer onto the end of `out`.
-    fn read_buffer(&self, src: &wgpu::Buffer, bytes: u64, out: &mut Vec<f32>) -> Result<(), Error> {
+    pub(super) fn read_buffer<T: Pod>(
+        &self,
+        src: &wgpu::Buffer,
+        bytes: u64,
+        out: &mut Vec<T>,
+    ) -> Result<(), Error> {
         if bytes == 0 {
             return Ok(());
         }
@@ -736,9 +741,9 @@ impl Engine {
 
     /// Maps the first `bytes` of each staging buffer once `after` has
     /// completed and appends them to their output.
-    fn map_and_append(
+    fn map_and_append<T: Pod>(
         &self,
-        reads: Vec<(&wgpu::Buffer, &mut Vec<f32>)>,
+        reads: Vec<(&wgpu::Buffer, &mut Vec<T>)>,
         bytes: u64,
         after: Option<wgpu::SubmissionIndex>,
     ) -> Result<(), Error> {
@@ -855,7 +860,7 @@ impl Engine {
     }
 }
 
-fn create_buffer(
+pub(super) fn create_buffer(
     device: &wgpu::Device,
     size: u64,
     usage: wgpu::BufferUsages,

@@ -108,3 +108,41 @@ pub struct FloorInfo {
     /// Pads the uniform to 16 bytes.
     pub _padding: u32,
 }
+
+/// Mirrors `TessellationInfo` in `shaders/tessellate.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct TessellationInfo {
+    /// Patches in the chunk.
+    pub patch_count: u32,
+    /// Vertices in the chunk.
+    pub vertex_count: u32,
+    /// Grid cells in the chunk (two triangles each).
+    pub cell_count: u32,
+    /// Workgroups along x of both 2D dispatches.
+    pub workgroups_x: u32,
+}
+
+/// Mirrors `PatchHeader` in `shaders/tessellate.wgsl`: one patch of a
+/// tessellation chunk.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct PatchHeader {
+    /// First scalar of the homogeneous net (4 per point).
+    pub net_offset: u32,
+    /// `degree_u | degree_v << 8 | reversed edges << 16`.
+    pub shape: u32,
+    /// Segments along `u`.
+    pub grid_u: u32,
+    /// Segments along `v`.
+    pub grid_v: u32,
+    /// First vertex, chunk-local.
+    pub first_vertex: u32,
+    /// First grid cell, chunk-local.
+    pub first_cell: u32,
+    /// `2^a`, by which positions are multiplied back.
+    pub output_scale: f32,
+    /// Partial derivatives shorter than this (scaled units) count as
+    /// vanished (a collapsed boundary).
+    pub degenerate_length: f32,
+}

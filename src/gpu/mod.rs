@@ -19,6 +19,7 @@ mod eval;
 pub mod layout;
 mod pack;
 pub mod shaders;
+mod surface;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -32,6 +33,7 @@ pub use pack::{
     GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS,
     WORKGROUP_SIZE,
 };
+pub use surface::{DeviceMesh, MeshChunk, PATCH_MAX_DEGREE};
 
 /// How an [`Engine`] is opened.
 ///
@@ -107,6 +109,8 @@ struct Inner {
     eval_pipeline_layout: wgpu::PipelineLayout,
     floor_layout: wgpu::BindGroupLayout,
     floor_pipeline_layout: wgpu::PipelineLayout,
+    tessellation_layout: wgpu::BindGroupLayout,
+    tessellation_pipeline_layout: wgpu::PipelineLayout,
     /// Built on first use, then reused: (kernel, writes derivatives).
     pipelines: Mutex<HashMap<(Kernel, bool), wgpu::ComputePipeline>>,
     /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
@@ -204,6 +208,7 @@ impl Engine {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let eval_layout = eval::bind_group_layout(&device, Kernel::DeCasteljau);
         let floor_layout = eval::bind_group_layout(&device, Kernel::StoreFloor);
+        let tessellation_layout = eval::bind_group_layout(&device, Kernel::TessellateVertices);
         let pipeline_layout = |layout: &wgpu::BindGroupLayout, label| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
@@ -213,6 +218,8 @@ impl Engine {
         };
         let eval_pipeline_layout = pipeline_layout(&eval_layout, "gputess eval");
         let floor_pipeline_layout = pipeline_layout(&floor_layout, "gputess floor");
+        let tessellation_pipeline_layout =
+            pipeline_layout(&tessellation_layout, "gputess tessellation");
         let binomials = eval::binomial_buffer(&device);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Device(format!(
@@ -240,6 +247,8 @@ impl Engine {
                 eval_pipeline_layout,
                 floor_layout,
                 floor_pipeline_layout,
+                tessellation_layout,
+                tessellation_pipeline_layout,
                 pipelines: Mutex::new(HashMap::new()),
                 binomials,
                 max_chunk_bytes,
@@ -308,10 +317,13 @@ impl Engine {
         });
         let layout = match kernel {
             Kernel::StoreFloor => &self.inner.floor_pipeline_layout,
+            Kernel::TessellateVertices | Kernel::TessellateIndices => {
+                &self.inner.tessellation_pipeline_layout
+            }
             _ => &self.inner.eval_pipeline_layout,
         };
         let constants: &[(&str, f64)] = match kernel {
-            Kernel::StoreFloor => &[],
+            Kernel::StoreFloor | Kernel::TessellateVertices | Kernel::TessellateIndices => &[],
             _ => &[("WITH_DERIVATIVES", if derivatives { 1.0 } else { 0.0 })],
         };
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

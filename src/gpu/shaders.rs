@@ -53,6 +53,16 @@ pub const EVAL_BINDINGS: [BindingKind; 8] = [
 /// The bindings of `store_floor.wgsl`: info, output.
 pub const FLOOR_BINDINGS: [BindingKind; 2] = [BindingKind::Uniform, BindingKind::StorageReadWrite];
 
+/// The bindings of `tessellate.wgsl`: info, patch headers, net, vertices,
+/// indices.
+pub const TESSELLATION_BINDINGS: [BindingKind; 5] = [
+    BindingKind::Uniform,
+    BindingKind::StorageRead,
+    BindingKind::StorageRead,
+    BindingKind::StorageReadWrite,
+    BindingKind::StorageReadWrite,
+];
+
 /// Every compute kernel the engine can build: an entry point of a file in
 /// `shaders/`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -73,11 +83,17 @@ pub enum Kernel {
     /// `store_floor` in `shaders/store_floor.wgsl`: writes the bytes of an
     /// evaluation, computing nothing.
     StoreFloor,
+    /// `tessellate_vertices` in `shaders/tessellate.wgsl`: one vertex of a
+    /// patch's uniform grid per invocation.
+    TessellateVertices,
+    /// `tessellate_indices` in `shaders/tessellate.wgsl`: the two
+    /// triangles of one grid cell per invocation.
+    TessellateIndices,
 }
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 7] = [
+    pub const ALL: [Kernel; 9] = [
         Kernel::DeCasteljauLowDegree,
         Kernel::DeCasteljauMediumDegree,
         Kernel::DeCasteljau,
@@ -85,6 +101,8 @@ impl Kernel {
         Kernel::BernsteinMediumDegree,
         Kernel::Bernstein,
         Kernel::StoreFloor,
+        Kernel::TessellateVertices,
+        Kernel::TessellateIndices,
     ];
 
     /// The entry point's name in the composed module.
@@ -98,6 +116,8 @@ impl Kernel {
             Kernel::BernsteinMediumDegree => "eval_bernstein_medium_degree",
             Kernel::Bernstein => "eval_bernstein",
             Kernel::StoreFloor => "store_floor",
+            Kernel::TessellateVertices => "tessellate_vertices",
+            Kernel::TessellateIndices => "tessellate_indices",
         }
     }
 
@@ -112,6 +132,7 @@ impl Kernel {
     pub fn bindings(self) -> &'static [BindingKind] {
         match self {
             Kernel::StoreFloor => &FLOOR_BINDINGS,
+            Kernel::TessellateVertices | Kernel::TessellateIndices => &TESSELLATION_BINDINGS,
             _ => &EVAL_BINDINGS,
         }
     }
@@ -139,6 +160,10 @@ impl Kernel {
                     include_str!("../../shaders/eval_bernstein.wgsl"),
                 ),
             ],
+            Kernel::TessellateVertices | Kernel::TessellateIndices => vec![(
+                "tessellate.wgsl",
+                include_str!("../../shaders/tessellate.wgsl"),
+            )],
             Kernel::StoreFloor => vec![(
                 "store_floor.wgsl",
                 include_str!("../../shaders/store_floor.wgsl"),

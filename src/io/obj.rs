@@ -2,13 +2,14 @@
 
 use std::io::Write;
 
+use super::Scalar;
 use crate::surface::Mesh;
 
 /// Writes `mesh` as Wavefront OBJ: one `o patch_K` group per patch, with
 /// its `v` (position), `vt` (the patch's own `(u, v)`) and `vn` (unit
 /// normal) lines and its faces `f a/a/a b/b/b c/c/c` (1-based, shared
 /// index for all three), numbers in the shortest form that reads back to
-/// the same f64.
+/// the same value (f64 from the CPU, f32 from the GPU).
 ///
 /// ```
 /// use gputess::surface::{tessellate_uniform, BezierPatch, Grid};
@@ -23,8 +24,7 @@ use crate::surface::Mesh;
 ///
 /// # Errors
 /// The writer's error.
-pub fn write_obj(mesh: &Mesh, out: &mut impl Write) -> std::io::Result<()> {
-    let mut number = ryu::Buffer::new();
+pub fn write_obj<S: Scalar>(mesh: &Mesh<S>, out: &mut impl Write) -> std::io::Result<()> {
     writeln!(
         out,
         "# gputess: {} patches, {} vertices, {} triangles",
@@ -36,11 +36,11 @@ pub fn write_obj(mesh: &Mesh, out: &mut impl Write) -> std::io::Result<()> {
         writeln!(out, "o patch_{k}")?;
         let vertices =
             range.first_vertex as usize..(range.first_vertex + range.vertex_count) as usize;
-        let mut line = |tag: &str, values: &[f64]| -> std::io::Result<()> {
+        let mut line = |tag: &str, values: &[S]| -> std::io::Result<()> {
             out.write_all(tag.as_bytes())?;
             for &x in values {
                 out.write_all(b" ")?;
-                out.write_all(number.format(x).as_bytes())?;
+                x.write_shortest(&mut *out)?;
             }
             out.write_all(b"\n")
         };

@@ -22,21 +22,24 @@ pub struct PatchRange {
 /// A triangle mesh of patches: per-vertex position, unit normal and the
 /// patch's own `(u, v)`, and counter-clockwise triangles (seen from the
 /// side the normal points to), one [`PatchRange`] per patch.
+///
+/// `S = f64` from the CPU reference ([`tessellate_uniform`]), `S = f32`
+/// from the GPU (`gpu::Engine::tessellate`), with the same layout.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Mesh {
+pub struct Mesh<S = f64> {
     /// Vertex positions.
-    pub positions: Vec<[f64; 3]>,
+    pub positions: Vec<[S; 3]>,
     /// Unit normals, one per vertex.
-    pub normals: Vec<[f64; 3]>,
+    pub normals: Vec<[S; 3]>,
     /// Each vertex's `(u, v)` in its patch, in `[0, 1]^2`.
-    pub uvs: Vec<[f64; 2]>,
+    pub uvs: Vec<[S; 2]>,
     /// Three vertex indices per triangle.
     pub indices: Vec<u32>,
     /// One range per patch, in input order.
     pub patches: Vec<PatchRange>,
 }
 
-impl Mesh {
+impl<S> Mesh<S> {
     /// Number of triangles.
     #[must_use]
     pub fn triangle_count(&self) -> usize {
@@ -74,7 +77,7 @@ impl Grid {
 }
 
 /// The most vertices one mesh may index with `u32`.
-const MAX_VERTICES: u64 = u32::MAX as u64;
+pub(crate) const MAX_VERTICES: u64 = u32::MAX as u64;
 
 /// Bytes one vertex takes in a [`Mesh`] (position, normal, uv in f64).
 const VERTEX_BYTES: u64 = 8 * 8;
@@ -155,7 +158,7 @@ pub fn tessellate_uniform(
 
 /// The parameter of grid line `k` of `segments`: exactly 0 and 1 at the
 /// ends.
-fn grid_parameter(k: u32, segments: u32) -> f64 {
+pub(crate) fn grid_parameter(k: u32, segments: u32) -> f64 {
     if k == segments {
         1.0
     } else {
@@ -206,6 +209,20 @@ fn tessellate_patch(patch: &BezierPatch, grid: Grid, mesh: &mut Mesh) {
     });
 }
 
+/// Whether a boundary curve (homogeneous points, 4 lanes each) runs
+/// against its canonical direction: the one whose sequence of points is
+/// lexicographically smaller, first to last. Both patches sharing an edge
+/// agree on it, whichever way each traverses the edge.
+pub(crate) fn edge_is_reversed(forward: &[f64]) -> bool {
+    let points: Vec<&[f64]> = forward.chunks(4).collect();
+    points
+        .iter()
+        .rev()
+        .zip(&points)
+        .find_map(|(b, f)| b.partial_cmp(f).filter(|o| o.is_ne()))
+        .is_some_and(|o| o.is_lt())
+}
+
 /// A boundary curve in its canonical direction (see
 /// [`tessellate_uniform`]): evaluating at grid line `k` of `n` gives the
 /// same bits whichever patch, and whichever direction, it came from.
@@ -216,15 +233,13 @@ struct EdgeCurve {
 
 impl EdgeCurve {
     fn new(forward: Vec<f64>) -> Self {
-        let points: Vec<&[f64]> = forward.chunks(4).collect();
-        let backward: Vec<&[f64]> = points.iter().rev().copied().collect();
-        // Lexicographic on the homogeneous points, first to last.
-        let reversed = backward
-            .iter()
-            .zip(&points)
-            .find_map(|(b, f)| b.partial_cmp(f).filter(|o| o.is_ne()))
-            .is_some_and(|o| o.is_lt());
-        let homogeneous = if reversed { backward.concat() } else { forward };
+        let reversed = edge_is_reversed(&forward);
+        let homogeneous = if reversed {
+            let points: Vec<&[f64]> = forward.chunks(4).rev().collect();
+            points.concat()
+        } else {
+            forward
+        };
         EdgeCurve {
             homogeneous,
             reversed,

@@ -7,7 +7,7 @@
 //! (degenerate boundaries included) and splits, elevates and transposes its
 //! net; [`tessellate_uniform`] turns patches into a watertight [`Mesh`].
 
-mod mesh;
+pub(crate) mod mesh;
 mod patch;
 
 pub use crate::error::PatchError;

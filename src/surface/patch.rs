@@ -316,7 +316,7 @@ impl BezierPatch {
     }
 
     /// The diagonal of the net's bounding box: the patch's size.
-    fn extent(&self) -> f64 {
+    pub(crate) fn extent(&self) -> f64 {
         let (lo, hi) = self.points.iter().fold(
             (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
             |(lo, hi), p| {

@@ -1,0 +1,333 @@
+// Uniform tessellation of tensor-product Bézier patches into interleaved
+// vertices (position, normal, uv: 8 floats) and triangle indices.
+//
+// Patches arrive scaled by powers of two (coordinates x 2^-a, weights
+// x 2^-b) as homogeneous points (w x, w y, w z, w), row after row (rows run
+// in u). Vertex (k, l) of a patch lies at (u, v) = (k / N, l / M). Interior
+// vertices are S(u, v) by de Casteljau on every row, then on the column of
+// the rows' values; boundary vertices come from their boundary curve alone,
+// in the orientation the host chose for that edge (the same for every patch
+// that shares it), so shared edges are bit-identical.
+
+const PATCH_WORKGROUP_SIZE: u32 = 64u;
+const PATCH_MAX_POINTS: u32 = 17u; // PATCH_MAX_DEGREE + 1
+const VERTEX_FLOATS: u32 = 8u;
+
+// Mirrored by `gpu::layout::TessellationInfo`.
+struct TessellationInfo {
+    patch_count: u32,
+    vertex_count: u32,
+    cell_count: u32,
+    workgroups_x: u32,
+}
+
+// Mirrored by `gpu::layout::PatchHeader`.
+struct PatchHeader {
+    // First scalar of the net in `net` (4 per point).
+    net_offset: u32,
+    // degree_u | degree_v << 8 | reversed edges << 16 (bit e: edge e).
+    shape: u32,
+    grid_u: u32,
+    grid_v: u32,
+    // First vertex and first cell of the patch, chunk-local.
+    first_vertex: u32,
+    first_cell: u32,
+    // 2^a, by which positions are multiplied back.
+    output_scale: f32,
+    // Below this length (scaled units) a partial derivative counts as
+    // vanished: a degenerate boundary.
+    degenerate_length: f32,
+}
+
+@group(0) @binding(0) var<uniform> info: TessellationInfo;
+@group(0) @binding(1) var<storage, read> patches: array<PatchHeader>;
+@group(0) @binding(2) var<storage, read> net: array<f32>;
+@group(0) @binding(3) var<storage, read_write> vertices: array<f32>;
+@group(0) @binding(4) var<storage, read_write> indices: array<u32>;
+
+fn control(header: PatchHeader, i: u32, j: u32) -> vec4<f32> {
+    let n = header.shape & 0xffu;
+    let base = header.net_offset + 4u * (j * (n + 1u) + i);
+    return vec4<f32>(net[base], net[base + 1u], net[base + 2u], net[base + 3u]);
+}
+
+const FIRST_VERTEX: u32 = 0u;
+const FIRST_CELL: u32 = 1u;
+
+// The last patch whose first vertex (or cell) is <= item (binary search).
+fn patch_of(item: u32, which: u32) -> u32 {
+    var lo = 0u;
+    var hi = info.patch_count;
+    while (hi - lo > 1u) {
+        let mid = (lo + hi) / 2u;
+        let first = select(patches[mid].first_vertex, patches[mid].first_cell, which == FIRST_CELL);
+        if (first <= item) { lo = mid; } else { hi = mid; }
+    }
+    return lo;
+}
+
+fn grid_parameter(k: u32, segments: u32) -> f32 {
+    if (k == segments) { return 1.0; }
+    return f32(k) / f32(segments);
+}
+
+// A homogeneous curve value and derivative.
+struct Jet4 {
+    value: vec4<f32>,
+    slope: vec4<f32>,
+}
+
+// De Casteljau on `count` homogeneous points held in `points`.
+fn de_casteljau(points: ptr<function, array<vec4<f32>, PATCH_MAX_POINTS>>, count: u32, t: f32) -> Jet4 {
+    let s = 1.0 - t;
+    let n = count - 1u;
+    if (n == 0u) {
+        return Jet4((*points)[0], vec4<f32>(0.0));
+    }
+    var slope = vec4<f32>(0.0);
+    for (var level = n; level > 0u; level--) {
+        if (level == 1u) {
+            slope = f32(n) * ((*points)[1] - (*points)[0]);
+        }
+        for (var i = 0u; i < level; i++) {
+            (*points)[i] = s * (*points)[i] + t * (*points)[i + 1u];
+        }
+    }
+    return Jet4((*points)[0], slope);
+}
+
+// De Casteljau of degree n <= 3 on points in registers (the unused ones
+// are ignored), written out: software rasterisers keep local arrays in
+// memory, so the common bicubic patch avoids them.
+fn cubic_jet(n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>, p3: vec4<f32>, t: f32) -> Jet4 {
+    let s = 1.0 - t;
+    switch n {
+        case 0u: {
+            return Jet4(p0, vec4<f32>(0.0));
+        }
+        case 1u: {
+            return Jet4(s * p0 + t * p1, p1 - p0);
+        }
+        case 2u: {
+            let a0 = s * p0 + t * p1;
+            let a1 = s * p1 + t * p2;
+            return Jet4(s * a0 + t * a1, 2.0 * (a1 - a0));
+        }
+        default: {
+            let a0 = s * p0 + t * p1;
+            let a1 = s * p1 + t * p2;
+            let a2 = s * p2 + t * p3;
+            let b0 = s * a0 + t * a1;
+            let b1 = s * a1 + t * a2;
+            return Jet4(s * b0 + t * b1, 3.0 * (b1 - b0));
+        }
+    }
+}
+
+// Row j of a patch of degree n <= 3 in u, at u.
+fn cubic_row(header: PatchHeader, n: u32, j: u32, u: f32) -> Jet4 {
+    let z = vec4<f32>(0.0);
+    let p0 = control(header, 0u, j);
+    let p1 = select(z, control(header, min(1u, n), j), n >= 1u);
+    let p2 = select(z, control(header, min(2u, n), j), n >= 2u);
+    let p3 = select(z, control(header, min(3u, n), j), n >= 3u);
+    return cubic_jet(n, p0, p1, p2, p3, u);
+}
+
+// The quotient rule on the homogeneous value H, its partials H_u, H_v and
+// the twist H_uv.
+fn project_surface(h: vec4<f32>, h_u: vec4<f32>, h_v: vec4<f32>, h_uv: vec4<f32>) -> SurfacePoint {
+    let position = h.xyz / h.w;
+    let du = (h_u.xyz - position * h_u.w) / h.w;
+    let dv = (h_v.xyz - position * h_v.w) / h.w;
+    let duv = (h_uv.xyz - du * h_v.w - dv * h_u.w - position * h_uv.w) / h.w;
+    return SurfacePoint(position, du, dv, duv);
+}
+
+// Degrees up to 3 in both directions, in registers.
+fn surface_point_low_degree(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
+    let n = header.shape & 0xffu;
+    let m = (header.shape >> 8u) & 0xffu;
+    let z = Jet4(vec4<f32>(0.0), vec4<f32>(0.0));
+    let r0 = cubic_row(header, n, 0u, u);
+    var r1 = z;
+    var r2 = z;
+    var r3 = z;
+    if (m >= 1u) { r1 = cubic_row(header, n, 1u, u); }
+    if (m >= 2u) { r2 = cubic_row(header, n, 2u, u); }
+    if (m >= 3u) { r3 = cubic_row(header, n, 3u, u); }
+    let along = cubic_jet(m, r0.value, r1.value, r2.value, r3.value, v);
+    let across = cubic_jet(m, r0.slope, r1.slope, r2.slope, r3.slope, v);
+    return project_surface(along.value, across.value, along.slope, across.slope);
+}
+
+// Position and partials of the scaled patch at (u, v).
+struct SurfacePoint {
+    position: vec3<f32>,
+    du: vec3<f32>,
+    dv: vec3<f32>,
+    duv: vec3<f32>,
+}
+
+fn surface_point(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
+    let n = header.shape & 0xffu;
+    let m = (header.shape >> 8u) & 0xffu;
+    if (n <= 3u && m <= 3u) {
+        return surface_point_low_degree(header, u, v);
+    }
+    var values: array<vec4<f32>, PATCH_MAX_POINTS>;
+    var slopes: array<vec4<f32>, PATCH_MAX_POINTS>;
+    var row: array<vec4<f32>, PATCH_MAX_POINTS>;
+    for (var j = 0u; j <= m; j++) {
+        for (var i = 0u; i <= n; i++) {
+            row[i] = control(header, i, j);
+        }
+        let jet = de_casteljau(&row, n + 1u, u);
+        values[j] = jet.value;
+        slopes[j] = jet.slope;
+    }
+    let along = de_casteljau(&values, m + 1u, v);
+    let across = de_casteljau(&slopes, m + 1u, v);
+    return project_surface(along.value, across.value, along.slope, across.slope);
+}
+
+// The unit normal, with the limit sign(v - v0) S_uv x S_v (or
+// sign(u - u0) S_u x S_uv) where a boundary row (column) collapses, and a
+// step into the patch where both vanish.
+fn unit_normal(header: PatchHeader, at: SurfacePoint, u: f32, v: f32) -> vec3<f32> {
+    let n = normal_or_zero(header.degenerate_length, at, u, v);
+    if (any(n != vec3<f32>(0.0))) {
+        return n;
+    }
+    // Both partials vanish: take the normal a step into the patch.
+    let step_u = u + 1e-3 * sign(0.5 - u);
+    let step_v = v + 1e-3 * sign(0.5 - v);
+    let stepped = normal_or_zero(header.degenerate_length, surface_point(header, step_u, step_v), step_u, step_v);
+    if (any(stepped != vec3<f32>(0.0))) {
+        return stepped;
+    }
+    return vec3<f32>(0.0, 0.0, 1.0);
+}
+
+// The unit normal from the partials, or zero where it cannot be formed.
+fn normal_or_zero(tiny: f32, p: SurfacePoint, u: f32, v: f32) -> vec3<f32> {
+    let lu = length(p.du);
+    let lv = length(p.dv);
+    var n = cross(p.du, p.dv);
+    if (lu <= tiny && lv > tiny) {
+        n = select(-1.0, 1.0, v < 0.5) * cross(p.duv, p.dv);
+    } else if (lv <= tiny && lu > tiny) {
+        n = select(-1.0, 1.0, u < 0.5) * cross(p.du, p.duv);
+    }
+    let ln = length(n);
+    if (ln > tiny * tiny) {
+        return n / ln;
+    }
+    return vec3<f32>(0.0);
+}
+
+// Control point q of boundary edge e, counted in the edge's orientation.
+fn edge_control(header: PatchHeader, e: u32, q: u32, count: u32, reversed: bool) -> vec4<f32> {
+    let n = header.shape & 0xffu;
+    let m = (header.shape >> 8u) & 0xffu;
+    let r = select(q, count - 1u - q, reversed);
+    switch e {
+        case 0u: { return control(header, r, 0u); }
+        case 1u: { return control(header, n, r); }
+        case 2u: { return control(header, r, m); }
+        default: { return control(header, 0u, r); }
+    }
+}
+
+// Boundary edge e (0: v = 0, 1: u = 1, 2: v = 1, 3: u = 0) at grid line k
+// of `segments`, in the orientation the header gives it.
+fn edge_point(header: PatchHeader, e: u32, k: u32, segments: u32) -> vec3<f32> {
+    let n = header.shape & 0xffu;
+    let m = (header.shape >> 8u) & 0xffu;
+    let reversed = ((header.shape >> (16u + e)) & 1u) != 0u;
+    let along_u = e == 0u || e == 2u;
+    let count = select(m, n, along_u) + 1u;
+    let t = grid_parameter(select(k, segments - k, reversed), segments);
+    if (count <= 4u) {
+        let z = vec4<f32>(0.0);
+        let q0 = edge_control(header, e, 0u, count, reversed);
+        let q1 = select(z, edge_control(header, e, min(1u, count - 1u), count, reversed), count >= 2u);
+        let q2 = select(z, edge_control(header, e, min(2u, count - 1u), count, reversed), count >= 3u);
+        let q3 = select(z, edge_control(header, e, min(3u, count - 1u), count, reversed), count >= 4u);
+        let h = cubic_jet(count - 1u, q0, q1, q2, q3, t).value;
+        return h.xyz / h.w;
+    }
+    var points: array<vec4<f32>, PATCH_MAX_POINTS>;
+    for (var q = 0u; q < count; q++) {
+        points[q] = edge_control(header, e, q, count, reversed);
+    }
+    let h = de_casteljau(&points, count, t).value;
+    return h.xyz / h.w;
+}
+
+// One invocation per vertex: (k, l) of the patch that holds it.
+@compute @workgroup_size(PATCH_WORKGROUP_SIZE)
+fn tessellate_vertices(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let g = (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+    if (g >= info.vertex_count) {
+        return;
+    }
+    let header = patches[patch_of(g, FIRST_VERTEX)];
+    let local = g - header.first_vertex;
+    let row = header.grid_u + 1u;
+    let k = local % row;
+    let l = local / row;
+    let u = grid_parameter(k, header.grid_u);
+    let v = grid_parameter(l, header.grid_v);
+    let at = surface_point(header, u, v);
+    var position = at.position;
+    if (l == 0u) {
+        position = edge_point(header, 0u, k, header.grid_u);
+    } else if (l == header.grid_v) {
+        position = edge_point(header, 2u, k, header.grid_u);
+    } else if (k == 0u) {
+        position = edge_point(header, 3u, l, header.grid_v);
+    } else if (k == header.grid_u) {
+        position = edge_point(header, 1u, l, header.grid_v);
+    }
+    let normal = unit_normal(header, at, u, v);
+    let o = g * VERTEX_FLOATS;
+    let p = position * header.output_scale;
+    vertices[o] = p.x;
+    vertices[o + 1u] = p.y;
+    vertices[o + 2u] = p.z;
+    vertices[o + 3u] = normal.x;
+    vertices[o + 4u] = normal.y;
+    vertices[o + 5u] = normal.z;
+    vertices[o + 6u] = u;
+    vertices[o + 7u] = v;
+}
+
+// Two triangles per cell, counter-clockwise in (u, v): (a, b, c), (a, c, d)
+// with a = (k, l), b = (k + 1, l), c = (k + 1, l + 1), d = (k, l + 1).
+@compute @workgroup_size(PATCH_WORKGROUP_SIZE)
+fn tessellate_indices(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let c = (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+    if (c >= info.cell_count) {
+        return;
+    }
+    let header = patches[patch_of(c, FIRST_CELL)];
+    let local = c - header.first_cell;
+    let k = local % header.grid_u;
+    let l = local / header.grid_u;
+    let row = header.grid_u + 1u;
+    let a = header.first_vertex + l * row + k;
+    let o = c * 6u;
+    indices[o] = a;
+    indices[o + 1u] = a + 1u;
+    indices[o + 2u] = a + row + 1u;
+    indices[o + 3u] = a;
+    indices[o + 4u] = a + row + 1u;
+    indices[o + 5u] = a + row;
+}

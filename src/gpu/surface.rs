@@ -1,0 +1,418 @@
+//! Uniform tessellation of Bézier patches on the GPU
+//! (`shaders/tessellate.wgsl`), straight into vertex and index buffers.
+//!
+//! Patches are packed in chunks whose vertex and index arrays each fit one
+//! storage binding; every chunk keeps its own buffers on the device
+//! (`STORAGE | VERTEX | COPY_SRC` and `STORAGE | INDEX | COPY_SRC`), with
+//! indices local to the chunk, so a render pass can draw each chunk as it
+//! is. [`DeviceMesh::read_back`] assembles the same [`Mesh`] layout as the
+//! CPU reference, in f32.
+
+use super::eval::{bytes_of_len, create_buffer, encode_dispatch, OUTPUT_USAGE};
+use super::layout::{PatchHeader, TessellationInfo};
+use super::pack::{to_kernel_f32, workgroup_grid, GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO};
+use super::shaders::Kernel;
+use super::Engine;
+use crate::error::{Error, PatchError};
+use crate::scale::{largest_exponent, scale_by_power_of_two};
+use crate::surface::mesh::{edge_is_reversed, MAX_VERTICES};
+use crate::surface::{BezierPatch, Grid, Mesh, PatchRange};
+
+/// The largest degree per direction of the GPU tessellation kernels.
+pub const PATCH_MAX_DEGREE: usize = 16;
+
+/// Floats per vertex: position, normal, uv.
+const VERTEX_FLOATS: u64 = 8;
+
+/// One chunk of a [`DeviceMesh`]: consecutive patches, their vertices
+/// (8 f32 each: position, normal, uv) and their triangles.
+#[derive(Debug)]
+pub struct MeshChunk {
+    /// Index of the chunk's first patch.
+    pub first_patch: usize,
+    /// Patches in the chunk.
+    pub patch_count: usize,
+    /// Global index of the chunk's first vertex.
+    pub first_vertex: usize,
+    /// Vertices in the chunk.
+    pub vertex_count: usize,
+    /// Index entries in the chunk (three per triangle), local to its
+    /// vertices: entry 0 is the chunk's first vertex.
+    pub index_count: usize,
+    /// Interleaved vertices, usage `STORAGE | VERTEX | COPY_SRC`.
+    pub vertices: wgpu::Buffer,
+    /// `u32` indices, usage `STORAGE | INDEX | COPY_SRC`.
+    pub indices: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    /// Workgroup grids of the vertex and the index kernel.
+    grids: [(u32, u32); 2],
+}
+
+/// A tessellation kept on the device: one [`MeshChunk`] per chunk.
+#[derive(Debug)]
+pub struct DeviceMesh {
+    engine: Engine,
+    pipelines: [wgpu::ComputePipeline; 2],
+    chunks: Vec<MeshChunk>,
+    patches: Vec<PatchRange>,
+}
+
+impl DeviceMesh {
+    /// Runs the kernels again over the uploaded patches and waits; used to
+    /// time the device alone.
+    ///
+    /// # Errors
+    /// [`Error::Device`] if the device fails.
+    pub fn compute(&self) -> Result<(), Error> {
+        let engine = &self.engine;
+        engine.scoped("tessellating patches", || {
+            let mut encoder = engine.device().create_command_encoder(&Default::default());
+            for chunk in &self.chunks {
+                for (pipeline, grid) in self.pipelines.iter().zip(chunk.grids) {
+                    encode_dispatch(&mut encoder, pipeline, &chunk.bind_group, grid);
+                }
+            }
+            engine.queue().submit([encoder.finish()]);
+            engine.wait()
+        })
+    }
+
+    /// Bytes the kernels write: 32 per vertex and 4 per index.
+    #[must_use]
+    pub fn output_bytes(&self) -> u64 {
+        self.chunks
+            .iter()
+            .map(|c| c.vertex_count as u64 * VERTEX_FLOATS * 4 + c.index_count as u64 * 4)
+            .sum()
+    }
+
+    /// The chunks, in patch order.
+    #[must_use]
+    pub fn chunks(&self) -> &[MeshChunk] {
+        &self.chunks
+    }
+
+    /// Copies the mesh to the host, with global indices.
+    ///
+    /// # Errors
+    /// [`Error::Device`] (or out of memory) if a copy fails.
+    pub fn read_back(&self) -> Result<Mesh<f32>, Error> {
+        let engine = &self.engine;
+        let mut mesh = Mesh {
+            patches: self.patches.clone(),
+            ..Mesh::default()
+        };
+        engine.scoped("reading a mesh back", || {
+            for chunk in &self.chunks {
+                let mut floats: Vec<f32> = Vec::new();
+                let bytes = chunk.vertex_count as u64 * VERTEX_FLOATS * 4;
+                engine.read_buffer(&chunk.vertices, bytes, &mut floats)?;
+                for v in floats.chunks_exact(VERTEX_FLOATS as usize) {
+                    mesh.positions.push([v[0], v[1], v[2]]);
+                    mesh.normals.push([v[3], v[4], v[5]]);
+                    mesh.uvs.push([v[6], v[7]]);
+                }
+                let mut indices: Vec<u32> = Vec::new();
+                engine.read_buffer(&chunk.indices, chunk.index_count as u64 * 4, &mut indices)?;
+                let base = chunk.first_vertex as u32;
+                mesh.indices.extend(indices.iter().map(|i| i + base));
+            }
+            Ok(())
+        })?;
+        Ok(mesh)
+    }
+}
+
+/// A patch packed for the kernel: its header (offsets to be set per
+/// chunk) and homogeneous, scaled net.
+struct PackedPatch {
+    header: PatchHeader,
+    net: Vec<f32>,
+    vertices: u64,
+    cells: u64,
+}
+
+/// Checks what only the GPU limits and packs `patch` as the kernel reads
+/// it: coordinates times `2^-a` and weights times `2^-b` (exact), as
+/// homogeneous `(w x, w y, w z, w)` in f32.
+fn pack_patch(index: usize, patch: &BezierPatch, grid: Grid) -> Result<PackedPatch, Error> {
+    let fail = |problem| Error::InvalidPatch {
+        patch: index,
+        problem,
+    };
+    let (n, m) = patch.degrees();
+    if let Some(degree) = [n, m].into_iter().find(|&d| d > PATCH_MAX_DEGREE) {
+        return Err(fail(PatchError::DegreeTooHigh {
+            degree,
+            max: PATCH_MAX_DEGREE,
+        }));
+    }
+    let flat: Vec<f64> = patch.points().iter().flatten().copied().collect();
+    if let Some((k, &value)) = flat
+        .iter()
+        .enumerate()
+        .find(|(_, x)| x.abs() >= GPU_MAX_MAGNITUDE)
+    {
+        let point = k / 3;
+        return Err(fail(PatchError::OutOfGpuRange {
+            row: point / (n + 1),
+            column: point % (n + 1),
+            value,
+        }));
+    }
+    let weight_exponent = match patch.weights() {
+        Some(w) => {
+            let min = w.iter().copied().fold(f64::INFINITY, f64::min);
+            let max = w.iter().copied().fold(0.0, f64::max);
+            if max > min * GPU_MAX_WEIGHT_RATIO {
+                return Err(fail(PatchError::WeightRatioTooLarge { min, max }));
+            }
+            largest_exponent(w)
+        }
+        None => 0,
+    };
+    let a = largest_exponent(&flat).clamp(-126, 127);
+    let mut net = Vec::with_capacity(4 * patch.points().len());
+    for j in 0..=m {
+        for i in 0..=n {
+            let w = scale_by_power_of_two(patch.weight(i, j), -weight_exponent);
+            for x in patch.point(i, j) {
+                net.push(to_kernel_f32(w * scale_by_power_of_two(x, -a)));
+            }
+            net.push(to_kernel_f32(w));
+        }
+    }
+    let reversed = (0..4)
+        .filter(|&e| edge_is_reversed(&patch.edge_curve(e)))
+        .fold(0u32, |bits, e| bits | 1 << e);
+    Ok(PackedPatch {
+        header: PatchHeader {
+            net_offset: 0,
+            shape: n as u32 | (m as u32) << 8 | reversed << 16,
+            grid_u: grid.u,
+            grid_v: grid.v,
+            first_vertex: 0,
+            first_cell: 0,
+            output_scale: scale_by_power_of_two(1.0, a) as f32,
+            degenerate_length: (1e-4 * scale_by_power_of_two(patch.extent(), -a)) as f32,
+        },
+        net,
+        vertices: grid.vertices(),
+        cells: u64::from(grid.u) * u64::from(grid.v),
+    })
+}
+
+impl Engine {
+    /// Tessellates every patch on a uniform `grid` on the GPU and reads
+    /// the mesh back: the layout of [`crate::surface::tessellate_uniform`],
+    /// in f32, watertight in the same way (shared edges are bit-identical).
+    ///
+    /// # Errors
+    /// As [`Engine::tessellate_on_device`], and [`Error::Device`] if the
+    /// readback fails.
+    pub fn tessellate(
+        &self,
+        patches: &[BezierPatch],
+        grid: Grid,
+        max_bytes: u64,
+    ) -> Result<Mesh<f32>, Error> {
+        self.tessellate_on_device(patches, grid, max_bytes)?
+            .read_back()
+    }
+
+    /// Tessellates every patch on a uniform `grid` into buffers that stay
+    /// on the device (see [`DeviceMesh`]).
+    ///
+    /// # Errors
+    /// Before any work: [`Error::InvalidPatch`] for a grid with a zero
+    /// count, a degree over [`PATCH_MAX_DEGREE`], coordinates past f32,
+    /// weights spanning more than `2^40`, or one patch larger than a
+    /// device binding; [`Error::MeshTooLarge`] over `max_bytes` (the mesh
+    /// as read back, 36 bytes a vertex and 4 an index) or `u32` indices.
+    /// After: [`Error::Device`] if the device fails.
+    pub fn tessellate_on_device(
+        &self,
+        patches: &[BezierPatch],
+        grid: Grid,
+        max_bytes: u64,
+    ) -> Result<DeviceMesh, Error> {
+        if grid.u == 0 || grid.v == 0 {
+            return Err(Error::InvalidPatch {
+                patch: 0,
+                problem: PatchError::InvalidGrid {
+                    u: grid.u,
+                    v: grid.v,
+                },
+            });
+        }
+        let per_patch = grid
+            .vertices()
+            .saturating_mul(32)
+            .saturating_add(grid.index_entries().saturating_mul(4));
+        for k in 0..patches.len() as u64 {
+            let bytes = (k + 1).saturating_mul(per_patch);
+            if bytes > max_bytes || (k + 1).saturating_mul(grid.vertices()) > MAX_VERTICES {
+                return Err(Error::MeshTooLarge {
+                    patch: k as usize,
+                    bytes,
+                    cap: max_bytes,
+                });
+            }
+        }
+        let limit = self.max_chunk_bytes();
+        let packed: Vec<PackedPatch> = patches
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let packed = pack_patch(k, p, grid)?;
+                for (what, bytes) in [
+                    ("vertices", packed.vertices * VERTEX_FLOATS * 4),
+                    ("indices", packed.cells * 24),
+                ] {
+                    if bytes > limit {
+                        return Err(Error::InvalidPatch {
+                            patch: k,
+                            problem: PatchError::TooLargeForDevice { what, bytes, limit },
+                        });
+                    }
+                }
+                Ok(packed)
+            })
+            .collect::<Result<_, _>>()?;
+        let pipelines = [
+            self.pipeline(Kernel::TessellateVertices, false)?,
+            self.pipeline(Kernel::TessellateIndices, false)?,
+        ];
+        self.scoped("tessellating patches", || {
+            let mut chunks = Vec::new();
+            let mut ranges = Vec::with_capacity(patches.len());
+            let mut encoder = self.device().create_command_encoder(&Default::default());
+            let mut start = 0;
+            let mut first_vertex = 0usize;
+            let mut first_index = 0usize;
+            while start < packed.len() {
+                let (mut vertices, mut cells, mut end) = (0u64, 0u64, start);
+                while end < packed.len()
+                    && (vertices + packed[end].vertices) * VERTEX_FLOATS * 4 <= limit
+                    && (cells + packed[end].cells) * 24 <= limit
+                {
+                    vertices += packed[end].vertices;
+                    cells += packed[end].cells;
+                    end += 1;
+                }
+                let chunk = self.encode_tessellation_chunk(
+                    &mut encoder,
+                    &pipelines,
+                    &packed[start..end],
+                    (start, first_vertex),
+                )?;
+                for p in &packed[start..end] {
+                    ranges.push(PatchRange {
+                        first_vertex: first_vertex as u32,
+                        vertex_count: p.vertices as u32,
+                        first_index: first_index as u32,
+                        index_count: (p.cells * 6) as u32,
+                    });
+                    first_vertex += p.vertices as usize;
+                    first_index += p.cells as usize * 6;
+                }
+                chunks.push(chunk);
+                start = end;
+            }
+            self.queue().submit([encoder.finish()]);
+            self.wait()?;
+            Ok(DeviceMesh {
+                engine: self.clone(),
+                pipelines: pipelines.clone(),
+                chunks,
+                patches: ranges,
+            })
+        })
+    }
+
+    /// Uploads one chunk's headers and nets, creates its output buffers and
+    /// encodes both kernels.
+    fn encode_tessellation_chunk(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        pipelines: &[wgpu::ComputePipeline; 2],
+        patches: &[PackedPatch],
+        (first_patch, first_vertex): (usize, usize),
+    ) -> Result<MeshChunk, Error> {
+        let mut headers = Vec::with_capacity(patches.len());
+        let mut net = Vec::new();
+        let (mut vertices, mut cells) = (0u64, 0u64);
+        for p in patches {
+            let mut header = p.header;
+            header.net_offset = net.len() as u32;
+            header.first_vertex = vertices as u32;
+            header.first_cell = cells as u32;
+            headers.push(header);
+            net.extend_from_slice(&p.net);
+            vertices += p.vertices;
+            cells += p.cells;
+        }
+        // One grid width for both kernels (there are more vertices than cells).
+        let groups = |items: u64| (items as usize).div_ceil(super::WORKGROUP_SIZE);
+        let (x, y_vertices) =
+            workgroup_grid(vertices as usize, self.inner.max_workgroups_per_dimension);
+        let y_cells = groups(cells).div_ceil(x.max(1) as usize) as u32;
+        let info = TessellationInfo {
+            patch_count: headers.len() as u32,
+            vertex_count: vertices as u32,
+            cell_count: cells as u32,
+            workgroups_x: x,
+        };
+        let device = self.device();
+        let storage = wgpu::BufferUsages::STORAGE;
+        let info_buffer =
+            self.init_buffer(&[info], wgpu::BufferUsages::UNIFORM, "tessellation info");
+        let header_buffer = self.init_buffer(&headers, storage, "patch headers");
+        let net_buffer = self.init_buffer(&net, storage, "patch nets");
+        let vertex_buffer = create_buffer(
+            device,
+            bytes_of_len::<f32>((vertices * VERTEX_FLOATS) as usize),
+            OUTPUT_USAGE,
+            "mesh vertices",
+        );
+        let index_buffer = create_buffer(
+            device,
+            bytes_of_len::<u32>((cells * 6) as usize),
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_SRC,
+            "mesh indices",
+        );
+        let buffers = [
+            &info_buffer,
+            &header_buffer,
+            &net_buffer,
+            &vertex_buffer,
+            &index_buffer,
+        ];
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(binding, buffer)| wgpu::BindGroupEntry {
+                binding: binding as u32,
+                resource: buffer.as_entire_binding(),
+            })
+            .collect();
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("gputess tessellation"),
+            layout: &self.inner.tessellation_layout,
+            entries: &entries,
+        });
+        encode_dispatch(encoder, &pipelines[0], &bind_group, (x, y_vertices));
+        encode_dispatch(encoder, &pipelines[1], &bind_group, (x, y_cells));
+        Ok(MeshChunk {
+            first_patch,
+            patch_count: patches.len(),
+            first_vertex,
+            vertex_count: vertices as usize,
+            index_count: (cells * 6) as usize,
+            vertices: vertex_buffer,
+            indices: index_buffer,
+            bind_group,
+            grids: [(x, y_vertices), (x, y_cells)],
+        })
+    }
+}

@@ -1,0 +1,277 @@
+//! GPU tessellation of Bézier patches against the f64 reference.
+
+mod common;
+
+use common::engine;
+use glam::DVec3;
+use gputess::gpu::accuracy::patch_bounds;
+use gputess::gpu::{Engine, EngineOptions, PATCH_MAX_DEGREE};
+use gputess::surface::{tessellate_uniform, BezierPatch, Grid, Mesh, PatchError};
+use gputess::{io, Error};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+const TEAPOT: &str = include_str!("../data/teapot.bpt");
+
+/// Random patches of mixed degree (0 to `max_degree` per direction),
+/// magnitudes from 1e-3 to 1e3, half rational, some with a collapsed first
+/// row (a degenerate boundary, as on the teapot's lid).
+fn random_patches(seed: u64, count: usize, max_degree: usize) -> Vec<BezierPatch> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..count)
+        .map(|k| {
+            let (n, m) = (
+                rng.random_range(1..=max_degree),
+                rng.random_range(1..=max_degree),
+            );
+            let scale = 10f64.powf(rng.random_range(-3.0..3.0));
+            let mut points: Vec<[f64; 3]> = (0..(n + 1) * (m + 1))
+                .map(|_| [0; 3].map(|_| f64::from(rng.random_range(-scale..scale) as f32)))
+                .collect();
+            if k % 5 == 0 {
+                let apex = points[0];
+                points[..=n].fill(apex);
+            }
+            let patch = BezierPatch::new(n, m, points).unwrap();
+            if rng.random_bool(0.5) {
+                let weights = (0..(n + 1) * (m + 1))
+                    .map(|_| f64::from(rng.random_range(0.2f32..5.0)))
+                    .collect();
+                patch.with_weights(weights).unwrap()
+            } else {
+                patch
+            }
+        })
+        .collect()
+}
+
+/// Worst error/bound ratios of positions and (well-conditioned) normals;
+/// every vertex must be within its bound, every normal a finite unit vector.
+fn check_mesh(patches: &[BezierPatch], gpu: &Mesh<f32>, cpu: &Mesh) -> (f64, f64) {
+    assert_eq!(gpu.indices, cpu.indices);
+    assert_eq!(gpu.patches, cpu.patches);
+    let mut worst = (0.0f64, 0.0f64);
+    for (k, range) in gpu.patches.iter().enumerate() {
+        let patch = &patches[k];
+        for i in range.first_vertex as usize..(range.first_vertex + range.vertex_count) as usize {
+            let [u, v] = gpu.uvs[i].map(f64::from);
+            assert!((u - cpu.uvs[i][0]).abs() < 1e-6 && (v - cpu.uvs[i][1]).abs() < 1e-6);
+            let (bound, normal_bound) = patch_bounds(patch, u, v);
+            let exact = patch.eval(u, v).to_array();
+            for c in 0..3 {
+                let err = (f64::from(gpu.positions[i][c]) - exact[c]).abs();
+                assert!(
+                    err <= bound[c],
+                    "patch {k} {:?} vertex {i} at ({u}, {v}) axis {c}: {} vs {} (error {err:e} > {:e})",
+                    patch.degrees(),
+                    gpu.positions[i][c],
+                    exact[c],
+                    bound[c]
+                );
+                worst.0 = worst.0.max(err / bound[c]);
+            }
+            let normal = DVec3::from_array(gpu.normals[i].map(f64::from));
+            assert!(
+                normal.is_finite() && (normal.length() - 1.0).abs() < 1e-5,
+                "{normal:?}"
+            );
+            let expected = patch.normal(u, v);
+            match normal_bound {
+                Some(bound) => {
+                    let err = (normal - expected).length();
+                    assert!(err <= bound, "patch {k} normal at ({u}, {v}): {normal:?} vs {expected:?} ({err:e} > {bound:e})");
+                    worst.1 = worst.1.max(err / bound);
+                }
+                // Ill-conditioned or degenerate: the fallback agrees with
+                // the reference's in direction.
+                None => assert!(
+                    normal.dot(expected) > 0.9,
+                    "patch {k} fallback normal at ({u}, {v}): {normal:?} vs {expected:?}"
+                ),
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn random_patches_match_the_reference_within_f32_bounds() {
+    let Some(engine) = engine() else { return };
+    let patches = random_patches(0x9a7c, 300, 8);
+    for grid in [Grid::square(6), Grid { u: 3, v: 11 }] {
+        let gpu = engine
+            .tessellate(&patches, grid, u64::MAX)
+            .expect("GPU tessellation");
+        let cpu = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
+        let (positions, normals) = check_mesh(&patches, &gpu, &cpu);
+        eprintln!(
+            "{} patches, {} vertices on {}: worst error/bound positions {positions:.3}, normals {normals:.3}",
+            patches.len(),
+            gpu.positions.len(),
+            engine.describe()
+        );
+    }
+    // Degree 16 in both directions, the kernels' limit.
+    let top = random_patches(5, 6, PATCH_MAX_DEGREE);
+    let gpu = engine.tessellate(&top, Grid::square(5), u64::MAX).unwrap();
+    check_mesh(
+        &top,
+        &gpu,
+        &tessellate_uniform(&top, Grid::square(5), u64::MAX).unwrap(),
+    );
+}
+
+#[test]
+fn the_teapot_on_the_gpu_is_watertight_and_matches_the_reference() {
+    let Some(engine) = engine() else { return };
+    let patches = io::parse_bpt(TEAPOT).unwrap();
+    let grid = Grid { u: 9, v: 7 };
+    let gpu = engine.tessellate(&patches, grid, u64::MAX).unwrap();
+    let cpu = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
+    check_mesh(&patches, &gpu, &cpu);
+    // Shared edges: the GPU's vertices agree bit for bit, as the CPU's do.
+    let row = grid.u as usize + 1;
+    let edge = |mesh: &Mesh<f32>, k: usize, e: usize| -> Vec<[f32; 3]> {
+        let first = mesh.patches[k].first_vertex as usize;
+        let at = |i: usize, j: usize| mesh.positions[first + j * row + i];
+        let (nu, nv) = (grid.u as usize, grid.v as usize);
+        match e {
+            0 => (0..=nu).map(|i| at(i, 0)).collect(),
+            1 => (0..=nv).map(|j| at(nu, j)).collect(),
+            2 => (0..=nu).map(|i| at(i, nv)).collect(),
+            _ => (0..=nv).map(|j| at(0, j)).collect(),
+        }
+    };
+    let mut shared = 0;
+    for a in 0..patches.len() {
+        for b in a + 1..patches.len() {
+            for ea in 0..4 {
+                for eb in 0..4 {
+                    let Some(forward) = edges_shared(&patches[a], ea, &patches[b], eb) else {
+                        continue;
+                    };
+                    shared += 1;
+                    let mut other = edge(&gpu, b, eb);
+                    if !forward {
+                        other.reverse();
+                    }
+                    assert_eq!(
+                        edge(&gpu, a, ea),
+                        other,
+                        "patches {a} edge {ea} and {b} edge {eb}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(shared >= 40, "{shared} shared edges");
+}
+
+/// Whether edge `ea` of `a` and `eb` of `b` have the same control points:
+/// `Some(true)` in the same direction, `Some(false)` reversed.
+fn edges_shared(a: &BezierPatch, ea: usize, b: &BezierPatch, eb: usize) -> Option<bool> {
+    let points = |p: &BezierPatch, e: usize| -> Vec<[f64; 3]> {
+        let (n, m) = p.degrees();
+        match e {
+            0 => (0..=n).map(|i| p.point(i, 0)).collect(),
+            1 => (0..=m).map(|j| p.point(n, j)).collect(),
+            2 => (0..=n).map(|i| p.point(i, m)).collect(),
+            _ => (0..=m).map(|j| p.point(0, j)).collect(),
+        }
+    };
+    let (pa, pb) = (points(a, ea), points(b, eb));
+    if pa.windows(2).all(|w| w[0] == w[1]) {
+        return None;
+    }
+    let reversed: Vec<_> = pb.iter().rev().copied().collect();
+    if pa == pb {
+        Some(true)
+    } else if pa == reversed {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+#[test]
+fn meshes_stay_on_the_device_as_vertex_and_index_buffers_in_chunks() {
+    let Some(shared) = engine() else { return };
+    let patches = io::parse_bpt(TEAPOT).unwrap();
+    let grid = Grid::square(10);
+    let whole = shared.tessellate(&patches, grid, u64::MAX).unwrap();
+    // 121 vertices of 32 bytes per patch: 8 KiB chunks hold two patches.
+    let small = Engine::from_device(
+        shared.adapter_info().clone(),
+        shared.device().clone(),
+        shared.queue().clone(),
+        &EngineOptions::new().with_max_chunk_bytes(Some(8192)),
+    )
+    .unwrap();
+    let resident = small
+        .tessellate_on_device(&patches, grid, u64::MAX)
+        .unwrap();
+    assert_eq!(resident.chunks().len(), 16);
+    for chunk in resident.chunks() {
+        assert!(chunk
+            .vertices
+            .usage()
+            .contains(wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::STORAGE));
+        assert!(chunk
+            .indices
+            .usage()
+            .contains(wgpu::BufferUsages::INDEX | wgpu::BufferUsages::STORAGE));
+    }
+    assert_eq!(resident.read_back().unwrap(), whole);
+    // One patch over a binding is refused by name.
+    match small.tessellate(&patches, Grid::square(40), u64::MAX) {
+        Err(Error::InvalidPatch {
+            patch: 0,
+            problem:
+                PatchError::TooLargeForDevice {
+                    what: "vertices", ..
+                },
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn patches_past_the_gpu_limits_are_refused_by_index() {
+    let Some(engine) = engine() else { return };
+    let mut patches = io::parse_bpt(TEAPOT).unwrap();
+    patches.push(BezierPatch::new(17, 1, vec![[0.0; 3]; 36]).unwrap());
+    match engine.tessellate(&patches, Grid::square(2), u64::MAX) {
+        Err(Error::InvalidPatch {
+            patch: 32,
+            problem:
+                PatchError::DegreeTooHigh {
+                    degree: 17,
+                    max: 16,
+                },
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+    let huge = BezierPatch::new(1, 0, vec![[0.0; 3], [1e39, 0.0, 0.0]]).unwrap();
+    assert!(matches!(
+        engine.tessellate(&[huge], Grid::square(2), u64::MAX),
+        Err(Error::InvalidPatch {
+            problem: PatchError::OutOfGpuRange {
+                row: 0,
+                column: 1,
+                ..
+            },
+            ..
+        })
+    ));
+    assert!(matches!(
+        engine.tessellate(&patches[..1], Grid { u: 4, v: 0 }, u64::MAX),
+        Err(Error::InvalidPatch {
+            problem: PatchError::InvalidGrid { .. },
+            ..
+        })
+    ));
+    assert!(matches!(
+        engine.tessellate(&patches, Grid::square(64), 1 << 20),
+        Err(Error::MeshTooLarge { patch: 4, .. })
+    ));
+}
