@@ -150,6 +150,7 @@ impl DeviceEvaluation {
     /// [`Error::Device`] if the device fails.
     pub fn compute(&self) -> Result<(), Error> {
         let engine = &self.engine;
+        let _exclusive = engine.exclusive();
         engine.scoped("running the kernels", || {
             let mut encoder = engine.device().create_command_encoder(&Default::default());
             for chunk in &self.chunks {
@@ -173,6 +174,7 @@ impl DeviceEvaluation {
     /// of the first value past the f32 range (the device buffers hold
     /// infinity there).
     pub fn read_back(&self) -> Result<Evaluated<f32>, Error> {
+        let _exclusive = self.engine.exclusive();
         let mut positions = allocate_output(self.total_scalars)?;
         let has_derivatives = self.chunks.first().is_some_and(|c| c.derivatives.is_some());
         let mut derivatives = has_derivatives
@@ -214,6 +216,7 @@ impl StoreFloor {
     /// # Errors
     /// [`Error::Device`] if the device fails.
     pub fn compute(&self) -> Result<(), Error> {
+        let _exclusive = self.engine.exclusive();
         self.engine.scoped("running the store floor", || {
             let mut encoder = self
                 .engine
@@ -322,6 +325,7 @@ impl Engine {
         options: &EvalOptions,
     ) -> Result<Evaluated<f32>, Error> {
         let may_overflow = check_gpu_limits(batch)?;
+        let _exclusive = self.exclusive();
         options.check_output_size::<f32>(batch)?;
         let pipelines = self.eval_pipelines(options)?;
         let total = batch.total_scalars();
@@ -449,6 +453,7 @@ impl Engine {
     ) -> Result<DeviceEvaluation, Error> {
         check_gpu_limits(batch)?;
         options.check_output_size::<f32>(batch)?;
+        let _exclusive = self.exclusive();
         let pipelines = self.eval_pipelines(options)?;
         let scope = self.push_scopes();
         let device = &self.inner.device;
@@ -504,6 +509,7 @@ impl Engine {
     /// # Errors
     /// [`Error::Device`] if the buffers cannot be created.
     pub fn store_floor(&self, points: usize, dimension: usize) -> Result<StoreFloor, Error> {
+        let _exclusive = self.exclusive();
         let pipeline = self.pipeline(Kernel::StoreFloor, false)?;
         let scope = self.push_scopes();
         let device = &self.inner.device;

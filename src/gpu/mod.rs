@@ -121,6 +121,10 @@ struct Inner {
     /// The first error that escaped every error scope, or the loss of the
     /// device, as reported by wgpu's callbacks; every operation checks it.
     escaped: Arc<Mutex<Option<Error>>>,
+    /// Taken by every operation on OpenGL, where wgpu-hal gives up (with a
+    /// panic) on a thread that waits over a second for the GL context while
+    /// another thread holds it, e.g. compiling a large kernel.
+    gl_operation: Mutex<()>,
 }
 
 impl std::fmt::Debug for Engine {
@@ -256,6 +260,7 @@ impl Engine {
                 zero_copy_readback: options.zero_copy_readback
                     && device_features.contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS),
                 escaped,
+                gl_operation: Mutex::new(()),
             }),
         })
     }
@@ -296,6 +301,18 @@ impl Engine {
     #[must_use]
     pub fn max_chunk_bytes(&self) -> u64 {
         self.inner.max_chunk_bytes
+    }
+
+    /// Serialises operations on OpenGL (see `Inner::gl_operation`); other
+    /// backends run them concurrently. Public operations take it once, at
+    /// their start, and never call each other while holding it.
+    pub(crate) fn exclusive(&self) -> Option<std::sync::MutexGuard<'_, ()>> {
+        (self.inner.adapter_info.backend == wgpu::Backend::Gl).then(|| {
+            self.inner
+                .gl_operation
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+        })
     }
 
     /// The pipeline for `kernel`, built once per engine.

@@ -65,6 +65,7 @@ impl DeviceMesh {
     /// [`Error::Device`] if the device fails.
     pub fn compute(&self) -> Result<(), Error> {
         let engine = &self.engine;
+        let _exclusive = engine.exclusive();
         engine.scoped("tessellating patches", || {
             let mut encoder = engine.device().create_command_encoder(&Default::default());
             for chunk in &self.chunks {
@@ -98,6 +99,7 @@ impl DeviceMesh {
     /// [`Error::Device`] (or out of memory) if a copy fails.
     pub fn read_back(&self) -> Result<Mesh<f32>, Error> {
         let engine = &self.engine;
+        let _exclusive = engine.exclusive();
         let mut mesh = Mesh {
             patches: self.patches.clone(),
             ..Mesh::default()
@@ -259,6 +261,7 @@ impl Engine {
                 });
             }
         }
+        let _exclusive = self.exclusive();
         let limit = self.max_chunk_bytes();
         let packed: Vec<PackedPatch> = patches
             .iter()
