@@ -25,7 +25,8 @@ struct TessellationInfo {
 struct PatchHeader {
     // First scalar of the net in `net` (4 per point).
     net_offset: u32,
-    // degree_u | degree_v << 8 | reversed edges << 16 (bit e: edge e).
+    // degree_u | degree_v << 8 | reversed edges << 16 | collapsed edges
+    // << 20 (bit e: edge e; a collapsed edge's points are all equal).
     shape: u32,
     grid_u: u32,
     grid_v: u32,
@@ -247,6 +248,11 @@ fn edge_point(header: PatchHeader, e: u32, k: u32, segments: u32) -> vec3<f32> {
     let reversed = ((header.shape >> (16u + e)) & 1u) != 0u;
     let along_u = e == 0u || e == 2u;
     let count = select(m, n, along_u) + 1u;
+    if (((header.shape >> (20u + e)) & 1u) != 0u) {
+        // All points equal: the point itself, exactly.
+        let h = edge_control(header, e, 0u, count, false);
+        return h.xyz / h.w;
+    }
     let t = grid_parameter(select(k, segments - k, reversed), segments);
     if (count <= 4u) {
         let z = vec4<f32>(0.0);

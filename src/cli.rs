@@ -229,11 +229,13 @@ fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), E
 const TEAPOT: &str = include_str!("../data/teapot.bpt");
 
 fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
+    // A device or pipe (`/dev/null`) takes whatever it is given.
     let is_obj = args.output == Path::new("-")
         || args
             .output
             .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+            .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
+        || std::fs::metadata(&args.output).is_ok_and(|m| !m.is_file() && !m.is_dir());
     if !is_obj {
         return Err(Error::InvalidOption {
             option: "--output",
@@ -245,16 +247,6 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
     }
     let patches = match &args.input {
         None => io::parse_bpt(TEAPOT)?,
-        Some(path) if path == Path::new("-") => {
-            let mut text = String::new();
-            std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).map_err(|e| {
-                Error::Io {
-                    path: "standard input".into(),
-                    message: e.to_string(),
-                }
-            })?;
-            io::parse_bpt(&text)?
-        }
         Some(path) => io::read_bpt(path)?,
     };
     let cap = args

@@ -747,3 +747,29 @@ fn tessellate_refuses_bad_input_by_line_and_patch() {
         assert_eq!(out.status.code(), Some(2), "--grid {grid}");
     }
 }
+
+#[test]
+fn tessellate_writes_to_devices() {
+    let out = gputess(
+        &[
+            "tessellate",
+            "--grid",
+            "2",
+            "--backend",
+            "cpu",
+            "-o",
+            "/dev/null",
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
+}

@@ -275,3 +275,90 @@ fn patches_past_the_gpu_limits_are_refused_by_index() {
         Err(Error::MeshTooLarge { patch: 4, .. })
     ));
 }
+
+/// A strip 5e-5 wide is thin, not degenerate: its normals are the
+/// surface's, as on the CPU; and chunks respect the nets' size too.
+#[test]
+fn thin_patches_and_large_nets_are_handled() {
+    let Some(shared) = engine() else { return };
+    let width = 5e-5;
+    let mut points = Vec::new();
+    for j in 0..4 {
+        for i in 0..4 {
+            let (x, y) = (f64::from(i) / 3.0, width * f64::from(j) / 3.0);
+            points.push([x, y, 0.5 * x + 0.1 * y * y]);
+        }
+    }
+    let strip = [BezierPatch::new(3, 3, points).unwrap()];
+    let gpu = shared
+        .tessellate(&strip, Grid::square(4), u64::MAX)
+        .unwrap();
+    for (i, n) in gpu.normals.iter().enumerate() {
+        let [u, v] = gpu.uvs[i].map(f64::from);
+        let expected = strip[0].normal(u, v);
+        let got = DVec3::from_array(n.map(f64::from));
+        assert!(
+            (got - expected).length() < 1e-3,
+            "strip normal at ({u},{v}): {got:?} vs {expected:?}"
+        );
+    }
+    // Nets of degree 16 take 4,624 bytes each: 8 KiB chunks hold one.
+    let mut rng = StdRng::seed_from_u64(77);
+    let patches: Vec<BezierPatch> = (0..5)
+        .map(|_| {
+            let points = (0..17 * 17)
+                .map(|_| [0; 3].map(|_| f64::from(rng.random_range(-1.0f32..1.0))))
+                .collect();
+            BezierPatch::new(PATCH_MAX_DEGREE, PATCH_MAX_DEGREE, points).unwrap()
+        })
+        .collect();
+    let small = Engine::from_device(
+        shared.adapter_info().clone(),
+        shared.device().clone(),
+        shared.queue().clone(),
+        &EngineOptions::new().with_max_chunk_bytes(Some(8192)),
+    )
+    .unwrap();
+    let chunked = small
+        .tessellate_on_device(&patches, Grid::square(1), u64::MAX)
+        .unwrap();
+    assert!(
+        chunked.chunks().len() >= 5,
+        "{} chunks",
+        chunked.chunks().len()
+    );
+    assert_eq!(
+        chunked.read_back().unwrap(),
+        shared
+            .tessellate(&patches, Grid::square(1), u64::MAX)
+            .unwrap()
+    );
+    // Collapsed edges are their point exactly on the GPU too.
+    let teapot = io::parse_bpt(TEAPOT).unwrap();
+    let grid = Grid::square(7);
+    let mesh = shared.tessellate(&teapot, grid, u64::MAX).unwrap();
+    let row = grid.u as usize + 1;
+    for (k, patch) in teapot.iter().enumerate() {
+        let (n, m) = patch.degrees();
+        let first = mesh.patches[k].first_vertex as usize;
+        let rows = [
+            (
+                0usize,
+                (0..=n).map(|i| patch.point(i, 0)).collect::<Vec<_>>(),
+            ),
+            (7, (0..=n).map(|i| patch.point(i, m)).collect()),
+        ];
+        for (l, points) in rows {
+            if points.windows(2).all(|w| w[0] == w[1]) {
+                for i in 0..row {
+                    let p = mesh.positions[first + l * row + i].map(f64::from);
+                    assert_eq!(
+                        p,
+                        points[0].map(|x| f64::from(x as f32)),
+                        "patch {k} row {l}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -427,10 +427,16 @@ fn grids_and_caps_are_checked_before_work() {
         }) => {}
         other => panic!("{other:?}"),
     }
-    assert!(matches!(
-        tessellate_uniform(&patches, Grid::square(u32::MAX), u64::MAX),
-        Err(Error::MeshTooLarge { patch: 0, .. })
-    ));
+    // 2^64 vertices: past u32 indices, refused at once.
+    match tessellate_uniform(&patches, Grid::square(u32::MAX), u64::MAX) {
+        Err(Error::TooLarge(message)) => {
+            assert!(
+                message.starts_with("patch 0: the mesh reaches"),
+                "{message}"
+            )
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 /// The OBJ output reads back (with a minimal reader written here) to the
@@ -479,4 +485,68 @@ fn obj_output_reads_back_to_the_same_mesh() {
         mesh.normals.iter().map(|p| p.to_vec()).collect::<Vec<_>>()
     );
     assert_eq!(faces, mesh.indices);
+}
+
+/// Normals are scale-free: the same patch at 1e-100, 1 and 1e100 (and
+/// beyond the range where squared lengths overflow) has the same normals.
+#[test]
+fn normals_do_not_depend_on_the_scale() {
+    let net = |s: f64| {
+        BezierPatch::new(
+            1,
+            1,
+            vec![[-s, -s, 0.0], [s, -s, 0.0], [-s, s, 0.0], [s, s, s]],
+        )
+        .unwrap()
+    };
+    let unit = net(1.0);
+    for s in [1e-300, 1e-100, 1e77, 1e154, 1e300] {
+        let scaled = net(s);
+        for (u, v) in [(0.0, 0.0), (0.3, 0.6), (1.0, 1.0)] {
+            let (a, b) = (unit.normal(u, v), scaled.normal(u, v));
+            assert!(
+                (a - b).length() < 1e-12,
+                "scale {s:e} at ({u},{v}): {b:?} vs {a:?}"
+            );
+        }
+    }
+}
+
+/// A collapsed boundary (the teapot lid's apex) is output as its one
+/// point, exactly, by every patch that has it.
+#[test]
+fn collapsed_edges_are_their_point_exactly() {
+    let patches = teapot();
+    let grid = Grid::square(7);
+    let mesh = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
+    let mut collapsed = 0;
+    for (k, patch) in patches.iter().enumerate() {
+        for e in 0..4 {
+            let points = edge_points(patch, e);
+            if points.windows(2).all(|w| w[0] == w[1]) {
+                collapsed += 1;
+                for p in edge_vertices(&mesh, k, e, grid) {
+                    assert_eq!(p, points[0], "patch {k} edge {e}");
+                }
+            }
+        }
+    }
+    assert!(collapsed >= 8, "{collapsed} collapsed edges");
+}
+
+#[test]
+fn endless_lines_are_refused_not_read_whole() {
+    let long = format!("1\n{}\n", "7 ".repeat(5000));
+    match io::parse_bpt(&long) {
+        Err(Error::Parse {
+            line: 2, message, ..
+        }) => {
+            assert!(message.contains("longer than 4096 bytes"), "{message}")
+        }
+        other => panic!("{other:?}"),
+    }
+    match io::read_bpt(std::path::Path::new("/dev/zero")) {
+        Err(Error::Parse { line: 1, .. }) => {}
+        other => panic!("/dev/zero gave {other:?}"),
+    }
 }

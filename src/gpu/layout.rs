@@ -130,7 +130,7 @@ pub struct TessellationInfo {
 pub struct PatchHeader {
     /// First scalar of the homogeneous net (4 per point).
     pub net_offset: u32,
-    /// `degree_u | degree_v << 8 | reversed edges << 16`.
+    /// `degree_u | degree_v << 8 | reversed edges << 16 | collapsed edges << 20`.
     pub shape: u32,
     /// Segments along `u`.
     pub grid_u: u32,

@@ -15,7 +15,7 @@ use super::shaders::Kernel;
 use super::Engine;
 use crate::error::{Error, PatchError};
 use crate::scale::{largest_exponent, scale_by_power_of_two};
-use crate::surface::mesh::{edge_is_reversed, MAX_VERTICES};
+use crate::surface::mesh::{check_mesh_size, edge_is_collapsed, edge_is_reversed};
 use crate::surface::{BezierPatch, Grid, Mesh, PatchRange};
 
 /// The largest degree per direction of the GPU tessellation kernels.
@@ -162,16 +162,16 @@ fn pack_patch(index: usize, patch: &BezierPatch, grid: Grid) -> Result<PackedPat
             value,
         }));
     }
-    let weight_exponent = match patch.weights() {
+    let (weight_exponent, weight_ratio) = match patch.weights() {
         Some(w) => {
             let min = w.iter().copied().fold(f64::INFINITY, f64::min);
             let max = w.iter().copied().fold(0.0, f64::max);
             if max > min * GPU_MAX_WEIGHT_RATIO {
                 return Err(fail(PatchError::WeightRatioTooLarge { min, max }));
             }
-            largest_exponent(w)
+            (largest_exponent(w), max / min)
         }
-        None => 0,
+        None => (0, 1.0),
     };
     let a = largest_exponent(&flat).clamp(-126, 127);
     let mut net = Vec::with_capacity(4 * patch.points().len());
@@ -187,16 +187,24 @@ fn pack_patch(index: usize, patch: &BezierPatch, grid: Grid) -> Result<PackedPat
     let reversed = (0..4)
         .filter(|&e| edge_is_reversed(&patch.edge_curve(e)))
         .fold(0u32, |bits, e| bits | 1 << e);
+    let collapsed = (0..4)
+        .filter(|&e| edge_is_collapsed(&patch.edge_curve(e)))
+        .fold(0u32, |bits, e| bits | 1 << e);
     Ok(PackedPatch {
         header: PatchHeader {
             net_offset: 0,
-            shape: n as u32 | (m as u32) << 8 | reversed << 16,
+            shape: n as u32 | (m as u32) << 8 | reversed << 16 | collapsed << 20,
             grid_u: grid.u,
             grid_v: grid.v,
             first_vertex: 0,
             first_cell: 0,
             output_scale: scale_by_power_of_two(1.0, a) as f32,
-            degenerate_length: (1e-4 * scale_by_power_of_two(patch.extent(), -a)) as f32,
+            // Above the partials' rounding noise in scaled units
+            // (coordinates at most 1, weights at least 1 / ratio: along a
+            // collapsed row de Casteljau leaves about 4nu): a partial below
+            // it has vanished.
+            degenerate_length: (4.0 * (n + m + 1) as f64 * f64::from(f32::EPSILON) * weight_ratio)
+                as f32,
         },
         net,
         vertices: grid.vertices(),
@@ -247,20 +255,7 @@ impl Engine {
                 },
             });
         }
-        let per_patch = grid
-            .vertices()
-            .saturating_mul(32)
-            .saturating_add(grid.index_entries().saturating_mul(4));
-        for k in 0..patches.len() as u64 {
-            let bytes = (k + 1).saturating_mul(per_patch);
-            if bytes > max_bytes || (k + 1).saturating_mul(grid.vertices()) > MAX_VERTICES {
-                return Err(Error::MeshTooLarge {
-                    patch: k as usize,
-                    bytes,
-                    cap: max_bytes,
-                });
-            }
-        }
+        check_mesh_size(patches.len(), grid, 32, max_bytes)?;
         let _exclusive = self.exclusive();
         let limit = self.max_chunk_bytes();
         let packed: Vec<PackedPatch> = patches
@@ -294,13 +289,18 @@ impl Engine {
             let mut first_vertex = 0usize;
             let mut first_index = 0usize;
             while start < packed.len() {
-                let (mut vertices, mut cells, mut end) = (0u64, 0u64, start);
+                // Every array of a chunk (vertices, indices, nets, headers)
+                // fits one binding.
+                let (mut vertices, mut cells, mut net, mut end) = (0u64, 0u64, 0u64, start);
                 while end < packed.len()
                     && (vertices + packed[end].vertices) * VERTEX_FLOATS * 4 <= limit
                     && (cells + packed[end].cells) * 24 <= limit
+                    && (net + packed[end].net.len() as u64) * 4 <= limit
+                    && (end + 1 - start) as u64 * 32 <= limit
                 {
                     vertices += packed[end].vertices;
                     cells += packed[end].cells;
+                    net += packed[end].net.len() as u64;
                     end += 1;
                 }
                 let chunk = self.encode_tessellation_chunk(

@@ -10,7 +10,7 @@
 //!
 //! Blank lines are ignored. Every problem is reported with its line.
 
-use std::io::BufRead;
+use std::io::{BufRead, Read};
 use std::path::Path;
 
 use crate::error::{Error, PatchError};
@@ -34,20 +34,34 @@ pub fn parse_bpt(text: &str) -> Result<Vec<BezierPatch>, Error> {
     read_bpt_from(text.as_bytes())
 }
 
-/// Reads a BPT file.
+/// Reads a BPT file, or standard input for `-`, line by line.
 ///
 /// # Errors
 /// [`Error::Io`] naming the path, else as [`parse_bpt`].
 pub fn read_bpt(path: &Path) -> Result<Vec<BezierPatch>, Error> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path.display(), e))?;
-    read_bpt_from(std::io::BufReader::new(file)).map_err(|e| match e {
+    let stdin = path == Path::new("-");
+    let name = if stdin {
+        "standard input".to_string()
+    } else {
+        path.display().to_string()
+    };
+    let result = if stdin {
+        read_bpt_from(std::io::stdin().lock())
+    } else {
+        let file = std::fs::File::open(path).map_err(|e| Error::io(&name, e))?;
+        read_bpt_from(std::io::BufReader::new(file))
+    };
+    result.map_err(|e| match e {
         Error::Io { message, .. } => Error::Io {
-            path: path.display().to_string(),
+            path: name,
             message,
         },
         other => other,
     })
 }
+
+/// The longest line the reader takes, in bytes.
+const MAX_LINE: usize = 4096;
 
 /// Non-blank lines with their 1-based numbers.
 struct Lines<R> {
@@ -61,14 +75,26 @@ impl<R: BufRead> Lines<R> {
     fn next(&mut self) -> Result<Option<Vec<String>>, Error> {
         loop {
             self.buffer.clear();
-            let read = self
-                .reader
-                .read_line(&mut self.buffer)
-                .map_err(|e| Error::io("the BPT input", e))?;
+            // At most one line of MAX_LINE bytes is held: a file without
+            // newlines (/dev/zero) is refused, not read whole.
+            let read = (&mut self.reader)
+                .take(MAX_LINE as u64 + 1)
+                .read_line(&mut self.buffer);
+            self.number += 1;
+            let read = match read {
+                Ok(read) => read,
+                Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+                    return Err(self.fail("the line is not valid UTF-8 text"))
+                }
+                Err(e) => return Err(Error::io("the BPT input", e)),
+            };
             if read == 0 {
+                self.number -= 1;
                 return Ok(None);
             }
-            self.number += 1;
+            if read > MAX_LINE {
+                return Err(self.fail(format!("the line is longer than {MAX_LINE} bytes")));
+            }
             let fields: Vec<String> = self.buffer.split_whitespace().map(str::to_owned).collect();
             if !fields.is_empty() {
                 return Ok(Some(fields));

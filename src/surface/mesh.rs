@@ -123,20 +123,7 @@ pub fn tessellate_uniform(
             },
         });
     }
-    let per_patch_bytes = grid
-        .vertices()
-        .saturating_mul(VERTEX_BYTES)
-        .saturating_add(grid.index_entries().saturating_mul(4));
-    for k in 0..patches.len() as u64 {
-        let bytes = (k + 1).saturating_mul(per_patch_bytes);
-        if bytes > max_bytes || (k + 1).saturating_mul(grid.vertices()) > MAX_VERTICES {
-            return Err(Error::MeshTooLarge {
-                patch: k as usize,
-                bytes,
-                cap: max_bytes.min(MAX_VERTICES * VERTEX_BYTES),
-            });
-        }
-    }
+    check_mesh_size(patches.len(), grid, VERTEX_BYTES, max_bytes)?;
     let vertices = grid.vertices() as usize * patches.len();
     let mut mesh = Mesh::default();
     let reserve = |e: std::collections::TryReserveError| {
@@ -154,6 +141,38 @@ pub fn tessellate_uniform(
         tessellate_patch(patch, grid, &mut mesh);
     }
     Ok(mesh)
+}
+
+/// Refuses, naming the first patch that crosses it, a mesh of `patches`
+/// patches on `grid` that `u32` indices cannot address, or whose vertices
+/// (`vertex_bytes` each) and indices (4 bytes each) exceed `max_bytes`.
+pub(crate) fn check_mesh_size(
+    patches: usize,
+    grid: Grid,
+    vertex_bytes: u64,
+    max_bytes: u64,
+) -> Result<(), Error> {
+    let per_patch_bytes = grid
+        .vertices()
+        .saturating_mul(vertex_bytes)
+        .saturating_add(grid.index_entries().saturating_mul(4));
+    for k in 0..patches as u64 {
+        let vertices = (k + 1).saturating_mul(grid.vertices());
+        if vertices > MAX_VERTICES {
+            return Err(Error::TooLarge(format!(
+                "patch {k}: the mesh reaches {vertices} vertices at this patch, more than u32 indices address ({MAX_VERTICES}); use a coarser grid"
+            )));
+        }
+        let bytes = (k + 1).saturating_mul(per_patch_bytes);
+        if bytes > max_bytes {
+            return Err(Error::MeshTooLarge {
+                patch: k as usize,
+                bytes,
+                cap: max_bytes,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The parameter of grid line `k` of `segments`: exactly 0 and 1 at the
@@ -223,6 +242,11 @@ pub(crate) fn edge_is_reversed(forward: &[f64]) -> bool {
         .is_some_and(|o| o.is_lt())
 }
 
+/// Whether every homogeneous point of a boundary curve is the same.
+pub(crate) fn edge_is_collapsed(points: &[f64]) -> bool {
+    points.chunks(4).all(|p| p == &points[..4])
+}
+
 /// A boundary curve in its canonical direction (see
 /// [`tessellate_uniform`]): evaluating at grid line `k` of `n` gives the
 /// same bits whichever patch, and whichever direction, it came from.
@@ -247,6 +271,12 @@ impl EdgeCurve {
     }
 
     fn eval(&self, k: u32, segments: u32) -> DVec3 {
+        // A collapsed edge is its one point, exactly (de Casteljau's
+        // convex combinations of equal points can round away from it).
+        if edge_is_collapsed(&self.homogeneous) {
+            let h = &self.homogeneous;
+            return DVec3::new(h[0], h[1], h[2]) / h[3];
+        }
         let k = if self.reversed { segments - k } else { k };
         let t = grid_parameter(k, segments);
         let h = BezierView::new_unchecked(4, &self.homogeneous, None).eval_de_casteljau(t);

@@ -285,23 +285,36 @@ impl BezierPatch {
     /// ```
     #[must_use]
     pub fn normal(&self, u: f64, v: f64) -> DVec3 {
-        let scale = self.extent().max(f64::MIN_POSITIVE);
-        self.normal_at(u, v, scale, true)
+        // In units of the net's magnitude (a power of two, exact), so that
+        // squared lengths neither overflow nor underflow at any scale.
+        let flat: Vec<f64> = self.points.iter().flatten().copied().collect();
+        let exponent = crate::scale::largest_exponent(&flat);
+        let unit = |d: DVec3| d.map(|x| crate::scale::scale_by_power_of_two(x, -exponent));
+        let scale = unit(self.extent_vector()).length().max(f64::MIN_POSITIVE);
+        self.normal_at(u, v, scale, &unit, true)
     }
 
-    fn normal_at(&self, u: f64, v: f64, scale: f64, may_step: bool) -> DVec3 {
+    fn normal_at(
+        &self,
+        u: f64,
+        v: f64,
+        scale: f64,
+        unit: &dyn Fn(DVec3) -> DVec3,
+        may_step: bool,
+    ) -> DVec3 {
         let jet = self.jet(u, v);
+        let (du, dv, duv) = (unit(jet.du), unit(jet.dv), unit(jet.duv));
         let tiny = 1e-10 * scale;
-        let cross = jet.du.cross(jet.dv);
-        if cross.length() > tiny * tiny * 1e-4 && jet.du.length() > tiny && jet.dv.length() > tiny {
+        let cross = du.cross(dv);
+        if cross.length() > tiny * tiny * 1e-4 && du.length() > tiny && dv.length() > tiny {
             return cross.normalize();
         }
-        let limit = if jet.du.length() <= tiny && jet.dv.length() > tiny {
+        let limit = if du.length() <= tiny && dv.length() > tiny {
             let side = if v < 0.5 { 1.0 } else { -1.0 };
-            side * jet.duv.cross(jet.dv)
-        } else if jet.dv.length() <= tiny && jet.du.length() > tiny {
+            side * duv.cross(dv)
+        } else if dv.length() <= tiny && du.length() > tiny {
             let side = if u < 0.5 { 1.0 } else { -1.0 };
-            side * jet.du.cross(jet.duv)
+            side * du.cross(duv)
         } else {
             DVec3::ZERO
         };
@@ -310,9 +323,22 @@ impl BezierPatch {
         }
         if may_step {
             let step = |t: f64| t + 1e-6 * (0.5 - t).signum();
-            return self.normal_at(step(u), step(v), scale, false);
+            return self.normal_at(step(u), step(v), scale, unit, false);
         }
         DVec3::Z
+    }
+
+    /// The sides of the net's bounding box.
+    fn extent_vector(&self) -> DVec3 {
+        let (lo, hi) = self.points.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| {
+                let p = DVec3::from_array(*p);
+                (lo.min(p), hi.max(p))
+            },
+        );
+        // Halves first: the difference of two huge values may overflow.
+        (hi * 0.5 - lo * 0.5) * 2.0
     }
 
     /// The diagonal of the net's bounding box: the patch's size.
