@@ -193,6 +193,17 @@ fn edges_shared(a: &BezierPatch, ea: usize, b: &BezierPatch, eb: usize) -> Optio
     }
 }
 
+/// An engine on `shared`'s device whose chunks hold at most `bytes` per array.
+fn with_chunks_of(shared: &Engine, bytes: u64) -> Engine {
+    Engine::from_device(
+        shared.adapter_info().clone(),
+        shared.device().clone(),
+        shared.queue().clone(),
+        &EngineOptions::new().with_max_chunk_bytes(Some(bytes)),
+    )
+    .unwrap()
+}
+
 #[test]
 fn meshes_stay_on_the_device_as_vertex_and_index_buffers_in_chunks() {
     let Some(shared) = engine() else { return };
@@ -200,13 +211,7 @@ fn meshes_stay_on_the_device_as_vertex_and_index_buffers_in_chunks() {
     let grid = Grid::square(10);
     let whole = shared.tessellate(&patches, grid, u64::MAX).unwrap();
     // 121 vertices of 32 bytes per patch: 8 KiB chunks hold two patches.
-    let small = Engine::from_device(
-        shared.adapter_info().clone(),
-        shared.device().clone(),
-        shared.queue().clone(),
-        &EngineOptions::new().with_max_chunk_bytes(Some(8192)),
-    )
-    .unwrap();
+    let small = with_chunks_of(shared, 8192);
     let resident = small
         .tessellate_on_device(&patches, grid, u64::MAX)
         .unwrap();
@@ -312,13 +317,7 @@ fn thin_patches_and_large_nets_are_handled() {
             BezierPatch::new(PATCH_MAX_DEGREE, PATCH_MAX_DEGREE, points).unwrap()
         })
         .collect();
-    let small = Engine::from_device(
-        shared.adapter_info().clone(),
-        shared.device().clone(),
-        shared.queue().clone(),
-        &EngineOptions::new().with_max_chunk_bytes(Some(8192)),
-    )
-    .unwrap();
+    let small = with_chunks_of(shared, 8192);
     let chunked = small
         .tessellate_on_device(&patches, Grid::square(1), u64::MAX)
         .unwrap();

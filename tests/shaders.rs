@@ -194,17 +194,7 @@ fn host_structs_match_the_wgsl_layouts() {
 #[test]
 fn kernel_degree_limit_matches_the_host() {
     let (module, _) = parse_and_validate(Kernel::DeCasteljau);
-    let value = |name: &str| {
-        let (_, constant) = module
-            .constants
-            .iter()
-            .find(|(_, c)| c.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("no const {name}"));
-        match module.global_expressions[constant.init] {
-            naga::Expression::Literal(naga::Literal::U32(v)) => v as usize,
-            ref other => panic!("{name} = {other:?}"),
-        }
-    };
+    let value = |name: &str| u32_constant(&module, name);
     assert_eq!(value("MAX_DEGREE"), gputess::gpu::GPU_MAX_DEGREE);
     assert_eq!(value("MAX_POINTS"), gputess::gpu::GPU_MAX_DEGREE + 1);
     assert_eq!(value("WORKGROUP_SIZE"), gputess::gpu::WORKGROUP_SIZE);
@@ -220,20 +210,23 @@ fn kernel_degree_limit_matches_the_host() {
 #[test]
 fn tessellation_limits_match_the_host() {
     let (module, _) = parse_and_validate(Kernel::TessellateVertices);
-    let value = |name: &str| {
-        let (_, constant) = module
-            .constants
-            .iter()
-            .find(|(_, c)| c.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("no const {name}"));
-        match module.global_expressions[constant.init] {
-            naga::Expression::Literal(naga::Literal::U32(v)) => v as usize,
-            ref other => panic!("{name} = {other:?}"),
-        }
-    };
+    let value = |name: &str| u32_constant(&module, name);
     assert_eq!(
         value("PATCH_MAX_POINTS"),
         gputess::gpu::PATCH_MAX_DEGREE + 1
     );
     assert_eq!(value("PATCH_WORKGROUP_SIZE"), gputess::gpu::WORKGROUP_SIZE);
+}
+
+/// The value of the WGSL `const name: u32` in `module`.
+fn u32_constant(module: &naga::Module, name: &str) -> usize {
+    let (_, constant) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no const {name}"));
+    match module.global_expressions[constant.init] {
+        naga::Expression::Literal(naga::Literal::U32(v)) => v as usize,
+        ref other => panic!("{name} = {other:?}"),
+    }
 }

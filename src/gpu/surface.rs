@@ -237,8 +237,8 @@ impl Engine {
     /// Before any work: [`Error::InvalidPatch`] for a grid with a zero
     /// count, a degree over [`PATCH_MAX_DEGREE`], coordinates past f32,
     /// weights spanning more than `2^40`, or one patch larger than a
-    /// device binding; [`Error::MeshTooLarge`] over `max_bytes` (the mesh
-    /// as read back, 36 bytes a vertex and 4 an index) or `u32` indices.
+    /// device binding; [`Error::MeshTooLarge`] over `max_bytes` (32 bytes a
+    /// vertex and 4 an index) or `u32` indices.
     /// After: [`Error::Device`] if the device fails.
     pub fn tessellate_on_device(
         &self,
@@ -246,15 +246,6 @@ impl Engine {
         grid: Grid,
         max_bytes: u64,
     ) -> Result<DeviceMesh, Error> {
-        if grid.u == 0 || grid.v == 0 {
-            return Err(Error::InvalidPatch {
-                patch: 0,
-                problem: PatchError::InvalidGrid {
-                    u: grid.u,
-                    v: grid.v,
-                },
-            });
-        }
         check_mesh_size(patches.len(), grid, 32, max_bytes)?;
         let _exclusive = self.exclusive();
         let limit = self.max_chunk_bytes();

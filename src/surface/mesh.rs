@@ -114,15 +114,6 @@ pub fn tessellate_uniform(
     grid: Grid,
     max_bytes: u64,
 ) -> Result<Mesh, Error> {
-    if grid.u == 0 || grid.v == 0 {
-        return Err(Error::InvalidPatch {
-            patch: 0,
-            problem: PatchError::InvalidGrid {
-                u: grid.u,
-                v: grid.v,
-            },
-        });
-    }
     check_mesh_size(patches.len(), grid, VERTEX_BYTES, max_bytes)?;
     let vertices = grid.vertices() as usize * patches.len();
     let mut mesh = Mesh::default();
@@ -143,8 +134,9 @@ pub fn tessellate_uniform(
     Ok(mesh)
 }
 
-/// Refuses, naming the first patch that crosses it, a mesh of `patches`
-/// patches on `grid` that `u32` indices cannot address, or whose vertices
+/// Refuses a grid with a zero count and, naming the first patch that
+/// crosses it, a mesh of `patches` patches on `grid` that `u32` indices
+/// cannot address, or whose vertices
 /// (`vertex_bytes` each) and indices (4 bytes each) exceed `max_bytes`.
 pub(crate) fn check_mesh_size(
     patches: usize,
@@ -152,6 +144,15 @@ pub(crate) fn check_mesh_size(
     vertex_bytes: u64,
     max_bytes: u64,
 ) -> Result<(), Error> {
+    if grid.u == 0 || grid.v == 0 {
+        return Err(Error::InvalidPatch {
+            patch: 0,
+            problem: PatchError::InvalidGrid {
+                u: grid.u,
+                v: grid.v,
+            },
+        });
+    }
     let per_patch_bytes = grid
         .vertices()
         .saturating_mul(vertex_bytes)
