@@ -244,6 +244,16 @@ pub enum PatchError {
         /// The binding limit.
         limit: u64,
     },
+    /// A tolerance that needs more segments than a patch may have.
+    #[error("needs {needed:.3e} segments along {direction} to hold the tolerance, over the limit of {max}; use a larger tolerance")]
+    RateTooHigh {
+        /// `"u"` or `"v"`.
+        direction: &'static str,
+        /// The segment count the bound asks for.
+        needed: f64,
+        /// The most segments a patch may have per direction.
+        max: u32,
+    },
     /// A tessellation grid with no segments in a direction.
     #[error("a grid of {u} x {v} segments; both counts must be at least 1")]
     InvalidGrid {

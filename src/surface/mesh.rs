@@ -153,21 +153,36 @@ pub(crate) fn check_mesh_size(
             },
         });
     }
-    let per_patch_bytes = grid
-        .vertices()
-        .saturating_mul(vertex_bytes)
-        .saturating_add(grid.index_entries().saturating_mul(4));
-    for k in 0..patches as u64 {
-        let vertices = (k + 1).saturating_mul(grid.vertices());
+    check_mesh_sizes(
+        (0..patches).map(|_| (grid.vertices(), grid.index_entries())),
+        vertex_bytes,
+        max_bytes,
+    )
+}
+
+/// Refuses, naming the first patch that crosses it, a mesh of patches of
+/// `(vertices, index entries)` each that `u32` indices cannot address, or
+/// whose vertices (`vertex_bytes` each) and indices (4 bytes each) exceed
+/// `max_bytes`.
+pub(crate) fn check_mesh_sizes(
+    sizes: impl Iterator<Item = (u64, u64)>,
+    vertex_bytes: u64,
+    max_bytes: u64,
+) -> Result<(), Error> {
+    let (mut vertices, mut bytes) = (0u64, 0u64);
+    for (k, (patch_vertices, patch_entries)) in sizes.enumerate() {
+        vertices = vertices.saturating_add(patch_vertices);
         if vertices > MAX_VERTICES {
             return Err(Error::TooLarge(format!(
                 "patch {k}: the mesh reaches {vertices} vertices at this patch, more than u32 indices address ({MAX_VERTICES}); use a coarser grid"
             )));
         }
-        let bytes = (k + 1).saturating_mul(per_patch_bytes);
+        bytes = bytes
+            .saturating_add(patch_vertices.saturating_mul(vertex_bytes))
+            .saturating_add(patch_entries.saturating_mul(4));
         if bytes > max_bytes {
             return Err(Error::MeshTooLarge {
-                patch: k as usize,
+                patch: k,
                 bytes,
                 cap: max_bytes,
             });
@@ -251,13 +266,13 @@ pub(crate) fn edge_is_collapsed(points: &[f64]) -> bool {
 /// A boundary curve in its canonical direction (see
 /// [`tessellate_uniform`]): evaluating at grid line `k` of `n` gives the
 /// same bits whichever patch, and whichever direction, it came from.
-struct EdgeCurve {
+pub(crate) struct EdgeCurve {
     homogeneous: Vec<f64>,
     reversed: bool,
 }
 
 impl EdgeCurve {
-    fn new(forward: Vec<f64>) -> Self {
+    pub(crate) fn new(forward: Vec<f64>) -> Self {
         let reversed = edge_is_reversed(&forward);
         let homogeneous = if reversed {
             let points: Vec<&[f64]> = forward.chunks(4).rev().collect();
@@ -271,7 +286,23 @@ impl EdgeCurve {
         }
     }
 
-    fn eval(&self, k: u32, segments: u32) -> DVec3 {
+    /// What identifies the edge among patches: the bits of its canonical
+    /// homogeneous points; `None` for a collapsed edge, which no patch
+    /// needs to agree on (all its vertices are its one point).
+    pub(crate) fn shared_key(&self) -> Option<Vec<u64>> {
+        if edge_is_collapsed(&self.homogeneous) {
+            return None;
+        }
+        // +0 and -0 are the same point.
+        Some(
+            self.homogeneous
+                .iter()
+                .map(|x| (x + 0.0).to_bits())
+                .collect(),
+        )
+    }
+
+    pub(crate) fn eval(&self, k: u32, segments: u32) -> DVec3 {
         // A collapsed edge is its one point, exactly (de Casteljau's
         // convex combinations of equal points can round away from it).
         if edge_is_collapsed(&self.homogeneous) {

@@ -5,11 +5,18 @@
 //! rational, of degrees up to [`MAX_PATCH_DEGREE`] per direction;
 //! [`BezierPatch`] evaluates positions, partial derivatives and unit normals
 //! (degenerate boundaries included) and splits, elevates and transposes its
-//! net; [`tessellate_uniform`] turns patches into a watertight [`Mesh`].
+//! net; [`tessellate_uniform`] (a grid) and [`tessellate_adaptive`] (segment
+//! counts from a tolerance, [`adaptive_rates`]) turn patches into a
+//! watertight [`Mesh`].
 
+pub(crate) mod adaptive;
 pub(crate) mod mesh;
 mod patch;
 
 pub use crate::error::PatchError;
+pub use adaptive::{
+    adaptive_rates, tessellate_adaptive, uniform_grid_for_tolerance, CurvatureBounds, PatchRates,
+    MAX_ADAPTIVE_SEGMENTS,
+};
 pub use mesh::{tessellate_uniform, Grid, Mesh, PatchRange};
 pub use patch::{BezierPatch, SurfaceJet, MAX_PATCH_DEGREE};

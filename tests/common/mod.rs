@@ -2,6 +2,8 @@
 //! random batches, and the f32 error bounds of NUMERICS (derived below).
 #![allow(dead_code)]
 
+pub mod surface;
+
 use std::sync::OnceLock;
 
 use gputess::gpu::{kernel_parameter, Engine};
