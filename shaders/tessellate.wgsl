@@ -1,5 +1,7 @@
-// Uniform tessellation of tensor-product Bézier patches into interleaved
-// vertices (position, normal, uv: 8 floats) and triangle indices.
+// Tessellation of tensor-product Bézier patches into interleaved vertices
+// (position, normal, uv: 8 floats) and triangle indices: on a uniform grid,
+// or adaptively (an interior grid, a boundary ring with counts of its own,
+// and transition strips between them; see `surface::adaptive`).
 //
 // Patches arrive scaled by powers of two (coordinates x 2^-a, weights
 // x 2^-b) as homogeneous points (w x, w y, w z, w), row after row (rows run
@@ -38,6 +40,10 @@ struct PatchHeader {
     // Below this length (scaled units) a partial derivative counts as
     // vanished: a degenerate boundary.
     degenerate_length: f32,
+    // Adaptive layout only: segments of edges 0 to 3 (grid_u, grid_v are
+    // then the interior counts K_u, K_v, and first_cell the first
+    // triangle).
+    edges: vec4<u32>,
 }
 
 @group(0) @binding(0) var<uniform> info: TessellationInfo;
@@ -299,17 +305,7 @@ fn tessellate_vertices(
     } else if (k == header.grid_u) {
         position = edge_point(header, 1u, l, header.grid_v);
     }
-    let normal = unit_normal(header, at, u, v);
-    let o = g * VERTEX_FLOATS;
-    let p = position * header.output_scale;
-    vertices[o] = p.x;
-    vertices[o + 1u] = p.y;
-    vertices[o + 2u] = p.z;
-    vertices[o + 3u] = normal.x;
-    vertices[o + 4u] = normal.y;
-    vertices[o + 5u] = normal.z;
-    vertices[o + 6u] = u;
-    vertices[o + 7u] = v;
+    write_vertex(g, header, position, unit_normal(header, at, u, v), u, v);
 }
 
 // Two triangles per cell, counter-clockwise in (u, v): (a, b, c), (a, c, d)
@@ -336,4 +332,162 @@ fn tessellate_indices(
     indices[o + 3u] = a;
     indices[o + 4u] = a + row + 1u;
     indices[o + 5u] = a + row;
+}
+
+// Writes vertex g: position (times the patch's scale), unit normal, uv.
+fn write_vertex(g: u32, header: PatchHeader, position: vec3<f32>, normal: vec3<f32>, u: f32, v: f32) {
+    let o = g * VERTEX_FLOATS;
+    let p = position * header.output_scale;
+    vertices[o] = p.x;
+    vertices[o + 1u] = p.y;
+    vertices[o + 2u] = p.z;
+    vertices[o + 3u] = normal.x;
+    vertices[o + 4u] = normal.y;
+    vertices[o + 5u] = normal.z;
+    vertices[o + 6u] = u;
+    vertices[o + 7u] = v;
+}
+
+// ---- Adaptive layout ----
+// A patch's vertices: the interior grid (K_u - 1) x (K_v - 1), row after
+// row, at ((i + 1) / K_u, (j + 1) / K_v); then the boundary ring
+// counter-clockwise from (0, 0): E_0 vertices on v = 0, E_1 on u = 1, E_2
+// on v = 1 (from u = 1), E_3 on u = 0 (from v = 1). Its triangles: two per
+// interior cell, then one strip per side.
+
+// Vertex i of side s's ring (counter-clockwise from the side's first
+// corner) as (u, v) and the grid line of its edge curve, counted in the
+// curve's own direction.
+struct RingPoint {
+    uv: vec2<f32>,
+    line: u32,
+}
+
+fn ring_point(s: u32, i: u32, segments: u32) -> RingPoint {
+    switch s {
+        case 0u: { return RingPoint(vec2<f32>(grid_parameter(i, segments), 0.0), i); }
+        case 1u: { return RingPoint(vec2<f32>(1.0, grid_parameter(i, segments)), i); }
+        case 2u: { return RingPoint(vec2<f32>(grid_parameter(segments - i, segments), 1.0), segments - i); }
+        default: { return RingPoint(vec2<f32>(0.0, grid_parameter(segments - i, segments)), segments - i); }
+    }
+}
+
+@compute @workgroup_size(PATCH_WORKGROUP_SIZE)
+fn tessellate_adaptive_vertices(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let g = (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+    if (g >= info.vertex_count) {
+        return;
+    }
+    let header = patches[patch_of(g, FIRST_VERTEX)];
+    let local = g - header.first_vertex;
+    let row = header.grid_u - 1u;
+    let interior = row * (header.grid_v - 1u);
+    if (local < interior) {
+        let u = grid_parameter(local % row + 1u, header.grid_u);
+        let v = grid_parameter(local / row + 1u, header.grid_v);
+        let at = surface_point(header, u, v);
+        write_vertex(g, header, at.position, unit_normal(header, at, u, v), u, v);
+        return;
+    }
+    var i = local - interior;
+    var s = 0u;
+    while (s < 3u && i >= header.edges[s]) {
+        i -= header.edges[s];
+        s++;
+    }
+    let ring = ring_point(s, i, header.edges[s]);
+    let at = surface_point(header, ring.uv.x, ring.uv.y);
+    let position = edge_point(header, s, ring.line, header.edges[s]);
+    write_vertex(g, header, position, unit_normal(header, at, ring.uv.x, ring.uv.y), ring.uv.x, ring.uv.y);
+}
+
+// The interior count along side s: K_u for 0 and 2, K_v for 1 and 3.
+fn along(header: PatchHeader, s: u32) -> u32 {
+    return select(header.grid_v, header.grid_u, s % 2u == 0u);
+}
+
+// Inner vertex p of side s's strip, counter-clockwise (patch-local index).
+fn strip_inner(header: PatchHeader, s: u32, p: u32) -> u32 {
+    let row = header.grid_u - 1u;
+    let last_u = header.grid_u - 2u;
+    let last_v = header.grid_v - 2u;
+    switch s {
+        case 0u: { return p; }
+        case 1u: { return p * row + last_u; }
+        case 2u: { return last_v * row + last_u - p; }
+        default: { return (last_v - p) * row; }
+    }
+}
+
+// The strip merges the edge's vertices (parameters i / E, i = 0..E) with
+// the inner row's ((p + 1) / K, p = 0..K-2), edge first on a tie. Its
+// step t advances one of them; this is the position in that order of edge
+// vertex i's arrival: i - 1 plus the inner arrivals q / K (q = 2..K-1)
+// strictly before i / E.
+fn edge_arrival(i: u32, e: u32, k: u32) -> u32 {
+    let below = (i * k - 1u) / e;
+    return i - 1u + min(below, k - 1u) - min(below, 1u);
+}
+
+@compute @workgroup_size(PATCH_WORKGROUP_SIZE)
+fn tessellate_adaptive_indices(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let t = (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+    if (t >= info.cell_count) {
+        return;
+    }
+    let header = patches[patch_of(t, FIRST_CELL)];
+    var local = t - header.first_cell;
+    let base = header.first_vertex;
+    let row = header.grid_u - 1u;
+    let cells_u = header.grid_u - 2u;
+    let interior = 2u * cells_u * (header.grid_v - 2u);
+    let o = t * 3u;
+    if (local < interior) {
+        // (a, b, c) or (a, c, d), as the uniform grid splits a cell.
+        let cell = local / 2u;
+        let a = base + (cell / cells_u) * row + cell % cells_u;
+        let first = local % 2u == 0u;
+        indices[o] = a;
+        indices[o + 1u] = select(a + row + 1u, a + 1u, first);
+        indices[o + 2u] = select(a + row, a + row + 1u, first);
+        return;
+    }
+    local -= interior;
+    let ring_start = base + row * (header.grid_v - 1u);
+    let ring_len = header.edges[0] + header.edges[1] + header.edges[2] + header.edges[3];
+    var s = 0u;
+    var side_start = 0u;
+    while (s < 3u && local >= header.edges[s] + along(header, s) - 2u) {
+        local -= header.edges[s] + along(header, s) - 2u;
+        side_start += header.edges[s];
+        s++;
+    }
+    let e = header.edges[s];
+    let k = along(header, s);
+    // The last edge vertex to arrive at or before step `local`.
+    var lo = 0u;
+    var hi = e + 1u;
+    while (hi - lo > 1u) {
+        let mid = (lo + hi) / 2u;
+        if (edge_arrival(mid, e, k) <= local) { lo = mid; } else { hi = mid; }
+    }
+    let outer = ring_start + (side_start + lo) % ring_len;
+    if (lo >= 1u && edge_arrival(lo, e, k) == local) {
+        // The edge advances from vertex lo - 1 to lo.
+        indices[o] = ring_start + (side_start + lo - 1u) % ring_len;
+        indices[o + 1u] = outer;
+        indices[o + 2u] = base + strip_inner(header, s, local - (lo - 1u));
+    } else {
+        // The inner row advances from p to p + 1.
+        let p = local - lo;
+        indices[o] = outer;
+        indices[o + 1u] = base + strip_inner(header, s, p + 1u);
+        indices[o + 2u] = base + strip_inner(header, s, p);
+    }
 }

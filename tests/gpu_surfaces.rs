@@ -3,10 +3,14 @@
 mod common;
 
 use common::engine;
+use common::surface::{edge_vertices, mesh_error, shared_edges};
 use glam::DVec3;
 use gputess::gpu::accuracy::patch_bounds;
 use gputess::gpu::{Engine, EngineOptions, PATCH_MAX_DEGREE};
-use gputess::surface::{tessellate_uniform, BezierPatch, Grid, Mesh, PatchError};
+use gputess::surface::{
+    adaptive_rates, tessellate_adaptive, tessellate_uniform, BezierPatch, CurvatureBounds, Grid,
+    Mesh, PatchError, PatchRates,
+};
 use gputess::{io, Error};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -130,66 +134,101 @@ fn the_teapot_on_the_gpu_is_watertight_and_matches_the_reference() {
     let cpu = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
     check_mesh(&patches, &gpu, &cpu);
     // Shared edges: the GPU's vertices agree bit for bit, as the CPU's do.
-    let row = grid.u as usize + 1;
-    let edge = |mesh: &Mesh<f32>, k: usize, e: usize| -> Vec<[f32; 3]> {
-        let first = mesh.patches[k].first_vertex as usize;
-        let at = |i: usize, j: usize| mesh.positions[first + j * row + i];
-        let (nu, nv) = (grid.u as usize, grid.v as usize);
-        match e {
-            0 => (0..=nu).map(|i| at(i, 0)).collect(),
-            1 => (0..=nv).map(|j| at(nu, j)).collect(),
-            2 => (0..=nu).map(|i| at(i, nv)).collect(),
-            _ => (0..=nv).map(|j| at(0, j)).collect(),
-        }
-    };
-    let mut shared = 0;
-    for a in 0..patches.len() {
-        for b in a + 1..patches.len() {
-            for ea in 0..4 {
-                for eb in 0..4 {
-                    let Some(forward) = edges_shared(&patches[a], ea, &patches[b], eb) else {
-                        continue;
-                    };
-                    shared += 1;
-                    let mut other = edge(&gpu, b, eb);
-                    if !forward {
-                        other.reverse();
-                    }
-                    assert_eq!(
-                        edge(&gpu, a, ea),
-                        other,
-                        "patches {a} edge {ea} and {b} edge {eb}"
-                    );
-                }
-            }
-        }
-    }
-    assert!(shared >= 40, "{shared} shared edges");
+    assert_watertight(&patches, &gpu);
 }
 
-/// Whether edge `ea` of `a` and `eb` of `b` have the same control points:
-/// `Some(true)` in the same direction, `Some(false)` reversed.
-fn edges_shared(a: &BezierPatch, ea: usize, b: &BezierPatch, eb: usize) -> Option<bool> {
-    let points = |p: &BezierPatch, e: usize| -> Vec<[f64; 3]> {
-        let (n, m) = p.degrees();
-        match e {
-            0 => (0..=n).map(|i| p.point(i, 0)).collect(),
-            1 => (0..=m).map(|j| p.point(n, j)).collect(),
-            2 => (0..=n).map(|i| p.point(i, m)).collect(),
-            _ => (0..=m).map(|j| p.point(0, j)).collect(),
+/// Every edge shared by two patches has bit-identical vertices in both.
+fn assert_watertight(patches: &[BezierPatch], mesh: &Mesh<f32>) {
+    let shared = shared_edges(patches);
+    assert!(shared.len() >= 40, "{} shared edges", shared.len());
+    for (a, ea, b, eb, same) in shared {
+        let mut other = edge_vertices(mesh, b, eb);
+        if !same {
+            other.reverse();
         }
-    };
-    let (pa, pb) = (points(a, ea), points(b, eb));
-    if pa.windows(2).all(|w| w[0] == w[1]) {
-        return None;
+        assert_eq!(
+            edge_vertices(mesh, a, ea),
+            other,
+            "patches {a} edge {ea} and {b} edge {eb}"
+        );
     }
-    let reversed: Vec<_> = pb.iter().rev().copied().collect();
-    if pa == pb {
-        Some(true)
-    } else if pa == reversed {
-        Some(false)
-    } else {
-        None
+}
+
+/// Adaptive counts from tolerances and arbitrary counts (edges finer or
+/// coarser than the interior): the GPU's indices equal the reference's and
+/// its vertices are within the f32 bounds.
+#[test]
+fn adaptive_tessellation_matches_the_reference() {
+    let Some(engine) = engine() else { return };
+    let patches = random_patches(0xada, 200, 8);
+    let mut rng = StdRng::seed_from_u64(0xada);
+    let from_tolerance: Vec<PatchRates> = patches
+        .iter()
+        .map(|p| {
+            // About 2 to 30 segments per direction.
+            let m = CurvatureBounds::of(p);
+            let segments = f64::from(rng.random_range(2u32..30));
+            let tolerance = ((m.uu + 2.0 * m.uv + m.vv) / (8.0 * segments * segments)).max(1e-9);
+            adaptive_rates(std::slice::from_ref(p), tolerance).unwrap()[0]
+        })
+        .collect();
+    let arbitrary: Vec<PatchRates> = (0..patches.len())
+        .map(|_| {
+            let inner = Grid {
+                u: rng.random_range(2..25),
+                v: rng.random_range(2..25),
+            };
+            PatchRates {
+                inner,
+                edges: [0; 4].map(|_| rng.random_range(1..60)),
+            }
+        })
+        .collect();
+    for rates in [from_tolerance, arbitrary] {
+        let gpu = engine
+            .tessellate_adaptive(&patches, &rates, u64::MAX)
+            .unwrap();
+        let cpu = tessellate_adaptive(&patches, &rates, u64::MAX).unwrap();
+        let (positions, normals) = check_mesh(&patches, &gpu, &cpu);
+        eprintln!(
+            "adaptive: {} vertices, {} triangles: worst error/bound positions {positions:.3}, normals {normals:.3}",
+            gpu.positions.len(),
+            gpu.triangle_count()
+        );
+    }
+}
+
+/// The teapot at three tolerances on the GPU: watertight, the reference's
+/// triangles, and within the tolerance plus the f32 error of its vertices.
+#[test]
+fn the_adaptive_teapot_on_the_gpu_is_watertight_and_holds_the_tolerance() {
+    let Some(engine) = engine() else { return };
+    let patches = io::parse_bpt(TEAPOT).unwrap();
+    for tolerance in [0.05, 0.005, 0.0005] {
+        let rates = adaptive_rates(&patches, tolerance).unwrap();
+        let gpu = engine
+            .tessellate_adaptive(&patches, &rates, u64::MAX)
+            .unwrap();
+        let cpu = tessellate_adaptive(&patches, &rates, u64::MAX).unwrap();
+        check_mesh(&patches, &gpu, &cpu);
+        assert_watertight(&patches, &gpu);
+        let vertex_error = (0..patches.len())
+            .flat_map(|k| {
+                let range = gpu.patches[k];
+                let gpu = &gpu;
+                let patches = &patches;
+                (range.first_vertex..range.first_vertex + range.vertex_count).map(move |i| {
+                    let [u, v] = gpu.uvs[i as usize].map(f64::from);
+                    let (bound, _) = patch_bounds(&patches[k], u, v);
+                    bound.iter().map(|b| b * b).sum::<f64>().sqrt()
+                })
+            })
+            .fold(0.0f64, f64::max);
+        let (error, _) = mesh_error(&patches, &gpu);
+        assert!(
+            error <= tolerance + vertex_error,
+            "tolerance {tolerance}: error {error} (vertices within {vertex_error:e})"
+        );
     }
 }
 

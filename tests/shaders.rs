@@ -179,7 +179,8 @@ fn host_structs_match_the_wgsl_layouts() {
             first_vertex,
             first_cell,
             output_scale,
-            degenerate_length
+            degenerate_length,
+            edges
         ]
     );
     let (module, _) = parse_and_validate(Kernel::StoreFloor);

@@ -225,7 +225,11 @@ const _: () = assert!(GPU_MAX_WEIGHT_RATIO == (1u64 << 40) as f64);
 /// combination), on homogeneous points `f32(w 2^-b x 2^-a)` (one rounding
 /// each): `|fl(H) - H| <= gamma_{3n+3m+2} S_H`, `S_H = sum |h_ij| B_i(u)
 /// B_j(v)` per lane. Boundary vertices use one curve, `gamma_{3n}` or
-/// `gamma_{3m}`: covered. The division by the weight lane adds, as for
+/// `gamma_{3m}`: covered; but a boundary curve may run in its canonical
+/// direction, against the patch's, and is then evaluated at
+/// `f32((E - k) / E)` while the vertex's uv holds `f32(k / E)`: the two
+/// parameters differ by up to `2u`, which adds `2u |S_t|` per lane
+/// (`S_t` the partial along the edge, first order). The division by the weight lane adds, as for
 /// curves, `e_R = (e_N + |R| e_W) / W + 6u |R|` (first order), and flushes
 /// to zero at most `(3(n + m) + 8) 2^-126 / W` in scaled units, then `2^-126`
 /// for the output.
@@ -268,11 +272,18 @@ pub fn patch_bounds(
     let e_w = g * w_exact + flush;
     let mut position = [0.0; 3];
     let mut e_r = [0.0; 3];
+    let on_edge = |t: f64| t == 0.0 || t == 1.0;
     for c in 0..3 {
         let s_h = sum(&|i, j| h(i, j, c).abs() * basis(i, j));
         let r = scaled(jet.position[c]).abs();
         e_r[c] = (g * s_h + flush + r * e_w) / w_exact + 6.0 * u_r * r;
-        position[c] = scale_by_power_of_two(e_r[c], a) + SMALLEST_NORMAL;
+        let along_edge = match (on_edge(u), on_edge(v)) {
+            (true, true) => 0.0,
+            (true, false) => jet.dv[c].abs(),
+            (false, true) => jet.du[c].abs(),
+            (false, false) => 0.0,
+        };
+        position[c] = scale_by_power_of_two(e_r[c], a) + 2.0 * u_r * along_edge + SMALLEST_NORMAL;
     }
     let extent = scaled(patch.extent());
     let (du, dv) = (

@@ -145,4 +145,7 @@ pub struct PatchHeader {
     /// Partial derivatives shorter than this (scaled units) count as
     /// vanished (a collapsed boundary).
     pub degenerate_length: f32,
+    /// Adaptive layout: segments of edges 0 to 3 (`grid_u`, `grid_v` are
+    /// then the interior counts and `first_cell` the first triangle).
+    pub edges: [u32; 4],
 }

@@ -334,13 +334,11 @@ impl Engine {
         });
         let layout = match kernel {
             Kernel::StoreFloor => &self.inner.floor_pipeline_layout,
-            Kernel::TessellateVertices | Kernel::TessellateIndices => {
-                &self.inner.tessellation_pipeline_layout
-            }
+            k if k.is_tessellation() => &self.inner.tessellation_pipeline_layout,
             _ => &self.inner.eval_pipeline_layout,
         };
         let constants: &[(&str, f64)] = match kernel {
-            Kernel::StoreFloor | Kernel::TessellateVertices | Kernel::TessellateIndices => &[],
+            k if k == Kernel::StoreFloor || k.is_tessellation() => &[],
             _ => &[("WITH_DERIVATIVES", if derivatives { 1.0 } else { 0.0 })],
         };
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {

@@ -89,11 +89,17 @@ pub enum Kernel {
     /// `tessellate_indices` in `shaders/tessellate.wgsl`: the two
     /// triangles of one grid cell per invocation.
     TessellateIndices,
+    /// `tessellate_adaptive_vertices`: one vertex of a patch's adaptive
+    /// layout (interior grid, boundary ring) per invocation.
+    TessellateAdaptiveVertices,
+    /// `tessellate_adaptive_indices`: one triangle of the adaptive layout
+    /// (interior cell half or transition strip) per invocation.
+    TessellateAdaptiveIndices,
 }
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 9] = [
+    pub const ALL: [Kernel; 11] = [
         Kernel::DeCasteljauLowDegree,
         Kernel::DeCasteljauMediumDegree,
         Kernel::DeCasteljau,
@@ -103,6 +109,8 @@ impl Kernel {
         Kernel::StoreFloor,
         Kernel::TessellateVertices,
         Kernel::TessellateIndices,
+        Kernel::TessellateAdaptiveVertices,
+        Kernel::TessellateAdaptiveIndices,
     ];
 
     /// The entry point's name in the composed module.
@@ -118,7 +126,21 @@ impl Kernel {
             Kernel::StoreFloor => "store_floor",
             Kernel::TessellateVertices => "tessellate_vertices",
             Kernel::TessellateIndices => "tessellate_indices",
+            Kernel::TessellateAdaptiveVertices => "tessellate_adaptive_vertices",
+            Kernel::TessellateAdaptiveIndices => "tessellate_adaptive_indices",
         }
+    }
+
+    /// Whether the kernel is one of `shaders/tessellate.wgsl`.
+    #[must_use]
+    pub fn is_tessellation(self) -> bool {
+        matches!(
+            self,
+            Kernel::TessellateVertices
+                | Kernel::TessellateIndices
+                | Kernel::TessellateAdaptiveVertices
+                | Kernel::TessellateAdaptiveIndices
+        )
     }
 
     /// Invocations per workgroup (the `@workgroup_size` of the entry point).
@@ -132,7 +154,7 @@ impl Kernel {
     pub fn bindings(self) -> &'static [BindingKind] {
         match self {
             Kernel::StoreFloor => &FLOOR_BINDINGS,
-            Kernel::TessellateVertices | Kernel::TessellateIndices => &TESSELLATION_BINDINGS,
+            k if k.is_tessellation() => &TESSELLATION_BINDINGS,
             _ => &EVAL_BINDINGS,
         }
     }
@@ -160,7 +182,10 @@ impl Kernel {
                     include_str!("../../shaders/eval_bernstein.wgsl"),
                 ),
             ],
-            Kernel::TessellateVertices | Kernel::TessellateIndices => vec![(
+            Kernel::TessellateVertices
+            | Kernel::TessellateIndices
+            | Kernel::TessellateAdaptiveVertices
+            | Kernel::TessellateAdaptiveIndices => vec![(
                 "tessellate.wgsl",
                 include_str!("../../shaders/tessellate.wgsl"),
             )],

@@ -15,8 +15,11 @@ use super::shaders::Kernel;
 use super::Engine;
 use crate::error::{Error, PatchError};
 use crate::scale::{largest_exponent, scale_by_power_of_two};
-use crate::surface::mesh::{check_mesh_size, edge_is_collapsed, edge_is_reversed};
-use crate::surface::{BezierPatch, Grid, Mesh, PatchRange};
+use crate::surface::adaptive::check_rates;
+use crate::surface::mesh::{
+    check_mesh_size, check_mesh_sizes, edge_is_collapsed, edge_is_reversed,
+};
+use crate::surface::{BezierPatch, Grid, Mesh, PatchRange, PatchRates};
 
 /// The largest degree per direction of the GPU tessellation kernels.
 pub const PATCH_MAX_DEGREE: usize = 16;
@@ -125,19 +128,66 @@ impl DeviceMesh {
     }
 }
 
+/// How the vertices and triangles of one patch are laid out.
+#[derive(Debug, Clone, Copy)]
+enum Layout {
+    /// The `(u + 1) x (v + 1)` grid; the index kernel runs once per cell.
+    Uniform(Grid),
+    /// The adaptive layout (`surface::tessellate_adaptive`); the index
+    /// kernel runs once per triangle.
+    Adaptive(PatchRates),
+}
+
+impl Layout {
+    fn vertices(&self) -> u64 {
+        match self {
+            Layout::Uniform(grid) => grid.vertices(),
+            Layout::Adaptive(rates) => rates.vertices(),
+        }
+    }
+
+    /// Invocations of the index kernel.
+    fn index_items(&self) -> u64 {
+        match self {
+            Layout::Uniform(grid) => u64::from(grid.u) * u64::from(grid.v),
+            Layout::Adaptive(rates) => rates.triangles(),
+        }
+    }
+
+    fn index_entries(&self) -> u64 {
+        match self {
+            Layout::Uniform(grid) => grid.index_entries(),
+            Layout::Adaptive(rates) => 3 * rates.triangles(),
+        }
+    }
+
+    /// The vertex and the index kernel.
+    fn kernels(&self) -> [Kernel; 2] {
+        match self {
+            Layout::Uniform(_) => [Kernel::TessellateVertices, Kernel::TessellateIndices],
+            Layout::Adaptive(_) => [
+                Kernel::TessellateAdaptiveVertices,
+                Kernel::TessellateAdaptiveIndices,
+            ],
+        }
+    }
+}
+
 /// A patch packed for the kernel: its header (offsets to be set per
 /// chunk) and homogeneous, scaled net.
 struct PackedPatch {
     header: PatchHeader,
     net: Vec<f32>,
     vertices: u64,
-    cells: u64,
+    /// Index kernel invocations.
+    items: u64,
+    entries: u64,
 }
 
 /// Checks what only the GPU limits and packs `patch` as the kernel reads
 /// it: coordinates times `2^-a` and weights times `2^-b` (exact), as
 /// homogeneous `(w x, w y, w z, w)` in f32.
-fn pack_patch(index: usize, patch: &BezierPatch, grid: Grid) -> Result<PackedPatch, Error> {
+fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<PackedPatch, Error> {
     let fail = |problem| Error::InvalidPatch {
         patch: index,
         problem,
@@ -190,12 +240,17 @@ fn pack_patch(index: usize, patch: &BezierPatch, grid: Grid) -> Result<PackedPat
     let collapsed = (0..4)
         .filter(|&e| edge_is_collapsed(&patch.edge_curve(e)))
         .fold(0u32, |bits, e| bits | 1 << e);
+    let (grid, edges) = match layout {
+        Layout::Uniform(grid) => (grid, [grid.u, grid.v, grid.u, grid.v]),
+        Layout::Adaptive(rates) => (rates.inner, rates.edges),
+    };
     Ok(PackedPatch {
         header: PatchHeader {
             net_offset: 0,
             shape: n as u32 | (m as u32) << 8 | reversed << 16 | collapsed << 20,
             grid_u: grid.u,
             grid_v: grid.v,
+            edges,
             first_vertex: 0,
             first_cell: 0,
             output_scale: scale_by_power_of_two(1.0, a) as f32,
@@ -207,8 +262,9 @@ fn pack_patch(index: usize, patch: &BezierPatch, grid: Grid) -> Result<PackedPat
                 as f32,
         },
         net,
-        vertices: grid.vertices(),
-        cells: u64::from(grid.u) * u64::from(grid.v),
+        vertices: layout.vertices(),
+        items: layout.index_items(),
+        entries: layout.index_entries(),
     })
 }
 
@@ -247,16 +303,68 @@ impl Engine {
         max_bytes: u64,
     ) -> Result<DeviceMesh, Error> {
         check_mesh_size(patches.len(), grid, 32, max_bytes)?;
+        self.tessellate_layouts(patches, &vec![Layout::Uniform(grid); patches.len()])
+    }
+
+    /// Tessellates every patch with its adaptive segment counts on the
+    /// GPU and reads the mesh back: the layout of
+    /// [`crate::surface::tessellate_adaptive`], in f32, with the same
+    /// indices and bit-identical shared edges.
+    ///
+    /// # Errors
+    /// As [`Engine::tessellate_adaptive_on_device`], and [`Error::Device`]
+    /// if the readback fails.
+    pub fn tessellate_adaptive(
+        &self,
+        patches: &[BezierPatch],
+        rates: &[PatchRates],
+        max_bytes: u64,
+    ) -> Result<Mesh<f32>, Error> {
+        self.tessellate_adaptive_on_device(patches, rates, max_bytes)?
+            .read_back()
+    }
+
+    /// Tessellates every patch with its adaptive segment counts (from
+    /// [`crate::surface::adaptive_rates`]) into buffers that stay on the
+    /// device.
+    ///
+    /// # Errors
+    /// As [`Engine::tessellate_on_device`], with the checks of
+    /// [`crate::surface::tessellate_adaptive`] on `rates`.
+    pub fn tessellate_adaptive_on_device(
+        &self,
+        patches: &[BezierPatch],
+        rates: &[PatchRates],
+        max_bytes: u64,
+    ) -> Result<DeviceMesh, Error> {
+        check_rates(patches.len(), rates)?;
+        check_mesh_sizes(
+            rates.iter().map(|r| (r.vertices(), 3 * r.triangles())),
+            32,
+            max_bytes,
+        )?;
+        let layouts: Vec<Layout> = rates.iter().map(|&r| Layout::Adaptive(r)).collect();
+        self.tessellate_layouts(patches, &layouts)
+    }
+
+    /// Packs, chunks and tessellates patches laid out as `layouts` (all of
+    /// one kind).
+    fn tessellate_layouts(
+        &self,
+        patches: &[BezierPatch],
+        layouts: &[Layout],
+    ) -> Result<DeviceMesh, Error> {
         let _exclusive = self.exclusive();
         let limit = self.max_chunk_bytes();
         let packed: Vec<PackedPatch> = patches
             .iter()
+            .zip(layouts)
             .enumerate()
-            .map(|(k, p)| {
-                let packed = pack_patch(k, p, grid)?;
+            .map(|(k, (p, &layout))| {
+                let packed = pack_patch(k, p, layout)?;
                 for (what, bytes) in [
                     ("vertices", packed.vertices * VERTEX_FLOATS * 4),
-                    ("indices", packed.cells * 24),
+                    ("indices", packed.entries * 4),
                 ] {
                     if bytes > limit {
                         return Err(Error::InvalidPatch {
@@ -268,9 +376,12 @@ impl Engine {
                 Ok(packed)
             })
             .collect::<Result<_, _>>()?;
+        let kernels = layouts
+            .first()
+            .map_or(Layout::Uniform(Grid::square(1)).kernels(), Layout::kernels);
         let pipelines = [
-            self.pipeline(Kernel::TessellateVertices, false)?,
-            self.pipeline(Kernel::TessellateIndices, false)?,
+            self.pipeline(kernels[0], false)?,
+            self.pipeline(kernels[1], false)?,
         ];
         self.scoped("tessellating patches", || {
             let mut chunks = Vec::new();
@@ -282,15 +393,16 @@ impl Engine {
             while start < packed.len() {
                 // Every array of a chunk (vertices, indices, nets, headers)
                 // fits one binding.
-                let (mut vertices, mut cells, mut net, mut end) = (0u64, 0u64, 0u64, start);
+                let (mut vertices, mut entries, mut net, mut end) = (0u64, 0u64, 0u64, start);
+                let header_bytes = size_of::<PatchHeader>() as u64;
                 while end < packed.len()
                     && (vertices + packed[end].vertices) * VERTEX_FLOATS * 4 <= limit
-                    && (cells + packed[end].cells) * 24 <= limit
+                    && (entries + packed[end].entries) * 4 <= limit
                     && (net + packed[end].net.len() as u64) * 4 <= limit
-                    && (end + 1 - start) as u64 * 32 <= limit
+                    && (end + 1 - start) as u64 * header_bytes <= limit
                 {
                     vertices += packed[end].vertices;
-                    cells += packed[end].cells;
+                    entries += packed[end].entries;
                     net += packed[end].net.len() as u64;
                     end += 1;
                 }
@@ -305,10 +417,10 @@ impl Engine {
                         first_vertex: first_vertex as u32,
                         vertex_count: p.vertices as u32,
                         first_index: first_index as u32,
-                        index_count: (p.cells * 6) as u32,
+                        index_count: p.entries as u32,
                     });
                     first_vertex += p.vertices as usize;
-                    first_index += p.cells as usize * 6;
+                    first_index += p.entries as usize;
                 }
                 chunks.push(chunk);
                 start = end;
@@ -335,26 +447,28 @@ impl Engine {
     ) -> Result<MeshChunk, Error> {
         let mut headers = Vec::with_capacity(patches.len());
         let mut net = Vec::new();
-        let (mut vertices, mut cells) = (0u64, 0u64);
+        let (mut vertices, mut items, mut entries) = (0u64, 0u64, 0u64);
         for p in patches {
             let mut header = p.header;
             header.net_offset = net.len() as u32;
             header.first_vertex = vertices as u32;
-            header.first_cell = cells as u32;
+            header.first_cell = items as u32;
             headers.push(header);
             net.extend_from_slice(&p.net);
             vertices += p.vertices;
-            cells += p.cells;
+            items += p.items;
+            entries += p.entries;
         }
-        // One grid width for both kernels (there are more vertices than cells).
+        // One grid width for both kernels (there are more vertices than
+        // index kernel items, give or take a ring of triangles).
         let groups = |items: u64| (items as usize).div_ceil(super::WORKGROUP_SIZE);
         let (x, y_vertices) =
             workgroup_grid(vertices as usize, self.inner.max_workgroups_per_dimension);
-        let y_cells = groups(cells).div_ceil(x.max(1) as usize) as u32;
+        let y_cells = groups(items).div_ceil(x.max(1) as usize) as u32;
         let info = TessellationInfo {
             patch_count: headers.len() as u32,
             vertex_count: vertices as u32,
-            cell_count: cells as u32,
+            cell_count: items as u32,
             workgroups_x: x,
         };
         let device = self.device();
@@ -371,7 +485,7 @@ impl Engine {
         );
         let index_buffer = create_buffer(
             device,
-            bytes_of_len::<u32>((cells * 6) as usize),
+            bytes_of_len::<u32>(entries as usize),
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_SRC,
             "mesh indices",
         );
@@ -382,7 +496,7 @@ impl Engine {
             &vertex_buffer,
             &index_buffer,
         ];
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
+        let bindings: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
             .enumerate()
             .map(|(binding, buffer)| wgpu::BindGroupEntry {
@@ -393,7 +507,7 @@ impl Engine {
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("gputess tessellation"),
             layout: &self.inner.tessellation_layout,
-            entries: &entries,
+            entries: &bindings,
         });
         encode_dispatch(encoder, &pipelines[0], &bind_group, (x, y_vertices));
         encode_dispatch(encoder, &pipelines[1], &bind_group, (x, y_cells));
@@ -402,7 +516,7 @@ impl Engine {
             patch_count: patches.len(),
             first_vertex,
             vertex_count: vertices as usize,
-            index_count: (cells * 6) as usize,
+            index_count: entries as usize,
             vertices: vertex_buffer,
             indices: index_buffer,
             bind_group,
