@@ -32,7 +32,7 @@ enum Command {
     Eval(EvalArgs),
     /// Evaluate the embedded example on the GPU and the CPU, compare them, and time a large batch.
     Demo,
-    /// Tessellate Bézier patches (a BPT file; default: the Utah teapot) on a uniform grid into a triangle mesh (Wavefront OBJ).
+    /// Tessellate Bézier patches (BPT or JSON; default: the Utah teapot) on a uniform grid or to a tolerance into a triangle mesh (OBJ, binary glTF or JSON).
     Tessellate(TessellateArgs),
     /// Print the GPU adapter and its limits.
     Info,
@@ -95,20 +95,34 @@ fn parse_bytes(text: &str) -> Result<u64, String> {
 
 #[derive(Debug, clap::Args)]
 struct TessellateArgs {
-    /// Input BPT file (`-` for standard input); default: the embedded Utah teapot (data/teapot.bpt).
+    /// Input patches: `*.json` (`{"patches": [{"points": [[[x, y, z], ...], ...], "weights": [[...]]}]}`, rows of the net) or BPT (any other name; `-` for standard input); default: the embedded Utah teapot (data/teapot.bpt).
     input: Option<PathBuf>,
     /// Segments per patch: `N` (N x N) or `NxM` (N along u, M along v).
     #[arg(long, default_value = "16", value_parser = parse_grid)]
     grid: Grid,
+    /// Tessellate adaptively instead: the largest distance from the mesh to the surface, in the model's units; segment counts come from a guaranteed bound, shared edges stay crack-free.
+    #[arg(long, conflicts_with = "grid", value_parser = parse_tolerance)]
+    tolerance: Option<f64>,
     /// Where to tessellate (the GPU kernels take degrees up to 16).
     #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
     backend: BackendArg,
-    /// Output file: `.obj` (Wavefront OBJ, one object per patch); `-` (default) is OBJ on standard output.
+    /// Output file: `.obj` (Wavefront OBJ, one object per patch), `.glb` (binary glTF, one mesh per patch) or `.json`; `-` (default) is OBJ on standard output.
     #[arg(short, long, default_value = "-")]
     output: PathBuf,
     /// Refuse meshes larger than this many bytes in memory (K, M, G, T suffixes). Default: half the memory available to the process.
     #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
     max_output: Option<u64>,
+}
+
+/// A finite, positive distance.
+fn parse_tolerance(text: &str) -> Result<f64, String> {
+    text.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|t| t.is_finite() && *t > 0.0)
+        .ok_or_else(|| {
+            format!("{text:?}: the tolerance is a finite distance above 0, such as 0.01")
+        })
 }
 
 /// `N` or `NxM`, each at least 1.
@@ -228,62 +242,111 @@ fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), E
 /// The embedded default model of `tessellate`.
 const TEAPOT: &str = include_str!("../data/teapot.bpt");
 
-fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
-    // A device or pipe (`/dev/null`) takes whatever it is given.
-    let is_obj = args.output == Path::new("-")
-        || args
-            .output
+/// The mesh formats `tessellate` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum MeshFormat {
+    Obj,
+    Glb,
+    Json,
+}
+
+impl MeshFormat {
+    /// From the output's name: `.glb` and `.json` by extension, OBJ for
+    /// `.obj`, `-` and devices or pipes (`/dev/null`).
+    fn of(output: &Path) -> Result<Self, Error> {
+        let extension = output
             .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
-        || std::fs::metadata(&args.output).is_ok_and(|m| !m.is_file() && !m.is_dir());
-    if !is_obj {
-        return Err(Error::InvalidOption {
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        match extension.as_deref() {
+            Some("obj") => return Ok(MeshFormat::Obj),
+            Some("glb") => return Ok(MeshFormat::Glb),
+            Some("json") => return Ok(MeshFormat::Json),
+            _ => {}
+        }
+        if output == Path::new("-")
+            || std::fs::metadata(output).is_ok_and(|m| !m.is_file() && !m.is_dir())
+        {
+            return Ok(MeshFormat::Obj);
+        }
+        Err(Error::InvalidOption {
             option: "--output",
             reason: format!(
-                "{}: meshes are written as Wavefront OBJ; name the file *.obj (or - for standard output)",
-                args.output.display()
+                "{}: meshes are written as Wavefront OBJ (*.obj), binary glTF (*.glb) or JSON (*.json), or OBJ to - (standard output)",
+                output.display()
             ),
-        });
+        })
     }
+}
+
+fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
+    let format = MeshFormat::of(&args.output)?;
     let patches = match &args.input {
         None => io::parse_bpt(TEAPOT)?,
+        Some(path)
+            if path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("json")) =>
+        {
+            io::read_patches_json(path)?
+        }
         Some(path) => io::read_bpt(path)?,
     };
     let cap = args
         .max_output
         .unwrap_or_else(gputess::eval::default_max_output_bytes);
+    let rates = match args.tolerance {
+        Some(tolerance) => Some(surface::adaptive_rates(&patches, tolerance)?),
+        None => None,
+    };
     let start = Instant::now();
     let (vertices, triangles, seconds, on) = match args.backend {
         BackendArg::Cpu => {
-            let mesh = surface::tessellate_uniform(&patches, args.grid, cap)?;
+            let mesh = match &rates {
+                Some(rates) => surface::tessellate_adaptive(&patches, rates, cap)?,
+                None => surface::tessellate_uniform(&patches, args.grid, cap)?,
+            };
             let seconds = start.elapsed().as_secs_f64();
-            write_mesh(&mesh, &args.output)?;
+            write_mesh(&mesh, &args.output, format)?;
             let counts = (mesh.positions.len(), mesh.triangle_count());
             (counts.0, counts.1, seconds, "the CPU reference".to_string())
         }
         BackendArg::Gpu => {
             let engine = Engine::new()?;
             let start = Instant::now();
-            let mesh = engine.tessellate(&patches, args.grid, cap)?;
+            let mesh = match &rates {
+                Some(rates) => engine.tessellate_adaptive(&patches, rates, cap)?,
+                None => engine.tessellate(&patches, args.grid, cap)?,
+            };
             let seconds = start.elapsed().as_secs_f64();
-            write_mesh(&mesh, &args.output)?;
+            write_mesh(&mesh, &args.output, format)?;
             let counts = (mesh.positions.len(), mesh.triangle_count());
             (counts.0, counts.1, seconds, engine.describe())
         }
     };
+    let how = match args.tolerance {
+        Some(t) => format!("to a tolerance of {t}"),
+        None => format!("on a {}x{} grid", args.grid.u, args.grid.v),
+    };
     eprintln!(
-        "{} patches on a {}x{} grid: {vertices} vertices, {triangles} triangles, tessellated in {:.1} ms on {on}",
+        "{} patches {how}: {vertices} vertices, {triangles} triangles, tessellated in {:.1} ms on {on}",
         patches.len(),
-        args.grid.u,
-        args.grid.v,
         seconds * 1e3
     );
     Ok(())
 }
 
-fn write_mesh<S: Scalar>(mesh: &surface::Mesh<S>, output: &Path) -> Result<(), Error> {
-    io::write_outputs(&mut [(output, &mut |mut w: &mut dyn Write| {
-        io::write_obj(mesh, &mut w)
+fn write_mesh<S: Scalar + Into<f64>>(
+    mesh: &surface::Mesh<S>,
+    output: &Path,
+    format: MeshFormat,
+) -> Result<(), Error> {
+    if format == MeshFormat::Glb {
+        io::check_glb(mesh)?;
+    }
+    io::write_outputs(&mut [(output, &mut |mut w: &mut dyn Write| match format {
+        MeshFormat::Obj => io::write_obj(mesh, &mut w),
+        MeshFormat::Glb => io::write_glb(mesh, &mut w),
+        MeshFormat::Json => io::write_mesh_json(mesh, &mut w),
     })])
 }
 

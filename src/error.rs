@@ -244,6 +244,27 @@ pub enum PatchError {
         /// The binding limit.
         limit: u64,
     },
+    /// A point of a JSON net that is not `[x, y, z]`.
+    #[error("point ({column}, {row}) has {found} coordinates; patch points are [x, y, z]")]
+    PointDimension {
+        /// Row (`v` index).
+        row: usize,
+        /// Column (`u` index).
+        column: usize,
+        /// Coordinates found.
+        found: usize,
+    },
+    /// A row of JSON weights that does not match its row of points (or a
+    /// missing or extra row: `found` is 0 or `expected` is 0).
+    #[error("weights row {row} has {found} weights but the net's row has {expected} points")]
+    WeightRow {
+        /// The row.
+        row: usize,
+        /// Points in that row of the net.
+        expected: usize,
+        /// Weights in that row.
+        found: usize,
+    },
     /// A tolerance that needs more segments than a patch may have.
     #[error("needs {needed:.3e} segments along {direction} to hold the tolerance, over the limit of {max}; use a larger tolerance")]
     RateTooHigh {

@@ -740,12 +740,113 @@ fn tessellate_refuses_bad_input_by_line_and_patch() {
     refused(
         &["tessellate", "-o", "teapot.stl", "--backend", "cpu"],
         None,
-        "meshes are written as Wavefront OBJ",
+        "meshes are written as Wavefront OBJ (*.obj), binary glTF (*.glb) or JSON (*.json)",
     );
     for grid in ["0", "3x0", "x", "-2"] {
         let out = gputess(&["tessellate", "--grid", grid], None);
         assert_eq!(out.status.code(), Some(2), "--grid {grid}");
     }
+    for tolerance in ["0", "-1", "nan", "inf", "x"] {
+        let out = gputess(&["tessellate", "--tolerance", tolerance], None);
+        assert_eq!(out.status.code(), Some(2), "--tolerance {tolerance}");
+    }
+    let out = gputess(&["tessellate", "--tolerance", "0.1", "--grid", "4"], None);
+    assert_eq!(out.status.code(), Some(2));
+    refused(
+        &["tessellate", "--tolerance", "1e-12", "--backend", "cpu"],
+        None,
+        "patch 0: needs",
+    );
+    // JSON patches: the message names the patch, and nothing is written.
+    let dir = temp_dir("bad-json-patches");
+    let input = dir.join("patches.json");
+    let output = dir.join("mesh.glb");
+    std::fs::write(
+        &input,
+        r#"{"patches": [{"points": [[[0, 0, 0], [1, 0, 0]]]}, {"points": [[[0, 0, 0], [1, 0]]]}]}"#,
+    )
+    .unwrap();
+    refused(
+        &[
+            "tessellate",
+            input.to_str().unwrap(),
+            "-o",
+            output.to_str().unwrap(),
+        ],
+        None,
+        "patch 1: point (1, 0) has 2 coordinates; patch points are [x, y, z]",
+    );
+    assert!(!output.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--tolerance` on both backends, JSON patches in, glTF and JSON out.
+#[test]
+fn tessellate_to_a_tolerance_into_glb_and_json() {
+    let dir = temp_dir("tolerance");
+    let input = dir.join("patches.json");
+    // The teapot's first patch, as JSON rows.
+    let patch = &gputess::io::parse_bpt(include_str!("../data/teapot.bpt")).unwrap()[0];
+    let rows: Vec<Vec<[f64; 3]>> = (0..4)
+        .map(|j| (0..4).map(|i| patch.point(i, j)).collect())
+        .collect();
+    std::fs::write(
+        &input,
+        serde_json::json!({"patches": [{"points": rows}]}).to_string(),
+    )
+    .unwrap();
+    let rates = gputess::surface::adaptive_rates(std::slice::from_ref(patch), 0.001).unwrap();
+    let (vertices, triangles) = (rates[0].vertices(), rates[0].triangles());
+    let mut backends = vec!["cpu"];
+    if common::engine().is_some() {
+        backends.push("gpu");
+    }
+    for backend in backends {
+        for name in ["mesh.glb", "mesh.json"] {
+            let output = dir.join(name);
+            let out = gputess(
+                &[
+                    "tessellate",
+                    input.to_str().unwrap(),
+                    "--tolerance",
+                    "0.001",
+                    "--backend",
+                    backend,
+                    "-o",
+                    output.to_str().unwrap(),
+                ],
+                None,
+            );
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "{backend}: {stderr}");
+            let summary = format!(
+                "1 patches to a tolerance of 0.001: {vertices} vertices, {triangles} triangles"
+            );
+            assert!(stderr.contains(&summary), "{backend}: {stderr}");
+            let bytes = std::fs::read(&output).unwrap();
+            if name.ends_with("glb") {
+                let gltf = gltf::Gltf::from_slice(&bytes).unwrap();
+                let primitive = gltf.meshes().next().unwrap().primitives().next().unwrap();
+                let reader = primitive.reader(|_| gltf.blob.as_deref());
+                assert_eq!(reader.read_positions().unwrap().count() as u64, vertices);
+                assert_eq!(
+                    reader.read_indices().unwrap().into_u32().count() as u64,
+                    3 * triangles
+                );
+            } else {
+                let value: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                assert_eq!(
+                    value["positions"].as_array().unwrap().len() as u64,
+                    vertices
+                );
+                assert_eq!(
+                    value["indices"].as_array().unwrap().len() as u64,
+                    3 * triangles
+                );
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -1,14 +1,19 @@
-//! Readers and writers: the JSON batch format, JSON and NPY results.
+//! Readers and writers: the JSON batch format, JSON and NPY results; BPT
+//! and JSON patches, OBJ, glTF and JSON meshes.
 
 mod bpt;
+mod glb;
 mod json;
 mod npy;
 mod obj;
+mod patches_json;
 
 pub use bpt::{parse_bpt, read_bpt};
+pub use glb::{check_glb, write_glb};
 pub use json::{parse_batch, parse_batch_reader, read_batch, write_json, JsonBatch};
 pub use npy::{check_npy, check_npy_batch, write_npy};
-pub use obj::write_obj;
+pub use obj::{write_mesh_json, write_obj};
+pub use patches_json::{parse_patches_json, read_patches_json};
 
 use crate::error::Error;
 use std::io::Write;

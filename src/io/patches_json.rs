@@ -1,0 +1,113 @@
+//! Patches in JSON: `{"patches": [{"points": [[[x, y, z], ...], ...],
+//! "weights": [[w, ...], ...]}]}`, the rows of each control net (row `j`
+//! holds the points along `u` at the `j`-th `v`), weights optional.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::json::json_error;
+use crate::error::{Error, PatchError};
+use crate::surface::BezierPatch;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Document {
+    patches: Vec<Entry>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Entry {
+    points: Vec<Vec<Vec<f64>>>,
+    #[serde(default)]
+    weights: Option<Vec<Vec<f64>>>,
+}
+
+/// Parses a JSON document of patches.
+///
+/// ```
+/// let text = r#"{"patches": [{"points": [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0], [1, 1, 1]]]}]}"#;
+/// let patches = gputess::io::parse_patches_json(text)?;
+/// assert_eq!(patches[0].degrees(), (1, 1));
+/// assert_eq!(patches[0].eval(0.5, 0.5).z, 0.25);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::Json`] with line and column for malformed JSON, unknown
+/// fields or numbers past f64; [`Error::InvalidPatch`] naming the patch
+/// for an empty or ragged net, a point that is not `[x, y, z]`, a degree
+/// over the limit, or weights that do not match the net or are not
+/// finite and positive.
+pub fn parse_patches_json(text: &str) -> Result<Vec<BezierPatch>, Error> {
+    let document: Document = serde_json::from_str(text).map_err(|e| json_error(&e))?;
+    to_patches(document)
+}
+
+/// Reads a JSON document of patches from a file, or standard input for
+/// `-`.
+///
+/// # Errors
+/// [`Error::Io`] naming the path, else as [`parse_patches_json`].
+pub fn read_patches_json(path: &Path) -> Result<Vec<BezierPatch>, Error> {
+    let document: Result<Document, serde_json::Error> = if path == Path::new("-") {
+        serde_json::from_reader(std::io::stdin().lock())
+    } else {
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path.display(), e))?;
+        serde_json::from_reader(std::io::BufReader::new(file))
+    };
+    let document = document.map_err(|e| {
+        if e.is_io() {
+            Error::io(path.display(), e)
+        } else {
+            json_error(&e)
+        }
+    })?;
+    to_patches(document)
+}
+
+fn to_patches(document: Document) -> Result<Vec<BezierPatch>, Error> {
+    document
+        .patches
+        .into_iter()
+        .enumerate()
+        .map(|(patch, entry)| {
+            to_patch(entry).map_err(|problem| Error::InvalidPatch { patch, problem })
+        })
+        .collect()
+}
+
+fn to_patch(entry: Entry) -> Result<BezierPatch, PatchError> {
+    let mut rows = Vec::with_capacity(entry.points.len());
+    for (row, points) in entry.points.iter().enumerate() {
+        let row_points = points
+            .iter()
+            .enumerate()
+            .map(|(column, p)| {
+                <[f64; 3]>::try_from(p.as_slice()).map_err(|_| PatchError::PointDimension {
+                    row,
+                    column,
+                    found: p.len(),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        rows.push(row_points);
+    }
+    let patch = BezierPatch::from_rows(&rows)?;
+    let Some(weights) = entry.weights else {
+        return Ok(patch);
+    };
+    for row in 0..rows.len().max(weights.len()) {
+        let expected = rows.get(row).map_or(0, Vec::len);
+        let found = weights.get(row).map_or(0, Vec::len);
+        if expected != found {
+            return Err(PatchError::WeightRow {
+                row,
+                expected,
+                found,
+            });
+        }
+    }
+    patch.with_weights(weights.concat())
+}
