@@ -13,8 +13,8 @@ use crate::batch::{CurveBatch, Sampling};
 use crate::cpu;
 use crate::error::Error;
 use crate::eval::{EvalOptions, Method};
-use crate::gpu::Engine;
-use crate::surface::{BezierPatch, Grid};
+use crate::gpu::{DeviceMesh, Engine};
+use crate::surface::{self, BezierPatch, Grid, Mesh, PatchRates};
 
 /// `curves` 2D Bézier curves of `degree` with control points in
 /// `[-1, 1]^2`, each at `samples` uniform parameters, from a fixed-seed
@@ -235,6 +235,42 @@ impl fmt::Display for Measurements {
     }
 }
 
+/// How a benchmark tessellates: a uniform grid or adaptive counts.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MeshSpec {
+    /// Every patch on this grid.
+    Uniform(Grid),
+    /// Adaptive counts, one per patch (from [`surface::adaptive_rates`]).
+    Adaptive(Vec<PatchRates>),
+}
+
+impl MeshSpec {
+    fn on_device(&self, engine: &Engine, patches: &[BezierPatch]) -> Result<DeviceMesh, Error> {
+        match self {
+            MeshSpec::Uniform(grid) => engine.tessellate_on_device(patches, *grid, u64::MAX),
+            MeshSpec::Adaptive(rates) => {
+                engine.tessellate_adaptive_on_device(patches, rates, u64::MAX)
+            }
+        }
+    }
+
+    fn cpu(&self, patches: &[BezierPatch]) -> Result<Mesh, Error> {
+        match self {
+            MeshSpec::Uniform(grid) => surface::tessellate_uniform(patches, *grid, u64::MAX),
+            MeshSpec::Adaptive(rates) => surface::tessellate_adaptive(patches, rates, u64::MAX),
+        }
+    }
+}
+
+impl fmt::Display for MeshSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            MeshSpec::Uniform(grid) => write!(f, "{}x{}", grid.u, grid.v),
+            MeshSpec::Adaptive(_) => write!(f, "adaptive counts"),
+        }
+    }
+}
+
 /// The result of [`measure_tessellation`]: medians in seconds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TessellationMeasurements {
@@ -242,10 +278,12 @@ pub struct TessellationMeasurements {
     pub adapter: String,
     /// Patches tessellated.
     pub patches: usize,
-    /// The grid per patch.
-    pub grid: Grid,
+    /// What each patch was tessellated with.
+    pub spec: String,
     /// Vertices of the mesh.
     pub vertices: usize,
+    /// Triangles of the mesh.
+    pub triangles: usize,
     /// Bytes the kernels write (32 per vertex, 4 per index).
     pub output_bytes: u64,
     /// Rounds the medians are taken over.
@@ -256,26 +294,26 @@ pub struct TessellationMeasurements {
     pub kernels: f64,
     /// `Engine::tessellate`: packing, upload, kernels, readback into a `Mesh`.
     pub end_to_end: f64,
-    /// `surface::tessellate_uniform` (f64, one thread), if measured.
+    /// The CPU reference (f64, one thread), if measured.
     pub cpu_reference: Option<f64>,
 }
 
-/// Times the GPU tessellation of `patches` on `grid` (kernels alone, and
-/// end to end), the store-only kernel writing the same bytes and, in the
-/// first `cpu_rounds` rounds, the CPU reference, interleaved; returns the
-/// medians.
+/// Times the GPU tessellation of `patches` as `spec` says (kernels alone,
+/// and end to end), the store-only kernel writing the same bytes and, in
+/// the first `cpu_rounds` rounds, the CPU reference, interleaved; returns
+/// the medians.
 ///
 /// # Errors
 /// Whatever the tessellations return.
 pub fn measure_tessellation(
     engine: &Engine,
     patches: &[BezierPatch],
-    grid: Grid,
+    spec: &MeshSpec,
     rounds: usize,
     cpu_rounds: usize,
 ) -> Result<TessellationMeasurements, Error> {
     let rounds = rounds.max(1);
-    let resident = engine.tessellate_on_device(patches, grid, u64::MAX)?;
+    let resident = spec.on_device(engine, patches)?;
     let output_bytes = resident.output_bytes();
     let floor = engine.store_floor((output_bytes / 16) as usize, 4)?;
     // Warm-up: the first dispatch of a pipeline compiles lazily.
@@ -283,25 +321,25 @@ pub fn measure_tessellation(
     resident.compute()?;
     let (mut floor_times, mut kernel_times, mut end_to_end, mut cpu_times) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut vertices = 0;
+    let (mut vertices, mut triangles) = (0, 0);
     for round in 0..rounds {
         floor_times.push(seconds(|| floor.compute())?);
         kernel_times.push(seconds(|| resident.compute())?);
         end_to_end.push(seconds(|| {
-            vertices = engine.tessellate(patches, grid, u64::MAX)?.positions.len();
+            let mesh = spec.on_device(engine, patches)?.read_back()?;
+            (vertices, triangles) = (mesh.positions.len(), mesh.triangle_count());
             Ok(())
         })?);
         if round < cpu_rounds {
-            cpu_times.push(seconds(|| {
-                crate::surface::tessellate_uniform(patches, grid, u64::MAX).map(drop)
-            })?);
+            cpu_times.push(seconds(|| spec.cpu(patches).map(drop))?);
         }
     }
     Ok(TessellationMeasurements {
         adapter: engine.describe(),
         patches: patches.len(),
-        grid,
+        spec: spec.to_string(),
         vertices,
+        triangles,
         output_bytes,
         rounds,
         floor: median(floor_times),
@@ -311,15 +349,120 @@ pub fn measure_tessellation(
     })
 }
 
+/// One tolerance of [`compare_adaptive`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdaptiveComparison {
+    /// The tolerance asked for.
+    pub tolerance: f64,
+    /// The adaptive mesh, timed.
+    pub adaptive: TessellationMeasurements,
+    /// Its deviation from the surface, measured (see
+    /// [`surface::measured_deviation`]).
+    pub adaptive_deviation: f64,
+    /// The uniform grid the same bound guarantees, timed.
+    pub uniform_bound: TessellationMeasurements,
+    /// The smallest uniform `N x N` whose measured deviation is within the
+    /// tolerance (what a user tuning by eye would end with).
+    pub uniform_measured: Grid,
+}
+
+/// Tessellates `patches` adaptively at each tolerance and on the uniform
+/// grid that the same bound guarantees, timing both as
+/// [`measure_tessellation`] does, and finds the smallest uniform grid that
+/// measures within the tolerance.
+///
+/// # Errors
+/// Whatever the tessellations return.
+pub fn compare_adaptive(
+    engine: &Engine,
+    patches: &[BezierPatch],
+    tolerances: &[f64],
+    rounds: usize,
+    cpu_rounds: usize,
+) -> Result<Vec<AdaptiveComparison>, Error> {
+    tolerances
+        .iter()
+        .map(|&tolerance| {
+            let rates = surface::adaptive_rates(patches, tolerance)?;
+            let adaptive_deviation = surface::measured_deviation(
+                patches,
+                &surface::tessellate_adaptive(patches, &rates, u64::MAX)?,
+            );
+            let adaptive = measure_tessellation(
+                engine,
+                patches,
+                &MeshSpec::Adaptive(rates),
+                rounds,
+                cpu_rounds,
+            )?;
+            let grid = surface::uniform_grid_for_tolerance(patches, tolerance)?;
+            let uniform_bound = measure_tessellation(
+                engine,
+                patches,
+                &MeshSpec::Uniform(grid),
+                rounds,
+                cpu_rounds,
+            )?;
+            // Measured deviation falls as N grows: bisect on [1, bound].
+            let within = |n: u32| -> Result<bool, Error> {
+                let mesh = surface::tessellate_uniform(patches, Grid::square(n), u64::MAX)?;
+                Ok(surface::measured_deviation(patches, &mesh) <= tolerance)
+            };
+            let (mut lo, mut hi) = (0, grid.u.max(1));
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if within(mid)? {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            Ok(AdaptiveComparison {
+                tolerance,
+                adaptive,
+                adaptive_deviation,
+                uniform_bound,
+                uniform_measured: Grid::square(hi),
+            })
+        })
+        .collect()
+}
+
+impl fmt::Display for AdaptiveComparison {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let u = &self.uniform_bound;
+        let measured = self.uniform_measured;
+        writeln!(
+            f,
+            "tolerance {}: adaptive {} triangles (measured deviation {:.3e}), GPU end to end {:.1} ms; \
+             uniform {} by the bound: {} triangles ({:.2}x), {:.1} ms; smallest uniform that measures within it: {}x{}, {} triangles ({:.2}x)",
+            self.tolerance,
+            self.adaptive.triangles,
+            self.adaptive_deviation,
+            self.adaptive.end_to_end * 1e3,
+            u.spec,
+            u.triangles,
+            u.triangles as f64 / self.adaptive.triangles as f64,
+            u.end_to_end * 1e3,
+            measured.u,
+            measured.v,
+            2 * measured.u as usize * measured.v as usize * self.adaptive.patches,
+            (2 * measured.u as usize * measured.v as usize * self.adaptive.patches) as f64
+                / self.adaptive.triangles as f64
+        )?;
+        write!(f, "{}", self.adaptive)
+    }
+}
+
 impl fmt::Display for TessellationMeasurements {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{} patches at {}x{}: {} vertices, {:.1} MB of vertices and indices, on {}; medians of {} interleaved rounds",
+            "{} patches at {}: {} vertices, {} triangles, {:.1} MB of vertices and indices, on {}; medians of {} interleaved rounds",
             self.patches,
-            self.grid.u,
-            self.grid.v,
+            self.spec,
             self.vertices,
+            self.triangles,
             self.output_bytes as f64 / 1e6,
             self.adapter,
             self.rounds

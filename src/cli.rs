@@ -160,6 +160,9 @@ struct BenchArgs {
     /// Time the tessellation of the embedded teapot at this grid (`N` or `NxM`) instead of curve evaluation.
     #[arg(long, value_parser = parse_grid)]
     teapot: Option<Grid>,
+    /// Compare adaptive tessellation of the embedded teapot at these tolerances (comma-separated) with the uniform grids that meet them.
+    #[arg(long, value_delimiter = ',', value_parser = parse_tolerance, conflicts_with = "teapot")]
+    teapot_tolerance: Vec<f64>,
     /// Rounds that also time the (slow) CPU reference; 0 skips it.
     #[arg(long, default_value_t = 1)]
     cpu_rounds: usize,
@@ -361,10 +364,33 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
         let engine = Engine::new()?;
         let patches = io::parse_bpt(TEAPOT)?;
         let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
+        let spec = gputess::bench::MeshSpec::Uniform(grid);
         println!(
             "{}",
-            gputess::bench::measure_tessellation(&engine, &patches, grid, rounds, args.cpu_rounds)?
+            gputess::bench::measure_tessellation(
+                &engine,
+                &patches,
+                &spec,
+                rounds,
+                args.cpu_rounds
+            )?
         );
+        return Ok(());
+    }
+    if !args.teapot_tolerance.is_empty() {
+        let engine = Engine::new()?;
+        let patches = io::parse_bpt(TEAPOT)?;
+        let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
+        let comparisons = gputess::bench::compare_adaptive(
+            &engine,
+            &patches,
+            &args.teapot_tolerance,
+            rounds,
+            args.cpu_rounds,
+        )?;
+        for comparison in comparisons {
+            println!("{comparison}");
+        }
         return Ok(());
     }
     let curves = usize::try_from(args.curves).map_err(|_| Error::InvalidOption {

@@ -10,6 +10,7 @@
 //! watertight [`Mesh`].
 
 pub(crate) mod adaptive;
+mod deviation;
 pub(crate) mod mesh;
 mod patch;
 
@@ -18,5 +19,6 @@ pub use adaptive::{
     adaptive_rates, tessellate_adaptive, uniform_grid_for_tolerance, CurvatureBounds, PatchRates,
     MAX_ADAPTIVE_SEGMENTS,
 };
+pub use deviation::measured_deviation;
 pub use mesh::{tessellate_uniform, Grid, Mesh, PatchRange};
 pub use patch::{BezierPatch, SurfaceJet, MAX_PATCH_DEGREE};

@@ -1,8 +1,7 @@
 //! Surface helpers shared by the tessellation tests: random patches, the
 //! tolerance measured on a mesh, shared edges and their vertices.
 
-use glam::DVec3;
-use gputess::surface::{BezierPatch, Mesh};
+use gputess::surface::{measured_deviation, BezierPatch, Mesh};
 use rand::rngs::StdRng;
 use rand::Rng;
 
@@ -24,56 +23,10 @@ pub fn random_patch(rng: &mut StdRng, rational: bool) -> BezierPatch {
     }
 }
 
-/// The largest distance from a triangle's centroid or edge midpoint to the
-/// surface point it stands for, over every triangle, and the number of
-/// points measured. For a polynomial patch that is `S` at the same
-/// barycentric `(u, v)`; for a rational one the mesh point
-/// `sum mu_i V_i` stands for `S` at barycentric `lambda_i ~ mu_i / w_i`
-/// (the homogeneous interpolant the bound is about).
+/// The measured deviation of `mesh` and the number of points measured
+/// (four a triangle).
 pub fn mesh_error<S: Copy + Into<f64>>(patches: &[BezierPatch], mesh: &Mesh<S>) -> (f64, usize) {
-    const POINTS: [[f64; 3]; 4] = [
-        [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
-        [0.5, 0.5, 0.0],
-        [0.0, 0.5, 0.5],
-        [0.5, 0.0, 0.5],
-    ];
-    let mut worst = 0.0f64;
-    let mut count = 0;
-    for (k, range) in mesh.patches.iter().enumerate() {
-        let patch = &patches[k];
-        let weight = weight_function(patch);
-        let indices = &mesh.indices[range.first_index as usize..][..range.index_count as usize];
-        for t in indices.chunks_exact(3) {
-            let vertex =
-                |i: usize| DVec3::from_array(mesh.positions[t[i] as usize].map(Into::into));
-            let uv = |i: usize| mesh.uvs[t[i] as usize].map(Into::into);
-            for mu in POINTS {
-                let point: DVec3 = (0..3).map(|i| mu[i] * vertex(i)).sum();
-                let mut lambda = mu;
-                if let Some(w) = &weight {
-                    for (i, l) in lambda.iter_mut().enumerate() {
-                        let [u, v] = uv(i);
-                        *l /= w.eval(u, v).x;
-                    }
-                    let sum: f64 = lambda.iter().sum();
-                    lambda = lambda.map(|l| l / sum);
-                }
-                let (u, v) = (0..3).fold((0.0, 0.0), |(u, v), i| {
-                    (u + lambda[i] * uv(i)[0], v + lambda[i] * uv(i)[1])
-                });
-                worst = worst.max((patch.eval(u, v) - point).length());
-                count += 1;
-            }
-        }
-    }
-    (worst, count)
-}
-
-/// `w(u, v)` of a rational patch, as a polynomial patch in x.
-fn weight_function(patch: &BezierPatch) -> Option<BezierPatch> {
-    let (n, m) = patch.degrees();
-    let weights = patch.weights()?;
-    Some(BezierPatch::new(n, m, weights.iter().map(|&w| [w, 0.0, 0.0]).collect()).unwrap())
+    (measured_deviation(patches, mesh), 4 * mesh.triangle_count())
 }
 
 /// The control points and weights of edge `e` (0: v = 0, 1: u = 1,
