@@ -13,12 +13,12 @@ struct FloorInfo {
 @group(0) @binding(0) var<uniform> info: FloorInfo;
 @group(0) @binding(1) var<storage, read_write> output: array<f32>;
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn store_floor(
     @builtin(workgroup_id) workgroup_id: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let point = (workgroup_id.y * info.workgroups_x + workgroup_id.x) * 64u + lane;
+    let point = (workgroup_id.y * info.workgroups_x + workgroup_id.x) * WORKGROUP_SIZE + lane;
     if (point >= info.point_count) {
         return;
     }

@@ -11,9 +11,8 @@
 // in the orientation the host chose for that edge (the same for every patch
 // that shares it), so shared edges are bit-identical.
 
-const PATCH_WORKGROUP_SIZE: u32 = 64u;
-const PATCH_MAX_POINTS: u32 = 17u; // PATCH_MAX_DEGREE + 1
-const VERTEX_FLOATS: u32 = 8u;
+// PATCH_WORKGROUP_SIZE, PATCH_MAX_POINTS, VERTEX_FLOATS and the SHAPE_*
+// bit positions come from the host (`gpu::shaders::shared_constants`).
 
 // Mirrored by `gpu::layout::TessellationInfo`.
 struct TessellationInfo {
@@ -27,8 +26,9 @@ struct TessellationInfo {
 struct PatchHeader {
     // First scalar of the net in `net` (4 per point).
     net_offset: u32,
-    // degree_u | degree_v << 8 | reversed edges << 16 | collapsed edges
-    // << 20 (bit e: edge e; a collapsed edge's points are all equal).
+    // degree_u | degree_v << 8 | reversed edges << SHAPE_REVERSED_SHIFT |
+    // collapsed edges << SHAPE_COLLAPSED_SHIFT (bit e: edge e; a collapsed
+    // edge's points are all equal).
     shape: u32,
     grid_u: u32,
     grid_v: u32,
@@ -49,7 +49,10 @@ struct PatchHeader {
 @group(0) @binding(0) var<uniform> info: TessellationInfo;
 @group(0) @binding(1) var<storage, read> patches: array<PatchHeader>;
 @group(0) @binding(2) var<storage, read> net: array<f32>;
-@group(0) @binding(3) var<storage, read_write> vertices: array<f32>;
+// Two vec4s a vertex (VERTEX_FLOATS = 8): (position, normal.x) and
+// (normal.yz, u, v); whole-vector stores are far cheaper than scalar ones
+// on software rasterisers.
+@group(0) @binding(3) var<storage, read_write> vertices: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> indices: array<u32>;
 
 fn control(header: PatchHeader, i: u32, j: u32) -> vec4<f32> {
@@ -251,10 +254,10 @@ fn edge_control(header: PatchHeader, e: u32, q: u32, count: u32, reversed: bool)
 fn edge_point(header: PatchHeader, e: u32, k: u32, segments: u32) -> vec3<f32> {
     let n = header.shape & 0xffu;
     let m = (header.shape >> 8u) & 0xffu;
-    let reversed = ((header.shape >> (16u + e)) & 1u) != 0u;
+    let reversed = ((header.shape >> (SHAPE_REVERSED_SHIFT + e)) & 1u) != 0u;
     let along_u = e == 0u || e == 2u;
     let count = select(m, n, along_u) + 1u;
-    if (((header.shape >> (20u + e)) & 1u) != 0u) {
+    if (((header.shape >> (SHAPE_COLLAPSED_SHIFT + e)) & 1u) != 0u) {
         // All points equal: the point itself, exactly.
         let h = edge_control(header, e, 0u, count, false);
         return h.xyz / h.w;
@@ -336,16 +339,9 @@ fn tessellate_indices(
 
 // Writes vertex g: position (times the patch's scale), unit normal, uv.
 fn write_vertex(g: u32, header: PatchHeader, position: vec3<f32>, normal: vec3<f32>, u: f32, v: f32) {
-    let o = g * VERTEX_FLOATS;
-    let p = position * header.output_scale;
-    vertices[o] = p.x;
-    vertices[o + 1u] = p.y;
-    vertices[o + 2u] = p.z;
-    vertices[o + 3u] = normal.x;
-    vertices[o + 4u] = normal.y;
-    vertices[o + 5u] = normal.z;
-    vertices[o + 6u] = u;
-    vertices[o + 7u] = v;
+    let o = g * (VERTEX_FLOATS / 4u);
+    vertices[o] = vec4<f32>(position * header.output_scale, normal.x);
+    vertices[o + 1u] = vec4<f32>(normal.yz, u, v);
 }
 
 // ---- Adaptive layout ----

@@ -52,7 +52,7 @@ fn every_kernel_validates_with_its_entry_point_and_workgroup_size() {
 fn bindings_match_the_kernel_table() {
     for kernel in Kernel::ALL {
         let (module, _) = parse_and_validate(kernel);
-        let mut found: Vec<(u32, BindingKind)> = module
+        let mut found: Vec<(u32, String, BindingKind)> = module
             .global_variables
             .iter()
             .filter_map(|(_, var)| {
@@ -66,15 +66,15 @@ fn bindings_match_the_kernel_table() {
                     AddressSpace::Storage { .. } => BindingKind::StorageRead,
                     other => panic!("{kernel:?}: unexpected space {other:?}"),
                 };
-                Some((binding.binding, kind))
+                Some((binding.binding, var.name.clone().unwrap_or_default(), kind))
             })
             .collect();
-        found.sort_by_key(|(b, _)| *b);
-        let expected: Vec<(u32, BindingKind)> = kernel
+        found.sort_by_key(|(b, _, _)| *b);
+        let expected: Vec<(u32, String, BindingKind)> = kernel
             .bindings()
             .iter()
             .enumerate()
-            .map(|(i, k)| (i as u32, *k))
+            .map(|(i, b)| (i as u32, b.name.to_string(), b.kind))
             .collect();
         assert_eq!(found, expected, "{kernel:?}");
     }
@@ -217,6 +217,36 @@ fn tessellation_limits_match_the_host() {
         gputess::gpu::PATCH_MAX_DEGREE + 1
     );
     assert_eq!(value("PATCH_WORKGROUP_SIZE"), gputess::gpu::WORKGROUP_SIZE);
+}
+
+/// Every constant the host shares with a kernel is in the composed module
+/// with the host's value, flags included; the WGSL files define none of
+/// them themselves (a second definition would not validate either).
+#[test]
+fn shared_constants_come_from_the_host() {
+    use gputess::gpu::shaders::shared_constants;
+    for kernel in Kernel::ALL {
+        let (module, source) = parse_and_validate(kernel);
+        let files = &source[source.find("// ---- shaders/").unwrap()..];
+        for (name, value) in shared_constants(kernel) {
+            assert_eq!(
+                u32_constant(&module, name),
+                value as usize,
+                "{kernel:?} {name}"
+            );
+            assert!(
+                !files.contains(&format!("const {name}:")),
+                "{kernel:?}: {name} is defined in a WGSL file"
+            );
+        }
+    }
+    let flags = shared_constants(Kernel::DeCasteljau);
+    assert!(flags.contains(&("FLAG_RATIONAL", gputess::gpu::layout::FLAG_RATIONAL)));
+    let tessellation = shared_constants(Kernel::TessellateAdaptiveVertices);
+    assert!(tessellation.contains(&(
+        "SHAPE_REVERSED_SHIFT",
+        gputess::gpu::layout::SHAPE_REVERSED_SHIFT
+    )));
 }
 
 /// The value of the WGSL `const name: u32` in `module`.

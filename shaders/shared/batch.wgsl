@@ -9,16 +9,9 @@
 // registers), <= MEDIUM_DEGREE_MAX (eight registers), and the rest (local
 // arrays, which software rasterisers keep in memory).
 
-const WORKGROUP_SIZE: u32 = 64u;
-const TILE_POINTS: u32 = 32u;
-const TILE_COUNT_SHIFT: u32 = 27u;
-const LOW_DEGREE_MAX: u32 = 3u;
-const MEDIUM_DEGREE_MAX: u32 = 7u;
-const MAX_DEGREE: u32 = 32u;
-const MAX_POINTS: u32 = 33u; // MAX_DEGREE + 1
-
-const FLAG_RATIONAL: u32 = 1u;
-const FLAG_EXPLICIT_PARAMS: u32 = 2u;
+// WORKGROUP_SIZE, TILE_POINTS, TILE_COUNT_SHIFT, the degree tiers, MAX_DEGREE,
+// MAX_POINTS and the FLAG_* bits come from the host
+// (`gpu::shaders::shared_constants`).
 
 // Mirrored by `gpu::layout::ChunkInfo`.
 struct ChunkInfo {

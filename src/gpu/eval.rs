@@ -23,8 +23,8 @@ pub(super) fn bind_group_layout(device: &wgpu::Device, kernel: Kernel) -> wgpu::
         .bindings()
         .iter()
         .enumerate()
-        .map(|(binding, kind)| {
-            let ty = match kind {
+        .map(|(binding, entry)| {
+            let ty = match entry.kind {
                 BindingKind::Uniform => wgpu::BufferBindingType::Uniform,
                 BindingKind::StorageRead => wgpu::BufferBindingType::Storage { read_only: true },
                 BindingKind::StorageReadWrite => {
@@ -36,6 +36,33 @@ pub(super) fn bind_group_layout(device: &wgpu::Device, kernel: Kernel) -> wgpu::
         .collect();
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some(kernel.entry_point()),
+        entries: &entries,
+    })
+}
+
+/// A bind group of `kernel`'s layout from `(WGSL name, buffer)` pairs,
+/// which must be its binding table's names in order: a mismatch is a bug
+/// here, never a property of user data.
+pub(super) fn bind_group(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    kernel: Kernel,
+    buffers: &[(&str, &wgpu::Buffer)],
+) -> wgpu::BindGroup {
+    let names: Vec<&str> = buffers.iter().map(|(name, _)| *name).collect();
+    let table: Vec<&str> = kernel.bindings().iter().map(|b| b.name).collect();
+    assert_eq!(names, table, "bind group of {kernel:?}");
+    let entries: Vec<wgpu::BindGroupEntry> = buffers
+        .iter()
+        .enumerate()
+        .map(|(binding, (_, buffer))| wgpu::BindGroupEntry {
+            binding: binding as u32,
+            resource: buffer.as_entire_binding(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(kernel.entry_point()),
+        layout,
         entries: &entries,
     })
 }
@@ -534,20 +561,12 @@ impl Engine {
                 _padding: 0,
             };
             let info = self.init_buffer(&[info], wgpu::BufferUsages::UNIFORM, "floor info");
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("gputess floor"),
-                layout: &self.inner.floor_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: info.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: output.as_entire_binding(),
-                    },
-                ],
-            });
+            let bind_group = bind_group(
+                device,
+                &self.inner.floor_layout,
+                Kernel::StoreFloor,
+                &[("info", &info), ("output", &output)],
+            );
             dispatches.push((bind_group, (x, y)));
             buffers.push(output);
             done += count;
@@ -684,31 +703,21 @@ impl Engine {
         positions: &wgpu::Buffer,
         derivatives: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
-        let buffers = [
-            &inputs.info,
-            &inputs.headers,
-            &inputs.coords,
-            &inputs.params,
-            &inputs.tiles,
-            &self.inner.binomials,
-            positions,
-            derivatives,
-        ];
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(binding, buffer)| wgpu::BindGroupEntry {
-                binding: binding as u32,
-                resource: buffer.as_entire_binding(),
-            })
-            .collect();
-        self.inner
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("gputess eval"),
-                layout: &self.inner.eval_layout,
-                entries: &entries,
-            })
+        bind_group(
+            &self.inner.device,
+            &self.inner.eval_layout,
+            Kernel::DeCasteljau,
+            &[
+                ("chunk", &inputs.info),
+                ("headers", &inputs.headers),
+                ("coords", &inputs.coords),
+                ("params", &inputs.params),
+                ("tiles", &inputs.tiles),
+                ("binomials", &self.inner.binomials),
+                ("positions", positions),
+                ("derivatives", derivatives),
+            ],
+        )
     }
 
     /// Waits for `pending.submission` and appends its staging buffers to the outputs.

@@ -13,6 +13,12 @@ pub const FLAG_RATIONAL: u32 = 1;
 /// Flag bit in [`CurveHeader::shape`]: parameters come from the `params` array.
 pub const FLAG_EXPLICIT_PARAMS: u32 = 2;
 
+/// Bit of [`PatchHeader::shape`] where the reversed-edge flags start (bit
+/// `SHAPE_REVERSED_SHIFT + e` for edge `e`).
+pub const SHAPE_REVERSED_SHIFT: u32 = 16;
+/// Bit of [`PatchHeader::shape`] where the collapsed-edge flags start.
+pub const SHAPE_COLLAPSED_SHIFT: u32 = 20;
+
 /// Mirrors `ChunkInfo` in `shaders/shared/batch.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
@@ -130,7 +136,8 @@ pub struct TessellationInfo {
 pub struct PatchHeader {
     /// First scalar of the homogeneous net (4 per point).
     pub net_offset: u32,
-    /// `degree_u | degree_v << 8 | reversed edges << 16 | collapsed edges << 20`.
+    /// `degree_u | degree_v << 8 | reversed edges << SHAPE_REVERSED_SHIFT |
+    /// collapsed edges << SHAPE_COLLAPSED_SHIFT` (bit `e` for edge `e`).
     pub shape: u32,
     /// Segments along `u`.
     pub grid_u: u32,

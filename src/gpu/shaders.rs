@@ -1,7 +1,9 @@
 //! The kernel table and the one function that composes WGSL sources.
 //!
 //! Kernels are plain WGSL files in `shaders/`; the helpers they share live
-//! in `shaders/shared/`. [`compose`] concatenates a kernel's parts in order.
+//! in `shaders/shared/`. [`compose`] writes the constants shared with the
+//! host (from their Rust definitions), then concatenates the kernel's
+//! parts in order.
 //! The runtime builds pipelines from its output and the naga validation
 //! test checks the very same strings, so what is tested is what runs.
 
@@ -36,31 +38,48 @@ pub enum BindingKind {
     StorageReadWrite,
 }
 
+/// One binding of a kernel's group 0: the WGSL variable's name and how
+/// the kernel uses it. A kernel's table builds its bind group layout and,
+/// by name, its bind groups ([`super::Engine`] checks every bind group
+/// against it); a test checks it against naga's reflection of the WGSL.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Binding {
+    /// The `var` name in WGSL.
+    pub name: &'static str,
+    /// Uniform, read-only or read-write storage.
+    pub kind: BindingKind,
+}
+
+const fn binding(name: &'static str, kind: BindingKind) -> Binding {
+    Binding { name, kind }
+}
+
 /// The bindings of group 0 shared by the evaluation kernels
-/// (`shared/batch.wgsl`): chunk info, headers, coords, params, tiles,
-/// binomials, positions, derivatives.
-pub const EVAL_BINDINGS: [BindingKind; 8] = [
-    BindingKind::Uniform,
-    BindingKind::StorageRead,
-    BindingKind::StorageRead,
-    BindingKind::StorageRead,
-    BindingKind::StorageRead,
-    BindingKind::StorageRead,
-    BindingKind::StorageReadWrite,
-    BindingKind::StorageReadWrite,
+/// (`shared/batch.wgsl`), in binding order.
+pub const EVAL_BINDINGS: [Binding; 8] = [
+    binding("chunk", BindingKind::Uniform),
+    binding("headers", BindingKind::StorageRead),
+    binding("coords", BindingKind::StorageRead),
+    binding("params", BindingKind::StorageRead),
+    binding("tiles", BindingKind::StorageRead),
+    binding("binomials", BindingKind::StorageRead),
+    binding("positions", BindingKind::StorageReadWrite),
+    binding("derivatives", BindingKind::StorageReadWrite),
 ];
 
-/// The bindings of `store_floor.wgsl`: info, output.
-pub const FLOOR_BINDINGS: [BindingKind; 2] = [BindingKind::Uniform, BindingKind::StorageReadWrite];
+/// The bindings of `store_floor.wgsl`.
+pub const FLOOR_BINDINGS: [Binding; 2] = [
+    binding("info", BindingKind::Uniform),
+    binding("output", BindingKind::StorageReadWrite),
+];
 
-/// The bindings of `tessellate.wgsl`: info, patch headers, net, vertices,
-/// indices.
-pub const TESSELLATION_BINDINGS: [BindingKind; 5] = [
-    BindingKind::Uniform,
-    BindingKind::StorageRead,
-    BindingKind::StorageRead,
-    BindingKind::StorageReadWrite,
-    BindingKind::StorageReadWrite,
+/// The bindings of `tessellate.wgsl`.
+pub const TESSELLATION_BINDINGS: [Binding; 5] = [
+    binding("info", BindingKind::Uniform),
+    binding("patches", BindingKind::StorageRead),
+    binding("net", BindingKind::StorageRead),
+    binding("vertices", BindingKind::StorageReadWrite),
+    binding("indices", BindingKind::StorageReadWrite),
 ];
 
 /// Every compute kernel the engine can build: an entry point of a file in
@@ -151,7 +170,7 @@ impl Kernel {
 
     /// The bindings of group 0, in binding order.
     #[must_use]
-    pub fn bindings(self) -> &'static [BindingKind] {
+    pub fn bindings(self) -> &'static [Binding] {
         match self {
             Kernel::StoreFloor => &FLOOR_BINDINGS,
             k if k.is_tessellation() => &TESSELLATION_BINDINGS,
@@ -197,12 +216,52 @@ impl Kernel {
     }
 }
 
-/// The complete WGSL source of `kernel`: its shared parts, then its own
-/// file, each headed by a comment naming the file so that errors can be
-/// traced back.
+/// The constants a kernel shares with the host, as `(name, value)`: the
+/// one definition of each, which [`compose`] writes into the WGSL.
+#[must_use]
+pub fn shared_constants(kernel: Kernel) -> Vec<(&'static str, u32)> {
+    use super::layout::{
+        FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL, SHAPE_COLLAPSED_SHIFT, SHAPE_REVERSED_SHIFT,
+        TILE_COUNT_SHIFT,
+    };
+    use super::pack::{
+        GPU_MAX_DEGREE, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS, WORKGROUP_SIZE,
+    };
+    use super::surface::{PATCH_MAX_DEGREE, VERTEX_FLOATS};
+    let workgroup = WORKGROUP_SIZE as u32;
+    match kernel {
+        Kernel::StoreFloor => vec![("WORKGROUP_SIZE", workgroup)],
+        k if k.is_tessellation() => vec![
+            ("PATCH_WORKGROUP_SIZE", workgroup),
+            ("PATCH_MAX_POINTS", PATCH_MAX_DEGREE as u32 + 1),
+            ("VERTEX_FLOATS", VERTEX_FLOATS as u32),
+            ("SHAPE_REVERSED_SHIFT", SHAPE_REVERSED_SHIFT),
+            ("SHAPE_COLLAPSED_SHIFT", SHAPE_COLLAPSED_SHIFT),
+        ],
+        _ => vec![
+            ("WORKGROUP_SIZE", workgroup),
+            ("TILE_POINTS", TILE_POINTS as u32),
+            ("TILE_COUNT_SHIFT", TILE_COUNT_SHIFT),
+            ("LOW_DEGREE_MAX", LOW_DEGREE_MAX as u32),
+            ("MEDIUM_DEGREE_MAX", MEDIUM_DEGREE_MAX as u32),
+            ("MAX_DEGREE", GPU_MAX_DEGREE as u32),
+            ("MAX_POINTS", GPU_MAX_DEGREE as u32 + 1),
+            ("FLAG_RATIONAL", FLAG_RATIONAL),
+            ("FLAG_EXPLICIT_PARAMS", FLAG_EXPLICIT_PARAMS),
+        ],
+    }
+}
+
+/// The complete WGSL source of `kernel`: the constants it shares with the
+/// host ([`shared_constants`], generated here so that Rust is their one
+/// source), then its shared parts and its own file, each headed by a
+/// comment naming the file so that errors can be traced back.
 #[must_use]
 pub fn compose(kernel: Kernel) -> String {
-    let mut source = String::new();
+    let mut source = String::from("// ---- generated from gpu::shaders::shared_constants ----\n");
+    for (name, value) in shared_constants(kernel) {
+        source.push_str(&format!("const {name}: u32 = {value}u;\n"));
+    }
     for (path, text) in kernel.parts() {
         source.push_str("// ---- shaders/");
         source.push_str(path);

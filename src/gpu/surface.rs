@@ -8,8 +8,8 @@
 //! is. [`DeviceMesh::read_back`] assembles the same [`Mesh`] layout as the
 //! CPU reference, in f32.
 
-use super::eval::{bytes_of_len, create_buffer, encode_dispatch, OUTPUT_USAGE};
-use super::layout::{PatchHeader, TessellationInfo};
+use super::eval::{bind_group, bytes_of_len, create_buffer, encode_dispatch, OUTPUT_USAGE};
+use super::layout::{PatchHeader, TessellationInfo, SHAPE_COLLAPSED_SHIFT, SHAPE_REVERSED_SHIFT};
 use super::pack::{to_kernel_f32, workgroup_grid, GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO};
 use super::shaders::Kernel;
 use super::Engine;
@@ -25,7 +25,7 @@ use crate::surface::{BezierPatch, Grid, Mesh, PatchRange, PatchRates};
 pub const PATCH_MAX_DEGREE: usize = 16;
 
 /// Floats per vertex: position, normal, uv.
-const VERTEX_FLOATS: u64 = 8;
+pub(crate) const VERTEX_FLOATS: u64 = 8;
 
 /// One chunk of a [`DeviceMesh`]: consecutive patches, their vertices
 /// (8 f32 each: position, normal, uv) and their triangles.
@@ -247,7 +247,10 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
     Ok(PackedPatch {
         header: PatchHeader {
             net_offset: 0,
-            shape: n as u32 | (m as u32) << 8 | reversed << 16 | collapsed << 20,
+            shape: n as u32
+                | (m as u32) << 8
+                | reversed << SHAPE_REVERSED_SHIFT
+                | collapsed << SHAPE_COLLAPSED_SHIFT,
             grid_u: grid.u,
             grid_v: grid.v,
             edges,
@@ -489,26 +492,18 @@ impl Engine {
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_SRC,
             "mesh indices",
         );
-        let buffers = [
-            &info_buffer,
-            &header_buffer,
-            &net_buffer,
-            &vertex_buffer,
-            &index_buffer,
-        ];
-        let bindings: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(binding, buffer)| wgpu::BindGroupEntry {
-                binding: binding as u32,
-                resource: buffer.as_entire_binding(),
-            })
-            .collect();
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("gputess tessellation"),
-            layout: &self.inner.tessellation_layout,
-            entries: &bindings,
-        });
+        let bind_group = bind_group(
+            device,
+            &self.inner.tessellation_layout,
+            Kernel::TessellateVertices,
+            &[
+                ("info", &info_buffer),
+                ("patches", &header_buffer),
+                ("net", &net_buffer),
+                ("vertices", &vertex_buffer),
+                ("indices", &index_buffer),
+            ],
+        );
         encode_dispatch(encoder, &pipelines[0], &bind_group, (x, y_vertices));
         encode_dispatch(encoder, &pipelines[1], &bind_group, (x, y_cells));
         Ok(MeshChunk {
