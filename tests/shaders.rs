@@ -1,12 +1,22 @@
 //! Every composed shader parses and validates with naga (no GPU needed),
 //! and every Rust struct uploaded to the GPU has naga's layout.
 
+use gputess::curve::Method;
 use gputess::gpu::layout::{
     ChunkInfo, CurveHeader, FloorInfo, PatchHeader, TessellationInfo, Tile,
 };
-use gputess::gpu::shaders::{compose, BindingKind, Kernel};
+use gputess::gpu::shaders::{compose, BindingKind, Kernel, MeshLayout, MeshStage, Tier};
 use naga::{AddressSpace, StorageAccess, TypeInner};
 use std::mem::{offset_of, size_of};
+
+const GENERAL_DE_CASTELJAU: Kernel = Kernel::Eval {
+    method: Method::DeCasteljau,
+    tier: Tier::General,
+};
+const UNIFORM_VERTICES: Kernel = Kernel::Tessellate {
+    layout: MeshLayout::Uniform,
+    stage: MeshStage::Vertices,
+};
 
 fn parse_and_validate(kernel: Kernel) -> (naga::Module, String) {
     let source = compose(kernel);
@@ -82,7 +92,10 @@ fn bindings_match_the_kernel_table() {
 
 #[test]
 fn composition_names_every_part() {
-    let source = compose(Kernel::Bernstein);
+    let source = compose(Kernel::Eval {
+        method: Method::Bernstein,
+        tier: Tier::General,
+    });
     for part in [
         "shared/batch.wgsl",
         "shared/rational.wgsl",
@@ -127,7 +140,7 @@ macro_rules! assert_layout {
 
 #[test]
 fn host_structs_match_the_wgsl_layouts() {
-    let (module, _) = parse_and_validate(Kernel::DeCasteljau);
+    let (module, _) = parse_and_validate(GENERAL_DE_CASTELJAU);
     assert_layout!(
         &module,
         "ChunkInfo",
@@ -160,7 +173,7 @@ fn host_structs_match_the_wgsl_layouts() {
             output_scale
         ]
     );
-    let (module, _) = parse_and_validate(Kernel::TessellateVertices);
+    let (module, _) = parse_and_validate(UNIFORM_VERTICES);
     assert_layout!(
         &module,
         "TessellationInfo",
@@ -194,7 +207,7 @@ fn host_structs_match_the_wgsl_layouts() {
 
 #[test]
 fn kernel_degree_limit_matches_the_host() {
-    let (module, _) = parse_and_validate(Kernel::DeCasteljau);
+    let (module, _) = parse_and_validate(GENERAL_DE_CASTELJAU);
     let value = |name: &str| u32_constant(&module, name);
     assert_eq!(value("MAX_DEGREE"), gputess::gpu::GPU_MAX_DEGREE);
     assert_eq!(value("MAX_POINTS"), gputess::gpu::GPU_MAX_DEGREE + 1);
@@ -210,7 +223,7 @@ fn kernel_degree_limit_matches_the_host() {
 
 #[test]
 fn tessellation_limits_match_the_host() {
-    let (module, _) = parse_and_validate(Kernel::TessellateVertices);
+    let (module, _) = parse_and_validate(UNIFORM_VERTICES);
     let value = |name: &str| u32_constant(&module, name);
     assert_eq!(
         value("PATCH_MAX_POINTS"),
@@ -240,9 +253,12 @@ fn shared_constants_come_from_the_host() {
             );
         }
     }
-    let flags = shared_constants(Kernel::DeCasteljau);
+    let flags = shared_constants(GENERAL_DE_CASTELJAU);
     assert!(flags.contains(&("FLAG_RATIONAL", gputess::gpu::layout::FLAG_RATIONAL)));
-    let tessellation = shared_constants(Kernel::TessellateAdaptiveVertices);
+    let tessellation = shared_constants(Kernel::Tessellate {
+        layout: MeshLayout::Adaptive,
+        stage: MeshStage::Vertices,
+    });
     assert!(tessellation.contains(&(
         "SHAPE_REVERSED_SHIFT",
         gputess::gpu::layout::SHAPE_REVERSED_SHIFT

@@ -9,7 +9,7 @@ use wgpu::util::DeviceExt;
 
 use super::layout::FloorInfo;
 use super::pack::{check_gpu_limits, workgroup_grid, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE};
-use super::shaders::{BindingKind, Kernel};
+use super::shaders::{BindingKind, Kernel, Tier};
 use super::Engine;
 use crate::batch::{uniform_parameter, CurveBatch};
 use crate::cpu::allocate_output;
@@ -582,22 +582,17 @@ impl Engine {
 
     /// The low, medium and general kernels of `options.method`.
     fn eval_pipelines(&self, options: &EvalOptions) -> Result<[wgpu::ComputePipeline; 3], Error> {
-        let tiers = match options.method {
-            Method::DeCasteljau => [
-                Kernel::DeCasteljauLowDegree,
-                Kernel::DeCasteljauMediumDegree,
-                Kernel::DeCasteljau,
-            ],
-            Method::Bernstein => [
-                Kernel::BernsteinLowDegree,
-                Kernel::BernsteinMediumDegree,
-                Kernel::Bernstein,
-            ],
+        let pipeline = |tier| {
+            let kernel = Kernel::Eval {
+                method: options.method,
+                tier,
+            };
+            self.pipeline(kernel, options.derivatives)
         };
         Ok([
-            self.pipeline(tiers[0], options.derivatives)?,
-            self.pipeline(tiers[1], options.derivatives)?,
-            self.pipeline(tiers[2], options.derivatives)?,
+            pipeline(Tier::Low)?,
+            pipeline(Tier::Medium)?,
+            pipeline(Tier::General)?,
         ])
     }
 
@@ -706,7 +701,10 @@ impl Engine {
         bind_group(
             &self.inner.device,
             &self.inner.eval_layout,
-            Kernel::DeCasteljau,
+            Kernel::Eval {
+                method: Method::DeCasteljau,
+                tier: Tier::General,
+            },
             &[
                 ("chunk", &inputs.info),
                 ("headers", &inputs.headers),

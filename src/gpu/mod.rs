@@ -24,6 +24,7 @@ mod surface;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
+use crate::curve::Method;
 use crate::error::{Error, INSTALL_HINT};
 use shaders::{compose, Kernel};
 
@@ -210,9 +211,21 @@ impl Engine {
         escaped: Arc<Mutex<Option<Error>>>,
     ) -> Result<Self, Error> {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let eval_layout = eval::bind_group_layout(&device, Kernel::DeCasteljau);
+        let eval_layout = eval::bind_group_layout(
+            &device,
+            Kernel::Eval {
+                method: Method::DeCasteljau,
+                tier: shaders::Tier::General,
+            },
+        );
         let floor_layout = eval::bind_group_layout(&device, Kernel::StoreFloor);
-        let tessellation_layout = eval::bind_group_layout(&device, Kernel::TessellateVertices);
+        let tessellation_layout = eval::bind_group_layout(
+            &device,
+            Kernel::Tessellate {
+                layout: shaders::MeshLayout::Uniform,
+                stage: shaders::MeshStage::Vertices,
+            },
+        );
         let pipeline_layout = |layout: &wgpu::BindGroupLayout, label| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
@@ -338,8 +351,10 @@ impl Engine {
             _ => &self.inner.eval_pipeline_layout,
         };
         let constants: &[(&str, f64)] = match kernel {
-            k if k == Kernel::StoreFloor || k.is_tessellation() => &[],
-            _ => &[("WITH_DERIVATIVES", if derivatives { 1.0 } else { 0.0 })],
+            k if k.has_derivatives_override() => {
+                &[("WITH_DERIVATIVES", if derivatives { 1.0 } else { 0.0 })]
+            }
+            _ => &[],
         };
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(kernel.entry_point()),

@@ -56,15 +56,10 @@ pub const LOW_DEGREE_MAX: usize = 3;
 /// arrays software rasterisers keep in memory.
 pub const MEDIUM_DEGREE_MAX: usize = 7;
 
-/// The kernel tier of a curve of `degree`: 0 low, 1 medium, 2 general.
+/// The index (0 low, 1 medium, 2 general) of the kernel tier of a curve
+/// of `degree`: where its tiles sort in a chunk.
 pub(crate) fn tier(degree: usize) -> usize {
-    if degree <= LOW_DEGREE_MAX {
-        0
-    } else if degree <= MEDIUM_DEGREE_MAX {
-        1
-    } else {
-        2
-    }
+    super::shaders::Tier::of_degree(degree).index()
 }
 
 /// Headers per chunk must fit the bits a [`Tile`] gives them.

@@ -7,6 +7,8 @@
 //! The runtime builds pipelines from its output and the naga validation
 //! test checks the very same strings, so what is tested is what runs.
 
+use crate::curve::Method;
+
 /// A shared WGSL part: its path under `shaders/` and its text.
 type Part = (&'static str, &'static str);
 
@@ -82,84 +84,166 @@ pub const TESSELLATION_BINDINGS: [Binding; 5] = [
     binding("indices", BindingKind::StorageReadWrite),
 ];
 
+/// The degree tier of a curve-evaluation kernel: each tier has its own
+/// entry point, so that low degrees keep their control points in
+/// registers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Tier {
+    /// Degrees up to [`super::LOW_DEGREE_MAX`]: points in four registers.
+    Low,
+    /// Degrees up to [`super::MEDIUM_DEGREE_MAX`]: eight registers.
+    Medium,
+    /// Any degree up to [`super::GPU_MAX_DEGREE`]: local arrays.
+    General,
+}
+
+impl Tier {
+    /// The tiers in the order a chunk's tiles are sorted.
+    pub const ALL: [Tier; 3] = [Tier::Low, Tier::Medium, Tier::General];
+
+    /// The tier of a curve of `degree`.
+    #[must_use]
+    pub fn of_degree(degree: usize) -> Tier {
+        if degree <= super::LOW_DEGREE_MAX {
+            Tier::Low
+        } else if degree <= super::MEDIUM_DEGREE_MAX {
+            Tier::Medium
+        } else {
+            Tier::General
+        }
+    }
+
+    /// Position in [`Tier::ALL`].
+    #[must_use]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Which layout a tessellation kernel writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MeshLayout {
+    /// The `(N + 1) x (M + 1)` grid of every patch.
+    Uniform,
+    /// Interior grid, boundary ring and transition strips
+    /// (`surface::tessellate_adaptive`).
+    Adaptive,
+}
+
+/// What a tessellation kernel writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum MeshStage {
+    /// One vertex per invocation.
+    Vertices,
+    /// One grid cell (uniform) or one triangle (adaptive) per invocation.
+    Indices,
+}
+
 /// Every compute kernel the engine can build: an entry point of a file in
 /// `shaders/`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Kernel {
-    /// `eval_de_casteljau_low_degree` in `shaders/eval_de_casteljau.wgsl`:
-    /// tiles of curves of degree <= 3, control points in registers.
-    DeCasteljauLowDegree,
-    /// `eval_de_casteljau_medium_degree`: degrees 4 to 7, eight registers.
-    DeCasteljauMediumDegree,
-    /// `eval_de_casteljau` in `shaders/eval_de_casteljau.wgsl`: any degree.
-    DeCasteljau,
-    /// `eval_bernstein_low_degree` in `shaders/eval_bernstein.wgsl`.
-    BernsteinLowDegree,
-    /// `eval_bernstein_medium_degree`: degrees 4 to 7, eight registers.
-    BernsteinMediumDegree,
-    /// `eval_bernstein` in `shaders/eval_bernstein.wgsl`: any degree.
-    Bernstein,
+    /// Curve evaluation by `method` for the tiles of one degree tier
+    /// (`shaders/eval_de_casteljau.wgsl`, `shaders/eval_bernstein.wgsl`).
+    Eval {
+        /// de Casteljau or Bernstein.
+        method: Method,
+        /// The degree tier.
+        tier: Tier,
+    },
     /// `store_floor` in `shaders/store_floor.wgsl`: writes the bytes of an
     /// evaluation, computing nothing.
     StoreFloor,
-    /// `tessellate_vertices` in `shaders/tessellate.wgsl`: one vertex of a
-    /// patch's uniform grid per invocation.
-    TessellateVertices,
-    /// `tessellate_indices` in `shaders/tessellate.wgsl`: the two
-    /// triangles of one grid cell per invocation.
-    TessellateIndices,
-    /// `tessellate_adaptive_vertices`: one vertex of a patch's adaptive
-    /// layout (interior grid, boundary ring) per invocation.
-    TessellateAdaptiveVertices,
-    /// `tessellate_adaptive_indices`: one triangle of the adaptive layout
-    /// (interior cell half or transition strip) per invocation.
-    TessellateAdaptiveIndices,
+    /// Patch tessellation (`shaders/tessellate.wgsl`).
+    Tessellate {
+        /// The mesh layout.
+        layout: MeshLayout,
+        /// Vertices or indices.
+        stage: MeshStage,
+    },
 }
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
     pub const ALL: [Kernel; 11] = [
-        Kernel::DeCasteljauLowDegree,
-        Kernel::DeCasteljauMediumDegree,
-        Kernel::DeCasteljau,
-        Kernel::BernsteinLowDegree,
-        Kernel::BernsteinMediumDegree,
-        Kernel::Bernstein,
+        Kernel::Eval {
+            method: Method::DeCasteljau,
+            tier: Tier::Low,
+        },
+        Kernel::Eval {
+            method: Method::DeCasteljau,
+            tier: Tier::Medium,
+        },
+        Kernel::Eval {
+            method: Method::DeCasteljau,
+            tier: Tier::General,
+        },
+        Kernel::Eval {
+            method: Method::Bernstein,
+            tier: Tier::Low,
+        },
+        Kernel::Eval {
+            method: Method::Bernstein,
+            tier: Tier::Medium,
+        },
+        Kernel::Eval {
+            method: Method::Bernstein,
+            tier: Tier::General,
+        },
         Kernel::StoreFloor,
-        Kernel::TessellateVertices,
-        Kernel::TessellateIndices,
-        Kernel::TessellateAdaptiveVertices,
-        Kernel::TessellateAdaptiveIndices,
+        Kernel::Tessellate {
+            layout: MeshLayout::Uniform,
+            stage: MeshStage::Vertices,
+        },
+        Kernel::Tessellate {
+            layout: MeshLayout::Uniform,
+            stage: MeshStage::Indices,
+        },
+        Kernel::Tessellate {
+            layout: MeshLayout::Adaptive,
+            stage: MeshStage::Vertices,
+        },
+        Kernel::Tessellate {
+            layout: MeshLayout::Adaptive,
+            stage: MeshStage::Indices,
+        },
     ];
 
     /// The entry point's name in the composed module.
     #[must_use]
     pub fn entry_point(self) -> &'static str {
+        use MeshLayout::{Adaptive, Uniform};
+        use MeshStage::{Indices, Vertices};
         match self {
-            Kernel::DeCasteljauLowDegree => "eval_de_casteljau_low_degree",
-            Kernel::DeCasteljauMediumDegree => "eval_de_casteljau_medium_degree",
-            Kernel::DeCasteljau => "eval_de_casteljau",
-            Kernel::BernsteinLowDegree => "eval_bernstein_low_degree",
-            Kernel::BernsteinMediumDegree => "eval_bernstein_medium_degree",
-            Kernel::Bernstein => "eval_bernstein",
+            Kernel::Eval { method, tier } => match (method, tier) {
+                (Method::DeCasteljau, Tier::Low) => "eval_de_casteljau_low_degree",
+                (Method::DeCasteljau, Tier::Medium) => "eval_de_casteljau_medium_degree",
+                (Method::DeCasteljau, Tier::General) => "eval_de_casteljau",
+                (Method::Bernstein, Tier::Low) => "eval_bernstein_low_degree",
+                (Method::Bernstein, Tier::Medium) => "eval_bernstein_medium_degree",
+                (Method::Bernstein, Tier::General) => "eval_bernstein",
+            },
             Kernel::StoreFloor => "store_floor",
-            Kernel::TessellateVertices => "tessellate_vertices",
-            Kernel::TessellateIndices => "tessellate_indices",
-            Kernel::TessellateAdaptiveVertices => "tessellate_adaptive_vertices",
-            Kernel::TessellateAdaptiveIndices => "tessellate_adaptive_indices",
+            Kernel::Tessellate { layout, stage } => match (layout, stage) {
+                (Uniform, Vertices) => "tessellate_vertices",
+                (Uniform, Indices) => "tessellate_indices",
+                (Adaptive, Vertices) => "tessellate_adaptive_vertices",
+                (Adaptive, Indices) => "tessellate_adaptive_indices",
+            },
         }
     }
 
     /// Whether the kernel is one of `shaders/tessellate.wgsl`.
     #[must_use]
     pub fn is_tessellation(self) -> bool {
-        matches!(
-            self,
-            Kernel::TessellateVertices
-                | Kernel::TessellateIndices
-                | Kernel::TessellateAdaptiveVertices
-                | Kernel::TessellateAdaptiveIndices
-        )
+        matches!(self, Kernel::Tessellate { .. })
+    }
+
+    /// Whether the kernel reads the `WITH_DERIVATIVES` override (the
+    /// pipeline cache keys on it).
+    #[must_use]
+    pub fn has_derivatives_override(self) -> bool {
+        matches!(self, Kernel::Eval { .. })
     }
 
     /// Invocations per workgroup (the `@workgroup_size` of the entry point).
@@ -181,9 +265,10 @@ impl Kernel {
     /// The shared parts and the kernel file, in composition order.
     fn parts(self) -> Vec<Part> {
         match self {
-            Kernel::DeCasteljauLowDegree
-            | Kernel::DeCasteljauMediumDegree
-            | Kernel::DeCasteljau => vec![
+            Kernel::Eval {
+                method: Method::DeCasteljau,
+                ..
+            } => vec![
                 BATCH,
                 RATIONAL,
                 DE_CASTELJAU,
@@ -192,7 +277,10 @@ impl Kernel {
                     include_str!("../../shaders/eval_de_casteljau.wgsl"),
                 ),
             ],
-            Kernel::BernsteinLowDegree | Kernel::BernsteinMediumDegree | Kernel::Bernstein => vec![
+            Kernel::Eval {
+                method: Method::Bernstein,
+                ..
+            } => vec![
                 BATCH,
                 RATIONAL,
                 BERNSTEIN,
@@ -201,10 +289,7 @@ impl Kernel {
                     include_str!("../../shaders/eval_bernstein.wgsl"),
                 ),
             ],
-            Kernel::TessellateVertices
-            | Kernel::TessellateIndices
-            | Kernel::TessellateAdaptiveVertices
-            | Kernel::TessellateAdaptiveIndices => vec![(
+            Kernel::Tessellate { .. } => vec![(
                 "tessellate.wgsl",
                 include_str!("../../shaders/tessellate.wgsl"),
             )],

@@ -11,7 +11,7 @@
 use super::eval::{bind_group, bytes_of_len, create_buffer, encode_dispatch, OUTPUT_USAGE};
 use super::layout::{PatchHeader, TessellationInfo, SHAPE_COLLAPSED_SHIFT, SHAPE_REVERSED_SHIFT};
 use super::pack::{to_kernel_f32, workgroup_grid, GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO};
-use super::shaders::Kernel;
+use super::shaders::{Kernel, MeshLayout, MeshStage};
 use super::Engine;
 use crate::error::{Error, PatchError};
 use crate::scale::{largest_exponent, scale_by_power_of_two};
@@ -163,13 +163,11 @@ impl Layout {
 
     /// The vertex and the index kernel.
     fn kernels(&self) -> [Kernel; 2] {
-        match self {
-            Layout::Uniform(_) => [Kernel::TessellateVertices, Kernel::TessellateIndices],
-            Layout::Adaptive(_) => [
-                Kernel::TessellateAdaptiveVertices,
-                Kernel::TessellateAdaptiveIndices,
-            ],
-        }
+        let layout = match self {
+            Layout::Uniform(_) => MeshLayout::Uniform,
+            Layout::Adaptive(_) => MeshLayout::Adaptive,
+        };
+        [MeshStage::Vertices, MeshStage::Indices].map(|stage| Kernel::Tessellate { layout, stage })
     }
 }
 
@@ -495,7 +493,10 @@ impl Engine {
         let bind_group = bind_group(
             device,
             &self.inner.tessellation_layout,
-            Kernel::TessellateVertices,
+            Kernel::Tessellate {
+                layout: MeshLayout::Uniform,
+                stage: MeshStage::Vertices,
+            },
             &[
                 ("info", &info_buffer),
                 ("patches", &header_buffer),
