@@ -205,14 +205,14 @@ fn surface_point(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
 // sign(u - u0) S_u x S_uv) where a boundary row (column) collapses, and a
 // step into the patch where both vanish.
 fn unit_normal(header: PatchHeader, at: SurfacePoint, u: f32, v: f32) -> vec3<f32> {
-    let n = normal_or_zero(header.degenerate_length, at, u, v);
+    let n = normal_or_zero(header, at, u, v);
     if (any(n != vec3<f32>(0.0))) {
         return n;
     }
     // Both partials vanish: take the normal a step into the patch.
     let step_u = u + 1e-3 * sign(0.5 - u);
     let step_v = v + 1e-3 * sign(0.5 - v);
-    let stepped = normal_or_zero(header.degenerate_length, surface_point(header, step_u, step_v), step_u, step_v);
+    let stepped = normal_or_zero(header, surface_point(header, step_u, step_v), step_u, step_v);
     if (any(stepped != vec3<f32>(0.0))) {
         return stepped;
     }
@@ -220,13 +220,22 @@ fn unit_normal(header: PatchHeader, at: SurfacePoint, u: f32, v: f32) -> vec3<f3
 }
 
 // The unit normal from the partials, or zero where it cannot be formed.
-fn normal_or_zero(tiny: f32, p: SurfacePoint, u: f32, v: f32) -> vec3<f32> {
-    let lu = length(p.du);
-    let lv = length(p.dv);
+// A partial vanishes on a collapsed boundary (known exactly from the
+// host's flags), or where it is shorter than `tiny`, the rounding noise of
+// an f32 de Casteljau on scaled coordinates.
+fn normal_or_zero(header: PatchHeader, p: SurfacePoint, u: f32, v: f32) -> vec3<f32> {
+    let tiny = header.degenerate_length;
+    let collapsed = (header.shape >> SHAPE_COLLAPSED_SHIFT) & 0xfu;
+    let on_collapsed_row = (v == 0.0 && (collapsed & 1u) != 0u) || (v == 1.0 && (collapsed & 4u) != 0u);
+    let on_collapsed_column = (u == 1.0 && (collapsed & 2u) != 0u) || (u == 0.0 && (collapsed & 8u) != 0u);
+    let u_vanishes = on_collapsed_row || length(p.du) <= tiny;
+    let v_vanishes = on_collapsed_column || length(p.dv) <= tiny;
     var n = cross(p.du, p.dv);
-    if (lu <= tiny && lv > tiny) {
+    if (u_vanishes && v_vanishes) {
+        return vec3<f32>(0.0);
+    } else if (u_vanishes) {
         n = select(-1.0, 1.0, v < 0.5) * cross(p.duv, p.dv);
-    } else if (lv <= tiny && lu > tiny) {
+    } else if (v_vanishes) {
         n = select(-1.0, 1.0, u < 0.5) * cross(p.du, p.duv);
     }
     let ln = length(n);

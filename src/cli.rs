@@ -107,11 +107,22 @@ struct TessellateArgs {
     #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
     backend: BackendArg,
     /// Output file: `.obj` (Wavefront OBJ, one object per patch), `.glb` (binary glTF, one mesh per patch) or `.json`; `-` (default) is OBJ on standard output.
-    #[arg(short, long, default_value = "-")]
+    #[arg(short, long, default_value = "-", value_parser = parse_mesh_output)]
     output: PathBuf,
     /// Refuse meshes larger than this many bytes in memory (K, M, G, T suffixes). Default: half the memory available to the process.
     #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
     max_output: Option<u64>,
+}
+
+/// An output path whose format `tessellate` knows (checked with the
+/// arguments, so that a wrong name exits 2 before any work).
+fn parse_mesh_output(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    MeshFormat::of(&path).map_err(|e| match e {
+        Error::InvalidOption { reason, .. } => reason,
+        other => other.to_string(),
+    })?;
+    Ok(path)
 }
 
 /// A finite, positive distance.
@@ -297,13 +308,13 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
     let cap = args
         .max_output
         .unwrap_or_else(gputess::eval::default_max_output_bytes);
-    let rates = match args.tolerance {
-        Some(tolerance) => Some(surface::adaptive_rates(&patches, tolerance)?),
-        None => None,
-    };
     let start = Instant::now();
     let (vertices, triangles, seconds, on) = match args.backend {
         BackendArg::Cpu => {
+            let rates = args
+                .tolerance
+                .map(|t| surface::adaptive_rates(&patches, t))
+                .transpose()?;
             let mesh = match &rates {
                 Some(rates) => surface::tessellate_adaptive(&patches, rates, cap)?,
                 None => surface::tessellate_uniform(&patches, args.grid, cap)?,
@@ -316,6 +327,11 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
         BackendArg::Gpu => {
             let engine = Engine::new()?;
             let start = Instant::now();
+            // The f32 error of the vertices counts against the tolerance.
+            let rates = args
+                .tolerance
+                .map(|t| engine.adaptive_rates(&patches, t))
+                .transpose()?;
             let mesh = match &rates {
                 Some(rates) => engine.tessellate_adaptive(&patches, rates, cap)?,
                 None => engine.tessellate(&patches, args.grid, cap)?,
@@ -327,7 +343,7 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
         }
     };
     let how = match args.tolerance {
-        Some(t) => format!("to a tolerance of {t}"),
+        Some(t) => format!("to a tolerance of {t:?}"),
         None => format!("on a {}x{} grid", args.grid.u, args.grid.v),
     };
     eprintln!(

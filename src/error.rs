@@ -226,8 +226,17 @@ pub enum PatchError {
         /// The value found.
         value: f64,
     },
-    /// Weights spanning more than the GPU kernels resolve (`2^40`).
-    #[error("has weights from {min:?} to {max:?}, a ratio over the GPU kernels' limit of 2^40 (about 1.1e12); use the CPU backend")]
+    /// A patch whose coordinates are all below f32's normal range (the
+    /// GPU's output would be zeros).
+    #[error("has coordinates no larger than {largest:?}, below f32's smallest normal number (the GPU's output type); use the CPU backend")]
+    BelowGpuRange {
+        /// The largest magnitude among its coordinates.
+        largest: f64,
+    },
+    /// Weights spanning more than the GPU tessellation resolves
+    /// ([`crate::gpu::PATCH_MAX_WEIGHT_RATIO`]): beyond it f32 cannot
+    /// resolve the partials, and so the normals, near the light corners.
+    #[error("has weights from {min:?} to {max:?}, a ratio over the GPU tessellation's limit of 2^20 (about 1.05e6, where f32 still resolves the normals); use the CPU backend")]
     WeightRatioTooLarge {
         /// The smallest weight.
         min: f64,
@@ -274,6 +283,15 @@ pub enum PatchError {
         needed: f64,
         /// The most segments a patch may have per direction.
         max: u32,
+    },
+    /// A tolerance finer than the GPU's f32 vertices resolve at this
+    /// patch's coordinates.
+    #[error("a tolerance of {tolerance:?} is below twice the GPU's vertex accuracy here ({precision:.3e}, f32 at these coordinates); use the CPU backend or a larger tolerance")]
+    ToleranceBelowGpuPrecision {
+        /// The tolerance asked for.
+        tolerance: f64,
+        /// The bound on the GPU's vertex error for this patch.
+        precision: f64,
     },
     /// A tessellation grid with no segments in a direction.
     #[error("a grid of {u} x {v} segments; both counts must be at least 1")]

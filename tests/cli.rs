@@ -737,11 +737,17 @@ fn tessellate_refuses_bad_input_by_line_and_patch() {
         None,
         "patch 0: the mesh reaches",
     );
-    refused(
-        &["tessellate", "-o", "teapot.stl", "--backend", "cpu"],
-        None,
-        "meshes are written as Wavefront OBJ (*.obj), binary glTF (*.glb) or JSON (*.json)",
-    );
+    for name in ["teapot.stl", "teapot", ".obj"] {
+        let out = gputess(&["tessellate", "-o", name, "--backend", "cpu"], None);
+        assert_eq!(out.status.code(), Some(2), "-o {name}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains(
+                "meshes are written as Wavefront OBJ (*.obj), binary glTF (*.glb) or JSON (*.json)"
+            ),
+            "{stderr}"
+        );
+    }
     for grid in ["0", "3x0", "x", "-2"] {
         let out = gputess(&["tessellate", "--grid", grid], None);
         assert_eq!(out.status.code(), Some(2), "--grid {grid}");
@@ -795,13 +801,19 @@ fn tessellate_to_a_tolerance_into_glb_and_json() {
         serde_json::json!({"patches": [{"points": rows}]}).to_string(),
     )
     .unwrap();
-    let rates = gputess::surface::adaptive_rates(std::slice::from_ref(patch), 0.001).unwrap();
-    let (vertices, triangles) = (rates[0].vertices(), rates[0].triangles());
-    let mut backends = vec!["cpu"];
-    if common::engine().is_some() {
-        backends.push("gpu");
+    // The GPU counts its vertices' f32 error against the tolerance.
+    let mut backends = vec![(
+        "cpu",
+        gputess::surface::adaptive_rates(std::slice::from_ref(patch), 0.001).unwrap(),
+    )];
+    if let Some(engine) = common::engine() {
+        let rates = engine
+            .adaptive_rates(std::slice::from_ref(patch), 0.001)
+            .unwrap();
+        backends.push(("gpu", rates));
     }
-    for backend in backends {
+    for (backend, rates) in backends {
+        let (vertices, triangles) = (rates[0].vertices(), rates[0].triangles());
         for name in ["mesh.glb", "mesh.json"] {
             let output = dir.join(name);
             let out = gputess(
@@ -873,4 +885,56 @@ fn tessellate_writes_to_devices() {
         .unwrap()
         .file_type()
         .is_char_device());
+}
+
+/// An existing output keeps its permissions; a read-only one is not
+/// replaced.
+#[test]
+fn outputs_keep_their_permissions_and_read_only_files_stay() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = temp_dir("permissions");
+    let private = dir.join("private.obj");
+    std::fs::write(&private, "old").unwrap();
+    std::fs::set_permissions(&private, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let out = gputess(
+        &[
+            "tessellate",
+            "--grid",
+            "1",
+            "--backend",
+            "cpu",
+            "-o",
+            private.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let meta = std::fs::metadata(&private).unwrap();
+    assert_eq!(meta.permissions().mode() & 0o777, 0o600);
+    assert!(std::fs::read_to_string(&private)
+        .unwrap()
+        .starts_with("# gputess"));
+    let locked = dir.join("locked.obj");
+    std::fs::write(&locked, "old").unwrap();
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o444)).unwrap();
+    refused(
+        &[
+            "tessellate",
+            "--grid",
+            "1",
+            "--backend",
+            "cpu",
+            "-o",
+            locked.to_str().unwrap(),
+        ],
+        None,
+        "the file is read-only; not replaced",
+    );
+    assert_eq!(std::fs::read_to_string(&locked).unwrap(), "old");
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o644)).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -325,3 +325,27 @@ fn bad_json_patches_name_the_patch_or_the_position() {
     let err = io::read_patches_json(std::path::Path::new("/nonexistent/patches.json")).unwrap_err();
     assert!(matches!(err, Error::Io { .. }), "{err:?}");
 }
+
+/// An empty mesh is a valid glTF scene with no nodes (glTF buffers may not
+/// be empty); a mesh with a non-finite normal is refused, not written.
+#[test]
+fn glb_of_nothing_is_valid_and_nan_is_refused() {
+    let empty: Mesh = Mesh::default();
+    let mut glb = Vec::new();
+    io::write_glb(&empty, &mut glb).unwrap();
+    let gltf = gltf::Gltf::from_slice(&glb).expect("a valid glTF");
+    assert_eq!(gltf.meshes().len(), 0);
+    assert_eq!(gltf.buffers().len(), 0);
+    assert_eq!(
+        u32::from_le_bytes(glb[8..12].try_into().unwrap()) as usize,
+        glb.len()
+    );
+    let mut broken = meshes().swap_remove(2);
+    broken.normals[5][1] = f64::NAN;
+    let err = io::check_glb(&broken).unwrap_err();
+    assert!(
+        err.to_string().contains("patch 0 has a non-finite normal"),
+        "{err}"
+    );
+    assert!(io::write_glb(&broken, &mut Vec::new()).is_err());
+}

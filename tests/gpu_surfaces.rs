@@ -198,37 +198,83 @@ fn adaptive_tessellation_matches_the_reference() {
     }
 }
 
+/// Rational patches whose weights span up to the GPU's limit keep their
+/// normals: collapsed rows are known from the host's flags, so a partial
+/// that is merely short (near a light corner) is not taken for a vanished
+/// one.
+#[test]
+fn rational_patches_with_wide_weights_keep_their_normals() {
+    let Some(engine) = engine() else { return };
+    let mut rng = StdRng::seed_from_u64(0x3e1);
+    let mut patches = Vec::new();
+    // Up to the limit: the random nets' weights reach 0.5, so 2^19 is a
+    // ratio of 2^20.
+    for big in [1e2, 1e3, 1e4, 1e5, 2f64.powi(19)] {
+        let square = BezierPatch::new(
+            1,
+            1,
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [1.0, 1.0, 0.0],
+            ],
+        )
+        .unwrap();
+        patches.push(
+            square
+                .with_weights(vec![1.0, big, big.sqrt(), 1.0])
+                .unwrap(),
+        );
+        // A random bicubic with one heavy corner.
+        let points = (0..16)
+            .map(|_| [0; 3].map(|_| f64::from(rng.random_range(-1.0f32..1.0))))
+            .collect();
+        let mut weights: Vec<f64> = (0..16).map(|_| rng.random_range(0.5..2.0)).collect();
+        weights[rng.random_range(0..16)] = big;
+        patches.push(
+            BezierPatch::new(3, 3, points)
+                .unwrap()
+                .with_weights(weights)
+                .unwrap(),
+        );
+    }
+    let grid = Grid::square(8);
+    let gpu = engine.tessellate(&patches, grid, u64::MAX).unwrap();
+    let cpu = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
+    let (positions, normals) = check_mesh(&patches, &gpu, &cpu);
+    eprintln!("wide weights: worst error/bound positions {positions:.3}, normals {normals:.3}");
+    // Past it, refused by index.
+    let square = patches[0].clone();
+    let over = square
+        .with_weights(vec![1.0, 2f64.powi(21), 1.0, 1.0])
+        .unwrap();
+    assert!(matches!(
+        engine.tessellate(&[patches[1].clone(), over], grid, u64::MAX),
+        Err(Error::InvalidPatch {
+            patch: 1,
+            problem: PatchError::WeightRatioTooLarge { .. }
+        })
+    ));
+}
+
 /// The teapot at three tolerances on the GPU: watertight, the reference's
-/// triangles, and within the tolerance plus the f32 error of its vertices.
+/// triangles, and within the tolerance with the f32 error of its vertices
+/// counted in (`Engine::adaptive_rates`).
 #[test]
 fn the_adaptive_teapot_on_the_gpu_is_watertight_and_holds_the_tolerance() {
     let Some(engine) = engine() else { return };
     let patches = io::parse_bpt(TEAPOT).unwrap();
     for tolerance in [0.05, 0.005, 0.0005] {
-        let rates = adaptive_rates(&patches, tolerance).unwrap();
+        let rates = engine.adaptive_rates(&patches, tolerance).unwrap();
         let gpu = engine
             .tessellate_adaptive(&patches, &rates, u64::MAX)
             .unwrap();
         let cpu = tessellate_adaptive(&patches, &rates, u64::MAX).unwrap();
         check_mesh(&patches, &gpu, &cpu);
         assert_watertight(&patches, &gpu);
-        let vertex_error = (0..patches.len())
-            .flat_map(|k| {
-                let range = gpu.patches[k];
-                let gpu = &gpu;
-                let patches = &patches;
-                (range.first_vertex..range.first_vertex + range.vertex_count).map(move |i| {
-                    let [u, v] = gpu.uvs[i as usize].map(f64::from);
-                    let (bound, _) = patch_bounds(&patches[k], u, v);
-                    bound.iter().map(|b| b * b).sum::<f64>().sqrt()
-                })
-            })
-            .fold(0.0f64, f64::max);
         let (error, _) = mesh_error(&patches, &gpu);
-        assert!(
-            error <= tolerance + vertex_error,
-            "tolerance {tolerance}: error {error} (vertices within {vertex_error:e})"
-        );
+        assert!(error <= tolerance, "tolerance {tolerance}: error {error}");
     }
 }
 
@@ -307,6 +353,40 @@ fn patches_past_the_gpu_limits_are_refused_by_index() {
             ..
         })
     ));
+    // All coordinates below f32's normal range: zeros on the GPU.
+    let tiny = BezierPatch::new(1, 0, vec![[0.0; 3], [1e-300, 1e-300, 0.0]]).unwrap();
+    assert!(matches!(
+        engine.tessellate(&[patches[0].clone(), tiny], Grid::square(2), u64::MAX),
+        Err(Error::InvalidPatch {
+            patch: 1,
+            problem: PatchError::BelowGpuRange { .. }
+        })
+    ));
+    // A tolerance finer than f32 resolves at the patch's coordinates.
+    let far = BezierPatch::new(
+        1,
+        1,
+        vec![
+            [5e5, 4.5e6, 0.0],
+            [5e5 + 100.0, 4.5e6, 0.0],
+            [5e5, 4.5e6 + 100.0, 0.0],
+            [5e5 + 100.0, 4.5e6 + 100.0, 10.0],
+        ],
+    )
+    .unwrap();
+    let err = engine
+        .adaptive_rates(&[patches[0].clone(), far], 0.1)
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::InvalidPatch {
+                patch: 1,
+                problem: PatchError::ToleranceBelowGpuPrecision { .. }
+            }
+        ),
+        "{err}"
+    );
     assert!(matches!(
         engine.tessellate(&patches[..1], Grid { u: 4, v: 0 }, u64::MAX),
         Err(Error::InvalidPatch {

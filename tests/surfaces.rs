@@ -550,3 +550,30 @@ fn endless_lines_are_refused_not_read_whole() {
         other => panic!("/dev/zero gave {other:?}"),
     }
 }
+
+/// Weights far apart (1e-300 next to 1) make the partials huge; the normal
+/// is still a finite unit vector, the one of the plane the net lies in.
+#[test]
+fn tiny_weights_keep_normals_finite() {
+    for tiny in [1e-160, 1e-300] {
+        let patch = BezierPatch::new(
+            1,
+            1,
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [1.0, 1.0, 0.0],
+            ],
+        )
+        .unwrap()
+        .with_weights(vec![tiny, 1.0, 1.0, 1.0])
+        .unwrap();
+        let mesh =
+            tessellate_uniform(std::slice::from_ref(&patch), Grid::square(8), u64::MAX).unwrap();
+        for n in &mesh.normals {
+            assert_eq!(*n, [0.0, 0.0, 1.0], "weight {tiny:e}");
+        }
+        io::check_glb(&mesh).unwrap();
+    }
+}

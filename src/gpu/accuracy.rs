@@ -315,3 +315,44 @@ pub fn patch_bounds(
         + 8.0 * u_r;
     (position, Some(normal))
 }
+
+/// A bound on the distance from any vertex the GPU tessellation writes for
+/// `patch` to the exact surface point at its uv, over the whole patch: the
+/// per-lane bound of [`patch_bounds`] maximised over `(u, v)`, in the
+/// Euclidean norm.
+///
+/// With coordinates scaled below 1 and `rho = max w / min w`, `S_H <=
+/// max w`, `W >= min w` and `|S| <= 1` (convex hull) give, per lane and in
+/// scaled units, `gamma_k (rho + 1) + 6u` plus the flush-to-zero terms;
+/// the boundary parameter term `2u |S_t|` is at most
+/// `2u * 2 max(n, m) rho` (`|S_t| <= n rho max |P_{i+1} - P_i|`, each
+/// difference at most 2). Scaled back by `2^a` and times `sqrt(3)`.
+///
+/// ```
+/// use gputess::gpu::accuracy::patch_position_bound;
+/// use gputess::surface::BezierPatch;
+/// let unit = BezierPatch::new(1, 1, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 1.0]])?;
+/// let far = BezierPatch::new(1, 1, vec![[5e6, 0.0, 0.0], [5e6 + 1.0, 0.0, 0.0], [5e6, 1.0, 0.0], [5e6 + 1.0, 1.0, 1.0]])?;
+/// assert!(patch_position_bound(&unit) < 1e-5);
+/// assert!(patch_position_bound(&far) > 1.0); // f32 cannot resolve 1 unit at 5e6
+/// # Ok::<(), gputess::surface::PatchError>(())
+/// ```
+#[must_use]
+pub fn patch_position_bound(patch: &crate::surface::BezierPatch) -> f64 {
+    let (n, m) = patch.degrees();
+    let flat: Vec<f64> = patch.points().iter().flatten().copied().collect();
+    let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
+    let ratio = patch.weights().map_or(1.0, |w| {
+        let min = w.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = w.iter().copied().fold(0.0, f64::max);
+        max / min
+    });
+    let u = UNIT_ROUNDOFF;
+    let flush =
+        (3.0 * (n + m) as f64 + 8.0) * SMALLEST_NORMAL * 2.0 * super::PATCH_MAX_WEIGHT_RATIO;
+    let lane = gamma(3 * n + 3 * m + 2) * (ratio + 1.0)
+        + 6.0 * u
+        + 4.0 * u * n.max(m) as f64 * ratio
+        + flush;
+    3f64.sqrt() * (scale_by_power_of_two(lane, a) + SMALLEST_NORMAL)
+}

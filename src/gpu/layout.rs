@@ -150,7 +150,7 @@ pub struct PatchHeader {
     /// `2^a`, by which positions are multiplied back.
     pub output_scale: f32,
     /// Partial derivatives shorter than this (scaled units) count as
-    /// vanished (a collapsed boundary).
+    /// vanished, as on boundaries flagged collapsed.
     pub degenerate_length: f32,
     /// Adaptive layout: segments of edges 0 to 3 (`grid_u`, `grid_v` are
     /// then the interior counts and `first_cell` the first triangle).

@@ -34,7 +34,7 @@ pub use pack::{
     GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS,
     WORKGROUP_SIZE,
 };
-pub use surface::{DeviceMesh, MeshChunk, PATCH_MAX_DEGREE};
+pub use surface::{DeviceMesh, MeshChunk, PATCH_MAX_DEGREE, PATCH_MAX_WEIGHT_RATIO};
 
 /// How an [`Engine`] is opened.
 ///

@@ -10,7 +10,7 @@
 
 use super::eval::{bind_group, bytes_of_len, create_buffer, encode_dispatch, OUTPUT_USAGE};
 use super::layout::{PatchHeader, TessellationInfo, SHAPE_COLLAPSED_SHIFT, SHAPE_REVERSED_SHIFT};
-use super::pack::{to_kernel_f32, workgroup_grid, GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO};
+use super::pack::{to_kernel_f32, workgroup_grid, GPU_MAX_MAGNITUDE};
 use super::shaders::{Kernel, MeshLayout, MeshStage};
 use super::Engine;
 use crate::error::{Error, PatchError};
@@ -23,6 +23,13 @@ use crate::surface::{BezierPatch, Grid, Mesh, PatchRange, PatchRates};
 
 /// The largest degree per direction of the GPU tessellation kernels.
 pub const PATCH_MAX_DEGREE: usize = 16;
+
+/// The largest weight ratio (`max w / min w`) of a patch the GPU
+/// tessellates: `2^20`. Positions would stay accurate up to the curve
+/// kernels' `2^40`, but near a light corner the partials of a patch whose
+/// weights span more are below f32's resolution, and its normals with
+/// them (they can flip).
+pub const PATCH_MAX_WEIGHT_RATIO: f64 = (1u64 << 20) as f64;
 
 /// Floats per vertex: position, normal, uv.
 pub(crate) const VERTEX_FLOATS: u64 = 8;
@@ -210,17 +217,23 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
             value,
         }));
     }
-    let (weight_exponent, weight_ratio) = match patch.weights() {
+    let weight_exponent = match patch.weights() {
         Some(w) => {
             let min = w.iter().copied().fold(f64::INFINITY, f64::min);
             let max = w.iter().copied().fold(0.0, f64::max);
-            if max > min * GPU_MAX_WEIGHT_RATIO {
+            if max > min * PATCH_MAX_WEIGHT_RATIO {
                 return Err(fail(PatchError::WeightRatioTooLarge { min, max }));
             }
-            (largest_exponent(w), max / min)
+            largest_exponent(w)
         }
-        None => (0, 1.0),
+        None => 0,
     };
+    let largest = flat.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if largest > 0.0 && largest < f64::from(f32::MIN_POSITIVE) {
+        // Every vertex would be zero or subnormal in f32, and the normals
+        // of a patch flushed to a point are meaningless.
+        return Err(fail(PatchError::BelowGpuRange { largest }));
+    }
     let a = largest_exponent(&flat).clamp(-126, 127);
     let mut net = Vec::with_capacity(4 * patch.points().len());
     for j in 0..=m {
@@ -256,11 +269,10 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
             first_cell: 0,
             output_scale: scale_by_power_of_two(1.0, a) as f32,
             // Above the partials' rounding noise in scaled units
-            // (coordinates at most 1, weights at least 1 / ratio: along a
-            // collapsed row de Casteljau leaves about 4nu): a partial below
-            // it has vanished.
-            degenerate_length: (4.0 * (n + m + 1) as f64 * f64::from(f32::EPSILON) * weight_ratio)
-                as f32,
+            // (coordinates at most 1; along a nearly collapsed row de
+            // Casteljau leaves about 4nu): a partial below it has vanished.
+            // Exactly collapsed rows are flagged in `shape`.
+            degenerate_length: (4.0 * (n + m + 1) as f64 * f64::from(f32::EPSILON)) as f32,
         },
         net,
         vertices: layout.vertices(),
@@ -293,7 +305,8 @@ impl Engine {
     /// # Errors
     /// Before any work: [`Error::InvalidPatch`] for a grid with a zero
     /// count, a degree over [`PATCH_MAX_DEGREE`], coordinates past f32,
-    /// weights spanning more than `2^40`, or one patch larger than a
+    /// weights spanning more than [`PATCH_MAX_WEIGHT_RATIO`], coordinates
+    /// all below f32's normal range, or one patch larger than a
     /// device binding; [`Error::MeshTooLarge`] over `max_bytes` (32 bytes a
     /// vertex and 4 an index) or `u32` indices.
     /// After: [`Error::Device`] if the device fails.
@@ -305,6 +318,49 @@ impl Engine {
     ) -> Result<DeviceMesh, Error> {
         check_mesh_size(patches.len(), grid, 32, max_bytes)?;
         self.tessellate_layouts(patches, &vec![Layout::Uniform(grid); patches.len()])
+    }
+
+    /// Segment counts that hold `tolerance` for the GPU's mesh, the f32
+    /// error of its vertices included: [`crate::surface::adaptive_rates`]
+    /// at `tolerance` less the largest
+    /// [`super::accuracy::patch_position_bound`].
+    ///
+    /// ```no_run
+    /// # use gputess::gpu::Engine;
+    /// # use gputess::surface::BezierPatch;
+    /// # let engine = Engine::new()?;
+    /// # let patches: Vec<BezierPatch> = gputess::io::parse_bpt("1\n1 1\n0 0 0\n1 0 0\n0 1 0\n1 1 1\n")?;
+    /// let rates = engine.adaptive_rates(&patches, 1e-3)?;
+    /// let mesh = engine.tessellate_adaptive(&patches, &rates, u64::MAX)?;
+    /// # Ok::<(), gputess::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`crate::surface::adaptive_rates`], and
+    /// [`PatchError::ToleranceBelowGpuPrecision`] for the first patch whose
+    /// vertex error bound reaches half the tolerance (f32 cannot resolve it
+    /// at that patch's coordinates: use the CPU backend).
+    pub fn adaptive_rates(
+        &self,
+        patches: &[BezierPatch],
+        tolerance: f64,
+    ) -> Result<Vec<PatchRates>, Error> {
+        crate::surface::adaptive::check_tolerance(tolerance)?;
+        let mut worst = 0.0f64;
+        for (k, patch) in patches.iter().enumerate() {
+            let precision = super::accuracy::patch_position_bound(patch);
+            if precision.is_nan() || precision >= tolerance / 2.0 {
+                return Err(Error::InvalidPatch {
+                    patch: k,
+                    problem: PatchError::ToleranceBelowGpuPrecision {
+                        tolerance,
+                        precision,
+                    },
+                });
+            }
+            worst = worst.max(precision);
+        }
+        crate::surface::adaptive_rates(patches, tolerance - worst)
     }
 
     /// Tessellates every patch with its adaptive segment counts on the

@@ -45,6 +45,7 @@ pub fn write_glb<S: Scalar + Into<f64>>(
     out: &mut impl Write,
 ) -> std::io::Result<()> {
     let invalid = |e: Error| std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string());
+    check_glb(mesh).map_err(invalid)?;
     let sections = sections(mesh);
     let bin_length: u64 = sections.iter().sum();
     let json_text = json_chunk(mesh, sections).map_err(invalid)?;
@@ -59,6 +60,9 @@ pub fn write_glb<S: Scalar + Into<f64>>(
     put(&[MAGIC, 2, total])?;
     put(&[json_text.len() as u32, JSON_CHUNK])?;
     out.write_all(&json_text)?;
+    if bin_length == 0 {
+        return out.flush();
+    }
     out.write_all(&(bin_length as u32).to_le_bytes())?;
     out.write_all(&BIN_CHUNK.to_le_bytes())?;
     let mut out = std::io::BufWriter::new(out);
@@ -93,6 +97,19 @@ pub fn write_glb<S: Scalar + Into<f64>>(
 /// # Errors
 /// [`Error::Format`] naming the patch or the size.
 pub fn check_glb<S: Scalar + Into<f64>>(mesh: &Mesh<S>) -> Result<(), Error> {
+    for (k, range) in mesh.patches.iter().enumerate() {
+        let vertices =
+            range.first_vertex as usize..(range.first_vertex + range.vertex_count) as usize;
+        let finite = |values: &[S]| values.iter().all(|&x| (x.into() as f32).is_finite());
+        if !mesh.normals[vertices.clone()].iter().all(|n| finite(n))
+            || !mesh.uvs[vertices].iter().all(|uv| finite(uv))
+        {
+            return Err(Error::Format {
+                format: "glTF",
+                reason: format!("patch {k} has a non-finite normal or uv"),
+            });
+        }
+    }
     let json_text = json_chunk(mesh, sections(mesh))?;
     if glb_length(mesh, json_text.len() as u64) > u64::from(u32::MAX) {
         return Err(too_large(mesh));
@@ -123,9 +140,11 @@ fn sections<S>(mesh: &Mesh<S>) -> [u64; 4] {
     ]
 }
 
-/// The whole file's length with a JSON chunk of `json` bytes.
+/// The whole file's length with a JSON chunk of `json` bytes (and no
+/// binary chunk for an empty mesh).
 fn glb_length<S>(mesh: &Mesh<S>, json: u64) -> u64 {
-    12 + 8 + json + 8 + sections(mesh).iter().sum::<u64>()
+    let bin: u64 = sections(mesh).iter().sum();
+    12 + 8 + json + if bin > 0 { 8 + bin } else { 0 }
 }
 
 /// The JSON chunk, padded with spaces to four bytes.
@@ -154,6 +173,11 @@ fn document<S: Scalar + Into<f64>>(
         },
         ..Default::default()
     };
+    if sections.iter().sum::<u64>() == 0 {
+        // glTF buffers, views and scene node lists may not be empty: an
+        // empty mesh is an asset with nothing in it.
+        return Ok(root);
+    }
     let buffer = root.push(json::Buffer {
         byte_length: USize64(sections.iter().sum()),
         name: None,

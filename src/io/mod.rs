@@ -37,7 +37,7 @@ pub trait Scalar: crate::eval::OutputScalar {
 fn non_finite() -> std::io::Error {
     std::io::Error::new(
         std::io::ErrorKind::InvalidData,
-        "a non-finite value has no JSON number",
+        "a non-finite value (NaN or infinity) cannot be written",
     )
 }
 
@@ -120,7 +120,28 @@ pub fn write_outputs(outputs: &mut [(&Path, &mut WriteContents<'_>)]) -> Result<
             result.map_err(|e| fail(e, &written))?;
             continue;
         }
+        // An existing file keeps its permissions, and a read-only one is
+        // not replaced (as writing to it in place would fail).
+        let existing = std::fs::metadata(&target)
+            .ok()
+            .filter(std::fs::Metadata::is_file);
+        if existing
+            .as_ref()
+            .is_some_and(|m| m.permissions().readonly())
+        {
+            let denied = std::io::Error::new(
+                std::io::ErrorKind::PermissionDenied,
+                "the file is read-only; not replaced",
+            );
+            return Err(fail(denied, &written));
+        }
         let (temporary, file) = create_temporary(&target).map_err(|e| fail(e, &written))?;
+        if let Some(m) = &existing {
+            if let Err(e) = file.set_permissions(m.permissions()) {
+                let _ = std::fs::remove_file(&temporary);
+                return Err(fail(e, &written));
+            }
+        }
         written.push((temporary, target));
         let result = (|| {
             let mut out = std::io::BufWriter::with_capacity(1 << 20, file);

@@ -303,22 +303,30 @@ impl BezierPatch {
         may_step: bool,
     ) -> DVec3 {
         let jet = self.jet(u, v);
-        let (du, dv, duv) = (unit(jet.du), unit(jet.dv), unit(jet.duv));
+        let (du, dv) = (unit(jet.du), unit(jet.dv));
         let tiny = 1e-10 * scale;
-        let cross = du.cross(dv);
-        if cross.length() > tiny * tiny * 1e-4 && du.length() > tiny && dv.length() > tiny {
+        // Directions only: each partial in units of its own magnitude (a
+        // power of two), so that a tiny weight's huge partials cannot
+        // overflow the cross product.
+        let (u_dir, v_dir, uv_dir) = (direction(jet.du), direction(jet.dv), direction(jet.duv));
+        // NaN lengths (overflowed partials) count as long: the cross
+        // product's finiteness test below catches them.
+        let long = |d: DVec3| d.length() > tiny || d.length().is_nan();
+        let (u_long, v_long) = (long(du), long(dv));
+        let cross = u_dir.cross(v_dir);
+        if u_long && v_long && cross.length() > 1e-30 && cross.is_finite() {
             return cross.normalize();
         }
-        let limit = if du.length() <= tiny && dv.length() > tiny {
+        let limit = if !u_long && v_long {
             let side = if v < 0.5 { 1.0 } else { -1.0 };
-            side * duv.cross(dv)
-        } else if dv.length() <= tiny && du.length() > tiny {
+            side * uv_dir.cross(v_dir)
+        } else if !v_long && u_long {
             let side = if u < 0.5 { 1.0 } else { -1.0 };
-            side * du.cross(duv)
+            side * u_dir.cross(uv_dir)
         } else {
             DVec3::ZERO
         };
-        if limit.length() > tiny * tiny * 1e-4 {
+        if limit.length() > 1e-30 && limit.is_finite() {
             return limit.normalize();
         }
         if may_step {
@@ -468,6 +476,14 @@ impl BezierPatch {
                 .map(|_| lanes.iter().map(|h| h[3]).collect()),
         }
     }
+}
+
+/// `d` divided by the power of two of its largest component (the same
+/// direction, components below 2 in magnitude); zero stays zero and
+/// non-finite stays non-finite.
+fn direction(d: DVec3) -> DVec3 {
+    let exponent = crate::scale::largest_exponent(&d.to_array());
+    d.map(|x| crate::scale::scale_by_power_of_two(x, -exponent))
 }
 
 fn lanes(p: &[f64]) -> Homogeneous {
