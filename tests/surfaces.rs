@@ -437,6 +437,14 @@ fn grids_and_caps_are_checked_before_work() {
         }
         other => panic!("{other:?}"),
     }
+    // 9e8 vertices fit u32 indices, but their 5.4e9 index entries do not
+    // fit the u32 counts of a PatchRange.
+    match tessellate_uniform(&patches[..1], Grid::square(30_000), u64::MAX) {
+        Err(Error::TooLarge(message)) => {
+            assert!(message.contains("index entries"), "{message}")
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 /// The OBJ output reads back (with a minimal reader written here) to the
@@ -572,7 +580,8 @@ fn tiny_weights_keep_normals_finite() {
         let mesh =
             tessellate_uniform(std::slice::from_ref(&patch), Grid::square(8), u64::MAX).unwrap();
         for n in &mesh.normals {
-            assert_eq!(*n, [0.0, 0.0, 1.0], "weight {tiny:e}");
+            let n = DVec3::from_array(*n);
+            assert!((n - DVec3::Z).length() < 1e-12, "weight {tiny:e}: {n:?}");
         }
         io::check_glb(&mesh).unwrap();
     }

@@ -169,12 +169,19 @@ pub(crate) fn check_mesh_sizes(
     vertex_bytes: u64,
     max_bytes: u64,
 ) -> Result<(), Error> {
-    let (mut vertices, mut bytes) = (0u64, 0u64);
+    let (mut vertices, mut entries, mut bytes) = (0u64, 0u64, 0u64);
     for (k, (patch_vertices, patch_entries)) in sizes.enumerate() {
         vertices = vertices.saturating_add(patch_vertices);
+        entries = entries.saturating_add(patch_entries);
         if vertices > MAX_VERTICES {
             return Err(Error::TooLarge(format!(
                 "patch {k}: the mesh reaches {vertices} vertices at this patch, more than u32 indices address ({MAX_VERTICES}); use a coarser grid"
+            )));
+        }
+        // `PatchRange` counts index entries in u32 too.
+        if entries > MAX_VERTICES {
+            return Err(Error::TooLarge(format!(
+                "patch {k}: the mesh reaches {entries} index entries at this patch, more than a u32 counts ({MAX_VERTICES}); use a coarser grid"
             )));
         }
         bytes = bytes
