@@ -289,13 +289,18 @@ fn edge_point(header: PatchHeader, e: u32, k: u32, segments: u32) -> vec3<f32> {
     return h.xyz / h.w;
 }
 
+// The invocation's index in the chunk's 2D dispatch.
+fn invocation(workgroup: vec3<u32>, lane: u32) -> u32 {
+    return (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+}
+
 // One invocation per vertex: (k, l) of the patch that holds it.
 @compute @workgroup_size(PATCH_WORKGROUP_SIZE)
 fn tessellate_vertices(
     @builtin(workgroup_id) workgroup: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let g = (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+    let g = invocation(workgroup, lane);
     if (g >= info.vertex_count) {
         return;
     }
@@ -327,7 +332,7 @@ fn tessellate_indices(
     @builtin(workgroup_id) workgroup: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let c = (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+    let c = invocation(workgroup, lane);
     if (c >= info.cell_count) {
         return;
     }
@@ -382,7 +387,7 @@ fn tessellate_adaptive_vertices(
     @builtin(workgroup_id) workgroup: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let g = (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+    let g = invocation(workgroup, lane);
     if (g >= info.vertex_count) {
         return;
     }
@@ -442,7 +447,7 @@ fn tessellate_adaptive_indices(
     @builtin(workgroup_id) workgroup: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let t = (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
+    let t = invocation(workgroup, lane);
     if (t >= info.cell_count) {
         return;
     }

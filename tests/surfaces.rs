@@ -1,30 +1,17 @@
 //! Bézier patches (the f64 reference), their uniform tessellation, the BPT
 //! reader and OBJ output.
 
+mod common;
+
+use common::surface::{edge_points, edge_vertices, random_patch, shared_edges};
 use glam::DVec3;
-use gputess::surface::{tessellate_uniform, BezierPatch, Grid, Mesh, PatchError};
+use gputess::surface::{tessellate_uniform, BezierPatch, Grid, PatchError};
 use gputess::{io, Error};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 const TEAPOT: &str = include_str!("../data/teapot.bpt");
 const W: f64 = std::f64::consts::FRAC_1_SQRT_2;
-
-fn random_patch(rng: &mut StdRng, rational: bool) -> BezierPatch {
-    let (n, m) = (rng.random_range(0..=6), rng.random_range(0..=6));
-    let points = (0..(n + 1) * (m + 1))
-        .map(|_| [0; 3].map(|_| rng.random_range(-10.0..10.0)))
-        .collect();
-    let patch = BezierPatch::new(n, m, points).unwrap();
-    if rational {
-        let weights = (0..(n + 1) * (m + 1))
-            .map(|_| rng.random_range(0.2..5.0))
-            .collect();
-        patch.with_weights(weights).unwrap()
-    } else {
-        patch
-    }
-}
 
 /// A surface of revolution about z: the profile `(r_j, z_j)` with weights
 /// `w_j`, swept through a quarter turn (the rational quarter circle
@@ -233,60 +220,24 @@ fn the_teapot_has_32_patches_from_z_0_to_3_15() {
 #[test]
 fn the_teapot_mesh_is_watertight() {
     let patches = teapot();
+    let shared = shared_edges(&patches);
+    // The body, lid, handle and spout seams: 4 patches around each ring of
+    // the body and lid, halves of the handle and spout.
+    assert!(
+        shared.len() >= 40,
+        "only {} shared edges found",
+        shared.len()
+    );
     for grid in [Grid::square(1), Grid::square(7), Grid { u: 5, v: 9 }] {
         let mesh = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
-        let mut shared = 0;
-        for a in 0..patches.len() {
-            for b in a + 1..patches.len() {
-                for ea in 0..4 {
-                    for eb in 0..4 {
-                        let (pa, pb) = (edge_points(&patches[a], ea), edge_points(&patches[b], eb));
-                        let reversed: Vec<_> = pb.iter().rev().copied().collect();
-                        let same = pa == pb;
-                        if !(same || pa == reversed) || pa.windows(2).all(|w| w[0] == w[1]) {
-                            continue;
-                        }
-                        shared += 1;
-                        let va = edge_vertices(&mesh, a, ea, grid);
-                        let mut vb = edge_vertices(&mesh, b, eb, grid);
-                        if !same {
-                            vb.reverse();
-                        }
-                        assert_eq!(va, vb, "patches {a} edge {ea} and {b} edge {eb}");
-                    }
-                }
+        for &(a, ea, b, eb, same) in &shared {
+            let va = edge_vertices(&mesh, a, ea);
+            let mut vb = edge_vertices(&mesh, b, eb);
+            if !same {
+                vb.reverse();
             }
+            assert_eq!(va, vb, "{grid:?}: patches {a} edge {ea} and {b} edge {eb}");
         }
-        // The body, lid, handle and spout seams: 4 patches around each
-        // ring of the body and lid, halves of the handle and spout.
-        assert!(shared >= 40, "only {shared} shared edges found");
-        eprintln!("{shared} shared edges watertight at {grid:?}");
-    }
-}
-
-/// The control points of edge `e` (0: v = 0, 1: u = 1, 2: v = 1, 3: u = 0),
-/// in increasing parameter.
-fn edge_points(p: &BezierPatch, e: usize) -> Vec<[f64; 3]> {
-    let (n, m) = p.degrees();
-    match e {
-        0 => (0..=n).map(|i| p.point(i, 0)).collect(),
-        1 => (0..=m).map(|j| p.point(n, j)).collect(),
-        2 => (0..=n).map(|i| p.point(i, m)).collect(),
-        _ => (0..=m).map(|j| p.point(0, j)).collect(),
-    }
-}
-
-/// The mesh vertices along edge `e` of patch `k`, in increasing parameter.
-fn edge_vertices(mesh: &Mesh, k: usize, e: usize, grid: Grid) -> Vec<[f64; 3]> {
-    let first = mesh.patches[k].first_vertex as usize;
-    let row = grid.u as usize + 1;
-    let at = |i: usize, j: usize| mesh.positions[first + j * row + i];
-    let (nu, nv) = (grid.u as usize, grid.v as usize);
-    match e {
-        0 => (0..=nu).map(|i| at(i, 0)).collect(),
-        1 => (0..=nv).map(|j| at(nu, j)).collect(),
-        2 => (0..=nu).map(|i| at(i, nv)).collect(),
-        _ => (0..=nv).map(|j| at(0, j)).collect(),
     }
 }
 
@@ -533,8 +484,10 @@ fn collapsed_edges_are_their_point_exactly() {
             let points = edge_points(patch, e);
             if points.windows(2).all(|w| w[0] == w[1]) {
                 collapsed += 1;
-                for p in edge_vertices(&mesh, k, e, grid) {
-                    assert_eq!(p, points[0], "patch {k} edge {e}");
+                let vertices = edge_vertices(&mesh, k, e);
+                assert_eq!(vertices.len(), grid.u as usize + 1);
+                for p in vertices {
+                    assert_eq!(p, points[0].0, "patch {k} edge {e}");
                 }
             }
         }
