@@ -45,7 +45,6 @@ pub fn write_glb<S: Scalar + Into<f64>>(
     out: &mut impl Write,
 ) -> std::io::Result<()> {
     let invalid = |e: Error| std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string());
-    check_glb(mesh).map_err(invalid)?;
     let sections = sections(mesh);
     let bin_length: u64 = sections.iter().sum();
     let json_text = json_chunk(mesh, sections).map_err(invalid)?;
@@ -97,19 +96,6 @@ pub fn write_glb<S: Scalar + Into<f64>>(
 /// # Errors
 /// [`Error::Format`] naming the patch or the size.
 pub fn check_glb<S: Scalar + Into<f64>>(mesh: &Mesh<S>) -> Result<(), Error> {
-    for (k, range) in mesh.patches.iter().enumerate() {
-        let vertices =
-            range.first_vertex as usize..(range.first_vertex + range.vertex_count) as usize;
-        let finite = |values: &[S]| values.iter().all(|&x| (x.into() as f32).is_finite());
-        if !mesh.normals[vertices.clone()].iter().all(|n| finite(n))
-            || !mesh.uvs[vertices].iter().all(|uv| finite(uv))
-        {
-            return Err(Error::Format {
-                format: "glTF",
-                reason: format!("patch {k} has a non-finite normal or uv"),
-            });
-        }
-    }
     let json_text = json_chunk(mesh, sections(mesh))?;
     if glb_length(mesh, json_text.len() as u64) > u64::from(u32::MAX) {
         return Err(too_large(mesh));
@@ -149,6 +135,20 @@ fn glb_length<S>(mesh: &Mesh<S>, json: u64) -> u64 {
 
 /// The JSON chunk, padded with spaces to four bytes.
 fn json_chunk<S: Scalar + Into<f64>>(mesh: &Mesh<S>, sections: [u64; 4]) -> Result<Vec<u8>, Error> {
+    // Positions are checked with their bounds, in `document`.
+    for (k, range) in mesh.patches.iter().enumerate() {
+        let vertices =
+            range.first_vertex as usize..(range.first_vertex + range.vertex_count) as usize;
+        let finite = |values: &[S]| values.iter().all(|&x| (x.into() as f32).is_finite());
+        if !mesh.normals[vertices.clone()].iter().all(|n| finite(n))
+            || !mesh.uvs[vertices].iter().all(|uv| finite(uv))
+        {
+            return Err(Error::Format {
+                format: "glTF",
+                reason: format!("patch {k} has a non-finite normal or uv"),
+            });
+        }
+    }
     let document = document(mesh, sections)?;
     let mut text = json::serialize::to_vec(&document).map_err(|e| Error::Format {
         format: "glTF",
