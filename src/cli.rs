@@ -8,6 +8,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 use gputess::gpu::Engine;
 use gputess::io::{self, Scalar};
+use gputess::render;
 use gputess::surface::{self, Grid};
 use gputess::{cpu, Error, EvalOptions, Evaluated, Method};
 
@@ -28,6 +29,10 @@ pub struct Args {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Render a scene (JSON) or Bézier patches (BPT, patches JSON) to PNG on the GPU; with no input, the Utah teapot with its control net (the default job).
+    Render(RenderArgs),
+    /// Write one PNG per figure of the course, each drawn by the engine, and an index.html with captions.
+    Gallery(GalleryArgs),
     /// Evaluate a JSON batch of Bézier curves (the default job runs the embedded example).
     Eval(EvalArgs),
     /// Evaluate the embedded example on the GPU and the CPU, compare them, and time a large batch.
@@ -38,6 +43,221 @@ enum Command {
     Info,
     /// Time the kernels, the store-only floor, the end-to-end call and the CPU reference side by side on random 2D curves.
     Bench(BenchArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct RenderArgs {
+    /// A scene (`*.json` with curves, surfaces, ...; see the README), patches (`*.json` with only `patches`, or BPT under any other name); default: the embedded Utah teapot scene.
+    input: Option<PathBuf>,
+    /// The PNG to write (`-`: standard output).
+    #[arg(short, long, default_value = "teapot.png")]
+    output: PathBuf,
+    /// Image width in pixels (1 to 16384; larger than the device's texture limit is drawn in tiles).
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..=i64::from(render::MAX_IMAGE_SIDE)))]
+    width: u32,
+    /// Image height in pixels (1 to 16384).
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..=i64::from(render::MAX_IMAGE_SIDE)))]
+    height: u32,
+    /// Draw the triangle edges of every surface.
+    #[arg(long)]
+    wireframe: bool,
+    /// Draw the control nets of surfaces and the control polygons of curves.
+    #[arg(long)]
+    control_net: bool,
+    /// Orbit camera: `AZIMUTH,ELEVATION` in degrees, optionally `,FOV` (vertical, degrees; 0 = orthographic); frames the scene's bounds.
+    #[arg(long, value_name = "AZ,EL[,FOV]", value_parser = parse_camera)]
+    camera: Option<[f64; 3]>,
+    /// Largest tile side in pixels (default: the device's texture limit, at most 4096).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    tile: Option<u32>,
+    /// Print where the time went (prepare, render, readback, PNG encoding).
+    #[arg(long)]
+    timings: bool,
+}
+
+impl Default for RenderArgs {
+    fn default() -> Self {
+        RenderArgs {
+            input: None,
+            output: PathBuf::from("teapot.png"),
+            width: 1024,
+            height: 1024,
+            wireframe: false,
+            control_net: false,
+            camera: None,
+            tile: None,
+            timings: false,
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+struct GalleryArgs {
+    /// The folder to write the figures and index.html into (created if missing).
+    #[arg(short, long, default_value = "gallery")]
+    output: PathBuf,
+    /// Width of each figure in pixels.
+    #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    width: u32,
+    /// Height of each figure in pixels.
+    #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(16..=4096))]
+    height: u32,
+}
+
+/// `AZ,EL` or `AZ,EL,FOV`: finite degrees, FOV 0 (orthographic) or in (0, 180).
+fn parse_camera(text: &str) -> Result<[f64; 3], String> {
+    let parts: Result<Vec<f64>, _> = text.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    let parts = parts.map_err(|_| {
+        format!("{text:?}: expected AZIMUTH,ELEVATION[,FOV] in degrees, e.g. 35,25 or 35,25,40")
+    })?;
+    let (az, el, fov) = match parts.as_slice() {
+        [az, el] => (*az, *el, 35.0),
+        [az, el, fov] => (*az, *el, *fov),
+        _ => {
+            return Err(format!(
+                "{text:?}: expected two or three numbers, AZIMUTH,ELEVATION[,FOV]"
+            ))
+        }
+    };
+    if !(az.is_finite() && el.is_finite()) {
+        return Err(format!("{text:?}: angles must be finite"));
+    }
+    if !(fov == 0.0 || (fov > 0.0 && fov < 180.0)) {
+        return Err(format!(
+            "{text:?}: FOV must be 0 (orthographic) or between 0 and 180 degrees"
+        ));
+    }
+    Ok([az, el, fov])
+}
+
+/// The scene `render` draws: a scene file, patches shown like the
+/// teapot, or the default scene.
+fn render_scene(input: Option<&Path>) -> Result<render::Scene, Error> {
+    let Some(path) = input else {
+        return Ok(render::default_scene());
+    };
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let patches = if is_json {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        // A document with nothing but `patches` is a patches file.
+        let only_patches = serde_json::from_str::<serde_json::Value>(&text)
+            .ok()
+            .and_then(|v| {
+                v.as_object()
+                    .map(|o| o.len() == 1 && o.contains_key("patches"))
+            })
+            .unwrap_or(false);
+        if !only_patches {
+            let base = path.parent().unwrap_or(Path::new("."));
+            return render::parse_scene(&text, base);
+        }
+        io::parse_patches_json(&text)?
+    } else {
+        io::read_bpt(path)?
+    };
+    let mut scene = render::default_scene();
+    scene.surfaces[0].patches = patches;
+    Ok(scene)
+}
+
+fn run_render(args: &RenderArgs) -> Result<(), Error> {
+    let started = Instant::now();
+    let mut scene = render_scene(args.input.as_deref())?;
+    for surface in &mut scene.surfaces {
+        if args.wireframe && surface.wireframe.is_none() {
+            surface.wireframe = Some(render::LineStyle::new(
+                render::scene::DEFAULT_WIREFRAME_COLOR,
+                1.0,
+            ));
+        }
+        if args.control_net && surface.control_net.is_none() {
+            surface.control_net = Some(render::LineStyle::new(
+                render::scene::DEFAULT_CONTROL_COLOR,
+                1.5,
+            ));
+        }
+    }
+    if args.control_net {
+        for curve in &mut scene.curves {
+            curve.control_polygon.get_or_insert(render::LineStyle::new(
+                render::scene::DEFAULT_CONTROL_COLOR,
+                1.5,
+            ));
+        }
+    }
+    if let Some([azimuth, elevation, fov]) = args.camera {
+        let up = match scene.view {
+            render::View::Orbit { up, .. } => up,
+            render::View::Plot { .. } => {
+                return Err(Error::InvalidOption {
+                    option: "--camera",
+                    reason: "the scene is a 2D plot".into(),
+                })
+            }
+        };
+        scene.view = render::View::Orbit {
+            azimuth,
+            elevation,
+            fov_y: (fov > 0.0).then_some(fov),
+            up,
+            eye: None,
+            target: None,
+        };
+    }
+    let mut options = render::RenderOptions::new(args.width, args.height);
+    options.max_tile = args.tile;
+    let engine = Engine::new()?;
+    let renderer = render::Renderer::new(&engine)?;
+    let frame = renderer.render(&scene, &options)?;
+    let encode_start = Instant::now();
+    frame.image.save_png(&args.output)?;
+    let encode = encode_start.elapsed();
+    if args.output != Path::new("-") {
+        println!(
+            "wrote {} ({}x{}, {})",
+            args.output.display(),
+            args.width,
+            args.height,
+            engine.describe()
+        );
+    }
+    if args.timings {
+        let t = frame.timings;
+        eprintln!(
+            "prepare (upload, evaluate, tessellate) {:.1} ms, render {:.1} ms, readback {:.1} ms, PNG {:.1} ms; {} tile(s); process total {:.1} ms",
+            ms(t.prepare),
+            ms(t.render),
+            ms(t.readback),
+            ms(encode),
+            frame.tiles,
+            ms(started.elapsed())
+        );
+    }
+    Ok(())
+}
+
+fn ms(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn run_gallery(args: &GalleryArgs) -> Result<(), Error> {
+    let started = Instant::now();
+    let engine = Engine::new()?;
+    let renderer = render::Renderer::new(&engine)?;
+    let written = render::gallery::write_gallery(&renderer, &args.output, args.width, args.height)?;
+    println!(
+        "wrote {} figures and {} in {:.1} s ({})",
+        written.figures,
+        written.index.display(),
+        started.elapsed().as_secs_f64(),
+        engine.describe()
+    );
+    Ok(())
 }
 
 #[derive(Debug, clap::Args)]
@@ -203,7 +423,10 @@ impl From<MethodArg> for Method {
 /// Runs the parsed command line.
 pub fn run(args: Args) -> Result<(), Error> {
     match args.command {
-        None | Some(Command::Demo) => demo(),
+        None => run_render(&RenderArgs::default()),
+        Some(Command::Render(args)) => run_render(&args),
+        Some(Command::Gallery(args)) => run_gallery(&args),
+        Some(Command::Demo) => demo(),
         Some(Command::Eval(eval)) => run_eval(&eval),
         Some(Command::Tessellate(args)) => run_tessellate(&args),
         Some(Command::Info) => info(),
@@ -254,7 +477,7 @@ fn write_result<S: Scalar>(result: &Evaluated<S>, output: &Path) -> Result<(), E
 }
 
 /// The embedded default model of `tessellate`.
-const TEAPOT: &str = include_str!("../data/teapot.bpt");
+const TEAPOT: &str = io::TEAPOT_BPT;
 
 /// The mesh formats `tessellate` writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

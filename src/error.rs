@@ -405,6 +405,24 @@ pub enum Error {
         /// The cap.
         cap: u64,
     },
+    /// One item of a scene to render is unusable.
+    #[error("scene {item}: {reason}")]
+    InvalidScene {
+        /// The item, e.g. `curves[2]` or `view`.
+        item: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An image size the renderer cannot make.
+    #[error("image size {width}x{height}: each side must be 1 to {max} pixels")]
+    ImageSize {
+        /// The width asked for.
+        width: u32,
+        /// The height asked for.
+        height: u32,
+        /// The largest side ([`crate::render::MAX_IMAGE_SIDE`]).
+        max: u32,
+    },
     /// A command-line or API option has an unusable value.
     #[error("invalid {option}: {reason}")]
     InvalidOption {

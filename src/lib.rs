@@ -45,6 +45,7 @@ mod error;
 pub mod eval;
 pub mod gpu;
 pub mod io;
+pub mod render;
 mod scale;
 pub mod surface;
 

@@ -752,6 +752,50 @@ impl Engine {
         self.map_and_append(vec![(&staging, out)], bytes, Some(submission))
     }
 
+    /// Copies a `width` x `height` block of `texture` (4 bytes a texel,
+    /// from its top-left corner) to the host, rows tightly packed. The copy
+    /// pads rows to `COPY_BYTES_PER_ROW_ALIGNMENT` (256 bytes); the padding
+    /// is dropped here.
+    pub(crate) fn read_texture_rgba8(
+        &self,
+        texture: &wgpu::Texture,
+        width: u32,
+        height: u32,
+    ) -> Result<Vec<u8>, Error> {
+        let row = u64::from(width) * 4;
+        let padded_row = row.next_multiple_of(u64::from(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT));
+        let bytes = padded_row * u64::from(height);
+        let staging = create_buffer(&self.inner.device, bytes, STAGING_USAGE, "image staging");
+        let mut encoder = self
+            .inner
+            .device
+            .create_command_encoder(&Default::default());
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &staging,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded_row as u32),
+                    rows_per_image: Some(height),
+                },
+            },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
+        let submission = self.inner.queue.submit([encoder.finish()]);
+        let mut padded: Vec<u8> = Vec::new();
+        self.map_and_append(vec![(&staging, &mut padded)], bytes, Some(submission))?;
+        let mut pixels = Vec::with_capacity((row * u64::from(height)) as usize);
+        for line in padded.chunks_exact(padded_row as usize) {
+            pixels.extend_from_slice(&line[..row as usize]);
+        }
+        Ok(pixels)
+    }
+
     /// Maps the first `bytes` of each staging buffer once `after` has
     /// completed and appends them to their output.
     fn map_and_append<T: Pod>(
@@ -763,6 +807,9 @@ impl Engine {
         if bytes == 0 {
             return Ok(());
         }
+        self.inner
+            .readbacks
+            .fetch_add(reads.len() as u64, std::sync::atomic::Ordering::Relaxed);
         let (sender, receiver) = mpsc::channel();
         for (staging, _) in &reads {
             let sender = sender.clone();
@@ -800,7 +847,7 @@ impl Engine {
     }
 
     /// Blocks until the queue is idle.
-    pub(super) fn wait(&self) -> Result<(), Error> {
+    pub(crate) fn wait(&self) -> Result<(), Error> {
         self.inner
             .device
             .poll(wgpu::PollType::wait_indefinitely())
@@ -859,7 +906,7 @@ impl Engine {
     /// Runs `operation` inside error scopes: its device errors come back
     /// as typed errors instead of escaping, in preference to the
     /// operation's own.
-    pub(super) fn scoped<T>(
+    pub(crate) fn scoped<T>(
         &self,
         what: &str,
         operation: impl FnOnce() -> Result<T, Error>,

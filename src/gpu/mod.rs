@@ -34,6 +34,7 @@ pub use pack::{
     GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS,
     WORKGROUP_SIZE,
 };
+pub(crate) use surface::VERTEX_FLOATS;
 pub use surface::{DeviceMesh, MeshChunk, PATCH_MAX_DEGREE, PATCH_MAX_WEIGHT_RATIO};
 
 /// How an [`Engine`] is opened.
@@ -119,6 +120,8 @@ struct Inner {
     max_chunk_bytes: u64,
     max_workgroups_per_dimension: u32,
     zero_copy_readback: bool,
+    /// Device-to-host copies so far (see [`Engine::readbacks`]).
+    readbacks: std::sync::atomic::AtomicU64,
     /// The first error that escaped every error scope, or the loss of the
     /// device, as reported by wgpu's callbacks; every operation checks it.
     escaped: Arc<Mutex<Option<Error>>>,
@@ -272,6 +275,7 @@ impl Engine {
                 max_workgroups_per_dimension,
                 zero_copy_readback: options.zero_copy_readback
                     && device_features.contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS),
+                readbacks: std::sync::atomic::AtomicU64::new(0),
                 escaped,
                 gl_operation: Mutex::new(()),
             }),
@@ -308,6 +312,18 @@ impl Engine {
     #[must_use]
     pub fn zero_copy_readback(&self) -> bool {
         self.inner.zero_copy_readback
+    }
+
+    /// How many buffers this engine (and its clones) has copied from the
+    /// device to the host so far: every readback of results, meshes and
+    /// images counts one per buffer mapped. The renderer's tests use it to
+    /// show that geometry goes from the kernels to the render pass without
+    /// visiting the host.
+    #[must_use]
+    pub fn readbacks(&self) -> u64 {
+        self.inner
+            .readbacks
+            .load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// The largest array one chunk uploads or writes, in bytes.

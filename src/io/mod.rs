@@ -3,12 +3,16 @@
 
 mod bpt;
 mod glb;
-mod json;
+pub(crate) mod json;
 mod npy;
 mod obj;
 mod patches_json;
 
 pub use bpt::{parse_bpt, read_bpt};
+
+/// The Utah teapot's 32 bicubic patches in BPT (Newell's control points),
+/// embedded: `parse_bpt(TEAPOT_BPT)` never fails.
+pub const TEAPOT_BPT: &str = include_str!("../../data/teapot.bpt");
 pub use glb::{check_glb, write_glb};
 pub use json::{parse_batch, parse_batch_reader, read_batch, write_json, JsonBatch};
 pub use npy::{check_npy, check_npy_batch, write_npy};
