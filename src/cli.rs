@@ -65,7 +65,7 @@ struct RenderArgs {
     #[arg(long)]
     control_net: bool,
     /// Orbit camera: `AZIMUTH,ELEVATION` in degrees, optionally `,FOV` (vertical, degrees; 0 = orthographic); frames the scene's bounds.
-    #[arg(long, value_name = "AZ,EL[,FOV]", value_parser = parse_camera)]
+    #[arg(long, value_name = "AZ,EL[,FOV]", allow_hyphen_values = true, value_parser = parse_camera)]
     camera: Option<[f64; 3]>,
     /// Largest tile side in pixels (default: the device's texture limit, at most 4096).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]

@@ -938,3 +938,138 @@ fn outputs_keep_their_permissions_and_read_only_files_stay() {
     std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o644)).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+fn png_size(path: &std::path::Path) -> (u32, u32) {
+    let image = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    (image.width(), image.height())
+}
+
+#[test]
+fn no_arguments_render_the_teapot_and_say_where_it_went() {
+    if common::engine().is_none() {
+        return;
+    }
+    let dir = temp_dir("default-job");
+    let out = Command::new(env!("CARGO_BIN_EXE_gputess"))
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.starts_with("wrote teapot.png (1024x1024"),
+        "{stdout}"
+    );
+    assert_eq!(png_size(&dir.join("teapot.png")), (1024, 1024));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn render_takes_scenes_and_patches_and_refuses_bad_requests() {
+    let dir = temp_dir("render");
+    let out = dir.join("scene.png");
+    let out_arg = out.to_str().unwrap();
+    // Unusable arguments exit 2 before any work.
+    for args in [
+        &["render", "--width", "0"][..],
+        &["render", "--height", "16385"],
+        &["render", "--camera", "30"],
+        &["render", "--camera", "30,20,180"],
+        &["render", "--camera", "nan,20"],
+    ] {
+        let result = gputess(args, None);
+        assert_eq!(result.status.code(), Some(2), "{args:?}");
+    }
+    refused(
+        &["render", "no-such-scene.json", "-o", out_arg],
+        None,
+        "no-such-scene.json",
+    );
+    let bad_scene = dir.join("bad.json");
+    std::fs::write(
+        &bad_scene,
+        r#"{"curves": [{"points": [[0, 0], [1, 1]], "colour": "red"}]}"#,
+    )
+    .unwrap();
+    refused(
+        &["render", bad_scene.to_str().unwrap(), "-o", out_arg],
+        None,
+        "unknown field `colour`",
+    );
+    if common::engine().is_none() {
+        return;
+    }
+    let manifest = env!("CARGO_MANIFEST_DIR");
+    for (input, extra) in [
+        (format!("{manifest}/examples/scene.json"), vec![]),
+        (
+            format!("{manifest}/data/teapot.bpt"),
+            vec!["--wireframe", "--camera", "-60,15,0"],
+        ),
+    ] {
+        let mut args = vec![
+            "render",
+            input.as_str(),
+            "-o",
+            out_arg,
+            "--width",
+            "96",
+            "--height",
+            "64",
+        ];
+        args.extend(extra);
+        let result = gputess(&args, None);
+        assert!(
+            result.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        assert_eq!(png_size(&out), (96, 64));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn gallery_writes_every_figure_and_an_index() {
+    if common::engine().is_none() {
+        return;
+    }
+    let dir = temp_dir("gallery");
+    let result = gputess(
+        &[
+            "gallery",
+            "-o",
+            dir.to_str().unwrap(),
+            "--width",
+            "64",
+            "--height",
+            "48",
+        ],
+        None,
+    );
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let index = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    let drawn: Vec<_> = gputess::render::gallery::figures()
+        .into_iter()
+        .filter(|f| f.content.is_ok())
+        .collect();
+    assert!(drawn.len() >= 12);
+    for figure in &drawn {
+        let file = format!("{}.png", figure.name);
+        assert!(
+            index.contains(&format!("src=\"{file}\"")),
+            "{file} not in the index"
+        );
+        assert_eq!(png_size(&dir.join(&file)), (64, 48));
+    }
+    assert!(index.contains("Not drawn yet"), "pending figures say so");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

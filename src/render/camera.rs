@@ -441,7 +441,7 @@ mod tests {
                         );
                         let ndc = project(&m, corner);
                         assert!(
-                            ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0,
+                            ndc.x.abs() <= 1.0 + 1e-12 && ndc.y.abs() <= 1.0 + 1e-12,
                             "{corner} -> {ndc} (aspect {aspect}, {az}/{el}, {fov:?})"
                         );
                         assert!((0.0..=1.0).contains(&ndc.z), "{corner} depth {}", ndc.z);

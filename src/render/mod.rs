@@ -678,11 +678,9 @@ impl Renderer {
                     uniform.pieces,
                 ));
             }
-            let uniform_buffer = create(
-                "draw uniforms",
-                &padded(&uniforms),
-                wgpu::BufferUsages::UNIFORM,
-            );
+            // Bindings need one whole slot even when nothing is drawn.
+            uniforms.resize(uniforms.len().max(slot as usize), 0);
+            let uniform_buffer = create("draw uniforms", &uniforms, wgpu::BufferUsages::UNIFORM);
 
             let surface_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("surfaces"),
@@ -1647,3 +1645,113 @@ pub fn default_scene() -> Scene {
 // Keeps `_` of unused fields quiet while documenting what is held alive.
 #[allow(dead_code)]
 fn _holds(_: &PreparedScene) {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+    use wgpu::naga;
+
+    fn module(source: &str) -> naga::Module {
+        let module = naga::front::wgsl::parse_str(source)
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)));
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        )
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{}", e.emit_to_string(source)));
+        module
+    }
+
+    /// (member offsets and names, size) of a WGSL struct.
+    fn layout(module: &naga::Module, name: &str) -> (Vec<(u32, String)>, usize) {
+        let ty = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("no struct {name}"))
+            .1;
+        match &ty.inner {
+            naga::TypeInner::Struct { members, span } => (
+                members
+                    .iter()
+                    .map(|m| (m.offset, m.name.clone().unwrap_or_default()))
+                    .collect(),
+                *span as usize,
+            ),
+            other => panic!("{name} is {other:?}"),
+        }
+    }
+
+    macro_rules! rust_layout {
+        ($rust:ty, [$($field:ident),*]) => {
+            (vec![$((offset_of!($rust, $field) as u32, stringify!($field).to_string())),*], size_of::<$rust>())
+        };
+    }
+
+    #[test]
+    fn render_shaders_validate_and_match_the_host_structs() {
+        let [(_, mesh), (_, stroke)] = shader_sources();
+        let mesh = module(&mesh);
+        let stroke = module(&stroke);
+        let frame = rust_layout!(
+            FrameUniform,
+            [view_proj, tile, image, eye, key_light, fill_light]
+        );
+        assert_eq!(layout(&mesh, "Frame"), frame);
+        assert_eq!(layout(&stroke, "Frame"), frame);
+        assert_eq!(
+            layout(&mesh, "Surface"),
+            rust_layout!(SurfaceUniform, [color])
+        );
+        assert_eq!(
+            layout(&stroke, "Stroke"),
+            rust_layout!(
+                StrokeUniform,
+                [color, width, first, stride, dimension, mode, pieces, butt_caps, depth_bias]
+            )
+        );
+        for (name, value) in [
+            ("MODE_POLYLINE", MODE_POLYLINE),
+            ("MODE_DISCS", MODE_DISCS),
+            ("MODE_SEGMENTS", MODE_SEGMENTS),
+            ("MODE_TRIANGLE_EDGES", MODE_TRIANGLE_EDGES),
+        ] {
+            let constant = stroke
+                .constants
+                .iter()
+                .find(|(_, c)| c.name.as_deref() == Some(name))
+                .unwrap_or_else(|| panic!("no {name}"))
+                .1;
+            let literal = &stroke.global_expressions[constant.init];
+            assert_eq!(
+                *literal,
+                naga::Expression::Literal(naga::Literal::U32(value)),
+                "{name}"
+            );
+        }
+    }
+
+    #[test]
+    fn unpremultiply_restores_straight_alpha() {
+        let mut px = [64, 32, 0, 128, 10, 20, 30, 255, 0, 0, 0, 0];
+        unpremultiply(&mut px);
+        assert_eq!(px, [128, 64, 0, 128, 10, 20, 30, 255, 0, 0, 0, 0]);
+    }
+
+    #[test]
+    fn auto_samples_follow_wangs_bound() {
+        // A parabola with |Δ²P| = 400 px: N = sqrt(2 * 400 / (8 * 0.25)) = 20.
+        let curve = SceneCurve::new(
+            vec![
+                DVec3::ZERO,
+                DVec3::new(100.0, 200.0, 0.0),
+                DVec3::new(200.0, 0.0, 0.0),
+            ],
+            LineStyle::new(Color::BLACK, 1.0),
+        );
+        let identity = |p: DVec3| Some(p.truncate());
+        assert_eq!(auto_samples(&curve, &identity), 21);
+    }
+}

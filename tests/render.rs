@@ -1,0 +1,556 @@
+//! The renderer: images against checked-in references (perceptual FLIP
+//! metric), and checks that need no reference (background, silhouette
+//! area, stroke area, determinism, no readback before the image copy,
+//! tiles, bad input).
+//!
+//! `GPUTESS_BLESS=1 cargo test --test render` rewrites the references.
+//! A failed comparison writes `target/render-tests/NAME-actual.png` and
+//! `NAME-diff.png` (the FLIP error map).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::engine;
+use glam::{DMat4, DVec3, DVec4};
+use gputess::render::{
+    self, gallery, Cap, Color, Image, LineStyle, RenderOptions, Renderer, Scene, SceneCurve,
+    ScenePolyline, Tessellation, View,
+};
+use gputess::surface::{tessellate_uniform, Grid};
+use gputess::Error;
+
+/// Mean FLIP error below which two renderings of one scene count as the
+/// same picture. FLIP is 0 for identical images and about 1 for a pixel
+/// turned from black to white. Backends may place anti-aliased edges a
+/// fraction of a pixel apart and round colours differently: measured here,
+/// llvmpipe GL against the lavapipe references, the worst mean is 3e-5 and
+/// the worst 99th percentile 0.026 (the surface figure). The negative
+/// control (one curve moved by 2 pixels) gives a mean of 0.045 and a 99th
+/// percentile of 0.9: the thresholds sit far above the first and about a
+/// ninth of the second.
+const MAX_MEAN_FLIP: f32 = 0.005;
+
+/// The 99th percentile of the FLIP error: a few edge pixels may differ
+/// much; one percent of the image may not (see [`MAX_MEAN_FLIP`]).
+const MAX_P99_FLIP: f32 = 0.1;
+
+fn renderer() -> Option<&'static Renderer> {
+    static RENDERER: std::sync::OnceLock<Option<Renderer>> = std::sync::OnceLock::new();
+    RENDERER
+        .get_or_init(|| engine().map(|e| Renderer::new(e).expect("render pipelines")))
+        .as_ref()
+}
+
+const SMALL: RenderOptions = RenderOptions::new(192, 144);
+
+fn figure(name: &str) -> Scene {
+    gallery::figures()
+        .into_iter()
+        .find(|f| f.name == name)
+        .and_then(|f| f.content.ok())
+        .unwrap_or_else(|| panic!("no drawn figure {name}"))
+}
+
+fn rgb(image: &Image) -> Vec<u8> {
+    image
+        .pixels
+        .chunks_exact(4)
+        .flat_map(|p| {
+            // Over white, as a viewer shows a transparent PNG.
+            let a = u16::from(p[3]);
+            [0, 1, 2].map(|c| ((u16::from(p[c]) * a + 255 * (255 - a) + 127) / 255) as u8)
+        })
+        .collect()
+}
+
+/// (mean, 99th percentile) FLIP error of `actual` against `reference`,
+/// and the error map as an RGB heat map.
+fn flip(reference: &Image, actual: &Image) -> (f32, f32, Vec<u8>) {
+    assert_eq!(
+        (reference.width, reference.height),
+        (actual.width, actual.height)
+    );
+    let (w, h) = (reference.width, reference.height);
+    let error = nv_flip::flip(
+        nv_flip::FlipImageRgb8::with_data(w, h, &rgb(reference)),
+        nv_flip::FlipImageRgb8::with_data(w, h, &rgb(actual)),
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    );
+    let mut pool = nv_flip::FlipPool::from_image(&error);
+    let heat = error.apply_color_lut(&nv_flip::magma_lut()).to_vec();
+    (pool.mean(), pool.get_percentile(0.99, true), heat)
+}
+
+fn load_png(path: &Path) -> Option<Image> {
+    let image = image::open(path).ok()?.to_rgba8();
+    Some(Image {
+        width: image.width(),
+        height: image.height(),
+        pixels: image.into_raw(),
+    })
+}
+
+fn output_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/render-tests");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Renders `scene` and compares it with `tests/reference/NAME.png`.
+fn check_against_reference(name: &str, scene: &Scene, options: &RenderOptions) {
+    let Some(renderer) = renderer() else { return };
+    let actual = renderer.render(scene, options).unwrap().image;
+    let reference_path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/reference")
+        .join(format!("{name}.png"));
+    if std::env::var_os("GPUTESS_BLESS").is_some() {
+        actual.save_png(&reference_path).unwrap();
+        eprintln!("wrote {}", reference_path.display());
+        return;
+    }
+    let reference = load_png(&reference_path).unwrap_or_else(|| {
+        panic!(
+            "{} is missing: run with GPUTESS_BLESS=1",
+            reference_path.display()
+        )
+    });
+    let (mean, p99, heat) = flip(&reference, &actual);
+    eprintln!("{name}: mean FLIP {mean:.5}, 99th percentile {p99:.4}");
+    if mean > MAX_MEAN_FLIP || p99 > MAX_P99_FLIP {
+        let dir = output_dir();
+        actual
+            .save_png(&dir.join(format!("{name}-actual.png")))
+            .unwrap();
+        image::save_buffer(
+            dir.join(format!("{name}-diff.png")),
+            &heat,
+            actual.width,
+            actual.height,
+            image::ExtendedColorType::Rgb8,
+        )
+        .unwrap();
+        panic!(
+            "{name}: mean FLIP {mean:.5} (max {MAX_MEAN_FLIP}), 99th percentile {p99:.4} (max {MAX_P99_FLIP}); see {}",
+            dir.display()
+        );
+    }
+}
+
+#[test]
+fn teapot_matches_its_reference() {
+    check_against_reference("teapot", &render::default_scene(), &SMALL);
+}
+
+#[test]
+fn teapot_in_tiles_matches_the_same_reference() {
+    // 192 x 144 in tiles of at most 50 x 50: 4 x 3 tiles, some partial.
+    check_against_reference("teapot", &render::default_scene(), &SMALL.with_max_tile(50));
+}
+
+#[test]
+fn plots_match_their_references() {
+    for name in ["bezier-degrees", "convex-hull", "weights", "de-casteljau"] {
+        check_against_reference(name, &figure(name), &SMALL);
+    }
+}
+
+#[test]
+fn surface_with_net_and_wireframe_matches_its_reference() {
+    check_against_reference("surface", &figure("surface"), &SMALL);
+}
+
+#[test]
+fn comparison_catches_a_curve_moved_by_two_pixels() {
+    let Some(renderer) = renderer() else { return };
+    let mut scene = figure("bezier-degrees");
+    scene.view = View::Plot {
+        x: Some([-0.5, 9.0]),
+        y: Some([-0.5, 3.0]),
+        equal_aspect: false,
+        grid: true,
+        axes: true,
+    };
+    let original = renderer.render(&scene, &SMALL).unwrap().image;
+    // 2 pixels of 192 across 9.5 units.
+    let shift = 2.0 * 9.5 / 192.0;
+    for p in &mut scene.curves[2].points {
+        p.x += shift;
+    }
+    let moved = renderer.render(&scene, &SMALL).unwrap().image;
+    let (mean, p99, _) = flip(&original, &moved);
+    eprintln!("moved curve: mean FLIP {mean:.5}, 99th percentile {p99:.4}");
+    assert!(
+        mean > MAX_MEAN_FLIP || p99 > MAX_P99_FLIP,
+        "a curve moved by 2 pixels passes the comparison (mean {mean}, p99 {p99})"
+    );
+}
+
+#[test]
+fn empty_scene_is_all_background() {
+    let Some(renderer) = renderer() else { return };
+    for view in [
+        View::DEFAULT_ORBIT,
+        View::Plot {
+            x: None,
+            y: None,
+            equal_aspect: false,
+            grid: false,
+            axes: false,
+        },
+    ] {
+        let mut scene = Scene::new(view);
+        scene.background = Color([0.2, 0.4, 0.6, 1.0]);
+        let image = renderer
+            .render(&scene, &RenderOptions::new(37, 23))
+            .unwrap()
+            .image;
+        let expected = scene.background.to_rgba8();
+        assert!(
+            image.pixels.chunks_exact(4).all(|p| p == expected),
+            "{view:?}"
+        );
+    }
+}
+
+/// The area, in pixels, of the union of `triangles` (whole-image pixel
+/// coordinates), sampled at 4 x 4 points per pixel.
+fn covered_area(triangles: &[[glam::DVec2; 3]], width: u32, height: u32) -> f64 {
+    const SUB: usize = 4;
+    let (w, h) = (width as usize * SUB, height as usize * SUB);
+    let mut covered = vec![false; w * h];
+    for [a, b, c] in triangles {
+        let edge = |p: glam::DVec2, q: glam::DVec2, r: glam::DVec2| (q - p).perp_dot(r - p);
+        let area = edge(*a, *b, *c);
+        if area == 0.0 {
+            continue;
+        }
+        let lo = a.min(*b).min(*c) * SUB as f64;
+        let hi = a.max(*b).max(*c) * SUB as f64;
+        for y in (lo.y.floor().max(0.0) as usize)..(hi.y.ceil().min(h as f64) as usize) {
+            for x in (lo.x.floor().max(0.0) as usize)..(hi.x.ceil().min(w as f64) as usize) {
+                let p =
+                    glam::DVec2::new((x as f64 + 0.5) / SUB as f64, (y as f64 + 0.5) / SUB as f64);
+                let (e0, e1, e2) = (edge(*b, *c, p), edge(*c, *a, p), edge(*a, *b, p));
+                let inside = if area > 0.0 {
+                    e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0
+                } else {
+                    e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0
+                };
+                if inside {
+                    covered[y * w + x] = true;
+                }
+            }
+        }
+    }
+    covered.iter().filter(|&&c| c).count() as f64 / (SUB * SUB) as f64
+}
+
+fn alpha_area(image: &Image) -> f64 {
+    image
+        .pixels
+        .chunks_exact(4)
+        .map(|p| f64::from(p[3]) / 255.0)
+        .sum()
+}
+
+#[test]
+fn teapot_silhouette_covers_what_the_cpu_mesh_predicts() {
+    let Some(renderer) = renderer() else { return };
+    let grid = Grid::square(12);
+    for (width, height, view) in [
+        (240, 180, View::DEFAULT_ORBIT),
+        (
+            200,
+            200,
+            View::Orbit {
+                azimuth: -70.0,
+                elevation: 10.0,
+                fov_y: None,
+                up: DVec3::Z,
+                eye: None,
+                target: None,
+            },
+        ),
+    ] {
+        let mut scene = render::default_scene();
+        scene.view = view;
+        scene.background = Color::TRANSPARENT;
+        scene.surfaces[0].control_net = None;
+        scene.surfaces[0].tessellation = Tessellation::Uniform(grid);
+        let options = RenderOptions::new(width, height);
+        let prepared = renderer.prepare(&scene, &options).unwrap();
+        let image = renderer.draw(&prepared).unwrap().image;
+        let m: DMat4 = prepared.view_proj();
+        let mesh = tessellate_uniform(&scene.surfaces[0].patches, grid, u64::MAX).unwrap();
+        let to_pixels = |p: [f64; 3]| {
+            let c: DVec4 = m * DVec3::from(p).extend(1.0);
+            glam::DVec2::new(
+                (c.x / c.w + 1.0) * 0.5 * f64::from(width),
+                (1.0 - c.y / c.w) * 0.5 * f64::from(height),
+            )
+        };
+        let triangles: Vec<[glam::DVec2; 3]> = mesh
+            .indices
+            .chunks_exact(3)
+            .map(|t| [0, 1, 2].map(|k| to_pixels(mesh.positions[t[k] as usize])))
+            .collect();
+        let predicted = covered_area(&triangles, width, height);
+        let drawn = alpha_area(&image);
+        let fraction = predicted / f64::from(width * height);
+        eprintln!("silhouette {view:?}: drawn {drawn:.0} px, predicted {predicted:.0} px ({:.1}% of the image)", 100.0 * fraction);
+        assert!(
+            fraction > 0.2,
+            "the teapot fills too little of the image to test: {fraction}"
+        );
+        assert!(
+            (drawn - predicted).abs() <= 0.02 * predicted,
+            "drawn {drawn} px against {predicted} px predicted"
+        );
+    }
+}
+
+/// A plot whose units are pixels: x in [0, width], y in [0, height].
+fn pixel_plot(width: u32, height: u32) -> Scene {
+    let mut scene = Scene::new(View::Plot {
+        x: Some([0.0, f64::from(width)]),
+        y: Some([0.0, f64::from(height)]),
+        equal_aspect: false,
+        grid: false,
+        axes: false,
+    });
+    scene.background = Color::TRANSPARENT;
+    scene
+}
+
+#[test]
+fn polyline_of_width_w_and_length_l_covers_w_times_l_pixels() {
+    let Some(renderer) = renderer() else { return };
+    let (width, height) = (256, 160);
+    for w in [1.5f32, 3.0, 8.0] {
+        for (cap, cap_area) in [
+            (Cap::Butt, 0.0),
+            (Cap::Round, std::f64::consts::PI * f64::from(w * w) / 4.0),
+        ] {
+            for (a, b) in [
+                (DVec3::new(30.0, 80.3, 0.0), DVec3::new(226.0, 80.3, 0.0)),
+                (DVec3::new(40.0, 20.0, 0.0), DVec3::new(210.7, 137.2, 0.0)),
+            ] {
+                let mut scene = pixel_plot(width, height);
+                scene.polylines.push(ScenePolyline {
+                    points: vec![a, a.lerp(b, 0.37), b],
+                    style: LineStyle::new(Color::BLACK, w),
+                    closed: false,
+                    cap,
+                });
+                let image = renderer
+                    .render(&scene, &RenderOptions::new(width, height))
+                    .unwrap()
+                    .image;
+                let expected = f64::from(w) * (b - a).length() + cap_area;
+                let drawn = alpha_area(&image);
+                assert!(
+                    (drawn - expected).abs() <= 0.02 * expected,
+                    "width {w}, {cap:?}, {a} to {b}: {drawn:.1} px drawn, {expected:.1} expected"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_rational_circle_of_width_w_covers_its_annulus() {
+    let Some(renderer) = renderer() else { return };
+    let (width, height) = (200, 200);
+    let (r, w) = (70.0, 4.0f32);
+    let mut scene = pixel_plot(width, height);
+    let c = DVec3::new(100.0, 100.0, 0.0);
+    for k in 0..4 {
+        let a = f64::from(k) * std::f64::consts::FRAC_PI_2;
+        let d0 = DVec3::new(a.cos(), a.sin(), 0.0);
+        let d1 = DVec3::new(-a.sin(), a.cos(), 0.0);
+        let mut arc = SceneCurve::new(
+            vec![c + d0 * r, c + (d0 + d1) * r, c + d1 * r],
+            LineStyle::new(Color::BLACK, w),
+        );
+        arc.weights = Some(vec![1.0, std::f64::consts::FRAC_1_SQRT_2, 1.0]);
+        arc.cap = Cap::Butt;
+        scene.curves.push(arc);
+    }
+    let image = renderer
+        .render(&scene, &RenderOptions::new(width, height))
+        .unwrap()
+        .image;
+    // pi ((r + w/2)^2 - (r - w/2)^2) = 2 pi r w.
+    let expected = 2.0 * std::f64::consts::PI * r * f64::from(w);
+    let drawn = alpha_area(&image);
+    assert!(
+        (drawn - expected).abs() <= 0.02 * expected,
+        "{drawn:.1} px drawn, {expected:.1} expected"
+    );
+}
+
+#[test]
+fn images_are_identical_from_run_to_run() {
+    let Some(renderer) = renderer() else { return };
+    for scene in [render::default_scene(), figure("convex-hull")] {
+        let first = renderer.render(&scene, &SMALL).unwrap().image;
+        let second = renderer.render(&scene, &SMALL).unwrap().image;
+        assert!(first == second, "two renderings differ");
+    }
+}
+
+#[test]
+fn geometry_goes_from_the_kernels_to_the_render_pass_without_a_readback() {
+    if renderer().is_none() {
+        return;
+    }
+    // An engine of its own: the other tests' images count on the shared one.
+    let engine = gputess::gpu::Engine::new().unwrap();
+    let renderer = Renderer::new(&engine).unwrap();
+    let mut scene = render::default_scene();
+    scene.surfaces[0].wireframe = Some(LineStyle::new(Color::BLACK, 1.0));
+    scene.curves.push(SceneCurve::new(
+        vec![
+            DVec3::ZERO,
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::new(3.0, 0.0, 1.0),
+        ],
+        LineStyle::new(Color::BLACK, 2.0),
+    ));
+    let before = engine.readbacks();
+    let prepared = renderer.prepare(&scene, &SMALL).unwrap();
+    assert_eq!(
+        engine.readbacks(),
+        before,
+        "prepare (evaluate, tessellate, upload) read something back"
+    );
+    assert!(prepared.triangles() > 0);
+    let frame = renderer.draw(&prepared).unwrap();
+    assert_eq!(frame.tiles, 1);
+    assert_eq!(
+        engine.readbacks(),
+        before + 1,
+        "a one-tile frame reads back one image and nothing else"
+    );
+    // In tiles: one image copy per tile, still nothing else.
+    let mut options = SMALL.with_max_tile(64);
+    options.width = 130;
+    let prepared = renderer.prepare(&scene, &options).unwrap();
+    let before = engine.readbacks();
+    let frame = renderer.draw(&prepared).unwrap();
+    assert_eq!(frame.tiles, 3 * 3);
+    assert_eq!(engine.readbacks(), before + 9);
+}
+
+#[test]
+fn image_sizes_outside_the_cap_are_refused() {
+    let Some(renderer) = renderer() else { return };
+    let scene = render::default_scene();
+    for (w, h) in [(0, 10), (10, 0), (render::MAX_IMAGE_SIDE + 1, 8)] {
+        match renderer.render(&scene, &RenderOptions::new(w, h)) {
+            Err(Error::ImageSize { width, height, max }) => {
+                assert_eq!((width, height, max), (w, h, render::MAX_IMAGE_SIDE));
+            }
+            other => panic!("{w}x{h}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn bad_geometry_is_refused_with_the_item_named() {
+    let Some(renderer) = renderer() else { return };
+    let style = LineStyle::new(Color::BLACK, 2.0);
+    let mut nan = Scene::new(View::DEFAULT_ORBIT);
+    nan.curves
+        .push(SceneCurve::new(vec![DVec3::ZERO, DVec3::ONE], style));
+    nan.curves.push(SceneCurve::new(
+        vec![DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 0.0)],
+        style,
+    ));
+    let mut weights = Scene::new(View::DEFAULT_ORBIT);
+    let mut c = SceneCurve::new(vec![DVec3::ZERO, DVec3::ONE], style);
+    c.weights = Some(vec![1.0, -1.0]);
+    weights.curves.push(c);
+    let mut width = Scene::new(View::DEFAULT_ORBIT);
+    width.curves.push(SceneCurve::new(
+        vec![DVec3::ZERO, DVec3::ONE],
+        LineStyle::new(Color::BLACK, f32::NAN),
+    ));
+    let mut surface_in_plot = render::default_scene();
+    surface_in_plot.view = View::DEFAULT_PLOT;
+    for (scene, item, words) in [
+        (nan, "curves[1]", "not finite"),
+        (weights, "curves[0]", "positive"),
+        (width, "curves[0]", "width"),
+        (surface_in_plot, "surfaces[0]", "3D view"),
+    ] {
+        match renderer.render(&scene, &SMALL) {
+            Err(Error::InvalidScene { item: got, reason }) => {
+                assert_eq!(got, item, "{reason}");
+                assert!(reason.contains(words), "{item}: {reason}");
+            }
+            other => panic!("{item}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn scene_files_are_checked_field_by_field() {
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let cases = [
+        (
+            r##"{"curves": [{"points": [[0, 0], [1, 1]], "colour": "#ff0000"}]}"##,
+            "colour",
+        ),
+        (r#"{"views": {}}"#, "views"),
+        (
+            r#"{"surfaces": [{"file": "no-such-model.bpt"}]}"#,
+            "no-such-model.bpt",
+        ),
+        (
+            r#"{"curves": [{"points": [[0, 0, 0, 0], [1, 1]]}]}"#,
+            "curves[0]",
+        ),
+        (
+            r#"{"curves": [{"points": [[0, 0], [1, 1]], "color": "blue"}]}"#,
+            "#rrggbb",
+        ),
+        (
+            r#"{"fills": [{"points": [[0, 0], [2, 0], [1, 0.2], [1, 2]]}]}"#,
+            "convex",
+        ),
+        (r#"{"view": {"mode": "plot", "x": [1, 0]}}"#, "view.x"),
+        (
+            r#"{"surfaces": [{"builtin": "teapot", "grid": 4, "tolerance": 0.1}]}"#,
+            "not both",
+        ),
+    ];
+    for (text, words) in cases {
+        let e = render::parse_scene(text, &base).expect_err(text);
+        assert!(e.to_string().contains(words), "{text}: {e}");
+    }
+    let example = render::read_scene(&base.join("scene.json")).unwrap();
+    assert!(!example.curves.is_empty() && !example.surfaces.is_empty());
+    let empty = render::parse_scene("{}", &base).unwrap();
+    assert!(empty.curves.is_empty() && empty.surfaces.is_empty());
+}
+
+#[test]
+fn the_example_scene_renders() {
+    let Some(renderer) = renderer() else { return };
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let scene = render::read_scene(&base.join("scene.json")).unwrap();
+    let frame = renderer.render(&scene, &SMALL).unwrap();
+    let background = scene.background.to_rgba8();
+    let drawn = frame
+        .image
+        .pixels
+        .chunks_exact(4)
+        .filter(|p| *p != background)
+        .count();
+    assert!(
+        drawn > 1000,
+        "only {drawn} pixels differ from the background"
+    );
+}
