@@ -241,6 +241,65 @@ fn run_render(args: &RenderArgs) -> Result<(), Error> {
     Ok(())
 }
 
+/// Times the default scene: the engine and pipelines, the first frame
+/// (shaders compile lazily on first use), then warm frames.
+fn bench_render(width: u32, height: u32, rounds: usize) -> Result<(), Error> {
+    let options = render::RenderOptions::new(width, height);
+    let scene = render::default_scene();
+    let start = Instant::now();
+    let engine = Engine::new()?;
+    let renderer = render::Renderer::new(&engine)?;
+    let setup = start.elapsed();
+    let first = renderer.render(&scene, &options)?;
+    let encode_start = Instant::now();
+    let png = first.image.to_png()?;
+    let first_encode = encode_start.elapsed();
+    println!(
+        "render {width}x{height}, default scene, {}: engine and pipelines {:.1} ms; first frame: prepare {:.1} ms, render {:.1} ms, readback {:.1} ms, PNG {:.1} ms ({} bytes)",
+        engine.describe(),
+        ms(setup),
+        ms(first.timings.prepare),
+        ms(first.timings.render),
+        ms(first.timings.readback),
+        ms(first_encode),
+        png.len()
+    );
+    let mut samples: Vec<[f64; 5]> = Vec::new();
+    for _ in 0..rounds.max(1) {
+        let frame = renderer.render(&scene, &options)?;
+        let encode_start = Instant::now();
+        let png = frame.image.to_png()?;
+        let encode = encode_start.elapsed();
+        std::hint::black_box(png);
+        let t = frame.timings;
+        let total = t.prepare + t.render + t.readback + encode;
+        samples.push([
+            ms(t.prepare),
+            ms(t.render),
+            ms(t.readback),
+            ms(encode),
+            ms(total),
+        ]);
+    }
+    let median = |k: usize| {
+        let mut v: Vec<f64> = samples.iter().map(|s| s[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let prepared = renderer.prepare(&scene, &options)?;
+    println!(
+        "warm frame (median of {}): prepare {:.1} ms, render {:.1} ms, readback {:.1} ms, PNG {:.1} ms, total {:.1} ms; {} triangles",
+        samples.len(),
+        median(0),
+        median(1),
+        median(2),
+        median(3),
+        median(4),
+        prepared.triangles()
+    );
+    Ok(())
+}
+
 fn ms(d: std::time::Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
@@ -397,6 +456,9 @@ struct BenchArgs {
     /// Rounds that also time the (slow) CPU reference; 0 skips it.
     #[arg(long, default_value_t = 1)]
     cpu_rounds: usize,
+    /// Time rendering the default scene (the teapot with its control net) at this size (`N` or `WxH`): the first frame, then the medians of warm frames split into prepare (tessellation), render, readback and PNG encoding.
+    #[arg(long, value_parser = parse_grid, conflicts_with_all = ["teapot", "teapot_tolerance"])]
+    render: Option<Grid>,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -599,6 +661,10 @@ fn is_npy(output: &Path) -> bool {
 }
 
 fn run_bench(args: &BenchArgs) -> Result<(), Error> {
+    if let Some(size) = args.render {
+        let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
+        return bench_render(size.u, size.v, rounds);
+    }
     if let Some(grid) = args.teapot {
         let engine = Engine::new()?;
         let patches = io::parse_bpt(TEAPOT)?;

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use common::engine;
 use glam::{DMat4, DVec3, DVec4};
 use gputess::render::{
-    self, gallery, Cap, Color, Image, LineStyle, RenderOptions, Renderer, Scene, SceneCurve,
+    self, gallery, Cap, Color, Image, Join, LineStyle, RenderOptions, Renderer, Scene, SceneCurve,
     ScenePolyline, Tessellation, View,
 };
 use gputess::surface::{tessellate_uniform, Grid};
@@ -337,12 +337,13 @@ fn polyline_of_width_w_and_length_l_covers_w_times_l_pixels() {
                 (DVec3::new(40.0, 20.0, 0.0), DVec3::new(210.7, 137.2, 0.0)),
             ] {
                 let mut scene = pixel_plot(width, height);
-                scene.polylines.push(ScenePolyline {
-                    points: vec![a, a.lerp(b, 0.37), b],
-                    style: LineStyle::new(Color::BLACK, w),
-                    closed: false,
-                    cap,
-                });
+                let mut line = ScenePolyline::new(
+                    vec![a, a.lerp(b, 0.37), b],
+                    LineStyle::new(Color::BLACK, w),
+                );
+                line.cap = cap;
+                line.join = if w > 2.0 { Join::Round } else { Join::Miter };
+                scene.polylines.push(line);
                 let image = renderer
                     .render(&scene, &RenderOptions::new(width, height))
                     .unwrap()
@@ -356,6 +357,78 @@ fn polyline_of_width_w_and_length_l_covers_w_times_l_pixels() {
             }
         }
     }
+}
+
+#[test]
+fn a_closed_square_with_miter_joins_covers_its_frame() {
+    let Some(renderer) = renderer() else { return };
+    let (width, height) = (160, 160);
+    for (side, w) in [(100.0, 6.0f32), (61.3, 2.5)] {
+        let mut scene = pixel_plot(width, height);
+        let c = DVec3::new(80.0, 80.0, 0.0);
+        let h = side / 2.0;
+        let mut square = ScenePolyline::new(
+            vec![
+                c + DVec3::new(-h, -h, 0.0),
+                c + DVec3::new(h, -h, 0.0),
+                c + DVec3::new(h, h, 0.0),
+                c + DVec3::new(-h, h, 0.0),
+            ],
+            LineStyle::new(Color::BLACK, w),
+        );
+        square.closed = true;
+        scene.polylines.push(square);
+        let image = renderer
+            .render(&scene, &RenderOptions::new(width, height))
+            .unwrap()
+            .image;
+        // (side + w)^2 - (side - w)^2 = 4 side w: sharp corners, no overlap.
+        let expected = 4.0 * side * f64::from(w);
+        let drawn = alpha_area(&image);
+        assert!(
+            (drawn - expected).abs() <= 0.02 * expected,
+            "side {side}, width {w}: {drawn:.1} px drawn, {expected:.1} expected"
+        );
+    }
+}
+
+#[test]
+fn translucent_strokes_with_miter_joins_do_not_darken_at_joints() {
+    let Some(renderer) = renderer() else { return };
+    let (width, height) = (200, 120);
+    let alpha = 0.5;
+    let zigzag: Vec<DVec3> = (0..9)
+        .map(|k| {
+            DVec3::new(
+                20.0 + 20.0 * f64::from(k),
+                if k % 2 == 0 { 30.0 } else { 90.0 },
+                0.0,
+            )
+        })
+        .collect();
+    let max_alpha = |join| {
+        let mut scene = pixel_plot(width, height);
+        let mut line = ScenePolyline::new(
+            zigzag.clone(),
+            LineStyle::new(Color([0.0, 0.0, 0.0, alpha]), 8.0),
+        );
+        line.join = join;
+        scene.polylines.push(line);
+        let image = renderer
+            .render(&scene, &RenderOptions::new(width, height))
+            .unwrap()
+            .image;
+        image.pixels.chunks_exact(4).map(|p| p[3]).max().unwrap()
+    };
+    let limit = (alpha * 255.0).round() as u8 + 1;
+    let mitred = max_alpha(Join::Miter);
+    assert!(
+        mitred <= limit,
+        "mitred joints reach alpha {mitred} (stroke alpha {limit})"
+    );
+    // The control: round joins overlap at every joint.
+    let rounded = max_alpha(Join::Round);
+    assert!(rounded > limit + 20, "round joints only reach {rounded}");
 }
 
 #[test]

@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use super::scene::{
-    Cap, Color, LineStyle, Scene, SceneCurve, SceneFill, ScenePoints, ScenePolyline, SceneSurface,
-    Tessellation, View,
+    Cap, Color, Join, LineStyle, Scene, SceneCurve, SceneFill, ScenePoints, ScenePolyline,
+    SceneSurface, Tessellation, View,
 };
 use super::{RenderOptions, Renderer};
 use crate::surface::BezierPatch;
@@ -152,12 +152,14 @@ fn interpolation_figure() -> Scene {
         style: LineStyle::new(PALETTE[5], 2.5),
         closed: false,
         cap: Cap::Butt,
+        join: Join::Miter,
     });
     scene.polylines.push(ScenePolyline {
         points: xy(&data),
         style: LineStyle::new(PALETTE[2], 2.5),
         closed: false,
         cap: Cap::Round,
+        join: Join::Miter,
     });
     // Cubic Hermite with finite-difference tangents (one-sided at the
     // ends); each piece is the cubic Bézier b0 = p0, b1 = p0 + h m0 / 3,
@@ -213,6 +215,7 @@ fn ease_figure() -> Scene {
         style: LineStyle::new(Color([0.5, 0.5, 0.5, 0.8]), 1.5),
         closed: false,
         cap: Cap::Round,
+        join: Join::Miter,
     });
     scene
 }
@@ -275,6 +278,7 @@ fn de_casteljau_figure() -> Scene {
                 style: LineStyle::new(color, 1.75),
                 closed: false,
                 cap: Cap::Round,
+                join: Join::Miter,
             });
         }
         scene.points.push(ScenePoints {
@@ -382,6 +386,7 @@ fn weights_figure() -> Scene {
                 style: LineStyle::new(PALETTE[k], 3.0),
                 closed: false,
                 cap: Cap::Round,
+                join: Join::Miter,
             });
             continue;
         }

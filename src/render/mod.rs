@@ -42,8 +42,8 @@ use glam::{DMat4, DVec3, DVec4};
 
 pub use camera::{Bounds, Camera, PlotView, Projection};
 pub use scene::{
-    parse_scene, read_scene, Cap, Color, LineStyle, Scene, SceneCurve, SceneFill, ScenePoints,
-    ScenePolyline, SceneSurface, Tessellation, View,
+    parse_scene, read_scene, Cap, Color, Join, LineStyle, Scene, SceneCurve, SceneFill,
+    ScenePoints, ScenePolyline, SceneSurface, Tessellation, View,
 };
 
 use crate::error::{Error, PatchError};
@@ -248,6 +248,9 @@ struct StrokeUniform {
     pieces: u32,
     butt_caps: u32,
     depth_bias: f32,
+    miter_joins: u32,
+    closed: u32,
+    pad: [u32; 2],
 }
 
 // Stroke modes of `shaders/render_stroke.wgsl`.
@@ -438,11 +441,13 @@ impl Renderer {
             }
         }
         for line in &scene.polylines {
-            let mut points = line.points.clone();
-            if line.closed && points.len() > 2 {
-                points.push(points[0]);
-            }
-            draws.push(geometry.polyline(&points, line.style, line.cap));
+            let outline = Outline {
+                start_cap: line.cap,
+                end_cap: line.cap,
+                join: line.join,
+                closed: line.closed && line.points.len() > 2,
+            };
+            draws.push(geometry.polyline(&line.points, line.style, outline));
         }
         draws.extend(curve_draws);
         for points in &scene.points {
@@ -505,7 +510,7 @@ impl Renderer {
         if scene.curves.is_empty() {
             return Ok(None);
         }
-        let to_pixels = view.to_pixels(options);
+        let to_pixels = view.pixel_map(options);
         let mut batch = CurveBatch::new();
         for (i, curve) in scene.curves.iter().enumerate() {
             let samples = curve
@@ -616,7 +621,7 @@ impl Renderer {
                         pieces,
                         mode,
                         style,
-                        cap,
+                        outline,
                     } => (
                         StrokeSource::Host,
                         stroke_uniform(
@@ -626,7 +631,7 @@ impl Renderer {
                             dimension_of(&view),
                             mode,
                             pieces,
-                            cap,
+                            outline,
                             0.0,
                         ),
                     ),
@@ -635,7 +640,7 @@ impl Renderer {
                         first,
                         pieces,
                         style,
-                        cap,
+                        outline,
                     } => (
                         StrokeSource::Curve(chunk),
                         stroke_uniform(
@@ -645,7 +650,7 @@ impl Renderer {
                             dimension_of(&view),
                             MODE_POLYLINE,
                             pieces,
-                            cap,
+                            outline,
                             LINE_DEPTH_BIAS,
                         ),
                     ),
@@ -660,7 +665,7 @@ impl Renderer {
                                 3,
                                 MODE_TRIANGLE_EDGES,
                                 c.index_count as u32,
-                                Cap::Round,
+                                Outline::ROUND,
                                 LINE_DEPTH_BIAS,
                             ),
                         )
@@ -978,7 +983,7 @@ fn stroke_uniform(
     dimension: u32,
     mode: u32,
     pieces: u32,
-    cap: Cap,
+    outline: Outline,
     depth_bias: f32,
 ) -> StrokeUniform {
     StrokeUniform {
@@ -989,8 +994,41 @@ fn stroke_uniform(
         dimension,
         mode,
         pieces,
-        butt_caps: u32::from(cap == Cap::Butt),
+        butt_caps: u32::from(outline.start_cap == Cap::Butt)
+            | (u32::from(outline.end_cap == Cap::Butt) << 1),
         depth_bias,
+        miter_joins: u32::from(outline.join == Join::Miter),
+        closed: u32::from(outline.closed),
+        pad: [0; 2],
+    }
+}
+
+/// How a polyline's pieces end and join.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Outline {
+    start_cap: Cap,
+    end_cap: Cap,
+    join: Join,
+    /// The last point joins the first.
+    closed: bool,
+}
+
+impl Outline {
+    /// Round everywhere: discs, segment lists, wireframes.
+    const ROUND: Outline = Outline {
+        start_cap: Cap::Round,
+        end_cap: Cap::Round,
+        join: Join::Round,
+        closed: false,
+    };
+
+    fn open(cap: Cap, join: Join) -> Outline {
+        Outline {
+            start_cap: cap,
+            end_cap: cap,
+            join,
+            closed: false,
+        }
     }
 }
 
@@ -1075,7 +1113,9 @@ fn curve_strokes(
     let chunk_groups = chunks.len();
     for (curve, span) in scene.curves.iter().zip(evaluation.spans()) {
         let range = span.range();
-        // The pieces of this curve in each chunk it touches.
+        // The pieces of this curve in each chunk it touches; where a chunk
+        // boundary cuts it, the pieces end round over the bridge between
+        // them.
         let mut previous: Option<(usize, usize)> = None;
         for (k, chunk) in chunks.iter().enumerate() {
             let lo = range.start.max(chunk.first_scalar);
@@ -1084,12 +1124,26 @@ fn curve_strokes(
                 continue;
             }
             let points = (hi - lo) / 3;
+            let outline = Outline {
+                start_cap: if lo == range.start {
+                    curve.cap
+                } else {
+                    Cap::Round
+                },
+                end_cap: if hi == range.end {
+                    curve.cap
+                } else {
+                    Cap::Round
+                },
+                join: curve.join,
+                closed: false,
+            };
             draws.push(Draw::Curve {
                 chunk: k,
                 first: (lo - chunk.first_scalar) as u32,
                 pieces: points.saturating_sub(1) as u32,
                 style: curve.style,
-                cap: curve.cap,
+                outline,
             });
             if let Some((prev_chunk, prev_last)) = previous {
                 let into = geometry.points.len();
@@ -1104,13 +1158,17 @@ fn curve_strokes(
                     first: into as u32,
                     pieces: 1,
                     style: curve.style,
-                    cap: Cap::Round,
+                    outline: Outline::ROUND,
                 });
             }
             previous = Some((k, hi - chunk.first_scalar - 3));
         }
         if let Some(style) = curve.control_polygon {
-            draws.push(geometry.polyline(&curve.points, style, Cap::Round));
+            draws.push(geometry.polyline(
+                &curve.points,
+                style,
+                Outline::open(Cap::Round, Join::Miter),
+            ));
         }
         if let Some(style) = curve.control_points {
             draws.push(geometry.discs(&curve.points, style));
@@ -1156,14 +1214,19 @@ impl Geometry {
         first
     }
 
-    fn polyline(&mut self, points: &[DVec3], style: LineStyle, cap: Cap) -> Draw {
+    fn polyline(&mut self, points: &[DVec3], style: LineStyle, outline: Outline) -> Draw {
         let first = self.push_points(points);
+        let pieces = if outline.closed {
+            points.len()
+        } else {
+            points.len().saturating_sub(1)
+        };
         Draw::Host {
             first,
-            pieces: points.len().saturating_sub(1) as u32,
+            pieces: pieces as u32,
             mode: MODE_POLYLINE,
             style,
-            cap,
+            outline,
         }
     }
 
@@ -1174,7 +1237,7 @@ impl Geometry {
             pieces: (pairs.len() / 2) as u32,
             mode: MODE_SEGMENTS,
             style,
-            cap: Cap::Round,
+            outline: Outline::ROUND,
         }
     }
 
@@ -1185,7 +1248,7 @@ impl Geometry {
             pieces: points.len() as u32,
             mode: MODE_DISCS,
             style,
-            cap: Cap::Round,
+            outline: Outline::ROUND,
         }
     }
 
@@ -1217,7 +1280,7 @@ enum Draw {
         pieces: u32,
         mode: u32,
         style: LineStyle,
-        cap: Cap,
+        outline: Outline,
     },
     /// A curve's samples in one evaluation chunk (or, for `chunk` past the
     /// last one, a bridge in the host lines' buffer).
@@ -1226,7 +1289,7 @@ enum Draw {
         first: u32,
         pieces: u32,
         style: LineStyle,
-        cap: Cap,
+        outline: Outline,
     },
     /// The triangle edges of one chunk of one mesh.
     Wireframe {
@@ -1293,7 +1356,7 @@ impl ResolvedView {
     }
 
     /// World to whole-image pixels (`None` behind the eye).
-    fn to_pixels(&self, options: &RenderOptions) -> impl Fn(DVec3) -> Option<glam::DVec2> {
+    fn pixel_map(&self, options: &RenderOptions) -> impl Fn(DVec3) -> Option<glam::DVec2> {
         let m = self.view_proj(options);
         let (w, h) = (f64::from(options.width), f64::from(options.height));
         move |p: DVec3| {

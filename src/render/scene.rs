@@ -98,6 +98,18 @@ pub enum Cap {
     Butt,
 }
 
+/// How consecutive pieces of a polyline meet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Join {
+    /// Sharp corners: the pieces are cut along the join's bisector and
+    /// meet without overlap (translucent strokes stay uniform). Turns
+    /// sharper than about 151° (a miter over 4 half widths) are rounded.
+    #[default]
+    Miter,
+    /// A disc at every joint.
+    Round,
+}
+
 /// A Bézier curve (polynomial or rational) evaluated on the GPU and drawn
 /// as a thick polyline through its samples.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,6 +125,8 @@ pub struct SceneCurve {
     pub samples: Option<u32>,
     /// How the stroke ends.
     pub cap: Cap,
+    /// How the chords between samples meet.
+    pub join: Join,
     /// Draw the control polygon in this style.
     pub control_polygon: Option<LineStyle>,
     /// Draw the control points as discs of this colour and diameter.
@@ -130,6 +144,7 @@ impl SceneCurve {
             style,
             samples: None,
             cap: Cap::Round,
+            join: Join::Miter,
             control_polygon: None,
             control_points: None,
         }
@@ -174,6 +189,22 @@ pub struct ScenePolyline {
     pub closed: bool,
     /// How an open polyline ends.
     pub cap: Cap,
+    /// How its pieces meet.
+    pub join: Join,
+}
+
+impl ScenePolyline {
+    /// An open polyline through `points` with round caps and miter joins.
+    #[must_use]
+    pub fn new(points: Vec<DVec3>, style: LineStyle) -> ScenePolyline {
+        ScenePolyline {
+            points,
+            style,
+            closed: false,
+            cap: Cap::Round,
+            join: Join::Miter,
+        }
+    }
 }
 
 /// Discs at given points.
@@ -671,9 +702,25 @@ struct CurveDoc {
     #[serde(default)]
     cap: Option<CapDoc>,
     #[serde(default)]
+    join: Option<JoinDoc>,
+    #[serde(default)]
     control_polygon: Option<LineDoc>,
     #[serde(default)]
     control_points: Option<LineDoc>,
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum JoinDoc {
+    Miter,
+    Round,
+}
+
+fn join(doc: Option<JoinDoc>) -> Join {
+    match doc {
+        Some(JoinDoc::Round) => Join::Round,
+        _ => Join::Miter,
+    }
 }
 
 #[derive(Deserialize, Clone, Copy)]
@@ -716,6 +763,8 @@ struct PolylineDoc {
     closed: bool,
     #[serde(default)]
     cap: Option<CapDoc>,
+    #[serde(default)]
+    join: Option<JoinDoc>,
 }
 
 #[derive(Deserialize)]
@@ -820,13 +869,14 @@ fn cap(doc: Option<CapDoc>) -> Cap {
 ///   `{"mode": "plot", "x": [x0, x1], "y": [y0, y1], "equal_aspect": false,
 ///   "grid": true, "axes": true}`.
 /// - `curves[]`: `points`, `weights`, `color`, `width` (pixels, default 2.5),
-///   `samples`, `cap` (`"round"`/`"butt"`), `control_polygon` and
+///   `samples`, `cap` (`"round"`/`"butt"`), `join` (`"miter"`/`"round"`),
+///   `control_polygon` and
 ///   `control_points` (`true` or `{"color": .., "width": ..}`).
 /// - `surfaces[]`: one of `file` (`*.json` patches or BPT), `builtin`
 ///   (`"teapot"`) or `patches` (as in a patches JSON file); `color`;
 ///   `grid` (segments per patch side) or `tolerance` (model units; default:
 ///   half a pixel at the scene's scale); `wireframe`, `control_net`.
-/// - `polylines[]`: `points`, `color`, `width`, `closed`, `cap`;
+/// - `polylines[]`: `points`, `color`, `width`, `closed`, `cap`, `join`;
 ///   `points[]`: `points`, `color`, `size` (diameter in pixels);
 ///   `fills[]`: `points` (a convex polygon), `color`.
 ///
@@ -854,6 +904,7 @@ pub fn parse_scene(text: &str, base: &Path) -> Result<Scene, Error> {
             style,
             samples: c.samples,
             cap: cap(c.cap),
+            join: join(c.join),
             control_polygon: line(
                 &item,
                 c.control_polygon.as_ref(),
@@ -906,6 +957,7 @@ pub fn parse_scene(text: &str, base: &Path) -> Result<Scene, Error> {
             ),
             closed: p.closed,
             cap: cap(p.cap),
+            join: join(p.join),
         });
     }
     for (i, p) in doc.points.iter().enumerate() {
