@@ -47,7 +47,7 @@ enum Command {
 
 #[derive(Debug, clap::Args)]
 struct RenderArgs {
-    /// A scene (`*.json` with curves, surfaces, ...; see the README), patches (`*.json` with only `patches`, or BPT under any other name); default: the embedded Utah teapot scene.
+    /// A scene (JSON with curves, surfaces, ...; see the README), patches (JSON with `patches`, or BPT), or `-` for standard input; default: the embedded Utah teapot scene.
     input: Option<PathBuf>,
     /// The PNG to write (`-`: standard output).
     #[arg(short, long, default_value = "teapot.png")]
@@ -67,8 +67,8 @@ struct RenderArgs {
     /// Orbit camera: `AZIMUTH,ELEVATION` in degrees, optionally `,FOV` (vertical, degrees; 0 = orthographic); frames the scene's bounds.
     #[arg(long, value_name = "AZ,EL[,FOV]", allow_hyphen_values = true, value_parser = parse_camera)]
     camera: Option<[f64; 3]>,
-    /// Largest tile side in pixels (default: the device's texture limit, at most 4096).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    /// Largest tile side in pixels, 128 or more (default: the device's texture limit, at most 4096).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(i64::from(render::MIN_TILE)..))]
     tile: Option<u32>,
     /// Print where the time went (prepare, render, readback, PNG encoding).
     #[arg(long)]
@@ -122,9 +122,11 @@ fn parse_camera(text: &str) -> Result<[f64; 3], String> {
     if !(az.is_finite() && el.is_finite()) {
         return Err(format!("{text:?}: angles must be finite"));
     }
-    if !(fov == 0.0 || (fov > 0.0 && fov < 180.0)) {
+    if !(fov == 0.0 || (render::scene::MIN_FOV..=render::scene::MAX_FOV).contains(&fov)) {
         return Err(format!(
-            "{text:?}: FOV must be 0 (orthographic) or between 0 and 180 degrees"
+            "{text:?}: FOV must be 0 (orthographic) or {} to {} degrees",
+            render::scene::MIN_FOV,
+            render::scene::MAX_FOV
         ));
     }
     Ok([az, el, fov])
@@ -132,42 +134,68 @@ fn parse_camera(text: &str) -> Result<[f64; 3], String> {
 
 /// The scene `render` draws: a scene file, patches shown like the
 /// teapot, or the default scene.
-fn render_scene(input: Option<&Path>) -> Result<render::Scene, Error> {
+/// What `render` draws, read from `input`: a scene, patches shown like the
+/// teapot, or the default scene. JSON (by its first character, `{`) with a
+/// `patches` field is a patches file, other JSON a scene, anything else
+/// BPT; `-` is standard input.
+fn render_input(input: Option<&Path>) -> Result<(render::Scene, bool), Error> {
     let Some(path) = input else {
-        return Ok(render::default_scene());
+        return Ok((render::default_scene(), false));
     };
-    let is_json = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    let patches = if is_json {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+    let text = render::scene::read_text(path)?;
+    // Errors of the file's contents are prefixed with its name.
+    let in_file = |e: Error| match e {
+        Error::Io { .. } => e,
+        other => Error::Io {
             path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        // A document with nothing but `patches` is a patches file.
-        let only_patches = serde_json::from_str::<serde_json::Value>(&text)
-            .ok()
-            .and_then(|v| {
-                v.as_object()
-                    .map(|o| o.len() == 1 && o.contains_key("patches"))
-            })
-            .unwrap_or(false);
-        if !only_patches {
+            message: other.to_string(),
+        },
+    };
+    let patches = if text.trim_start().starts_with('{') {
+        let value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| in_file(io::json_error(&e)))?;
+        if value.get("patches").is_none() {
             let base = path.parent().unwrap_or(Path::new("."));
-            return render::parse_scene(&text, base);
+            let scene = render::parse_scene(&text, base).map_err(in_file)?;
+            return Ok((scene, false));
         }
-        io::parse_patches_json(&text)?
+        io::parse_patches_json(&text).map_err(in_file)?
     } else {
-        io::read_bpt(path)?
+        io::parse_bpt(&text).map_err(in_file)?
     };
     let mut scene = render::default_scene();
     scene.surfaces[0].patches = patches;
-    Ok(scene)
+    Ok((scene, true))
+}
+
+/// A GPU error of rendering, with the install hint that offers no CPU
+/// backend.
+fn without_cpu_fallback(e: Error) -> Error {
+    match e {
+        Error::NoAdapter { requested, .. } => Error::NoAdapter {
+            requested,
+            hint: gputess::RENDER_INSTALL_HINT,
+        },
+        other => other,
+    }
 }
 
 fn run_render(args: &RenderArgs) -> Result<(), Error> {
     let started = Instant::now();
-    let mut scene = render_scene(args.input.as_deref())?;
+    if let Some(input) = &args.input {
+        let same = |a: &Path, b: &Path| {
+            std::fs::canonicalize(a)
+                .ok()
+                .is_some_and(|a| std::fs::canonicalize(b).ok() == Some(a))
+        };
+        if input != Path::new("-") && same(input, &args.output) {
+            return Err(Error::InvalidOption {
+                option: "--output",
+                reason: format!("{} is the input; not overwritten", args.output.display()),
+            });
+        }
+    }
+    let (mut scene, is_model) = render_input(args.input.as_deref())?;
     for surface in &mut scene.surfaces {
         if args.wireframe && surface.wireframe.is_none() {
             surface.wireframe = Some(render::LineStyle::new(
@@ -211,9 +239,21 @@ fn run_render(args: &RenderArgs) -> Result<(), Error> {
     }
     let mut options = render::RenderOptions::new(args.width, args.height);
     options.max_tile = args.tile;
-    let engine = Engine::new()?;
+    let engine = Engine::new().map_err(without_cpu_fallback)?;
     let renderer = render::Renderer::new(&engine)?;
-    let frame = renderer.render(&scene, &options)?;
+    let frame = renderer.render(&scene, &options).map_err(|e| match e {
+        // A model's problems are the file's, not a scene's.
+        Error::InvalidScene { item, reason } if is_model && item == "surfaces[0]" => Error::Io {
+            path: args
+                .input
+                .as_deref()
+                .unwrap_or(Path::new("-"))
+                .display()
+                .to_string(),
+            message: reason,
+        },
+        other => other,
+    })?;
     let encode_start = Instant::now();
     frame.image.save_png(&args.output)?;
     let encode = encode_start.elapsed();
@@ -306,12 +346,13 @@ fn ms(d: std::time::Duration) -> f64 {
 
 fn run_gallery(args: &GalleryArgs) -> Result<(), Error> {
     let started = Instant::now();
-    let engine = Engine::new()?;
+    let engine = Engine::new().map_err(without_cpu_fallback)?;
     let renderer = render::Renderer::new(&engine)?;
     let written = render::gallery::write_gallery(&renderer, &args.output, args.width, args.height)?;
     println!(
-        "wrote {} figures and {} in {:.1} s ({})",
+        "wrote {} figures ({} more listed as not drawn yet) and {} in {:.1} s ({})",
         written.figures,
+        written.pending,
         written.index.display(),
         started.elapsed().as_secs_f64(),
         engine.describe()

@@ -452,3 +452,8 @@ pub const INSTALL_HINT: &str = "Install Mesa's software Vulkan driver (lavapipe)
 `apt-get install mesa-vulkan-drivers libvulkan1` on Debian/Ubuntu, \
 then run with WGPU_BACKEND=vulkan (or WGPU_BACKEND=gl to use Mesa's llvmpipe OpenGL), \
 or use the CPU backend (`--backend cpu`).";
+
+/// How to get an adapter for rendering, which has no CPU fallback.
+pub const RENDER_INSTALL_HINT: &str = "Rendering needs a GPU adapter; install Mesa's software \
+Vulkan driver (lavapipe): `apt-get install mesa-vulkan-drivers libvulkan1` on Debian/Ubuntu, \
+then run with WGPU_BACKEND=vulkan (or WGPU_BACKEND=gl to use Mesa's llvmpipe OpenGL).";

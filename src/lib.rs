@@ -51,7 +51,7 @@ pub mod surface;
 
 pub use batch::{CurveBatch, Sampling};
 pub use curve::{BezierCurve, Method};
-pub use error::{CurveError, Error, PatchError, INSTALL_HINT};
+pub use error::{CurveError, Error, PatchError, INSTALL_HINT, RENDER_INSTALL_HINT};
 pub use eval::{CurveSpan, EvalOptions, Evaluated};
 
 /// The README's Rust examples are compiled and run as doctests.

@@ -1073,3 +1073,78 @@ fn gallery_writes_every_figure_and_an_index() {
     assert!(index.contains("Not drawn yet"), "pending figures say so");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn render_names_the_input_file_in_its_errors_and_never_overwrites_it() {
+    let dir = temp_dir("render-errors");
+    let png = dir.join("out.png");
+    let png_arg = png.to_str().unwrap();
+    let not_bpt = dir.join("model.txt");
+    std::fs::write(&not_bpt, "1\n16 16\n").unwrap();
+    refused(
+        &["render", not_bpt.to_str().unwrap(), "-o", png_arg],
+        None,
+        "model.txt: BPT line",
+    );
+    let trailing_comma = dir.join("patches.json");
+    std::fs::write(
+        &trailing_comma,
+        r#"{"patches": [{"points": [[[0, 0, 0]]]},]}"#,
+    )
+    .unwrap();
+    refused(
+        &["render", trailing_comma.to_str().unwrap(), "-o", png_arg],
+        None,
+        "patches.json: malformed JSON at line 1",
+    );
+    let scene = dir.join("scene.json");
+    std::fs::write(&scene, r#"{"curves": [{"points": [[0, 0], [1, 1]]}]}"#).unwrap();
+    refused(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            scene.to_str().unwrap(),
+        ],
+        None,
+        "is the input; not overwritten",
+    );
+    assert_eq!(
+        std::fs::read_to_string(&scene).unwrap(),
+        r#"{"curves": [{"points": [[0, 0], [1, 1]]}]}"#
+    );
+    if common::engine().is_some() {
+        // A scene on standard input.
+        let result = gputess(
+            &[
+                "render", "-", "-o", png_arg, "--width", "40", "--height", "30",
+            ],
+            Some(r#"{"curves": [{"points": [[0, 0], [1, 1]]}]}"#),
+        );
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        assert_eq!(png_size(&png), (40, 30));
+        // A model's GPU limits are the file's problem, not a scene item's.
+        let degree_20 = dir.join("deg20.json");
+        let row: Vec<[f64; 3]> = (0..21).map(|i| [f64::from(i), 0.0, 0.0]).collect();
+        let net: Vec<Vec<[f64; 3]>> = (0..2)
+            .map(|j| row.iter().map(|p| [p[0], f64::from(j), 0.0]).collect())
+            .collect();
+        std::fs::write(
+            &degree_20,
+            serde_json::json!({"patches": [{"points": net}]}).to_string(),
+        )
+        .unwrap();
+        let stderr = refused(
+            &["render", degree_20.to_str().unwrap(), "-o", png_arg],
+            None,
+            "deg20.json: patch 0",
+        );
+        assert!(!stderr.contains("scene surfaces"), "{stderr}");
+        assert!(!stderr.contains("CPU backend"), "{stderr}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -144,8 +144,13 @@ fn teapot_matches_its_reference() {
 
 #[test]
 fn teapot_in_tiles_matches_the_same_reference() {
-    // 192 x 144 in tiles of at most 50 x 50: 4 x 3 tiles, some partial.
-    check_against_reference("teapot", &render::default_scene(), &SMALL.with_max_tile(50));
+    // 192 x 144 in tiles of at most 128 x 128 (the smallest tile): 2 x 2
+    // tiles, three of them partial.
+    check_against_reference(
+        "teapot",
+        &render::default_scene(),
+        &SMALL.with_max_tile(render::MIN_TILE),
+    );
 }
 
 #[test]
@@ -507,13 +512,17 @@ fn geometry_goes_from_the_kernels_to_the_render_pass_without_a_readback() {
         "a one-tile frame reads back one image and nothing else"
     );
     // In tiles: one image copy per tile, still nothing else.
-    let mut options = SMALL.with_max_tile(64);
-    options.width = 130;
+    let options = RenderOptions::new(300, 200).with_max_tile(128);
     let prepared = renderer.prepare(&scene, &options).unwrap();
     let before = engine.readbacks();
     let frame = renderer.draw(&prepared).unwrap();
-    assert_eq!(frame.tiles, 3 * 3);
-    assert_eq!(engine.readbacks(), before + 9);
+    assert_eq!(frame.tiles, 3 * 2);
+    assert_eq!(engine.readbacks(), before + 6);
+    // Tiles smaller than the smallest are raised to it.
+    let tiny = renderer
+        .prepare(&scene, &RenderOptions::new(200, 100).with_max_tile(1))
+        .unwrap();
+    assert_eq!(renderer.draw(&tiny).unwrap().tiles, 2);
 }
 
 #[test]
@@ -598,6 +607,44 @@ fn scene_files_are_checked_field_by_field() {
             r#"{"surfaces": [{"builtin": "teapot", "grid": 4, "tolerance": 0.1}]}"#,
             "not both",
         ),
+        (
+            r#"{"points": [{"points": [[0, 0]], "size": 0}]}"#,
+            "scene points[0]: size 0",
+        ),
+        (
+            r#"{"surfaces": [{"builtin": "teapot", "control_net": {"width": 5000}}]}"#,
+            "scene surfaces[0].control_net: width 5000",
+        ),
+        (
+            r#"{"surfaces": [{"builtin": "teapot", "wireframe": "yes"}]}"#,
+            "scene surfaces[0].wireframe: must be true, false or a style",
+        ),
+        (
+            r#"{"fills": [{"points": [[0, 0], [1, 0], [2, 0]]}]}"#,
+            "no area",
+        ),
+        (r#"[]"#, "(the document): must be a JSON object"),
+        (
+            r#"{"curves": [[[[0, 0], [1, 1]]]]}"#,
+            "scene curves[0]: must be a JSON object",
+        ),
+        (
+            r#"{"curves": [{"points": [[0, 0], [1, 1]], "control_points": [1]}]}"#,
+            "curves[0].control_points: must be true, false or a style",
+        ),
+        (
+            r#"{"surfaces": [{"patches": [{"points": [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0]]]}]}]}"#,
+            "scene surfaces[0]: patches: patch 0",
+        ),
+        (
+            r#"{"surfaces": [{"file": "curves.json"}]}"#,
+            "scene surfaces[0]:",
+        ),
+        (r#"{"view": {"mode": "3d", "fov": 1e-30}}"#, "fov"),
+        (
+            r#"{"view": {"mode": "plot", "x": [-1e308, 1e308]}}"#,
+            "view.x",
+        ),
     ];
     for (text, words) in cases {
         let e = render::parse_scene(text, &base).expect_err(text);
@@ -625,5 +672,135 @@ fn the_example_scene_renders() {
     assert!(
         drawn > 1000,
         "only {drawn} pixels differ from the background"
+    );
+}
+
+/// `scene` with every coordinate mapped by x -> s x + t.
+fn moved(scene: &Scene, s: f64, t: DVec3) -> Scene {
+    let map = |p: &mut DVec3| *p = *p * s + t;
+    let mut out = scene.clone();
+    for c in &mut out.curves {
+        c.points.iter_mut().for_each(map);
+    }
+    for l in &mut out.polylines {
+        l.points.iter_mut().for_each(map);
+    }
+    for p in &mut out.points {
+        p.points.iter_mut().for_each(map);
+    }
+    for f in &mut out.fills {
+        f.points.iter_mut().for_each(map);
+    }
+    for surface in &mut out.surfaces {
+        surface.patches = surface
+            .patches
+            .iter()
+            .map(|p| {
+                let (n, m) = p.degrees();
+                let points = p
+                    .points()
+                    .iter()
+                    .map(|&q| (DVec3::from(q) * s + t).to_array())
+                    .collect();
+                let moved = gputess::surface::BezierPatch::new(n, m, points).unwrap();
+                match p.weights() {
+                    Some(w) => moved.with_weights(w.to_vec()).unwrap(),
+                    None => moved,
+                }
+            })
+            .collect();
+        if let Tessellation::Tolerance(tol) = &mut surface.tessellation {
+            *tol *= s;
+        }
+    }
+    if let View::Plot { x, y, .. } = &mut out.view {
+        assert_eq!(t.z, 0.0, "plots show the plane z = 0");
+        *x = x.map(|[a, b]| [a * s + t.x, b * s + t.x]);
+        *y = y.map(|[a, b]| [a * s + t.y, b * s + t.y]);
+    }
+    out
+}
+
+#[test]
+fn scenes_far_from_the_origin_or_tiny_render_like_the_original() {
+    let Some(renderer) = renderer() else { return };
+    // 1e7 is where f32 keeps only one unit of resolution: without moving
+    // the scene to the view's centre on the host, the teapot would be a
+    // few jagged pixels.
+    for (name, mut scene) in [
+        ("teapot", render::default_scene()),
+        ("convex-hull", figure("convex-hull")),
+        ("surface", figure("surface")),
+    ] {
+        // The axes go through the origin when it is in view, along the
+        // edges when not: the comparison leaves them out.
+        if let View::Plot { grid, axes, .. } = &mut scene.view {
+            (*grid, *axes) = (false, false);
+        }
+        let original = renderer.render(&scene, &SMALL).unwrap().image;
+        let is_plot = matches!(scene.view, View::Plot { .. });
+        for (s, mut t) in [
+            (1.0, DVec3::new(1e7, -3e7, 2e7)),
+            (1e-6, DVec3::new(0.5, 0.25, -1.0)),
+            (1e6, DVec3::ZERO),
+        ] {
+            if is_plot {
+                t.z = 0.0;
+            }
+            let image = renderer.render(&moved(&scene, s, t), &SMALL).unwrap().image;
+            let (mean, p99, _) = flip(&original, &image);
+            assert!(
+                mean <= MAX_MEAN_FLIP && p99 <= MAX_P99_FLIP,
+                "{name} scaled by {s} and moved by {t}: mean FLIP {mean}, 99th percentile {p99}"
+            );
+        }
+    }
+}
+
+#[test]
+fn extreme_but_finite_coordinates_render_or_are_refused_by_name() {
+    let Some(renderer) = renderer() else { return };
+    // Finite extents up to f64's range render (the local frame scales them).
+    let mut huge = Scene::new(View::DEFAULT_PLOT);
+    huge.polylines.push(ScenePolyline::new(
+        vec![DVec3::ZERO, DVec3::new(1e308, 1e308, 0.0)],
+        LineStyle::new(Color::BLACK, 3.0),
+    ));
+    let image = renderer.render(&huge, &SMALL).unwrap().image;
+    assert!(
+        image.pixels.chunks_exact(4).any(|p| p[0] < 128),
+        "the line is missing"
+    );
+    // A point that f32 cannot hold in the view's frame is refused.
+    let mut far = pixel_plot(100, 100);
+    far.points.push(render::ScenePoints {
+        points: vec![DVec3::new(50.0, 50.0, 0.0), DVec3::new(1e300, 0.0, 0.0)],
+        style: LineStyle::new(Color::BLACK, 4.0),
+    });
+    match renderer.render(&far, &SMALL) {
+        Err(Error::InvalidScene { item, reason }) => {
+            assert_eq!(item, "points[0]");
+            assert!(
+                reason.contains("point 1") && reason.contains("too far outside the view"),
+                "{reason}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // A one-point polyline is a dot, as a one-point curve is.
+    let mut dot = pixel_plot(40, 40);
+    dot.polylines.push(ScenePolyline::new(
+        vec![DVec3::new(20.0, 20.0, 0.0)],
+        LineStyle::new(Color::BLACK, 6.0),
+    ));
+    let image = renderer
+        .render(&dot, &RenderOptions::new(40, 40))
+        .unwrap()
+        .image;
+    let area = alpha_area(&image);
+    let disc = std::f64::consts::PI * 9.0;
+    assert!(
+        (area - disc).abs() < 0.1 * disc,
+        "dot area {area}, disc {disc}"
     );
 }

@@ -120,7 +120,7 @@ fn parse_from<'de, R: serde_json::de::Read<'de>>(
 /// The parser's error with its position; the message drops serde's own
 /// "at line L column C" (the position is given already) and is cut short
 /// when it quotes a long piece of the input.
-pub(crate) fn json_error(e: &serde_json::Error) -> Error {
+pub fn json_error(e: &serde_json::Error) -> Error {
     const LONGEST: usize = 160;
     let mut message = e.to_string();
     if let Some(at) = message.rfind(" at line ") {

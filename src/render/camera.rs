@@ -156,7 +156,8 @@ impl Camera {
     /// (width / height): it looks from the orbit angles at the centre of
     /// the points' extent across the view, from the nearest distance
     /// (perspective) or with the smallest height (orthographic) at which
-    /// every point is in view, with `margin` (e.g. 1.05) to spare. Given
+    /// every point is in the central `fill[0]` of the width and `fill[1]` of
+    /// the height (e.g. 0.9: a 5% margin on each side). Given
     /// the control points of Bézier curves and patches, everything drawn
     /// is in view too (it lies in their convex hull).
     ///
@@ -171,7 +172,7 @@ impl Camera {
         elevation_degrees: f64,
         perspective_fov_y_degrees: Option<f64>,
         aspect: f64,
-        margin: f64,
+        fill: [f64; 2],
     ) -> Camera {
         let bounds = Bounds::of(points.iter().copied());
         let mut target = bounds.center();
@@ -212,8 +213,9 @@ impl Camera {
         let floor = radius * 0.05;
         match perspective_fov_y_degrees {
             Some(fov) => {
-                let tan_y = (fov.to_radians() * 0.5).tan() / margin;
-                let tan_x = tan_y * aspect;
+                let tan = (fov.to_radians() * 0.5).tan();
+                let tan_y = tan * fill[1];
+                let tan_x = tan * aspect * fill[0];
                 let distance = corners
                     .iter()
                     .map(|c| {
@@ -238,9 +240,8 @@ impl Camera {
             None => {
                 let half_height = corners
                     .iter()
-                    .map(|c| (c.y.abs()).max(c.x.abs() / aspect))
-                    .fold(floor, f64::max)
-                    * margin;
+                    .map(|c| (c.y.abs() / fill[1]).max(c.x.abs() / (aspect * fill[0])))
+                    .fold(floor, f64::max);
                 let distance = radius * 2.0;
                 let mut camera = Camera::orbit(
                     target,
@@ -318,11 +319,12 @@ pub struct PlotView {
 }
 
 impl PlotView {
-    /// The range of `bounds` widened by `pad` (a fraction) on every side;
+    /// The range of `bounds` widened on every side by `pad` (fractions of
+    /// the range along x and y);
     /// with `equal_aspect`, the shorter range grows so that one unit is as
     /// long along x as along y in an image of `aspect`.
     #[must_use]
-    pub fn around(bounds: &Bounds, pad: f64, equal_aspect: bool, aspect: f64) -> PlotView {
+    pub fn around(bounds: &Bounds, pad: [f64; 2], equal_aspect: bool, aspect: f64) -> PlotView {
         let (mut lo, mut hi) = if bounds.is_empty() {
             (DVec3::ZERO, DVec3::ONE)
         } else {
@@ -338,8 +340,8 @@ impl PlotView {
         }
         let size = hi - lo;
         let mut view = PlotView {
-            x: [lo.x - size.x * pad, hi.x + size.x * pad],
-            y: [lo.y - size.y * pad, hi.y + size.y * pad],
+            x: [lo.x - size.x * pad[0], hi.x + size.x * pad[0]],
+            y: [lo.y - size.y * pad[1], hi.y + size.y * pad[1]],
         };
         if equal_aspect {
             view = view.with_equal_aspect(aspect);
@@ -419,7 +421,8 @@ mod tests {
                             )
                         })
                         .collect();
-                    let camera = Camera::framing(&corners, DVec3::Z, az, el, fov, aspect, 1.0);
+                    let camera =
+                        Camera::framing(&corners, DVec3::Z, az, el, fov, aspect, [1.0, 1.0]);
                     let m = camera.view_proj(aspect);
                     for i in 0..8 {
                         let corner = DVec3::new(

@@ -59,10 +59,11 @@ fn with_control(mut c: SceneCurve) -> SceneCurve {
     c
 }
 
-fn plot(equal_aspect: bool, x: Option<[f64; 2]>, y: Option<[f64; 2]>) -> Scene {
+/// A plot fitted to what it shows, with grid and axes.
+fn plot(equal_aspect: bool) -> Scene {
     Scene::new(View::Plot {
-        x,
-        y,
+        x: None,
+        y: None,
         equal_aspect,
         grid: true,
         axes: true,
@@ -83,7 +84,7 @@ fn graph(coefficients: &[f64], color: Color) -> SceneCurve {
 }
 
 fn circle_figure() -> Scene {
-    let mut scene = plot(true, None, None);
+    let mut scene = plot(true);
     let (xc, yc, r) = (1.0, 0.5, 2.0);
     // Four exact quarter arcs, rational quadratics with weights 1, √2/2, 1.
     let w = std::f64::consts::FRAC_1_SQRT_2;
@@ -130,7 +131,7 @@ fn interpolation_figure() -> Scene {
         [4.0, 2.1],
         [5.0, 2.6],
     ];
-    let mut scene = plot(false, None, Some([0.0, 3.6]));
+    let mut scene = plot(false);
     // Nearest neighbour: a step at each midpoint.
     let mut steps = Vec::new();
     for (k, p) in data.iter().enumerate() {
@@ -191,7 +192,7 @@ fn interpolation_figure() -> Scene {
 }
 
 fn hermite_basis_figure() -> Scene {
-    let mut scene = plot(false, Some([-0.05, 1.05]), Some([-0.25, 1.1]));
+    let mut scene = plot(false);
     // Bernstein coefficients of H0 = 2t³ - 3t² + 1, H1 = -2t³ + 3t²,
     // H2 = t³ - 2t² + t, H3 = t³ - t² (values at 0 and 1, then tangents).
     let basis = [
@@ -207,7 +208,7 @@ fn hermite_basis_figure() -> Scene {
 }
 
 fn ease_figure() -> Scene {
-    let mut scene = plot(true, Some([-0.05, 1.05]), Some([-0.05, 1.05]));
+    let mut scene = plot(true);
     // t²(3 - 2t) = B2,3 + B3,3: coefficients 0, 0, 1, 1.
     scene.curves.push(graph(&[0.0, 0.0, 1.0, 1.0], PALETTE[0]));
     scene.polylines.push(ScenePolyline {
@@ -221,7 +222,7 @@ fn ease_figure() -> Scene {
 }
 
 fn bezier_degrees_figure() -> Scene {
-    let mut scene = plot(true, None, None);
+    let mut scene = plot(true);
     let shapes: [&[[f64; 2]]; 4] = [
         &[[0.0, 0.0], [1.6, 2.0]],
         &[[0.0, 0.0], [0.8, 2.4], [1.6, 0.4]],
@@ -250,7 +251,7 @@ fn bezier_degrees_figure() -> Scene {
 }
 
 fn bernstein_figure(n: usize) -> Scene {
-    let mut scene = plot(false, Some([-0.05, 1.05]), Some([-0.05, 1.05]));
+    let mut scene = plot(false);
     for i in 0..=n {
         let mut c = vec![0.0; n + 1];
         c[i] = 1.0;
@@ -260,7 +261,7 @@ fn bernstein_figure(n: usize) -> Scene {
 }
 
 fn de_casteljau_figure() -> Scene {
-    let mut scene = plot(true, None, None);
+    let mut scene = plot(true);
     let control = xy(&[[0.0, 0.0], [0.6, 2.0], [2.4, 2.4], [3.4, 0.6], [4.2, 1.8]]);
     scene
         .curves
@@ -298,7 +299,7 @@ fn de_casteljau_figure() -> Scene {
 }
 
 fn reversed_figure() -> Scene {
-    let mut scene = plot(true, None, None);
+    let mut scene = plot(true);
     let control = xy(&[[0.0, 0.0], [0.5, 2.2], [2.2, -0.6], [3.0, 1.6]]);
     let mut reversed = control.clone();
     reversed.reverse();
@@ -344,7 +345,7 @@ fn convex_hull(points: &[DVec3]) -> Vec<DVec3> {
 }
 
 fn convex_hull_figure() -> Scene {
-    let mut scene = plot(true, None, None);
+    let mut scene = plot(true);
     let control = xy(&[
         [0.0, 0.0],
         [0.4, 2.4],
@@ -374,7 +375,7 @@ fn rational_circle_figure() -> Scene {
 }
 
 fn weights_figure() -> Scene {
-    let mut scene = plot(true, None, None);
+    let mut scene = plot(true);
     let control = xy(&[[0.0, 0.0], [1.0, 2.0], [2.0, 0.0]]);
     for (k, w) in [0.0, 0.5, 1.0, 2.0, 5.0].into_iter().enumerate() {
         let mut c = curve(control.clone(), PALETTE[k], 3.0);

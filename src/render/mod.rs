@@ -75,6 +75,10 @@ const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// 4096 x 4096 x 4 samples x 8 bytes).
 const DEFAULT_TILE: u32 = 4096;
 
+/// Tiles are at least this many pixels on a side (smaller ones multiply
+/// the passes for nothing): [`RenderOptions::max_tile`] is raised to it.
+pub const MIN_TILE: u32 = 128;
+
 /// Depth pulled towards the viewer for lines drawn on surfaces (in the
 /// 0..1 depth range): enough that a wireframe wins over its own
 /// triangles, too little to show lines through a surface in front.
@@ -87,8 +91,8 @@ pub struct RenderOptions {
     pub width: u32,
     /// Height in pixels, 1 to [`MAX_IMAGE_SIDE`].
     pub height: u32,
-    /// The largest tile side; `None` is the device's texture limit or
-    /// 4096, whichever is smaller.
+    /// The largest tile side, at least [`MIN_TILE`]; `None` is the
+    /// device's texture limit or 4096, whichever is smaller.
     pub max_tile: Option<u32>,
 }
 
@@ -250,7 +254,8 @@ struct StrokeUniform {
     depth_bias: f32,
     miter_joins: u32,
     closed: u32,
-    pad: [u32; 2],
+    pad0: u32,
+    pad1: u32,
 }
 
 // Stroke modes of `shaders/render_stroke.wgsl`.
@@ -391,8 +396,10 @@ impl Renderer {
         options.check()?;
         scene.validate()?;
         let bounds = scene.bounds();
-        let view = resolve_view(scene, &bounds, options);
-        let mut geometry = Geometry::default();
+        let view = resolve_view(scene, &bounds, options)?;
+        let local = LocalFrame::of(&view, &bounds);
+        local.check(scene)?;
+        let mut geometry = Geometry::new(local);
         let mut draws = Vec::new();
 
         // The plot's grid and axes lie under everything else.
@@ -409,13 +416,13 @@ impl Renderer {
         let mut meshes = Vec::new();
         for (i, surface) in scene.surfaces.iter().enumerate() {
             let mesh = self
-                .tessellate(surface, &view, options)
+                .tessellate(surface, &view, &local, options)
                 .map_err(|e| in_item(e, &format!("surfaces[{i}]")))?;
             meshes.push((mesh, surface.color));
         }
 
         // Curves, as one batch.
-        let evaluation = self.evaluate(scene, &view, options)?;
+        let evaluation = self.evaluate(scene, &view, &local, options)?;
         let mut curve_draws = Vec::new();
         if let Some(evaluation) = &evaluation {
             curve_draws = curve_strokes(evaluation, scene, &mut geometry);
@@ -454,34 +461,45 @@ impl Renderer {
             draws.push(geometry.discs(&points.points, points.style));
         }
 
-        self.upload(scene, view, options, meshes, evaluation, geometry, draws)
+        self.upload(
+            scene, view, local, options, meshes, evaluation, geometry, draws,
+        )
     }
 
     fn tessellate(
         &self,
         surface: &SceneSurface,
         view: &ResolvedView,
+        local: &LocalFrame,
         options: &RenderOptions,
     ) -> Result<DeviceMesh, Error> {
+        let patches = surface
+            .patches
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                local
+                    .patch(p)
+                    .map_err(|problem| Error::InvalidPatch { patch: k, problem })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let tolerance = match surface.tessellation {
             Tessellation::Uniform(grid) => {
-                return self.engine.tessellate_on_device(
-                    &surface.patches,
-                    grid,
-                    MAX_SCENE_MESH_BYTES,
-                )
+                return self
+                    .engine
+                    .tessellate_on_device(&patches, grid, MAX_SCENE_MESH_BYTES)
             }
-            Tessellation::Tolerance(t) => t,
-            Tessellation::Pixels(px) => px * view.world_per_pixel(options),
+            Tessellation::Tolerance(t) => t * local.scale,
+            Tessellation::Pixels(px) => px * view.world_per_pixel(options) * local.scale,
         };
         let mut tolerance = tolerance;
         // A pixel tolerance finer than f32 can hold (a huge image of a
         // model far from the origin) is widened to what f32 holds.
         for _ in 0..64 {
-            match self.engine.adaptive_rates(&surface.patches, tolerance) {
+            match self.engine.adaptive_rates(&patches, tolerance) {
                 Ok(rates) => {
                     return self.engine.tessellate_adaptive_on_device(
-                        &surface.patches,
+                        &patches,
                         &rates,
                         MAX_SCENE_MESH_BYTES,
                     )
@@ -505,6 +523,7 @@ impl Renderer {
         &self,
         scene: &Scene,
         view: &ResolvedView,
+        local: &LocalFrame,
         options: &RenderOptions,
     ) -> Result<Option<DeviceEvaluation>, Error> {
         if scene.curves.is_empty() {
@@ -516,7 +535,13 @@ impl Renderer {
             let samples = curve
                 .samples
                 .unwrap_or_else(|| auto_samples(curve, &to_pixels));
-            let points: Vec<[f64; 3]> = curve.points.iter().map(|p| p.to_array()).collect();
+            // Affine invariance: the curve of the moved control points is
+            // the moved curve.
+            let points: Vec<[f64; 3]> = curve
+                .points
+                .iter()
+                .map(|&p| local.point(p).to_array())
+                .collect();
             batch
                 .push_points(
                     &points,
@@ -531,7 +556,7 @@ impl Renderer {
             .map_err(|e| match e {
                 Error::InvalidCurve { curve, problem } => Error::InvalidScene {
                     item: format!("curves[{curve}]"),
-                    reason: problem.to_string(),
+                    reason: without_cpu_advice(problem.to_string()),
                 },
                 other => other,
             })?;
@@ -543,6 +568,7 @@ impl Renderer {
         &self,
         scene: &Scene,
         view: ResolvedView,
+        local: LocalFrame,
         options: &RenderOptions,
         meshes: Vec<(DeviceMesh, Color)>,
         evaluation: Option<DeviceEvaluation>,
@@ -761,6 +787,7 @@ impl Renderer {
             Ok(PreparedScene {
                 background: scene.background,
                 view,
+                local,
                 options: *options,
                 meshes,
                 _evaluation: evaluation,
@@ -790,10 +817,10 @@ impl Renderer {
         let engine = &self.engine;
         let options = scene.options;
         let device_side = engine.device().limits().max_texture_dimension_2d.max(1);
-        let tile_side = options.max_tile.unwrap_or(DEFAULT_TILE).clamp(
-            1,
-            device_side.min(DEFAULT_TILE.max(options.max_tile.unwrap_or(0))),
-        );
+        let tile_side = options
+            .max_tile
+            .unwrap_or(DEFAULT_TILE)
+            .clamp(MIN_TILE.min(device_side), device_side);
         let tile_w = options.width.min(tile_side);
         let tile_h = options.height.min(tile_side);
         let mut image = Image {
@@ -856,9 +883,11 @@ impl Renderer {
             ((width - 2.0 * f64::from(x0)) / fw - 1.0) as f32,
             (1.0 - height / fh + 2.0 * f64::from(y0) / fh) as f32,
         ];
-        let (eye, key_light, fill_light) = scene.view.lighting();
+        let (eye, key_light, fill_light) = scene.view.lighting(&scene.local);
         let uniform = FrameUniform {
-            view_proj: camera::to_f32_columns(&scene.view.view_proj(&options)),
+            view_proj: camera::to_f32_columns(
+                &(scene.view.view_proj(&options) * scene.local.to_world()),
+            ),
             tile,
             image: [
                 options.width as f32,
@@ -999,7 +1028,8 @@ fn stroke_uniform(
         depth_bias,
         miter_joins: u32::from(outline.join == Join::Miter),
         closed: u32::from(outline.closed),
-        pad: [0; 2],
+        pad0: 0,
+        pad1: 0,
     }
 }
 
@@ -1032,15 +1062,18 @@ impl Outline {
     }
 }
 
+/// The evaluator's and tessellator's errors with the scene item named,
+/// less their advice to use the CPU backend, which rendering does not
+/// have.
 fn in_item(e: Error, item: &str) -> Error {
     match e {
         Error::InvalidCurve { problem, .. } => Error::InvalidScene {
             item: item.to_string(),
-            reason: problem.to_string(),
+            reason: without_cpu_advice(problem.to_string()),
         },
         Error::InvalidPatch { patch, problem } => Error::InvalidScene {
             item: item.to_string(),
-            reason: format!("patch {patch}: {problem}"),
+            reason: without_cpu_advice(format!("patch {patch}: {problem}")),
         },
         Error::MeshTooLarge { patch, bytes, cap } => Error::InvalidScene {
             item: item.to_string(),
@@ -1050,6 +1083,19 @@ fn in_item(e: Error, item: &str) -> Error {
         },
         other => other,
     }
+}
+
+fn without_cpu_advice(reason: String) -> String {
+    reason
+        .replace(
+            "; use the CPU backend or a larger tolerance",
+            "; use a larger tolerance",
+        )
+        .replace(
+            "; use a coarser grid or the CPU backend",
+            "; use a coarser grid",
+        )
+        .replace("; use the CPU backend", "")
 }
 
 /// Samples for a curve's chords to stay within [`CURVE_PIXEL_TOLERANCE`]
@@ -1193,9 +1239,9 @@ struct FillRange {
     color: Color,
 }
 
-/// Host-built strokes and fills of one scene.
-#[derive(Default)]
+/// Host-built strokes and fills of one scene, in the local frame.
 struct Geometry {
+    local: LocalFrame,
     /// x, y, z per point.
     points: Vec<f32>,
     /// 8 floats per vertex, like the tessellator's.
@@ -1205,16 +1251,30 @@ struct Geometry {
 }
 
 impl Geometry {
+    fn new(local: LocalFrame) -> Geometry {
+        Geometry {
+            local,
+            points: Vec::new(),
+            fill_vertices: Vec::new(),
+            fills: Vec::new(),
+            bridges: Vec::new(),
+        }
+    }
+
     fn push_points(&mut self, points: &[DVec3]) -> u32 {
         let first = self.points.len() as u32;
-        for p in points {
-            self.points
-                .extend_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
+        for &p in points {
+            let p = self.local.point(p).as_vec3();
+            self.points.extend_from_slice(&[p.x, p.y, p.z]);
         }
         first
     }
 
     fn polyline(&mut self, points: &[DVec3], style: LineStyle, outline: Outline) -> Draw {
+        if points.len() == 1 {
+            // A polyline of one point is that point, as a curve of degree 0 is.
+            return self.discs(points, style);
+        }
         let first = self.push_points(points);
         let pieces = if outline.closed {
             points.len()
@@ -1258,9 +1318,9 @@ impl Geometry {
         let p = &fill.points;
         for k in 1..p.len().saturating_sub(1) {
             for q in [p[0], p[k], p[k + 1]] {
-                self.fill_vertices.extend_from_slice(&[
-                    q.x as f32, q.y as f32, q.z as f32, 0.0, 0.0, 0.0, 0.0, 0.0,
-                ]);
+                let q = self.local.point(q).as_vec3();
+                self.fill_vertices
+                    .extend_from_slice(&[q.x, q.y, q.z, 0.0, 0.0, 0.0, 0.0, 0.0]);
             }
         }
         let count = (self.fill_vertices.len() / 8) as u32 - first;
@@ -1326,11 +1386,16 @@ impl ResolvedView {
         }
     }
 
-    fn lighting(&self) -> ([f32; 4], [f32; 4], [f32; 4]) {
+    fn lighting(&self, local: &LocalFrame) -> ([f32; 4], [f32; 4], [f32; 4]) {
         match self {
             ResolvedView::Orbit { camera } => {
                 let (key, fill) = camera.lights();
-                (camera.eye_uniform(), key, fill)
+                let mut eye = camera.eye_uniform();
+                if eye[3] == 1.0 {
+                    let e = local.point(camera.eye).as_vec3();
+                    eye = [e.x, e.y, e.z, 1.0];
+                }
+                (eye, key, fill)
             }
             ResolvedView::Plot { .. } => {
                 let up = [0.0, 0.0, 1.0, 0.0];
@@ -1367,7 +1432,11 @@ impl ResolvedView {
     }
 }
 
-fn resolve_view(scene: &Scene, bounds: &Bounds, options: &RenderOptions) -> ResolvedView {
+fn resolve_view(
+    scene: &Scene,
+    bounds: &Bounds,
+    options: &RenderOptions,
+) -> Result<ResolvedView, Error> {
     let aspect = options.aspect();
     match scene.view {
         View::Orbit {
@@ -1379,15 +1448,23 @@ fn resolve_view(scene: &Scene, bounds: &Bounds, options: &RenderOptions) -> Reso
             target,
         } => {
             let camera = match eye {
-                None => Camera::framing(
-                    &scene.control_points(),
-                    up,
-                    azimuth,
-                    elevation,
-                    fov_y,
-                    aspect,
-                    1.06,
-                ),
+                None => {
+                    // Room for the widest stroke or disc, and 4% more.
+                    let m = stroke_reach(scene);
+                    let fill = [
+                        (1.0 - 2.0 * m / f64::from(options.width)).max(0.1) * 0.92,
+                        (1.0 - 2.0 * m / f64::from(options.height)).max(0.1) * 0.92,
+                    ];
+                    Camera::framing(
+                        &scene.control_points(),
+                        up,
+                        azimuth,
+                        elevation,
+                        fov_y,
+                        aspect,
+                        fill,
+                    )
+                }
                 Some(eye) => {
                     let target = target.unwrap_or_else(|| bounds.center());
                     let distance = (eye - target).length();
@@ -1408,7 +1485,15 @@ fn resolve_view(scene: &Scene, bounds: &Bounds, options: &RenderOptions) -> Reso
                     }
                 }
             };
-            ResolvedView::Orbit { camera }
+            let view = ResolvedView::Orbit { camera };
+            let unit = view.world_per_pixel(options);
+            if !(unit.is_finite() && unit > 0.0) {
+                return Err(Error::InvalidScene {
+                    item: "view".into(),
+                    reason: "the camera sees no usable extent (check eye, target and fov)".into(),
+                });
+            }
+            Ok(view)
         }
         View::Plot {
             x,
@@ -1417,7 +1502,13 @@ fn resolve_view(scene: &Scene, bounds: &Bounds, options: &RenderOptions) -> Reso
             grid,
             axes,
         } => {
-            let mut plot = PlotView::around(bounds, 0.06, false, aspect);
+            // Room for the widest stroke or disc, and 5% more, on each side.
+            let m = stroke_reach(scene);
+            let pad = [f64::from(options.width), f64::from(options.height)].map(|side| {
+                let margin = (m / side).min(0.4);
+                0.05 + margin / (1.0 - 2.0 * margin)
+            });
+            let mut plot = PlotView::around(bounds, pad, false, aspect);
             if let Some(x) = x {
                 plot.x = x;
             }
@@ -1427,9 +1518,162 @@ fn resolve_view(scene: &Scene, bounds: &Bounds, options: &RenderOptions) -> Reso
             if equal_aspect {
                 plot = plot.with_equal_aspect(aspect);
             }
-            ResolvedView::Plot { plot, grid, axes }
+            for (name, [lo, hi]) in [("view.x", plot.x), ("view.y", plot.y)] {
+                let width = hi - lo;
+                if !(width.is_finite() && width > 0.0) {
+                    return Err(Error::InvalidScene {
+                        item: name.into(),
+                        reason: format!(
+                            "the visible range [{lo}, {hi}] must have a finite, positive width"
+                        ),
+                    });
+                }
+            }
+            Ok(ResolvedView::Plot { plot, grid, axes })
         }
     }
+}
+
+/// The frame the device works in: world coordinates moved to the view's
+/// centre and scaled by a power of two to about unit size, in f64 before
+/// anything becomes f32. Bézier curves and patches are affinely invariant
+/// (the curve of moved control points is the moved curve), so moving the
+/// control points moves the geometry exactly; the camera takes the inverse
+/// map. A scene a million units from the origin, or a millionth of a unit
+/// across, keeps f32's full relative precision on the device.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LocalFrame {
+    origin: DVec3,
+    /// A power of two.
+    scale: f64,
+}
+
+/// Local coordinates must stay this far inside f32's range.
+const LOCAL_LIMIT: f64 = 1e30;
+
+impl LocalFrame {
+    fn of(view: &ResolvedView, bounds: &Bounds) -> LocalFrame {
+        let (origin, size) = match view {
+            ResolvedView::Plot { plot, .. } => (
+                DVec3::new(
+                    plot.x[0] * 0.5 + plot.x[1] * 0.5,
+                    plot.y[0] * 0.5 + plot.y[1] * 0.5,
+                    0.0,
+                ),
+                (plot.x[1] * 0.5 - plot.x[0] * 0.5).max(plot.y[1] * 0.5 - plot.y[0] * 0.5),
+            ),
+            ResolvedView::Orbit { .. } => (bounds.center(), bounds.radius()),
+        };
+        let exponent = if size.is_finite() && size > 0.0 {
+            size.log2().floor().clamp(-1000.0, 1000.0)
+        } else {
+            0.0
+        };
+        LocalFrame {
+            origin,
+            scale: 2f64.powi(-(exponent as i32)),
+        }
+    }
+
+    /// World to local coordinates; scaled first, so that no difference of
+    /// two finite values overflows.
+    fn point(&self, p: DVec3) -> DVec3 {
+        p * self.scale - self.origin * self.scale
+    }
+
+    /// Local to world coordinates, as a matrix.
+    fn to_world(self) -> DMat4 {
+        DMat4::from_translation(self.origin) * DMat4::from_scale(DVec3::splat(1.0 / self.scale))
+    }
+
+    /// The patch with its control points in local coordinates.
+    fn patch(
+        &self,
+        patch: &crate::surface::BezierPatch,
+    ) -> Result<crate::surface::BezierPatch, PatchError> {
+        let (n, m) = patch.degrees();
+        let points = patch
+            .points()
+            .iter()
+            .map(|&p| self.point(DVec3::from(p)).to_array())
+            .collect();
+        let moved = crate::surface::BezierPatch::new(n, m, points)?;
+        match patch.weights() {
+            Some(w) => moved.with_weights(w.to_vec()),
+            None => Ok(moved),
+        }
+    }
+
+    /// Refuses points so far outside the view that f32 cannot hold them.
+    fn check(&self, scene: &Scene) -> Result<(), Error> {
+        let far = |points: &mut dyn Iterator<Item = DVec3>| {
+            points.enumerate().find(|(_, p)| {
+                let size = self.point(*p).abs().max_element();
+                size.is_nan() || size > LOCAL_LIMIT
+            })
+        };
+        let mut found: Option<(String, usize, DVec3)> = None;
+        let mut look = |item: String, points: &mut dyn Iterator<Item = DVec3>| {
+            if found.is_none() {
+                if let Some((k, p)) = far(points) {
+                    found = Some((item, k, p));
+                }
+            }
+        };
+        for (i, c) in scene.curves.iter().enumerate() {
+            look(format!("curves[{i}]"), &mut c.points.iter().copied());
+        }
+        for (i, s) in scene.surfaces.iter().enumerate() {
+            look(
+                format!("surfaces[{i}]"),
+                &mut s
+                    .patches
+                    .iter()
+                    .flat_map(|p| p.points().iter().map(|&q| DVec3::from(q))),
+            );
+        }
+        for (i, l) in scene.polylines.iter().enumerate() {
+            look(format!("polylines[{i}]"), &mut l.points.iter().copied());
+        }
+        for (i, p) in scene.points.iter().enumerate() {
+            look(format!("points[{i}]"), &mut p.points.iter().copied());
+        }
+        for (i, f) in scene.fills.iter().enumerate() {
+            look(format!("fills[{i}]"), &mut f.points.iter().copied());
+        }
+        match found {
+            None => Ok(()),
+            Some((item, k, p)) => Err(Error::InvalidScene {
+                item,
+                reason: format!(
+                    "point {k} {:?} lies too far outside the view for the GPU's f32 arithmetic",
+                    p.to_array()
+                ),
+            }),
+        }
+    }
+}
+
+/// How far, in pixels, the widest stroke or disc of `scene` reaches past
+/// its centre line: half its width plus the anti-aliasing ramp.
+fn stroke_reach(scene: &Scene) -> f64 {
+    let curves = scene.curves.iter().flat_map(|c| {
+        [Some(c.style), c.control_polygon, c.control_points]
+            .into_iter()
+            .flatten()
+    });
+    let surfaces = scene
+        .surfaces
+        .iter()
+        .flat_map(|s| [s.wireframe, s.control_net].into_iter().flatten());
+    let lines = scene.polylines.iter().map(|l| l.style);
+    let points = scene.points.iter().map(|p| p.style);
+    curves
+        .chain(surfaces)
+        .chain(lines)
+        .chain(points)
+        .map(|style| 0.5 * f64::from(style.width) + 1.0)
+        .fold(0.0, f64::max)
 }
 
 /// Everything one scene keeps on the device between frames.
@@ -1437,6 +1681,7 @@ fn resolve_view(scene: &Scene, bounds: &Bounds, options: &RenderOptions) -> Reso
 pub struct PreparedScene {
     background: Color,
     view: ResolvedView,
+    local: LocalFrame,
     options: RenderOptions,
     meshes: Vec<(DeviceMesh, Color)>,
     _evaluation: Option<DeviceEvaluation>,
@@ -1772,7 +2017,21 @@ mod tests {
             layout(&stroke, "Stroke"),
             rust_layout!(
                 StrokeUniform,
-                [color, width, first, stride, dimension, mode, pieces, butt_caps, depth_bias]
+                [
+                    color,
+                    width,
+                    first,
+                    stride,
+                    dimension,
+                    mode,
+                    pieces,
+                    butt_caps,
+                    depth_bias,
+                    miter_joins,
+                    closed,
+                    pad0,
+                    pad1
+                ]
             )
         );
         for (name, value) in [

@@ -367,12 +367,12 @@ impl Scene {
         for (i, curve) in self.curves.iter().enumerate() {
             let item = format!("curves[{i}]");
             check_points(&item, &curve.points, 1)?;
-            check_style(&item, curve.style)?;
-            for style in [curve.control_polygon, curve.control_points]
-                .into_iter()
-                .flatten()
-            {
-                check_style(&item, style)?;
+            check_style(&item, "width", curve.style)?;
+            if let Some(style) = curve.control_polygon {
+                check_style(&format!("{item}.control_polygon"), "width", style)?;
+            }
+            if let Some(style) = curve.control_points {
+                check_style(&format!("{item}.control_points"), "size", style)?;
             }
             if let Some(w) = &curve.weights {
                 if w.len() != curve.points.len() {
@@ -410,11 +410,11 @@ impl Scene {
                 ));
             }
             check_color(&item, surface.color)?;
-            for style in [surface.wireframe, surface.control_net]
-                .into_iter()
-                .flatten()
-            {
-                check_style(&item, style)?;
+            if let Some(style) = surface.wireframe {
+                check_style(&format!("{item}.wireframe"), "width", style)?;
+            }
+            if let Some(style) = surface.control_net {
+                check_style(&format!("{item}.control_net"), "width", style)?;
             }
             match surface.tessellation {
                 Tessellation::Uniform(grid) if grid.u == 0 || grid.v == 0 => {
@@ -434,27 +434,42 @@ impl Scene {
         for (i, line) in self.polylines.iter().enumerate() {
             let item = format!("polylines[{i}]");
             check_points(&item, &line.points, 1)?;
-            check_style(&item, line.style)?;
+            check_style(&item, "width", line.style)?;
         }
         for (i, points) in self.points.iter().enumerate() {
             let item = format!("points[{i}]");
             check_points(&item, &points.points, 0)?;
-            check_style(&item, points.style)?;
+            check_style(&item, "size", points.style)?;
         }
         for (i, fill) in self.fills.iter().enumerate() {
             let item = format!("fills[{i}]");
             check_points(&item, &fill.points, 3)?;
             check_color(&item, fill.color)?;
-            if !is_convex(&fill.points) {
-                return Err(scene_error(
-                    &item,
-                    "the polygon is not convex, or its corners are not in order around it, or they are not in one plane".into(),
-                ));
+            match convexity(&fill.points) {
+                Convexity::Convex => {}
+                Convexity::NoArea => {
+                    return Err(scene_error(
+                        &item,
+                        "the polygon has no area (its corners are on one line)".into(),
+                    ));
+                }
+                Convexity::NotConvex => {
+                    return Err(scene_error(
+                        &item,
+                        "the polygon is not convex, or its corners are not in order around it, or they are not in one plane".into(),
+                    ));
+                }
             }
         }
         Ok(())
     }
 }
+
+/// The narrowest perspective field of view, in degrees (narrower ones put
+/// the eye so far away that f32 depth cannot separate the scene).
+pub const MIN_FOV: f64 = 0.01;
+/// The widest perspective field of view, in degrees.
+pub const MAX_FOV: f64 = 179.0;
 
 /// The most samples one scene curve may ask for.
 pub const MAX_CURVE_SAMPLES: u32 = 1 << 20;
@@ -477,7 +492,9 @@ fn check_color(item: &str, color: Color) -> Result<(), Error> {
     }
 }
 
-fn check_style(item: &str, style: LineStyle) -> Result<(), Error> {
+/// Checks a style's colour and its `field` (`width` of a line, `size` of
+/// a disc).
+fn check_style(item: &str, field: &str, style: LineStyle) -> Result<(), Error> {
     check_color(item, style.color)?;
     if style.width.is_finite() && style.width > 0.0 && style.width <= MAX_LINE_WIDTH {
         Ok(())
@@ -485,7 +502,7 @@ fn check_style(item: &str, style: LineStyle) -> Result<(), Error> {
         Err(scene_error(
             item,
             format!(
-                "width {} must be positive and at most {MAX_LINE_WIDTH} pixels",
+                "{field} {} must be positive and at most {MAX_LINE_WIDTH} pixels",
                 style.width
             ),
         ))
@@ -534,10 +551,10 @@ fn check_view(view: &View) -> Result<(), Error> {
                 ));
             }
             if let Some(fov) = fov_y {
-                if !(fov > 0.0 && fov < 180.0) {
+                if !(MIN_FOV..=MAX_FOV).contains(&fov) {
                     return Err(scene_error(
                         "view",
-                        format!("fov {fov} must be between 0 and 180 degrees"),
+                        format!("fov {fov} must be {MIN_FOV} to {MAX_FOV} degrees"),
                     ));
                 }
             }
@@ -558,10 +575,12 @@ fn check_view(view: &View) -> Result<(), Error> {
         View::Plot { x, y, .. } => {
             for (name, range) in [("view.x", x), ("view.y", y)] {
                 if let Some([lo, hi]) = range {
-                    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    if !(lo.is_finite() && hi.is_finite() && lo < hi && (hi - lo).is_finite()) {
                         return Err(scene_error(
                             name,
-                            format!("[{lo}, {hi}] must be finite and increasing"),
+                            format!(
+                                "[{lo}, {hi}] must be finite and increasing, with a finite width"
+                            ),
                         ));
                     }
                 }
@@ -571,8 +590,34 @@ fn check_view(view: &View) -> Result<(), Error> {
     Ok(())
 }
 
+/// What [`convexity`] found.
+enum Convexity {
+    Convex,
+    NoArea,
+    NotConvex,
+}
+
 /// Whether `points` are the corners of a convex polygon in order, in one
-/// plane (collinear corners are allowed).
+/// plane (collinear corners are allowed), with some area.
+fn convexity(points: &[DVec3]) -> Convexity {
+    if is_convex(points) {
+        let area = (1..points.len().saturating_sub(1))
+            .map(|k| {
+                (points[k] - points[0])
+                    .cross(points[k + 1] - points[0])
+                    .length()
+            })
+            .sum::<f64>();
+        if area > 0.0 {
+            Convexity::Convex
+        } else {
+            Convexity::NoArea
+        }
+    } else {
+        Convexity::NotConvex
+    }
+}
+
 fn is_convex(points: &[DVec3]) -> bool {
     let n = points.len();
     let mut normal = DVec3::ZERO;
@@ -620,7 +665,10 @@ struct SceneDoc {
 }
 
 #[derive(Deserialize, Clone)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "a colour: \"#rrggbb\", \"#rrggbbaa\" or [r, g, b] / [r, g, b, a] in 0..1"
+)]
 enum ColorDoc {
     Hex(String),
     Channels(Vec<f32>),
@@ -672,7 +720,10 @@ enum ProjectionDoc {
 }
 
 #[derive(Deserialize)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "true, false or a style {\"color\": ..., \"width\": ...}"
+)]
 enum LineDoc {
     On(bool),
     Style(StyleDoc),
@@ -886,6 +937,8 @@ fn cap(doc: Option<CapDoc>) -> Cap {
 /// [`Error::Io`] for a surface file that cannot be read; patch errors as
 /// [`crate::io::read_bpt`].
 pub fn parse_scene(text: &str, base: &Path) -> Result<Scene, Error> {
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| json_error(&e))?;
+    check_objects(&value)?;
     let doc: SceneDoc = serde_json::from_str(text).map_err(|e| json_error(&e))?;
     let mut scene = Scene {
         background: color("background", doc.background.as_ref(), Color::WHITE)?,
@@ -986,7 +1039,7 @@ pub fn parse_scene(text: &str, base: &Path) -> Result<Scene, Error> {
 /// # Errors
 /// [`Error::Io`] naming the path, else as [`parse_scene`].
 pub fn read_scene(path: &Path) -> Result<Scene, Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))?;
+    let text = read_text(path)?;
     let base = path.parent().unwrap_or(Path::new("."));
     parse_scene(&text, base)
 }
@@ -995,14 +1048,16 @@ fn surface_patches(item: &str, s: &SurfaceDoc, base: &Path) -> Result<Vec<Bezier
     match (&s.file, &s.builtin, &s.patches) {
         (Some(file), None, None) => {
             let path = base.join(file);
-            let is_json = path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("json"));
-            if is_json {
-                crate::io::read_patches_json(&path)
-            } else {
-                crate::io::read_bpt(&path)
-            }
+            read_model(&path).map_err(|e| {
+                scene_error(
+                    item,
+                    match e {
+                        // The message of an unreadable file already names it.
+                        Error::Io { .. } => e.to_string(),
+                        other => format!("{}: {other}", path.display()),
+                    },
+                )
+            })
         }
         (None, Some(name), None) => match name.as_str() {
             "teapot" => crate::io::parse_bpt(crate::io::TEAPOT_BPT),
@@ -1014,12 +1069,84 @@ fn surface_patches(item: &str, s: &SurfaceDoc, base: &Path) -> Result<Vec<Bezier
         (None, None, Some(value)) => {
             let text = serde_json::json!({ "patches": value }).to_string();
             crate::io::parse_patches_json(&text)
+                .map_err(|e| scene_error(item, format!("patches: {e}")))
         }
         _ => Err(scene_error(
             item,
             "give exactly one of file, builtin or patches".into(),
         )),
     }
+}
+
+/// Reads Bézier patches from a file (or standard input for `-`): JSON
+/// (`{"patches": [...]}`) when the text starts with `{`, BPT otherwise.
+///
+/// # Errors
+/// [`Error::Io`] naming the path; the parse errors of
+/// [`crate::io::parse_patches_json`] and [`crate::io::parse_bpt`].
+pub fn read_model(path: &Path) -> Result<Vec<BezierPatch>, Error> {
+    let text = read_text(path)?;
+    if text.trim_start().starts_with('{') {
+        crate::io::parse_patches_json(&text)
+    } else {
+        crate::io::parse_bpt(&text)
+    }
+}
+
+/// The text of a file, or of standard input for `-`.
+///
+/// # Errors
+/// [`Error::Io`] naming the path.
+pub fn read_text(path: &Path) -> Result<String, Error> {
+    if path == Path::new("-") {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin().lock(), &mut text)
+            .map_err(|e| Error::io("-", e))?;
+        Ok(text)
+    } else {
+        std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))
+    }
+}
+
+/// Refuses JSON arrays where the format has objects (serde would read an
+/// array positionally, skipping the check of field names).
+fn check_objects(value: &serde_json::Value) -> Result<(), Error> {
+    let object = |what: &str, v: &serde_json::Value| {
+        if v.is_object() {
+            Ok(())
+        } else {
+            Err(scene_error(what, "must be a JSON object {...}".into()))
+        }
+    };
+    object("(the document)", value)?;
+    if let Some(view) = value.get("view") {
+        object("view", view)?;
+    }
+    for list in ["curves", "surfaces", "polylines", "points", "fills"] {
+        if let Some(items) = value.get(list).and_then(serde_json::Value::as_array) {
+            for (i, item) in items.iter().enumerate() {
+                object(&format!("{list}[{i}]"), item)?;
+                for field in [
+                    "control_polygon",
+                    "control_points",
+                    "wireframe",
+                    "control_net",
+                ] {
+                    if item
+                        .get(field)
+                        .is_some_and(|v| !v.is_boolean() && !v.is_object())
+                    {
+                        return Err(scene_error(
+                            &format!("{list}[{i}].{field}"),
+                            "must be true, false or a style {\"color\": ..., \"width\": ...}"
+                                .into(),
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn view(doc: Option<ViewDoc>) -> Result<View, Error> {
