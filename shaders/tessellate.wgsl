@@ -196,27 +196,54 @@ fn surface_point(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
         values[j] = jet.value;
         slopes[j] = jet.slope;
     }
-    let along = de_casteljau(&values, m + 1u, v);
-    let across = de_casteljau(&slopes, m + 1u, v);
-    return project_surface(along.value, across.value, along.slope, across.slope);
+    // Both columns in one recursion (one inlined copy, see shade).
+    let sv = 1.0 - v;
+    var along_slope = vec4<f32>(0.0);
+    var across_slope = vec4<f32>(0.0);
+    for (var level = m; level > 0u; level--) {
+        if (level == 1u) {
+            along_slope = f32(m) * (values[1] - values[0]);
+            across_slope = f32(m) * (slopes[1] - slopes[0]);
+        }
+        for (var i = 0u; i < level; i++) {
+            values[i] = sv * values[i] + v * values[i + 1u];
+            slopes[i] = sv * slopes[i] + v * slopes[i + 1u];
+        }
+    }
+    return project_surface(values[0], slopes[0], along_slope, across_slope);
 }
 
-// The unit normal, with the limit sign(v - v0) S_uv x S_v (or
-// sign(u - u0) S_u x S_uv) where a boundary row (column) collapses, and a
-// step into the patch where both vanish.
-fn unit_normal(header: PatchHeader, at: SurfacePoint, u: f32, v: f32) -> vec3<f32> {
-    let n = normal_or_zero(header, at, u, v);
-    if (any(n != vec3<f32>(0.0))) {
-        return n;
+// A point of the patch and its unit normal.
+struct Shaded {
+    position: vec3<f32>,
+    normal: vec3<f32>,
+}
+
+// The position at (u, v) and the unit normal, with the limit
+// sign(v - v0) S_uv x S_v (or sign(u - u0) S_u x S_uv) where a boundary row
+// (column) collapses, and a step into the patch where both partials
+// vanish. surface_point has a single call site, in the loop: software
+// drivers compile every inlined copy of it, and each copy costs seconds
+// of compilation on lavapipe.
+fn shade(header: PatchHeader, u: f32, v: f32) -> Shaded {
+    var out = Shaded(vec3<f32>(0.0), vec3<f32>(0.0, 0.0, 1.0));
+    var at_u = u;
+    var at_v = v;
+    for (var attempt = 0u; attempt < 2u; attempt++) {
+        let p = surface_point(header, at_u, at_v);
+        if (attempt == 0u) {
+            out.position = p.position;
+        }
+        let n = normal_or_zero(header, p, at_u, at_v);
+        if (any(n != vec3<f32>(0.0))) {
+            out.normal = n;
+            return out;
+        }
+        // Both partials vanish: take the normal a step into the patch.
+        at_u = u + 1e-3 * sign(0.5 - u);
+        at_v = v + 1e-3 * sign(0.5 - v);
     }
-    // Both partials vanish: take the normal a step into the patch.
-    let step_u = u + 1e-3 * sign(0.5 - u);
-    let step_v = v + 1e-3 * sign(0.5 - v);
-    let stepped = normal_or_zero(header, surface_point(header, step_u, step_v), step_u, step_v);
-    if (any(stepped != vec3<f32>(0.0))) {
-        return stepped;
-    }
-    return vec3<f32>(0.0, 0.0, 1.0);
+    return out;
 }
 
 // The unit normal from the partials, or zero where it cannot be formed.
@@ -289,6 +316,9 @@ fn edge_point(header: PatchHeader, e: u32, k: u32, segments: u32) -> vec3<f32> {
     return h.xyz / h.w;
 }
 
+// No boundary edge (vertex kernels).
+const NO_EDGE: u32 = 4u;
+
 // The invocation's index in the chunk's 2D dispatch.
 fn invocation(workgroup: vec3<u32>, lane: u32) -> u32 {
     return (workgroup.y * info.workgroups_x + workgroup.x) * PATCH_WORKGROUP_SIZE + lane;
@@ -311,18 +341,30 @@ fn tessellate_vertices(
     let l = local / row;
     let u = grid_parameter(k, header.grid_u);
     let v = grid_parameter(l, header.grid_v);
-    let at = surface_point(header, u, v);
-    var position = at.position;
+    // Boundary vertices come from their edge curve (shared with the
+    // neighbour, bit for bit): which edge, at which grid line of how many.
+    var edge = NO_EDGE;
+    var line = k;
+    var segments = header.grid_u;
     if (l == 0u) {
-        position = edge_point(header, 0u, k, header.grid_u);
+        edge = 0u;
     } else if (l == header.grid_v) {
-        position = edge_point(header, 2u, k, header.grid_u);
+        edge = 2u;
     } else if (k == 0u) {
-        position = edge_point(header, 3u, l, header.grid_v);
+        edge = 3u;
+        line = l;
+        segments = header.grid_v;
     } else if (k == header.grid_u) {
-        position = edge_point(header, 1u, l, header.grid_v);
+        edge = 1u;
+        line = l;
+        segments = header.grid_v;
     }
-    write_vertex(g, header, position, unit_normal(header, at, u, v), u, v);
+    let shaded = shade(header, u, v);
+    var position = shaded.position;
+    if (edge != NO_EDGE) {
+        position = edge_point(header, edge, line, segments);
+    }
+    write_vertex(g, header, position, shaded.normal, u, v);
 }
 
 // Two triangles per cell, counter-clockwise in (u, v): (a, b, c), (a, c, d)
@@ -395,23 +437,36 @@ fn tessellate_adaptive_vertices(
     let local = g - header.first_vertex;
     let row = header.grid_u - 1u;
     let interior = row * (header.grid_v - 1u);
+    // Where the vertex is; ring vertices also say which edge curve holds
+    // them (one call site each for shade and edge_point, see shade).
+    var uv: vec2<f32>;
+    var edge = NO_EDGE;
+    var line = 0u;
+    var segments = 1u;
     if (local < interior) {
-        let u = grid_parameter(local % row + 1u, header.grid_u);
-        let v = grid_parameter(local / row + 1u, header.grid_v);
-        let at = surface_point(header, u, v);
-        write_vertex(g, header, at.position, unit_normal(header, at, u, v), u, v);
-        return;
+        uv = vec2<f32>(
+            grid_parameter(local % row + 1u, header.grid_u),
+            grid_parameter(local / row + 1u, header.grid_v),
+        );
+    } else {
+        var i = local - interior;
+        var s = 0u;
+        while (s < 3u && i >= header.edges[s]) {
+            i -= header.edges[s];
+            s++;
+        }
+        let ring = ring_point(s, i, header.edges[s]);
+        uv = ring.uv;
+        edge = s;
+        line = ring.line;
+        segments = header.edges[s];
     }
-    var i = local - interior;
-    var s = 0u;
-    while (s < 3u && i >= header.edges[s]) {
-        i -= header.edges[s];
-        s++;
+    let shaded = shade(header, uv.x, uv.y);
+    var position = shaded.position;
+    if (edge != NO_EDGE) {
+        position = edge_point(header, edge, line, segments);
     }
-    let ring = ring_point(s, i, header.edges[s]);
-    let at = surface_point(header, ring.uv.x, ring.uv.y);
-    let position = edge_point(header, s, ring.line, header.edges[s]);
-    write_vertex(g, header, position, unit_normal(header, at, ring.uv.x, ring.uv.y), ring.uv.x, ring.uv.y);
+    write_vertex(g, header, position, shaded.normal, uv.x, uv.y);
 }
 
 // The interior count along side s: K_u for 0 and 2, K_v for 1 and 3.
