@@ -9,6 +9,78 @@ use super::RenderOptions;
 
 const GRID: LineStyle = LineStyle::new(Color([0.0, 0.0, 0.0, 0.09]), 1.0);
 const AXES: LineStyle = LineStyle::new(Color([0.0, 0.0, 0.0, 0.7]), 1.25);
+const LABELS: LineStyle = LineStyle::new(Color([0.0, 0.0, 0.0, 0.75]), 1.2);
+
+/// Height of a tick label's digits, in pixels.
+const LABEL_HEIGHT: f64 = 8.0;
+/// Gap between an axis and its labels, in pixels.
+const LABEL_GAP: f64 = 8.0;
+
+/// The strokes of a seven-segment glyph, on a 4 x 6 cell (x right, y up),
+/// as pairs of end points; a dot is a segment of length zero.
+fn glyph(c: char) -> &'static [[(f64, f64); 2]] {
+    const A: [(f64, f64); 2] = [(0.0, 6.0), (4.0, 6.0)];
+    const B: [(f64, f64); 2] = [(4.0, 6.0), (4.0, 3.0)];
+    const C: [(f64, f64); 2] = [(4.0, 3.0), (4.0, 0.0)];
+    const D: [(f64, f64); 2] = [(0.0, 0.0), (4.0, 0.0)];
+    const E: [(f64, f64); 2] = [(0.0, 3.0), (0.0, 0.0)];
+    const F: [(f64, f64); 2] = [(0.0, 6.0), (0.0, 3.0)];
+    const G: [(f64, f64); 2] = [(0.0, 3.0), (4.0, 3.0)];
+    const DOT: [(f64, f64); 2] = [(0.5, 0.0), (0.5, 0.0)];
+    match c {
+        '0' => &[A, B, C, D, E, F],
+        '1' => &[B, C],
+        '2' => &[A, B, G, E, D],
+        '3' => &[A, B, G, C, D],
+        '4' => &[F, G, B, C],
+        '5' => &[A, F, G, C, D],
+        '6' => &[A, F, G, E, D, C],
+        '7' => &[A, B, C],
+        '8' => &[A, B, C, D, E, F, G],
+        '9' => &[A, B, C, D, F, G],
+        '-' => &[G],
+        '.' => &[DOT],
+        _ => &[],
+    }
+}
+
+/// How wide `text` is in glyph units (digits 4 wide, the point 1, with
+/// 2 between characters).
+fn text_width(text: &str) -> f64 {
+    text.chars()
+        .map(|c| if c == '.' { 1.0 } else { 4.0 })
+        .sum::<f64>()
+        + 2.0 * (text.chars().count().saturating_sub(1)) as f64
+}
+
+/// The label of tick value `value` on an axis of tick spacing `step`:
+/// as many decimals as the step needs, no "-0".
+fn tick_label(value: f64, step: f64) -> String {
+    let decimals = (-step.log10()).ceil().max(0.0) as usize;
+    let text = format!("{value:.decimals$}");
+    if text
+        .trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        text.trim_start_matches('-').to_string()
+    } else {
+        text
+    }
+}
+
+/// Segments drawing `text` with its lower-left corner at `origin` (world),
+/// `unit` world units per glyph unit along x and y.
+fn text_segments(text: &str, origin: DVec3, unit: (f64, f64), out: &mut Vec<DVec3>) {
+    let mut x = 0.0;
+    for c in text.chars() {
+        for [(ax, ay), (bx, by)] in glyph(c) {
+            out.push(origin + DVec3::new((x + ax) * unit.0, ay * unit.1, 0.0));
+            out.push(origin + DVec3::new((x + bx) * unit.0, by * unit.1, 0.0));
+        }
+        x += if c == '.' { 1.0 } else { 4.0 } + 2.0;
+    }
+}
 
 /// Tick spacing of about `range / 6`, a 1, 2 or 5 times a power of ten.
 ///
@@ -42,7 +114,10 @@ fn ticks(lo: f64, hi: f64, step: f64) -> Vec<f64> {
 
 /// Segment lists (pairs of points) and their styles: grid lines at every
 /// tick, then the axes (through the origin when it is in view, else along
-/// the bottom and left edges) with tick marks 5 pixels long.
+/// the bottom and left edges) with tick marks 5 pixels long and the ticks'
+/// values (below the x axis and left of the y axis, or inside the plot
+/// when an axis lies on the image's edge; none where they would leave the
+/// image or cross the other axis).
 pub(crate) fn decorations(
     plot: &PlotView,
     options: &RenderOptions,
@@ -86,6 +161,49 @@ pub(crate) fn decorations(
             lines.push(DVec3::new(y_axis + tick_x, y, 0.0));
         }
         out.push((lines, AXES));
+        // World units per pixel, and per glyph unit.
+        let (px, py) = (
+            (x1 - x0) / f64::from(options.width),
+            (y1 - y0) / f64::from(options.height),
+        );
+        let unit = (px * LABEL_HEIGHT / 6.0, py * LABEL_HEIGHT / 6.0);
+        let mut text = Vec::new();
+        let below = x_axis > y0 + (LABEL_GAP + LABEL_HEIGHT + 2.0) * py;
+        for &x in &x_ticks {
+            let label = tick_label(x, x_step);
+            let half = 0.5 * text_width(&label) * unit.0;
+            let crosses = (x - y_axis).abs() < 0.5 * x_step && y_axis > x0;
+            if crosses || x - half < x0 + px || x + half > x1 - px {
+                continue;
+            }
+            let y = if below {
+                x_axis - (LABEL_GAP + LABEL_HEIGHT) * py
+            } else {
+                x_axis + LABEL_GAP * py
+            };
+            text_segments(&label, DVec3::new(x - half, y, 0.0), unit, &mut text);
+        }
+        for &y in &y_ticks {
+            let label = tick_label(y, y_step);
+            let width = text_width(&label) * unit.0;
+            let left = y_axis - LABEL_GAP * px - width;
+            let x = if left > x0 + px {
+                left
+            } else {
+                y_axis + LABEL_GAP * px
+            };
+            let bottom = y - 0.5 * LABEL_HEIGHT * py;
+            let crosses = (y - x_axis).abs() < 0.5 * y_step && x_axis > y0;
+            if crosses
+                || bottom < y0 + py
+                || bottom + LABEL_HEIGHT * py > y1 - py
+                || x + width > x1 - px
+            {
+                continue;
+            }
+            text_segments(&label, DVec3::new(x, bottom, 0.0), unit, &mut text);
+        }
+        out.push((text, LABELS));
     }
     out
 }
@@ -101,5 +219,15 @@ mod tests {
         assert_eq!(tick_step(7.0), 1.0);
         assert_eq!(tick_step(0.03), 0.005);
         assert_eq!(ticks(-0.1, 1.05, 0.2).len(), 6);
+    }
+
+    #[test]
+    fn tick_labels_have_the_decimals_of_their_step() {
+        assert_eq!(tick_label(0.4000000001, 0.2), "0.4");
+        assert_eq!(tick_label(-0.0, 0.5), "0.0");
+        assert_eq!(tick_label(-1e-17, 0.05), "0.00");
+        assert_eq!(tick_label(20.0, 5.0), "20");
+        assert_eq!(tick_label(-3.0, 1.0), "-3");
+        assert_eq!(text_width("-1.5"), 4.0 + 4.0 + 1.0 + 4.0 + 6.0);
     }
 }
