@@ -54,8 +54,11 @@ struct Stroke {
     miter_joins: u32,
     // 1: the polyline's last point joins its first.
     closed: u32,
-    pad0: u32,
-    pad1: u32,
+    // Points per piece of an open polyline (a polyline through every
+    // step-th point, and its last one).
+    step: u32,
+    // The index of an open polyline's last point.
+    last: u32,
 }
 
 @group(1) @binding(0) var<uniform> stroke: Stroke;
@@ -86,9 +89,24 @@ fn point(k: u32) -> vec4<f32> {
     return p;
 }
 
-// Points in the stroke's polyline.
-fn polyline_points() -> u32 {
-    return select(stroke.pieces + 1u, stroke.pieces, stroke.closed == 1u);
+// Points in a closed polyline.
+fn closed_points() -> u32 {
+    return stroke.pieces;
+}
+
+// The point before point k of a polyline, and the one after.
+fn previous_point(k: u32) -> u32 {
+    if stroke.closed == 1u {
+        return (k + closed_points() - 1u) % closed_points();
+    }
+    return k - min(k, stroke.step);
+}
+
+fn next_point(k: u32) -> u32 {
+    if stroke.closed == 1u {
+        return (k + 1u) % closed_points();
+    }
+    return min(k + stroke.step, stroke.last);
 }
 
 // The indices of the two points of piece `piece`.
@@ -106,7 +124,11 @@ fn ends_of(piece: u32) -> vec2<u32> {
             return vec2<u32>(indices[3u * triangle + edge], indices[3u * triangle + (edge + 1u) % 3u]);
         }
         default: {
-            return vec2<u32>(piece, (piece + 1u) % polyline_points());
+            if stroke.closed == 1u {
+                return vec2<u32>(piece, (piece + 1u) % closed_points());
+            }
+            let start = piece * stroke.step;
+            return vec2<u32>(start, min(start + stroke.step, stroke.last));
         }
     }
 }
@@ -176,20 +198,22 @@ fn vs_stroke(@builtin(vertex_index) vertex: u32, @builtin(instance_index) piece:
     // How the two ends are drawn.
     var ends = vec2<f32>(END_ROUND, END_ROUND);
     var cuts = vec4<f32>(0.0);
+    let degenerate = length(end - start) <= 1e-6;
     if stroke.mode == MODE_POLYLINE && !clipped {
-        let count = polyline_points();
         let closed = stroke.closed == 1u;
         let has_previous = piece > 0u || closed;
         let has_next = piece + 1u < stroke.pieces || closed;
-        if !has_previous && (stroke.butt_caps & 1u) != 0u {
+        // A piece of length zero has no direction to cut square: it ends
+        // round (a dot), like a point.
+        if !has_previous && (stroke.butt_caps & 1u) != 0u && !degenerate {
             ends.x = END_BUTT;
         }
-        if !has_next && (stroke.butt_caps & 2u) != 0u {
+        if !has_next && (stroke.butt_caps & 2u) != 0u && !degenerate {
             ends.y = END_BUTT;
         }
-        if stroke.miter_joins == 1u && length(end - start) > 1e-6 {
+        if stroke.miter_joins == 1u && !degenerate {
             if has_previous {
-                let previous = to_pixels(point((pair.x + count - 1u) % count));
+                let previous = to_pixels(point(previous_point(pair.x)));
                 if previous.z > 0.0 && length(start - previous.xy) > 1e-6 {
                     let cut = miter_cut(direction(previous.xy, start), dir);
                     if any(cut != vec2<f32>(0.0)) {
@@ -199,7 +223,7 @@ fn vs_stroke(@builtin(vertex_index) vertex: u32, @builtin(instance_index) piece:
                 }
             }
             if has_next {
-                let next = to_pixels(point((pair.y + 1u) % count));
+                let next = to_pixels(point(next_point(pair.y)));
                 if next.z > 0.0 && length(next.xy - end) > 1e-6 {
                     // The same expression as the next piece's start cut,
                     // negated: the two pieces split the join exactly.

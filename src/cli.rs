@@ -119,8 +119,10 @@ fn parse_camera(text: &str) -> Result<[f64; 3], String> {
             ))
         }
     };
-    if !(az.is_finite() && el.is_finite()) {
-        return Err(format!("{text:?}: angles must be finite"));
+    if !(az.is_finite() && el.abs() <= 90.0) {
+        return Err(format!(
+            "{text:?}: the azimuth must be finite, the elevation -90 to 90 degrees"
+        ));
     }
     if !(fov == 0.0 || (render::scene::MIN_FOV..=render::scene::MAX_FOV).contains(&fov)) {
         return Err(format!(
@@ -151,7 +153,11 @@ fn render_input(input: Option<&Path>) -> Result<(render::Scene, bool), Error> {
             message: other.to_string(),
         },
     };
-    let patches = if text.trim_start().starts_with('{') {
+    let is_json = text.trim_start().starts_with(['{', '['])
+        || path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let patches = if is_json {
         let value: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| in_file(io::json_error(&e)))?;
         if value.get("patches").is_none() {
@@ -224,7 +230,7 @@ fn run_render(args: &RenderArgs) -> Result<(), Error> {
             render::View::Plot { .. } => {
                 return Err(Error::InvalidOption {
                     option: "--camera",
-                    reason: "the scene is a 2D plot".into(),
+                    reason: "it moves 3D cameras, and this scene is a 2D plot".into(),
                 })
             }
         };
@@ -241,16 +247,23 @@ fn run_render(args: &RenderArgs) -> Result<(), Error> {
     options.max_tile = args.tile;
     let engine = Engine::new().map_err(without_cpu_fallback)?;
     let renderer = render::Renderer::new(&engine)?;
+    let input_name = || {
+        args.input
+            .as_deref()
+            .unwrap_or(Path::new("-"))
+            .display()
+            .to_string()
+    };
     let frame = renderer.render(&scene, &options).map_err(|e| match e {
         // A model's problems are the file's, not a scene's.
         Error::InvalidScene { item, reason } if is_model && item == "surfaces[0]" => Error::Io {
-            path: args
-                .input
-                .as_deref()
-                .unwrap_or(Path::new("-"))
-                .display()
-                .to_string(),
+            path: input_name(),
             message: reason,
+        },
+        // A scene file's problems name the file.
+        e @ Error::InvalidScene { .. } if args.input.is_some() => Error::Io {
+            path: input_name(),
+            message: e.to_string(),
         },
         other => other,
     })?;
@@ -346,6 +359,12 @@ fn ms(d: std::time::Duration) -> f64 {
 
 fn run_gallery(args: &GalleryArgs) -> Result<(), Error> {
     let started = Instant::now();
+    if args.output.exists() && !args.output.is_dir() {
+        return Err(Error::InvalidOption {
+            option: "--output",
+            reason: format!("{} exists and is not a folder", args.output.display()),
+        });
+    }
     let engine = Engine::new().map_err(without_cpu_fallback)?;
     let renderer = render::Renderer::new(&engine)?;
     let written = render::gallery::write_gallery(&renderer, &args.output, args.width, args.height)?;

@@ -743,6 +743,9 @@ fn scenes_far_from_the_origin_or_tiny_render_like_the_original() {
             (1.0, DVec3::new(1e7, -3e7, 2e7)),
             (1e-6, DVec3::new(0.5, 0.25, -1.0)),
             (1e6, DVec3::ZERO),
+            (1e100, DVec3::new(3e100, 0.0, 0.0)),
+            (1e-100, DVec3::ZERO),
+            (1e300, DVec3::ZERO),
         ] {
             if is_plot {
                 t.z = 0.0;
@@ -803,4 +806,111 @@ fn extreme_but_finite_coordinates_render_or_are_refused_by_name() {
         (area - disc).abs() < 0.1 * disc,
         "dot area {area}, disc {disc}"
     );
+}
+
+/// The largest alpha of any pixel: a translucent stroke drawn once
+/// everywhere never exceeds its own alpha.
+fn max_alpha(image: &Image) -> u8 {
+    image
+        .pixels
+        .chunks_exact(4)
+        .map(|p| p[3])
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn translucent_strokes_stay_uniform_with_repeated_points_and_dense_samples() {
+    let Some(renderer) = renderer() else { return };
+    let (width, height) = (240, 120);
+    let alpha = 0.3;
+    let limit = (alpha * 255.0f32).round() as u8 + 1;
+    let style = LineStyle::new(Color([0.0, 0.0, 0.0, alpha]), 10.0);
+    // A square closed by repeating its first point, and a doubled corner.
+    let mut square = pixel_plot(width, height);
+    let mut line = ScenePolyline::new(
+        [
+            [20.0, 20.0],
+            [100.0, 20.0],
+            [100.0, 100.0],
+            [100.0, 100.0],
+            [20.0, 100.0],
+            [20.0, 20.0],
+        ]
+        .iter()
+        .map(|p| DVec3::new(p[0], p[1], 0.0))
+        .collect(),
+        style,
+    );
+    line.closed = true;
+    square.polylines.push(line);
+    let image = renderer
+        .render(&square, &RenderOptions::new(width, height))
+        .unwrap()
+        .image;
+    assert!(
+        max_alpha(&image) <= limit,
+        "repeated points darken: alpha {}",
+        max_alpha(&image)
+    );
+    // A curve sampled far more densely than its pixels.
+    let arch = |samples: Option<u32>| {
+        let mut scene = pixel_plot(width, height);
+        let mut curve = SceneCurve::new(
+            vec![
+                DVec3::new(20.0, 10.0, 0.0),
+                DVec3::new(120.0, 200.0, 0.0),
+                DVec3::new(220.0, 10.0, 0.0),
+            ],
+            style,
+        );
+        curve.samples = samples;
+        scene.curves.push(curve);
+        renderer
+            .render(&scene, &RenderOptions::new(width, height))
+            .unwrap()
+            .image
+    };
+    let automatic = arch(None);
+    assert!(max_alpha(&automatic) <= limit);
+    for samples in [8192, 262_144] {
+        let dense = arch(Some(samples));
+        assert!(
+            max_alpha(&dense) <= limit,
+            "{samples} samples darken: alpha {}",
+            max_alpha(&dense)
+        );
+        // The same stroke: chords through other samples move its edges by
+        // under a quarter pixel, not its area.
+        let (a, b) = (alpha_area(&automatic), alpha_area(&dense));
+        assert!(
+            (a - b).abs() <= 0.01 * a,
+            "{samples} samples cover {b} px, automatic sampling {a} px"
+        );
+    }
+}
+
+#[test]
+fn a_zero_length_polyline_is_a_dot_whatever_its_caps() {
+    let Some(renderer) = renderer() else { return };
+    let area = |cap| {
+        let mut scene = pixel_plot(40, 40);
+        let mut line = ScenePolyline::new(
+            vec![DVec3::new(20.0, 20.0, 0.0); 2],
+            LineStyle::new(Color::BLACK, 8.0),
+        );
+        line.cap = cap;
+        scene.polylines.push(line);
+        alpha_area(
+            &renderer
+                .render(&scene, &RenderOptions::new(40, 40))
+                .unwrap()
+                .image,
+        )
+    };
+    let disc = std::f64::consts::PI * 16.0;
+    for cap in [Cap::Round, Cap::Butt] {
+        let a = area(cap);
+        assert!((a - disc).abs() < 0.1 * disc, "{cap:?}: {a} against {disc}");
+    }
 }

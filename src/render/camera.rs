@@ -58,7 +58,8 @@ impl Bounds {
         if self.is_empty() {
             DVec3::ZERO
         } else {
-            (self.min + self.max) * 0.5
+            // Halved first: the sum of two large coordinates may overflow.
+            self.min * 0.5 + self.max * 0.5
         }
     }
 
@@ -70,7 +71,15 @@ impl Bounds {
         if self.is_empty() {
             return 1.0;
         }
-        let r = ((self.max - self.min) * 0.5).length();
+        // Halved first, and measured at unit size, so that no square
+        // overflows even for extents near f64's largest value.
+        let half = self.max * 0.5 - self.min * 0.5;
+        let largest = half.abs().max_element();
+        let r = if largest > 0.0 {
+            largest * (half / largest).length()
+        } else {
+            0.0
+        };
         if r > 0.0 {
             r
         } else {

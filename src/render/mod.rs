@@ -254,8 +254,8 @@ struct StrokeUniform {
     depth_bias: f32,
     miter_joins: u32,
     closed: u32,
-    pad0: u32,
-    pad1: u32,
+    step: u32,
+    last: u32,
 }
 
 // Stroke modes of `shaders/render_stroke.wgsl`.
@@ -396,8 +396,7 @@ impl Renderer {
         options.check()?;
         scene.validate()?;
         let bounds = scene.bounds();
-        let view = resolve_view(scene, &bounds, options)?;
-        let local = LocalFrame::of(&view, &bounds);
+        let (view, local) = resolve_view(scene, &bounds, options)?;
         local.check(scene)?;
         let mut geometry = Geometry::new(local);
         let mut draws = Vec::new();
@@ -425,7 +424,14 @@ impl Renderer {
         let evaluation = self.evaluate(scene, &view, &local, options)?;
         let mut curve_draws = Vec::new();
         if let Some(evaluation) = &evaluation {
-            curve_draws = curve_strokes(evaluation, scene, &mut geometry);
+            let to_pixels = view.pixel_map(&local, options);
+            let steps: Vec<u32> = scene
+                .curves
+                .iter()
+                .zip(evaluation.spans())
+                .map(|(curve, span)| draw_step(curve, span.samples, &to_pixels))
+                .collect();
+            curve_draws = curve_strokes(evaluation, scene, &steps, &mut geometry);
         }
 
         // Lines on surfaces: wireframes, then control nets.
@@ -449,10 +455,8 @@ impl Renderer {
         }
         for line in &scene.polylines {
             let outline = Outline {
-                start_cap: line.cap,
-                end_cap: line.cap,
-                join: line.join,
-                closed: line.closed && line.points.len() > 2,
+                closed: line.closed,
+                ..Outline::open(line.cap, line.join)
             };
             draws.push(geometry.polyline(&line.points, line.style, outline));
         }
@@ -490,7 +494,11 @@ impl Renderer {
                     .tessellate_on_device(&patches, grid, MAX_SCENE_MESH_BYTES)
             }
             Tessellation::Tolerance(t) => t * local.scale,
-            Tessellation::Pixels(px) => px * view.world_per_pixel(options) * local.scale,
+            Tessellation::Pixels(px) => {
+                // At least f32's resolution of the scene (about 2^-20 of its
+                // unit size), however close the eye.
+                (px * view.local_per_pixel(local, options)).max(1e-5)
+            }
         };
         let mut tolerance = tolerance;
         // A pixel tolerance finer than f32 can hold (a huge image of a
@@ -509,6 +517,23 @@ impl Renderer {
                     ..
                 }) if matches!(surface.tessellation, Tessellation::Pixels(_)) => {
                     tolerance *= 2.0;
+                }
+                Err(Error::InvalidPatch {
+                    patch,
+                    problem:
+                        PatchError::ToleranceBelowGpuPrecision {
+                            tolerance,
+                            precision,
+                        },
+                }) => {
+                    // In the scene's units, not the local frame's.
+                    return Err(Error::InvalidPatch {
+                        patch,
+                        problem: PatchError::ToleranceBelowGpuPrecision {
+                            tolerance: tolerance / local.scale,
+                            precision: precision / local.scale,
+                        },
+                    });
                 }
                 Err(e) => return Err(e),
             }
@@ -529,7 +554,7 @@ impl Renderer {
         if scene.curves.is_empty() {
             return Ok(None);
         }
-        let to_pixels = view.pixel_map(options);
+        let to_pixels = view.pixel_map(local, options);
         let mut batch = CurveBatch::new();
         for (i, curve) in scene.curves.iter().enumerate() {
             let samples = curve
@@ -883,11 +908,9 @@ impl Renderer {
             ((width - 2.0 * f64::from(x0)) / fw - 1.0) as f32,
             (1.0 - height / fh + 2.0 * f64::from(y0) / fh) as f32,
         ];
-        let (eye, key_light, fill_light) = scene.view.lighting(&scene.local);
+        let (eye, key_light, fill_light) = scene.view.lighting();
         let uniform = FrameUniform {
-            view_proj: camera::to_f32_columns(
-                &(scene.view.view_proj(&options) * scene.local.to_world()),
-            ),
+            view_proj: camera::to_f32_columns(&scene.view.view_proj_local(&scene.local, &options)),
             tile,
             image: [
                 options.width as f32,
@@ -1028,8 +1051,8 @@ fn stroke_uniform(
         depth_bias,
         miter_joins: u32::from(outline.join == Join::Miter),
         closed: u32::from(outline.closed),
-        pad0: 0,
-        pad1: 0,
+        step: outline.step,
+        last: outline.last,
     }
 }
 
@@ -1041,6 +1064,10 @@ struct Outline {
     join: Join,
     /// The last point joins the first.
     closed: bool,
+    /// An open polyline goes through every `step`-th point...
+    step: u32,
+    /// ... and its last point, this one.
+    last: u32,
 }
 
 impl Outline {
@@ -1050,14 +1077,20 @@ impl Outline {
         end_cap: Cap::Round,
         join: Join::Round,
         closed: false,
+        step: 1,
+        last: 0,
     };
 
+    /// An open polyline through every point (`last` is set when the points
+    /// are known).
     fn open(cap: Cap, join: Join) -> Outline {
         Outline {
             start_cap: cap,
             end_cap: cap,
             join,
             closed: false,
+            step: 1,
+            last: 0,
         }
     }
 }
@@ -1096,6 +1129,7 @@ fn without_cpu_advice(reason: String) -> String {
             "; use a coarser grid",
         )
         .replace("; use the CPU backend", "")
+        .replace(" (the CPU backend takes up to 2^960)", "")
 }
 
 /// Samples for a curve's chords to stay within [`CURVE_PIXEL_TOLERANCE`]
@@ -1130,6 +1164,28 @@ fn auto_samples(curve: &SceneCurve, to_pixels: &dyn Fn(DVec3) -> Option<glam::DV
     (segments.min(f64::from(MAX_AUTO_SAMPLES - 1)) as u32).max(1) + 1
 }
 
+/// Every how many samples a curve's polyline is drawn through: all of
+/// them, unless there are more than the picture needs (Wang's count for a
+/// quarter pixel, or one piece every 2 pixels of the control polygon,
+/// whichever is more). Pieces much shorter than a pixel gain nothing, and
+/// their miter cuts, computed from sub-pixel differences, stop partitioning
+/// the stroke.
+fn draw_step(
+    curve: &SceneCurve,
+    samples: usize,
+    to_pixels: &dyn Fn(DVec3) -> Option<glam::DVec2>,
+) -> u32 {
+    let projected: Option<Vec<glam::DVec2>> = curve.points.iter().map(|&p| to_pixels(p)).collect();
+    let Some(projected) = projected else {
+        return 1;
+    };
+    let polygon: f64 = projected.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+    let wang = u64::from(auto_samples(curve, to_pixels)).saturating_sub(1);
+    let needed = (wang as f64).max((polygon / 2.0).ceil()).max(1.0);
+    let step = (samples.saturating_sub(1) as f64 / needed).floor();
+    step.clamp(1.0, f64::from(u32::MAX)) as u32
+}
+
 /// Segments along the rows and columns of a patch's control net.
 fn control_net_segments(patch: &crate::surface::BezierPatch, out: &mut Vec<DVec3>) {
     let (n, m) = patch.degrees();
@@ -1152,12 +1208,13 @@ fn control_net_segments(patch: &crate::surface::BezierPatch, out: &mut Vec<DVec3
 fn curve_strokes(
     evaluation: &DeviceEvaluation,
     scene: &Scene,
+    steps: &[u32],
     geometry: &mut Geometry,
 ) -> Vec<Draw> {
     let chunks = evaluation.chunks();
     let mut draws = Vec::new();
     let chunk_groups = chunks.len();
-    for (curve, span) in scene.curves.iter().zip(evaluation.spans()) {
+    for ((curve, span), &step) in scene.curves.iter().zip(evaluation.spans()).zip(steps) {
         let range = span.range();
         // The pieces of this curve in each chunk it touches; where a chunk
         // boundary cuts it, the pieces end round over the bridge between
@@ -1183,11 +1240,13 @@ fn curve_strokes(
                 },
                 join: curve.join,
                 closed: false,
+                step,
+                last: points.saturating_sub(1) as u32,
             };
             draws.push(Draw::Curve {
                 chunk: k,
                 first: (lo - chunk.first_scalar) as u32,
-                pieces: points.saturating_sub(1) as u32,
+                pieces: points.saturating_sub(1).div_ceil(step as usize) as u32,
                 style: curve.style,
                 outline,
             });
@@ -1271,16 +1330,30 @@ impl Geometry {
     }
 
     fn polyline(&mut self, points: &[DVec3], style: LineStyle, outline: Outline) -> Draw {
+        // Repeated points (a polygon closed by repeating its first point)
+        // would be pieces of length zero, which have no direction to cut
+        // a miter along: they are dropped.
+        let mut points: Vec<DVec3> = points.to_vec();
+        points.dedup();
+        let mut outline = outline;
+        if outline.closed && points.len() > 1 && points.first() == points.last() {
+            points.pop();
+        }
+        if points.len() < 3 {
+            outline.closed = false;
+        }
         if points.len() == 1 {
             // A polyline of one point is that point, as a curve of degree 0 is.
-            return self.discs(points, style);
+            return self.discs(&points, style);
         }
-        let first = self.push_points(points);
+        let first = self.push_points(&points);
         let pieces = if outline.closed {
             points.len()
         } else {
             points.len().saturating_sub(1)
         };
+        outline.step = 1;
+        outline.last = pieces as u32;
         Draw::Host {
             first,
             pieces: pieces as u32,
@@ -1368,9 +1441,9 @@ enum StrokeSource {
 /// The camera of a scene once its bounds are known.
 #[derive(Debug, Clone, Copy)]
 enum ResolvedView {
-    Orbit {
-        camera: Camera,
-    },
+    /// A camera in the local frame (see [`LocalFrame`]).
+    Orbit { camera: Camera },
+    /// A plot of world coordinates.
     Plot {
         plot: PlotView,
         grid: bool,
@@ -1379,23 +1452,29 @@ enum ResolvedView {
 }
 
 impl ResolvedView {
-    fn view_proj(&self, options: &RenderOptions) -> DMat4 {
+    /// Local coordinates to clip space. Both views are built in the local
+    /// frame, where the scene is about unit size, so the matrix's entries
+    /// are of order 1 whatever the scene's size and position.
+    fn view_proj_local(&self, local: &LocalFrame, options: &RenderOptions) -> DMat4 {
         match self {
             ResolvedView::Orbit { camera } => camera.view_proj(options.aspect()),
-            ResolvedView::Plot { plot, .. } => plot.view_proj(),
+            ResolvedView::Plot { plot, .. } => {
+                let lo = local.point(DVec3::new(plot.x[0], plot.y[0], 0.0));
+                let hi = local.point(DVec3::new(plot.x[1], plot.y[1], 0.0));
+                PlotView {
+                    x: [lo.x, hi.x],
+                    y: [lo.y, hi.y],
+                }
+                .view_proj()
+            }
         }
     }
 
-    fn lighting(&self, local: &LocalFrame) -> ([f32; 4], [f32; 4], [f32; 4]) {
+    fn lighting(&self) -> ([f32; 4], [f32; 4], [f32; 4]) {
         match self {
             ResolvedView::Orbit { camera } => {
                 let (key, fill) = camera.lights();
-                let mut eye = camera.eye_uniform();
-                if eye[3] == 1.0 {
-                    let e = local.point(camera.eye).as_vec3();
-                    eye = [e.x, e.y, e.z, 1.0];
-                }
-                (eye, key, fill)
+                (camera.eye_uniform(), key, fill)
             }
             ResolvedView::Plot { .. } => {
                 let up = [0.0, 0.0, 1.0, 0.0];
@@ -1404,8 +1483,8 @@ impl ResolvedView {
         }
     }
 
-    /// World units per pixel at the scene's centre.
-    fn world_per_pixel(&self, options: &RenderOptions) -> f64 {
+    /// Local units per pixel at the scene's centre.
+    fn local_per_pixel(&self, local: &LocalFrame, options: &RenderOptions) -> f64 {
         let height = f64::from(options.height);
         match self {
             ResolvedView::Orbit { camera } => match camera.projection {
@@ -1416,27 +1495,35 @@ impl ResolvedView {
                 }
                 Projection::Orthographic { half_height } => 2.0 * half_height / height,
             },
-            ResolvedView::Plot { plot, .. } => (plot.y[1] - plot.y[0]) / height,
+            ResolvedView::Plot { plot, .. } => (plot.y[1] - plot.y[0]) * local.scale / height,
         }
     }
 
     /// World to whole-image pixels (`None` behind the eye).
-    fn pixel_map(&self, options: &RenderOptions) -> impl Fn(DVec3) -> Option<glam::DVec2> {
-        let m = self.view_proj(options);
+    fn pixel_map(
+        &self,
+        local: &LocalFrame,
+        options: &RenderOptions,
+    ) -> impl Fn(DVec3) -> Option<glam::DVec2> {
+        let m = self.view_proj_local(local, options);
+        let local = *local;
         let (w, h) = (f64::from(options.width), f64::from(options.height));
         move |p: DVec3| {
-            let c: DVec4 = m * p.extend(1.0);
-            (c.w > 1e-12)
+            let c: DVec4 = m * local.point(p).extend(1.0);
+            (c.w > 0.0)
                 .then(|| glam::DVec2::new((c.x / c.w + 1.0) * 0.5 * w, (1.0 - c.y / c.w) * 0.5 * h))
         }
     }
 }
 
+/// The view and the local frame of `scene`. A 3D camera is built in the
+/// local frame (from the control points moved there), so that its
+/// matrices stay well scaled for scenes of any size or position.
 fn resolve_view(
     scene: &Scene,
     bounds: &Bounds,
     options: &RenderOptions,
-) -> Result<ResolvedView, Error> {
+) -> Result<(ResolvedView, LocalFrame), Error> {
     let aspect = options.aspect();
     match scene.view {
         View::Orbit {
@@ -1447,6 +1534,13 @@ fn resolve_view(
             eye,
             target,
         } => {
+            let local = LocalFrame::of_bounds(bounds);
+            let points: Vec<DVec3> = scene
+                .control_points()
+                .into_iter()
+                .map(|p| local.point(p))
+                .collect();
+            let local_bounds = Bounds::of(points.iter().copied());
             let camera = match eye {
                 None => {
                     // Room for the widest stroke or disc, and 4% more.
@@ -1455,21 +1549,21 @@ fn resolve_view(
                         (1.0 - 2.0 * m / f64::from(options.width)).max(0.1) * 0.92,
                         (1.0 - 2.0 * m / f64::from(options.height)).max(0.1) * 0.92,
                     ];
-                    Camera::framing(
-                        &scene.control_points(),
-                        up,
-                        azimuth,
-                        elevation,
-                        fov_y,
-                        aspect,
-                        fill,
-                    )
+                    Camera::framing(&points, up, azimuth, elevation, fov_y, aspect, fill)
                 }
                 Some(eye) => {
-                    let target = target.unwrap_or_else(|| bounds.center());
+                    let eye = local.point(eye);
+                    let target = target.map_or_else(|| local_bounds.center(), |t| local.point(t));
                     let distance = (eye - target).length();
-                    let radius = bounds.radius();
-                    let far_corner = (bounds.center() - eye).length() + radius;
+                    let radius = local_bounds.radius();
+                    let far_corner = (local_bounds.center() - eye).length() + radius;
+                    // Looking along up: any perpendicular is up in the image.
+                    let forward = (target - eye).normalize_or(DVec3::Y);
+                    let up = if forward.cross(up.normalize_or(DVec3::Z)).length() < 1e-9 {
+                        forward.any_orthonormal_vector()
+                    } else {
+                        up
+                    };
                     Camera {
                         eye,
                         target,
@@ -1485,15 +1579,7 @@ fn resolve_view(
                     }
                 }
             };
-            let view = ResolvedView::Orbit { camera };
-            let unit = view.world_per_pixel(options);
-            if !(unit.is_finite() && unit > 0.0) {
-                return Err(Error::InvalidScene {
-                    item: "view".into(),
-                    reason: "the camera sees no usable extent (check eye, target and fov)".into(),
-                });
-            }
-            Ok(view)
+            Ok((ResolvedView::Orbit { camera }, local))
         }
         View::Plot {
             x,
@@ -1529,7 +1615,8 @@ fn resolve_view(
                     });
                 }
             }
-            Ok(ResolvedView::Plot { plot, grid, axes })
+            let local = LocalFrame::of_plot(&plot);
+            Ok((ResolvedView::Plot { plot, grid, axes }, local))
         }
     }
 }
@@ -1552,18 +1639,24 @@ struct LocalFrame {
 const LOCAL_LIMIT: f64 = 1e30;
 
 impl LocalFrame {
-    fn of(view: &ResolvedView, bounds: &Bounds) -> LocalFrame {
-        let (origin, size) = match view {
-            ResolvedView::Plot { plot, .. } => (
-                DVec3::new(
-                    plot.x[0] * 0.5 + plot.x[1] * 0.5,
-                    plot.y[0] * 0.5 + plot.y[1] * 0.5,
-                    0.0,
-                ),
-                (plot.x[1] * 0.5 - plot.x[0] * 0.5).max(plot.y[1] * 0.5 - plot.y[0] * 0.5),
+    /// The frame of a plot: its rectangle's centre and half size.
+    fn of_plot(plot: &PlotView) -> LocalFrame {
+        LocalFrame::new(
+            DVec3::new(
+                plot.x[0] * 0.5 + plot.x[1] * 0.5,
+                plot.y[0] * 0.5 + plot.y[1] * 0.5,
+                0.0,
             ),
-            ResolvedView::Orbit { .. } => (bounds.center(), bounds.radius()),
-        };
+            (plot.x[1] * 0.5 - plot.x[0] * 0.5).max(plot.y[1] * 0.5 - plot.y[0] * 0.5),
+        )
+    }
+
+    /// The frame of a 3D scene: its box's centre and radius.
+    fn of_bounds(bounds: &Bounds) -> LocalFrame {
+        LocalFrame::new(bounds.center(), bounds.radius())
+    }
+
+    fn new(origin: DVec3, size: f64) -> LocalFrame {
         let exponent = if size.is_finite() && size > 0.0 {
             size.log2().floor().clamp(-1000.0, 1000.0)
         } else {
@@ -1581,9 +1674,9 @@ impl LocalFrame {
         p * self.scale - self.origin * self.scale
     }
 
-    /// Local to world coordinates, as a matrix.
-    fn to_world(self) -> DMat4 {
-        DMat4::from_translation(self.origin) * DMat4::from_scale(DVec3::splat(1.0 / self.scale))
+    /// World to local coordinates, as a matrix.
+    fn world_to_local(self) -> DMat4 {
+        DMat4::from_scale(DVec3::splat(self.scale)) * DMat4::from_translation(-self.origin)
     }
 
     /// The patch with its control points in local coordinates.
@@ -1727,10 +1820,11 @@ impl PreparedScene {
             .sum()
     }
 
-    /// The world-to-clip matrix of the whole image.
+    /// The world-to-clip matrix of the whole image (up to a positive
+    /// factor, which does not change the projection).
     #[must_use]
     pub fn view_proj(&self) -> DMat4 {
-        self.view.view_proj(&self.options)
+        self.view.view_proj_local(&self.local, &self.options) * self.local.world_to_local()
     }
 
     /// The tessellated surfaces, in scene order.
@@ -2029,8 +2123,8 @@ mod tests {
                     depth_bias,
                     miter_joins,
                     closed,
-                    pad0,
-                    pad1
+                    step,
+                    last
                 ]
             )
         );

@@ -542,9 +542,13 @@ fn check_view(view: &View) -> Result<(), Error> {
             eye,
             target,
         } => {
-            if !(azimuth.is_finite() && elevation.is_finite() && up.is_finite())
-                || up.length() == 0.0
-            {
+            if elevation.is_nan() || elevation.abs() > 90.0 {
+                return Err(scene_error(
+                    "view",
+                    format!("elevation {elevation} must be -90 to 90 degrees"),
+                ));
+            }
+            if !(azimuth.is_finite() && up.is_finite()) || up.length() == 0.0 {
                 return Err(scene_error(
                     "view",
                     "azimuth, elevation and a non-zero up must be finite".into(),
@@ -560,14 +564,11 @@ fn check_view(view: &View) -> Result<(), Error> {
             }
             if let Some(eye) = eye {
                 let target = target.unwrap_or(DVec3::ZERO);
-                let usable = eye.is_finite()
-                    && target.is_finite()
-                    && (eye - target).length() > 0.0
-                    && (eye - target).cross(up).length() > 0.0;
+                let usable = eye.is_finite() && target.is_finite() && (eye - target).length() > 0.0;
                 if !usable {
                     return Err(scene_error(
                         "view",
-                        "eye and target must be finite, apart, and not along up".into(),
+                        "eye and target must be finite and apart".into(),
                     ));
                 }
             }
@@ -600,6 +601,15 @@ enum Convexity {
 /// Whether `points` are the corners of a convex polygon in order, in one
 /// plane (collinear corners are allowed), with some area.
 fn convexity(points: &[DVec3]) -> Convexity {
+    // At unit size, so that products of tiny or huge coordinates neither
+    // underflow nor overflow.
+    let bounds = Bounds::of(points.iter().copied());
+    let (center, radius) = (bounds.center(), bounds.radius());
+    let points: Vec<DVec3> = points
+        .iter()
+        .map(|&p| p / radius - center / radius)
+        .collect();
+    let points = points.as_slice();
     if is_convex(points) {
         let area = (1..points.len().saturating_sub(1))
             .map(|k| {
@@ -1185,7 +1195,8 @@ fn view(doc: Option<ViewDoc>) -> Result<View, Error> {
             else {
                 unreachable!("the default view is an orbit")
             };
-            let orthographic = projection == Some(ProjectionDoc::Orthographic);
+            // A field of view of 0 is orthographic, as on the command line.
+            let orthographic = projection == Some(ProjectionDoc::Orthographic) || fov == Some(0.0);
             let fov_y = if orthographic {
                 None
             } else {
