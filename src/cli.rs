@@ -49,8 +49,8 @@ enum Command {
 struct RenderArgs {
     /// A scene (JSON with curves, surfaces, ...; see the README), patches (JSON with `patches`, or BPT), or `-` for standard input; default: the embedded Utah teapot scene.
     input: Option<PathBuf>,
-    /// The PNG to write (`-`: standard output).
-    #[arg(short, long, default_value = "teapot.png")]
+    /// The PNG to write (`*.png`, or `-` for standard output).
+    #[arg(short, long, default_value = "teapot.png", value_parser = parse_png_output)]
     output: PathBuf,
     /// Image width in pixels (1 to 16384; larger than the device's texture limit is drawn in tiles).
     #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..=i64::from(render::MAX_IMAGE_SIDE)))]
@@ -102,6 +102,22 @@ struct GalleryArgs {
     /// Height of each figure in pixels.
     #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(16..=4096))]
     height: u32,
+}
+
+/// A `*.png` path, `-` (standard output), or a device such as /dev/null.
+fn parse_png_output(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    let png = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let device = std::fs::metadata(&path).is_ok_and(|m| !m.is_file() && !m.is_dir());
+    if png || text == "-" || device {
+        Ok(path)
+    } else {
+        Err(format!(
+            "{text}: images are written as PNG (*.png), or to - (standard output)"
+        ))
+    }
 }
 
 /// `AZ,EL` or `AZ,EL,FOV`: finite degrees, FOV 0 (orthographic) or in (0, 180).
@@ -160,6 +176,12 @@ fn render_input(input: Option<&Path>) -> Result<(render::Scene, bool), Error> {
     let patches = if is_json {
         let value: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| in_file(io::json_error(&e)))?;
+        if value.get("patches").is_some() && value.as_object().is_some_and(|o| o.len() > 1) {
+            return Err(in_file(Error::InvalidScene {
+                item: "(the document)".into(),
+                reason: "a patches file holds only `patches`; a scene lists its patches in `surfaces[].patches`".into(),
+            }));
+        }
         if value.get("patches").is_none() {
             let base = path.parent().unwrap_or(Path::new("."));
             let scene = render::parse_scene(&text, base).map_err(in_file)?;

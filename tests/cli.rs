@@ -1097,7 +1097,9 @@ fn render_names_the_input_file_in_its_errors_and_never_overwrites_it() {
         None,
         "patches.json: malformed JSON at line 1",
     );
-    let scene = dir.join("scene.json");
+    // Inputs are recognised by their contents, so a scene may be named
+    // like an image.
+    let scene = dir.join("scene.png");
     std::fs::write(&scene, r#"{"curves": [{"points": [[0, 0], [1, 1]]}]}"#).unwrap();
     refused(
         &[
@@ -1109,6 +1111,9 @@ fn render_names_the_input_file_in_its_errors_and_never_overwrites_it() {
         None,
         "is the input; not overwritten",
     );
+    // Images are PNG.
+    let result = gputess(&["render", "-o", "out.jpg"], None);
+    assert_eq!(result.status.code(), Some(2));
     assert_eq!(
         std::fs::read_to_string(&scene).unwrap(),
         r#"{"curves": [{"points": [[0, 0], [1, 1]]}]}"#

@@ -645,6 +645,13 @@ fn scene_files_are_checked_field_by_field() {
             r#"{"view": {"mode": "plot", "x": [-1e308, 1e308]}}"#,
             "view.x",
         ),
+        (
+            &format!(
+                r#"{{"curves": [{{"points": {:?}}}]}}"#,
+                vec![[0.0, 0.0]; 34]
+            ),
+            "has degree 33, over the GPU kernels' limit of 32",
+        ),
     ];
     for (text, words) in cases {
         let e = render::parse_scene(text, &base).expect_err(text);
@@ -774,6 +781,21 @@ fn extreme_but_finite_coordinates_render_or_are_refused_by_name() {
         image.pixels.chunks_exact(4).any(|p| p[0] < 128),
         "the line is missing"
     );
+    // A plot of 1e-300 against 1: each axis keeps its own scale.
+    let mut tiny = Scene::new(View::Plot {
+        x: Some([0.0, 1.0]),
+        y: Some([-1e-300, 1e-300]),
+        equal_aspect: false,
+        grid: false,
+        axes: false,
+    });
+    tiny.polylines.push(ScenePolyline::new(
+        vec![DVec3::new(0.0, -1e-300, 0.0), DVec3::new(1.0, 1e-300, 0.0)],
+        LineStyle::new(Color::BLACK, 3.0),
+    ));
+    let image = renderer.render(&tiny, &SMALL).unwrap().image;
+    let dark = image.pixels.chunks_exact(4).filter(|p| p[0] < 128).count();
+    assert!(dark > 300, "the diagonal is missing ({dark} dark pixels)");
     // A point that f32 cannot hold in the view's frame is refused.
     let mut far = pixel_plot(100, 100);
     far.points.push(render::ScenePoints {

@@ -493,7 +493,7 @@ impl Renderer {
                     .engine
                     .tessellate_on_device(&patches, grid, MAX_SCENE_MESH_BYTES)
             }
-            Tessellation::Tolerance(t) => t * local.scale,
+            Tessellation::Tolerance(t) => t * local.scale.x,
             Tessellation::Pixels(px) => {
                 // At least f32's resolution of the scene (about 2^-20 of its
                 // unit size), however close the eye.
@@ -530,8 +530,8 @@ impl Renderer {
                     return Err(Error::InvalidPatch {
                         patch,
                         problem: PatchError::ToleranceBelowGpuPrecision {
-                            tolerance: tolerance / local.scale,
-                            precision: precision / local.scale,
+                            tolerance: tolerance / local.scale.x,
+                            precision: precision / local.scale.x,
                         },
                     });
                 }
@@ -1108,6 +1108,10 @@ fn in_item(e: Error, item: &str) -> Error {
             item: item.to_string(),
             reason: without_cpu_advice(format!("patch {patch}: {problem}")),
         },
+        Error::TooLarge(reason) => Error::InvalidScene {
+            item: item.to_string(),
+            reason: format!("too large: {reason}"),
+        },
         Error::MeshTooLarge { patch, bytes, cap } => Error::InvalidScene {
             item: item.to_string(),
             reason: format!(
@@ -1495,7 +1499,7 @@ impl ResolvedView {
                 }
                 Projection::Orthographic { half_height } => 2.0 * half_height / height,
             },
-            ResolvedView::Plot { plot, .. } => (plot.y[1] - plot.y[0]) * local.scale / height,
+            ResolvedView::Plot { plot, .. } => (plot.y[1] - plot.y[0]) * local.scale.y / height,
         }
     }
 
@@ -1631,40 +1635,48 @@ fn resolve_view(
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct LocalFrame {
     origin: DVec3,
-    /// A power of two.
-    scale: f64,
+    /// Powers of two, per axis: the same on all three in 3D (lighting
+    /// needs a similarity), each axis its own in a plot (any affine map
+    /// keeps a Bézier curve a Bézier curve).
+    scale: DVec3,
+}
+
+/// The power of two that brings `size` to [1, 2).
+fn unit_scale(size: f64) -> f64 {
+    let exponent = if size.is_finite() && size > 0.0 {
+        size.log2().floor().clamp(-1000.0, 1000.0)
+    } else {
+        0.0
+    };
+    2f64.powi(-(exponent as i32))
 }
 
 /// Local coordinates must stay this far inside f32's range.
 const LOCAL_LIMIT: f64 = 1e30;
 
 impl LocalFrame {
-    /// The frame of a plot: its rectangle's centre and half size.
+    /// The frame of a plot: its rectangle's centre, each axis scaled by
+    /// its own half range (a plot of 1e-300 against 1 keeps both).
     fn of_plot(plot: &PlotView) -> LocalFrame {
-        LocalFrame::new(
-            DVec3::new(
+        LocalFrame {
+            origin: DVec3::new(
                 plot.x[0] * 0.5 + plot.x[1] * 0.5,
                 plot.y[0] * 0.5 + plot.y[1] * 0.5,
                 0.0,
             ),
-            (plot.x[1] * 0.5 - plot.x[0] * 0.5).max(plot.y[1] * 0.5 - plot.y[0] * 0.5),
-        )
+            scale: DVec3::new(
+                unit_scale(plot.x[1] * 0.5 - plot.x[0] * 0.5),
+                unit_scale(plot.y[1] * 0.5 - plot.y[0] * 0.5),
+                1.0,
+            ),
+        }
     }
 
     /// The frame of a 3D scene: its box's centre and radius.
     fn of_bounds(bounds: &Bounds) -> LocalFrame {
-        LocalFrame::new(bounds.center(), bounds.radius())
-    }
-
-    fn new(origin: DVec3, size: f64) -> LocalFrame {
-        let exponent = if size.is_finite() && size > 0.0 {
-            size.log2().floor().clamp(-1000.0, 1000.0)
-        } else {
-            0.0
-        };
         LocalFrame {
-            origin,
-            scale: 2f64.powi(-(exponent as i32)),
+            origin: bounds.center(),
+            scale: DVec3::splat(unit_scale(bounds.radius())),
         }
     }
 
@@ -1676,7 +1688,7 @@ impl LocalFrame {
 
     /// World to local coordinates, as a matrix.
     fn world_to_local(self) -> DMat4 {
-        DMat4::from_scale(DVec3::splat(self.scale)) * DMat4::from_translation(-self.origin)
+        DMat4::from_scale(self.scale) * DMat4::from_translation(-self.origin)
     }
 
     /// The patch with its control points in local coordinates.

@@ -27,9 +27,12 @@ fn glyph(c: char) -> &'static [[(f64, f64); 2]] {
     const F: [(f64, f64); 2] = [(0.0, 6.0), (0.0, 3.0)];
     const G: [(f64, f64); 2] = [(0.0, 3.0), (4.0, 3.0)];
     const DOT: [(f64, f64); 2] = [(0.5, 0.0), (0.5, 0.0)];
+    // A narrow one with a flag, so that it reads as 1, not as I.
+    const ONE: [[(f64, f64); 2]; 2] = [[(1.5, 6.0), (1.5, 0.0)], [(0.0, 4.5), (1.5, 6.0)]];
     match c {
         '0' => &[A, B, C, D, E, F],
-        '1' => &[B, C],
+        '1' => &ONE,
+        'E' => &[A, F, G, E, D],
         '2' => &[A, B, G, E, D],
         '3' => &[A, B, G, C, D],
         '4' => &[F, G, B, C],
@@ -44,29 +47,49 @@ fn glyph(c: char) -> &'static [[(f64, f64); 2]] {
     }
 }
 
-/// How wide `text` is in glyph units (digits 4 wide, the point 1, with
-/// 2 between characters).
-fn text_width(text: &str) -> f64 {
-    text.chars()
-        .map(|c| if c == '.' { 1.0 } else { 4.0 })
-        .sum::<f64>()
-        + 2.0 * (text.chars().count().saturating_sub(1)) as f64
+/// How wide a glyph is, in glyph units.
+fn advance(c: char) -> f64 {
+    match c {
+        '.' => 1.0,
+        '1' => 1.5,
+        _ => 4.0,
+    }
 }
 
-/// The label of tick value `value` on an axis of tick spacing `step`:
-/// as many decimals as the step needs, no "-0".
-fn tick_label(value: f64, step: f64) -> String {
+/// How wide `text` is in glyph units (2 between characters).
+fn text_width(text: &str) -> f64 {
+    text.chars().map(advance).sum::<f64>() + 2.0 * (text.chars().count().saturating_sub(1)) as f64
+}
+
+/// Labels longer than this are not drawn (they would not be read).
+const LONGEST_LABEL: usize = 9;
+
+/// The label of tick value `value` on an axis of tick spacing `step`
+/// whose ticks reach `largest` in magnitude: as many decimals as the step
+/// needs, no "-0"; in powers of ten (`1.5E-12`) when plain digits would be
+/// long.
+fn tick_label(value: f64, step: f64, largest: f64) -> String {
+    let zero = |text: &str| {
+        text.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+    };
     let decimals = (-step.log10()).ceil().max(0.0) as usize;
-    let text = format!("{value:.decimals$}");
-    if text
-        .trim_start_matches('-')
-        .chars()
-        .all(|c| c == '0' || c == '.')
-    {
-        text.trim_start_matches('-').to_string()
-    } else {
-        text
+    let plain = format!("{value:.decimals$}");
+    if plain.len() <= 7 || largest < 1e7 && decimals <= 4 {
+        return if zero(&plain) {
+            plain.trim_start_matches('-').to_string()
+        } else {
+            plain
+        };
     }
+    if value == 0.0 || zero(&plain) {
+        return "0".into();
+    }
+    let exponent = largest.log10().floor();
+    let mantissa_decimals = (exponent - step.log10().floor()).max(0.0) as usize;
+    let mantissa = value / 10f64.powf(exponent);
+    format!("{mantissa:.mantissa_decimals$}E{exponent}")
 }
 
 /// Segments drawing `text` with its lower-left corner at `origin` (world),
@@ -78,7 +101,7 @@ fn text_segments(text: &str, origin: DVec3, unit: (f64, f64), out: &mut Vec<DVec
             out.push(origin + DVec3::new((x + ax) * unit.0, ay * unit.1, 0.0));
             out.push(origin + DVec3::new((x + bx) * unit.0, by * unit.1, 0.0));
         }
-        x += if c == '.' { 1.0 } else { 4.0 } + 2.0;
+        x += advance(c) + 2.0;
     }
 }
 
@@ -169,39 +192,71 @@ pub(crate) fn decorations(
         let unit = (px * LABEL_HEIGHT / 6.0, py * LABEL_HEIGHT / 6.0);
         let mut text = Vec::new();
         let below = x_axis > y0 + (LABEL_GAP + LABEL_HEIGHT + 2.0) * py;
-        for &x in &x_ticks {
-            let label = tick_label(x, x_step);
-            let half = 0.5 * text_width(&label) * unit.0;
+        let largest = |ticks: &[f64]| ticks.iter().fold(0.0f64, |a, t| a.max(t.abs()));
+        let x_labels: Vec<String> = x_ticks
+            .iter()
+            .map(|&x| tick_label(x, x_step, largest(&x_ticks)))
+            .collect();
+        let y_labels: Vec<String> = y_ticks
+            .iter()
+            .map(|&y| tick_label(y, y_step, largest(&y_ticks)))
+            .collect();
+        // Every k-th label, so that neighbours keep 6 pixels apart; none
+        // when they would be too long to read.
+        let every = |labels: &[String], spacing_px: f64, width: &dyn Fn(&str) -> f64| {
+            if labels.iter().any(|l| l.len() > LONGEST_LABEL) {
+                return usize::MAX;
+            }
+            let widest = labels.iter().map(|l| width(l)).fold(0.0, f64::max);
+            ((widest + 6.0) / spacing_px.max(1e-9)).ceil().max(1.0) as usize
+        };
+        let x_every = every(&x_labels, x_step / px, &|l| {
+            text_width(l) * LABEL_HEIGHT / 6.0
+        });
+        let y_every = every(&y_labels, y_step / py, &|_| LABEL_HEIGHT);
+        for (&x, label) in x_ticks.iter().zip(&x_labels) {
+            let half = 0.5 * text_width(label) * unit.0;
             let crosses = (x - y_axis).abs() < 0.5 * x_step && y_axis > x0;
-            if crosses || x - half < x0 + px || x + half > x1 - px {
+            let index = (x / x_step).round() as i64;
+            if x_every == usize::MAX
+                || index.rem_euclid(x_every as i64) != 0
+                || crosses
+                || x - half < x0 + px
+                || x + half > x1 - px
+            {
                 continue;
             }
+
             let y = if below {
                 x_axis - (LABEL_GAP + LABEL_HEIGHT) * py
             } else {
                 x_axis + LABEL_GAP * py
             };
-            text_segments(&label, DVec3::new(x - half, y, 0.0), unit, &mut text);
+            text_segments(label, DVec3::new(x - half, y, 0.0), unit, &mut text);
         }
-        for &y in &y_ticks {
-            let label = tick_label(y, y_step);
-            let width = text_width(&label) * unit.0;
+        for (&y, label) in y_ticks.iter().zip(&y_labels) {
+            let width = text_width(label) * unit.0;
             let left = y_axis - LABEL_GAP * px - width;
-            let x = if left > x0 + px {
-                left
+            // Left of the axis, centred on the tick; or, when the axis lies
+            // on the left edge, inside and just above the tick, which then
+            // underlines the label rather than reading as a minus sign.
+            let (x, bottom) = if left > x0 + px {
+                (left, y - 0.5 * LABEL_HEIGHT * py)
             } else {
-                y_axis + LABEL_GAP * px
+                (y_axis + 3.0 * px, y + 3.0 * py)
             };
-            let bottom = y - 0.5 * LABEL_HEIGHT * py;
             let crosses = (y - x_axis).abs() < 0.5 * y_step && x_axis > y0;
-            if crosses
+            let index = (y / y_step).round() as i64;
+            if y_every == usize::MAX
+                || index.rem_euclid(y_every as i64) != 0
+                || crosses
                 || bottom < y0 + py
                 || bottom + LABEL_HEIGHT * py > y1 - py
                 || x + width > x1 - px
             {
                 continue;
             }
-            text_segments(&label, DVec3::new(x, bottom, 0.0), unit, &mut text);
+            text_segments(label, DVec3::new(x, bottom, 0.0), unit, &mut text);
         }
         out.push((text, LABELS));
     }
@@ -223,11 +278,13 @@ mod tests {
 
     #[test]
     fn tick_labels_have_the_decimals_of_their_step() {
-        assert_eq!(tick_label(0.4000000001, 0.2), "0.4");
-        assert_eq!(tick_label(-0.0, 0.5), "0.0");
-        assert_eq!(tick_label(-1e-17, 0.05), "0.00");
-        assert_eq!(tick_label(20.0, 5.0), "20");
-        assert_eq!(tick_label(-3.0, 1.0), "-3");
-        assert_eq!(text_width("-1.5"), 4.0 + 4.0 + 1.0 + 4.0 + 6.0);
+        assert_eq!(tick_label(0.4000000001, 0.2, 1.0), "0.4");
+        assert_eq!(tick_label(-0.0, 0.5, 2.0), "0.0");
+        assert_eq!(tick_label(-1e-17, 0.05, 1.0), "0.00");
+        assert_eq!(tick_label(20.0, 5.0, 30.0), "20");
+        assert_eq!(tick_label(-3.0, 1.0, 5.0), "-3");
+        assert_eq!(tick_label(1.5e-12, 5e-13, 4e-12), "1.5E-12");
+        assert_eq!(tick_label(3e9, 5e8, 3e9), "3.0E9");
+        assert_eq!(text_width("-1.5"), 4.0 + 1.5 + 1.0 + 4.0 + 6.0);
     }
 }

@@ -367,6 +367,16 @@ impl Scene {
         for (i, curve) in self.curves.iter().enumerate() {
             let item = format!("curves[{i}]");
             check_points(&item, &curve.points, 1)?;
+            let degree = curve.points.len() - 1;
+            if degree > crate::gpu::GPU_MAX_DEGREE {
+                return Err(scene_error(
+                    &item,
+                    format!(
+                        "has degree {degree}, over the GPU kernels' limit of {}",
+                        crate::gpu::GPU_MAX_DEGREE
+                    ),
+                ));
+            }
             check_style(&item, "width", curve.style)?;
             if let Some(style) = curve.control_polygon {
                 check_style(&format!("{item}.control_polygon"), "width", style)?;
