@@ -46,6 +46,24 @@ impl Bounds {
         }
     }
 
+    /// The eight corners (none for an empty box: the corners of the unit
+    /// cube about the origin).
+    #[must_use]
+    pub fn corners(&self) -> [DVec3; 8] {
+        let (lo, hi) = if self.is_empty() {
+            (DVec3::splat(-1.0), DVec3::ONE)
+        } else {
+            (self.min, self.max)
+        };
+        std::array::from_fn(|i| {
+            DVec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+    }
+
     /// Whether no point was included.
     #[must_use]
     pub fn is_empty(&self) -> bool {
@@ -409,48 +427,11 @@ mod tests {
         for aspect in [0.5, 1.0, 2.0] {
             for (az, el) in [(0.0, 0.0), (35.0, 25.0), (-120.0, 80.0)] {
                 for fov in [Some(30.0), None] {
-                    let corners: Vec<DVec3> = (0..8)
-                        .map(|i| {
-                            DVec3::new(
-                                if i & 1 == 0 {
-                                    bounds.min.x
-                                } else {
-                                    bounds.max.x
-                                },
-                                if i & 2 == 0 {
-                                    bounds.min.y
-                                } else {
-                                    bounds.max.y
-                                },
-                                if i & 4 == 0 {
-                                    bounds.min.z
-                                } else {
-                                    bounds.max.z
-                                },
-                            )
-                        })
-                        .collect();
+                    let corners = bounds.corners();
                     let camera =
                         Camera::framing(&corners, DVec3::Z, az, el, fov, aspect, [1.0, 1.0]);
                     let m = camera.view_proj(aspect);
-                    for i in 0..8 {
-                        let corner = DVec3::new(
-                            if i & 1 == 0 {
-                                bounds.min.x
-                            } else {
-                                bounds.max.x
-                            },
-                            if i & 2 == 0 {
-                                bounds.min.y
-                            } else {
-                                bounds.max.y
-                            },
-                            if i & 4 == 0 {
-                                bounds.min.z
-                            } else {
-                                bounds.max.z
-                            },
-                        );
+                    for corner in corners {
                         let ndc = project(&m, corner);
                         assert!(
                             ndc.x.abs() <= 1.0 + 1e-12 && ndc.y.abs() <= 1.0 + 1e-12,
