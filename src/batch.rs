@@ -13,6 +13,13 @@ pub enum Sampling<'a> {
     Uniform(u32),
     /// An explicit list of parameters, each finite and in `[0, 1]`.
     Params(&'a [f64]),
+    /// `n` samples equally spaced along the curve: `t_j` with
+    /// `s(t_j) = j / (n - 1) * s(1)` for the arc length `s`. The parameters
+    /// are solved once, when the curve is pushed, by the f64 reference
+    /// ([`crate::curve::arclength::ArcLengthTable`] at its default accuracy),
+    /// and both backends then evaluate at them; the GPU solves the same
+    /// problem in bulk with [`crate::gpu::Engine::arc_length_params`].
+    ArcLength(u32),
 }
 
 /// One curve's place in the batch's flat arrays.
@@ -186,6 +193,24 @@ impl CurveBatch {
                 self.params.extend_from_slice(p);
                 Some(offset)
             }
+            Sampling::ArcLength(n) => {
+                let curve = BezierView::new_unchecked(dimension, &self.coords[start..], weights);
+                let table = crate::curve::arclength::ArcLengthTable::new(
+                    curve,
+                    crate::curve::arclength::DEFAULT_ACCURACY,
+                );
+                let params = match table {
+                    Ok(table) => table.equal_length_params(n as usize),
+                    // The default accuracy is always valid; uniform
+                    // parameters keep this arm total.
+                    Err(_) => (0..n as usize)
+                        .map(|j| uniform_parameter(j, n as usize))
+                        .collect(),
+                };
+                let offset = self.params.len();
+                self.params.extend_from_slice(&params);
+                Some(offset)
+            }
         };
         self.entries.push(CurveEntry {
             coord_offset: start,
@@ -343,8 +368,10 @@ pub(crate) fn uniform_parameter(j: usize, samples: usize) -> f64 {
 
 fn check_sampling(sampling: Sampling<'_>) -> Result<u32, CurveError> {
     match sampling {
-        Sampling::Uniform(0) => Err(CurveError::InvalidSampleCount { samples: 0 }),
-        Sampling::Uniform(n) => Ok(n),
+        Sampling::Uniform(0) | Sampling::ArcLength(0) => {
+            Err(CurveError::InvalidSampleCount { samples: 0 })
+        }
+        Sampling::Uniform(n) | Sampling::ArcLength(n) => Ok(n),
         Sampling::Params([]) => Err(CurveError::InvalidSampleCount { samples: 0 }),
         Sampling::Params(params) => {
             if let Some((index, &value)) = params

@@ -35,6 +35,10 @@ enum Command {
     Gallery(GalleryArgs),
     /// Evaluate a JSON batch of Bézier curves (the default job runs the embedded example).
     Eval(EvalArgs),
+    /// Arc length of every curve of a JSON batch (a spline's total length): {"lengths": [...]}.
+    Arclength(ArclengthArgs),
+    /// Flatten every curve of a JSON batch into a polyline that provably stays within a tolerance: {"curves": [{"points": [...]}]}.
+    Flatten(FlattenArgs),
     /// Evaluate the embedded example on the GPU and the CPU, compare them, and time a large batch.
     Demo,
     /// Tessellate Bézier patches (BPT or JSON; default: the Utah teapot) on a uniform grid or to a tolerance into a triangle mesh (OBJ, binary glTF or JSON).
@@ -425,6 +429,36 @@ struct EvalArgs {
     max_output: Option<u64>,
 }
 
+#[derive(Debug, clap::Args)]
+struct ArclengthArgs {
+    /// Input JSON file (the `eval` format, typed curves included), or `-` for standard input.
+    input: PathBuf,
+    /// Relative accuracy of the CPU reference, in (0, 1). The GPU uses its fixed-order rule (about 2e-6).
+    #[arg(long, default_value_t = gputess::curve::arclength::DEFAULT_ACCURACY)]
+    accuracy: f64,
+    /// Where to compute.
+    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    backend: BackendArg,
+}
+
+#[derive(Debug, clap::Args)]
+struct FlattenArgs {
+    /// Input JSON file (the `eval` format, typed curves included), or `-` for standard input.
+    input: PathBuf,
+    /// The largest distance allowed between a curve and its polyline, in the curve's units.
+    #[arg(long)]
+    tolerance: f64,
+    /// Where to compute.
+    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    backend: BackendArg,
+    /// Output JSON file, or `-` (default) for standard output.
+    #[arg(short, long, default_value = "-")]
+    output: PathBuf,
+    /// Refuse a flattening of more segments than this (all curves together).
+    #[arg(long, default_value_t = gputess::curve::flatten::DEFAULT_MAX_SEGMENTS)]
+    max_segments: u64,
+}
+
 /// `123`, `64K`, `512M`, `2G`, `1T` (powers of 1024; `KiB`, `MiB`, ...
 /// and a trailing `B` are accepted too).
 fn parse_bytes(text: &str) -> Result<u64, String> {
@@ -572,17 +606,95 @@ pub fn run(args: Args) -> Result<(), Error> {
         Some(Command::Gallery(args)) => run_gallery(&args),
         Some(Command::Demo) => demo(),
         Some(Command::Eval(eval)) => run_eval(&eval),
+        Some(Command::Arclength(args)) => run_arclength(&args),
+        Some(Command::Flatten(args)) => run_flatten(&args),
         Some(Command::Tessellate(args)) => run_tessellate(&args),
         Some(Command::Info) => info(),
         Some(Command::Bench(bench)) => run_bench(&bench),
     }
 }
 
+fn io_error(path: &str, e: &std::io::Error) -> Error {
+    Error::Io {
+        path: path.to_string(),
+        message: e.to_string(),
+    }
+}
+
+fn run_arclength(args: &ArclengthArgs) -> Result<(), Error> {
+    gputess::curve::arclength::check_accuracy(args.accuracy)?;
+    let parsed = io::read_batch(&args.input, Some(2))?;
+    let pieces: Vec<f64> = match args.backend {
+        BackendArg::Gpu => Engine::new()?
+            .arc_lengths(&parsed.batch)
+            .map_err(|e| parsed.group_error(e))?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        BackendArg::Cpu => cpu::arc_lengths(&parsed.batch, args.accuracy)?,
+    };
+    let lengths: Vec<f64> = parsed
+        .groups
+        .iter()
+        .map(|g| match (args.backend, g.exact_length) {
+            (BackendArg::Cpu, Some(exact)) => exact,
+            _ => pieces[g.pieces.clone()].iter().sum(),
+        })
+        .collect();
+    let mut out = std::io::stdout().lock();
+    let text = serde_json::json!({ "lengths": lengths }).to_string();
+    writeln!(out, "{text}").map_err(|e| io_error("-", &e))
+}
+
+fn run_flatten(args: &FlattenArgs) -> Result<(), Error> {
+    gputess::curve::flatten::check_tolerance(args.tolerance)?;
+    let parsed = io::read_batch(&args.input, Some(2))?;
+    // Widened to f64 so both backends share one writer.
+    let (points, spans): (Vec<f64>, Vec<gputess::CurveSpan>) = match args.backend {
+        BackendArg::Gpu => {
+            let f = Engine::new()?
+                .flatten(&parsed.batch, args.tolerance, args.max_segments)
+                .map_err(|e| parsed.group_error(e))?;
+            let spans = (0..f.len()).map(|i| f.span(i)).collect();
+            (f.points().iter().map(|&x| f64::from(x)).collect(), spans)
+        }
+        BackendArg::Cpu => {
+            let f = cpu::flatten(&parsed.batch, args.tolerance, args.max_segments)
+                .map_err(|e| parsed.group_error(e))?;
+            let spans = (0..f.len()).map(|i| f.span(i)).collect();
+            (f.points().to_vec(), spans)
+        }
+    };
+    let curves: Vec<serde_json::Value> = parsed
+        .groups
+        .iter()
+        .map(|g| {
+            let mut vertices: Vec<Vec<f64>> = Vec::new();
+            for (k, piece) in g.pieces.clone().enumerate() {
+                let span = spans[piece];
+                let skip = usize::from(k > 0);
+                for v in points[span.range()].chunks(span.dimension).skip(skip) {
+                    vertices.push(v.to_vec());
+                }
+            }
+            serde_json::json!({ "points": vertices })
+        })
+        .collect();
+    let text = serde_json::json!({ "curves": curves }).to_string();
+    if args.output == Path::new("-") {
+        writeln!(std::io::stdout().lock(), "{text}").map_err(|e| io_error("-", &e))
+    } else {
+        std::fs::write(&args.output, text + "\n")
+            .map_err(|e| io_error(&args.output.display().to_string(), &e))
+    }
+}
+
 fn run_eval(args: &EvalArgs) -> Result<(), Error> {
-    let batch = io::read_batch(&args.input, args.samples)?.batch;
+    let parsed = io::read_batch(&args.input, args.samples)?;
+    let batch = &parsed.batch;
     if is_npy(&args.output) {
         // Refuse a ragged batch before evaluating it.
-        io::check_npy_batch(&batch)?;
+        parsed.check_npy()?;
     }
     let mut options = EvalOptions::new()
         .with_method(args.method.into())
@@ -593,9 +705,15 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
     match args.backend {
         BackendArg::Gpu => {
             let engine = Engine::new()?;
-            write_result(&engine.evaluate(&batch, &options)?, &args.output)
+            write_result(
+                &parsed.regroup(engine.evaluate(batch, &options))?,
+                &args.output,
+            )
         }
-        BackendArg::Cpu => write_result(&cpu::evaluate(&batch, &options)?, &args.output),
+        BackendArg::Cpu => write_result(
+            &parsed.regroup(cpu::evaluate(batch, &options))?,
+            &args.output,
+        ),
     }
 }
 

@@ -61,6 +61,68 @@ pub fn evaluate(batch: &CurveBatch, options: &EvalOptions) -> Result<Evaluated<f
     Evaluated::new(batch, positions, derivatives).check_finite(batch)
 }
 
+/// The arc length of every curve of `batch` (its sampling is ignored) to
+/// the relative `accuracy` ([`crate::curve::arclength::arc_length`]).
+///
+/// ```
+/// let mut batch = gputess::CurveBatch::new();
+/// batch.push_points(&[[0.0, 0.0], [3.0, 4.0]], None, gputess::Sampling::Uniform(2))?;
+/// assert_eq!(gputess::cpu::arc_lengths(&batch, 1e-12)?, vec![5.0]);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::InvalidOption`] for an accuracy outside `(0, 1)`.
+pub fn arc_lengths(batch: &CurveBatch, accuracy: f64) -> Result<Vec<f64>, Error> {
+    crate::curve::arclength::check_accuracy(accuracy)?;
+    (0..batch.len())
+        .map(|i| crate::curve::arclength::arc_length(batch.curve(i), accuracy))
+        .collect()
+}
+
+/// Flattens every curve of `batch` to `tolerance`
+/// ([`crate::curve::flatten`]), all vertices in one array.
+///
+/// # Errors
+/// [`Error::InvalidOption`] for a tolerance that is not positive and
+/// finite; [`Error::TooManySegments`] naming the curve at which the
+/// segments pass `max_segments`.
+pub fn flatten(
+    batch: &CurveBatch,
+    tolerance: f64,
+    max_segments: u64,
+) -> Result<crate::curve::flatten::Flattened<f64>, Error> {
+    use crate::curve::flatten::{check_tolerance, flatten_params, polyline_at};
+    check_tolerance(tolerance)?;
+    let mut spans = Vec::with_capacity(batch.len());
+    let (mut points, mut params) = (Vec::new(), Vec::new());
+    let mut total = 0u64;
+    for i in 0..batch.len() {
+        let left = max_segments - total;
+        let curve_params = flatten_params(batch.curve(i), tolerance, left).map_err(|segments| {
+            Error::TooManySegments {
+                curve: i,
+                segments: total + segments,
+                cap: max_segments,
+            }
+        })?;
+        total += curve_params.len() as u64 - 1;
+        let line = polyline_at(batch.curve(i), curve_params);
+        spans.push(crate::eval::CurveSpan {
+            offset: points.len(),
+            samples: line.len(),
+            dimension: line.dimension,
+        });
+        points.extend_from_slice(&line.points);
+        params.extend_from_slice(&line.params);
+    }
+    Ok(crate::curve::flatten::Flattened {
+        spans,
+        points,
+        params,
+    })
+}
+
 /// The largest ratio `max w_i / min w_i` of a rational curve's weights
 /// that the reference takes, `2^960`: once the largest weight is scaled to
 /// about 1, the smallest stays above `2^-961`, far from f64's underflow at

@@ -150,6 +150,169 @@ pub enum CurveError {
     /// A curve in a JSON document has both `params` and `samples`.
     #[error("gives both `params` and `samples`; use one")]
     ParamsAndSamples,
+    /// A `type` the batch format does not know
+    /// ([`crate::TypedCurve::TYPE_NAMES`] lists the valid ones).
+    #[error("has type {found:?}; the valid types are bezier, hermite, catmull_rom, circle, arc, ellipse, conic")]
+    UnknownType {
+        /// The type given.
+        found: String,
+    },
+    /// Catmull-Rom `ends` the batch format does not know.
+    #[error("has ends {found:?}; the valid ends are reflect, duplicate, closed")]
+    UnknownEnds {
+        /// The value given.
+        found: String,
+    },
+    /// A field that this type of curve does not take (`tangents` on a
+    /// circle, `weights` on anything but a Bézier curve).
+    #[error("has a field `{field}`, which a `{kind}` curve does not take (its fields: {allowed})")]
+    UnexpectedField {
+        /// The field given.
+        field: String,
+        /// The curve's type name.
+        kind: &'static str,
+        /// The fields the type takes, in words.
+        allowed: &'static str,
+    },
+    /// A field that this type of curve needs is missing.
+    #[error("is a `{kind}` curve without `{field}`")]
+    MissingField {
+        /// The missing field.
+        field: &'static str,
+        /// The curve's type name.
+        kind: &'static str,
+    },
+    /// A field of fixed length (a centre, the semi-axes) with another.
+    #[error("`{field}` has {found} numbers; it needs {expected}")]
+    WrongLength {
+        /// The field.
+        field: &'static str,
+        /// The length it needs.
+        expected: usize,
+        /// The length given.
+        found: usize,
+    },
+    /// A Hermite spline whose tangents do not pair up with its points.
+    #[error(
+        "has {points} points but {tangents} tangents; a Hermite spline needs one tangent per point"
+    )]
+    TangentCount {
+        /// Number of points.
+        points: usize,
+        /// Number of tangents.
+        tangents: usize,
+    },
+    /// A tangent whose dimension differs from the points'.
+    #[error("tangent {tangent} has {found} coordinates but the points have {expected}")]
+    TangentDimension {
+        /// Index of the offending tangent.
+        tangent: usize,
+        /// The points' dimension.
+        expected: usize,
+        /// This tangent's dimension.
+        found: usize,
+    },
+    /// A tangent coordinate is NaN or infinite.
+    #[error("tangent {tangent} coordinate {axis} is not finite ({value:?})")]
+    NonFiniteTangent {
+        /// Index of the offending tangent.
+        tangent: usize,
+        /// Axis (0 = x).
+        axis: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// A spline with fewer points than it needs.
+    #[error("has {found} points; a {kind} needs at least {needed}")]
+    TooFewPoints {
+        /// What the curve is, in words (`"Catmull-Rom spline"`).
+        kind: &'static str,
+        /// Points given.
+        found: usize,
+        /// The least it needs.
+        needed: usize,
+    },
+    /// A conic (rational quadratic) given other than three points.
+    #[error("has {found} points; a conic needs exactly 3 (start, control point, end)")]
+    ConicPointCount {
+        /// Points given.
+        found: usize,
+    },
+    /// A Catmull-Rom parameterisation exponent outside `[0, 1]`.
+    #[error("has alpha {value:?}; alpha must be finite and in [0, 1] (0 uniform, 0.5 centripetal, 1 chordal)")]
+    InvalidAlpha {
+        /// The value given.
+        value: f64,
+    },
+    /// Two consecutive points of a Catmull-Rom spline coincide, which with
+    /// `alpha > 0` makes a knot interval `|P_{i+1} - P_i|^alpha` zero.
+    #[error("points {point} and {next} coincide; a Catmull-Rom spline with alpha > 0 needs distinct consecutive points (alpha = 0 allows them)")]
+    CoincidentPoints {
+        /// Index of the first of the two.
+        point: usize,
+        /// Index of the second (0 where a closed spline wraps around).
+        next: usize,
+    },
+    /// A circle, arc or ellipse radius that is not finite and positive.
+    #[error("has radius {value:?}; the radius must be finite and positive")]
+    InvalidRadius {
+        /// The value given.
+        value: f64,
+    },
+    /// An ellipse semi-axis that is not finite and positive.
+    #[error("semi-axis {axis} is {value:?}; semi-axes must be finite and positive")]
+    InvalidSemiAxis {
+        /// 0 for the first (along the rotated x axis), 1 for the second.
+        axis: usize,
+        /// The value given.
+        value: f64,
+    },
+    /// An arc's sweep that is zero, not finite, or more than a full turn.
+    #[error("has sweep {value:?}; the sweep must be finite, non-zero and at most 2 pi (6.283185307179586) in magnitude")]
+    InvalidSweep {
+        /// The value given.
+        value: f64,
+    },
+    /// A conic's weight that is not finite and positive.
+    #[error("has weight {value:?}; a conic's weight must be finite and positive (below 1 an ellipse, 1 a parabola, above 1 a hyperbola)")]
+    InvalidConicWeight {
+        /// The value given.
+        value: f64,
+    },
+    /// A scalar parameter (a centre coordinate, an angle) that is NaN or
+    /// infinite.
+    #[error("`{field}` is {value:?}; it must be finite")]
+    NonFiniteValue {
+        /// The field, e.g. `"center"`, `"start"`, `"rotation"`.
+        field: &'static str,
+        /// The value found.
+        value: f64,
+    },
+    /// `params` on a curve made of several pieces, whose parameter is not
+    /// one `t` in `[0, 1]`.
+    #[error("is made of {pieces} pieces and so takes `samples` (per piece), not `params`")]
+    ParamsOnPieces {
+        /// Number of pieces.
+        pieces: usize,
+    },
+    /// Fewer than 2 samples per piece on a curve of several pieces (each
+    /// piece needs both of its ends).
+    #[error("asks for {samples} samples per piece of {pieces} pieces; a curve of several pieces needs at least 2 per piece")]
+    TooFewSamplesPerPiece {
+        /// The count given.
+        samples: i64,
+        /// Number of pieces.
+        pieces: usize,
+    },
+    /// A problem of one piece of a curve made of several pieces (an
+    /// evaluator's error mapped back to the file's curve).
+    #[error("piece {piece}: {problem}")]
+    InPiece {
+        /// Index of the piece within its curve.
+        piece: usize,
+        /// What is wrong with it.
+        problem: Box<CurveError>,
+    },
 }
 
 /// What is wrong with one patch's data (or its tessellation), independent
@@ -422,6 +585,16 @@ pub enum Error {
         height: u32,
         /// The largest side ([`crate::render::MAX_IMAGE_SIDE`]).
         max: u32,
+    },
+    /// A flattening would write more segments than its cap.
+    #[error("curve {curve}: flattening needs {segments} segments here, over the cap of {cap} (raise the tolerance or the cap)")]
+    TooManySegments {
+        /// The first curve whose segments cross the cap.
+        curve: usize,
+        /// The batch's segment count up to and including that curve.
+        segments: u64,
+        /// The cap.
+        cap: u64,
     },
     /// A command-line or API option has an unusable value.
     #[error("invalid {option}: {reason}")]

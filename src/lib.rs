@@ -50,6 +50,7 @@ mod scale;
 pub mod surface;
 
 pub use batch::{CurveBatch, Sampling};
+pub use curve::TypedCurve;
 pub use curve::{BezierCurve, Method};
 pub use error::{CurveError, Error, PatchError, INSTALL_HINT, RENDER_INSTALL_HINT};
 pub use eval::{CurveSpan, EvalOptions, Evaluated};

@@ -1153,3 +1153,92 @@ fn render_names_the_input_file_in_its_errors_and_never_overwrites_it() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn eval_expands_typed_curves_into_one_output_curve_each() {
+    let input = r#"{"samples": 9, "curves": [
+        {"type": "hermite", "points": [[0, 0], [1, 0], [2, 1]], "tangents": [[0, 1], [0, -1], [1, 0]]},
+        {"type": "catmull_rom", "points": [[0, 0], [1, 1], [2, 0], [3, 1]], "alpha": 0.5, "ends": "reflect"},
+        {"type": "circle", "center": [0, 0], "radius": 6},
+        {"type": "arc", "center": [0, 0], "radius": 1, "start": 0, "sweep": 1.5707963267948966},
+        {"type": "ellipse", "center": [0, 0], "radii": [2, 1], "rotation": 0},
+        {"type": "conic", "points": [[0,0],[1,1],[2,0]], "weight": 0.5, "params": [0, 0.5, 1]},
+        {"points": [[0, 0], [1, 1]]}
+    ]}"#;
+    let json = json_output(
+        &["eval", "-", "--backend", "cpu", "--derivatives"],
+        Some(input),
+    );
+    // Pieces of 9 samples joined without repeating the joints: s (9 - 1) + 1.
+    let counts: Vec<usize> = (0..7)
+        .map(|i| points_of(&json, i, "points").len())
+        .collect();
+    assert_eq!(counts, [17, 25, 33, 9, 33, 3, 9]);
+    for (i, &count) in counts.iter().enumerate() {
+        assert_eq!(points_of(&json, i, "derivatives").len(), count);
+    }
+    let circle = points_of(&json, 2, "points");
+    // A few ulps of coordinates up to 6 sqrt(2), as the f64 reference rounds.
+    for p in &circle {
+        assert!((p[0].hypot(p[1]) - 6.0).abs() <= 1e-12, "{p:?}");
+    }
+    assert_eq!(circle[0], [6.0, 0.0]);
+    assert_eq!(circle[32], [6.0, 0.0]);
+    // Every spline passes through its points: the joints sit every 8 samples.
+    let spline = points_of(&json, 1, "points");
+    for (k, expected) in [[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]]
+        .iter()
+        .enumerate()
+    {
+        assert_eq!(&spline[8 * k], expected);
+    }
+    // An NPY file needs equal merged counts: 33 and 33 agree.
+    let dir = temp_dir("typed");
+    let output = dir.join("out.npy");
+    let rectangular = r#"{"samples": 9, "curves": [
+        {"type": "circle", "center": [0, 0], "radius": 6},
+        {"points": [[0, 0], [1, 1]], "samples": 33}]}"#;
+    let out = gputess(
+        &[
+            "eval",
+            "-",
+            "-o",
+            output.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ],
+        Some(rectangular),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(output.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_typed_curves_are_refused_by_the_file_index() {
+    // Curve 0 is four pieces; the message names curve 1 of the file.
+    let input = r#"{"samples": 4, "curves": [
+        {"type": "circle", "center": [0, 0], "radius": 1},
+        {"type": "circle", "center": [0, 0], "radius": 1, "tangents": [[0, 1]]}]}"#;
+    refused(
+        &["eval", "-", "--backend", "cpu"],
+        Some(input),
+        "curve 1: has a field `tangents`, which a `circle` curve does not take",
+    );
+    refused(
+        &["eval", "-", "--backend", "cpu"],
+        Some(r#"{"samples": 4, "curves": [{"type": "spiral", "points": [[0, 0]]}]}"#),
+        "curve 0: has type \"spiral\"; the valid types are bezier, hermite, catmull_rom",
+    );
+    refused(
+        &["eval", "-", "--backend", "cpu"],
+        Some(
+            r#"{"samples": 4, "curves": [{"type": "arc", "center": [0, 0], "radius": -1, "sweep": 1}]}"#,
+        ),
+        "curve 0: has radius -1.0; the radius must be finite and positive",
+    );
+}

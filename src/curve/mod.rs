@@ -6,10 +6,16 @@
 //!   Casteljau, Bernstein), derivatives, subdivision, degree elevation.
 //! - [`PowerCurve`]: the power-basis form and back.
 
+pub mod arclength;
 mod bernstein;
 mod bezier;
+pub mod catmull_rom;
+pub mod conic;
+pub mod flatten;
+pub mod hermite;
 mod point;
 mod power;
+mod typed;
 
 #[cfg(test)]
 mod tests;
@@ -22,3 +28,4 @@ pub(crate) use bezier::validate;
 pub use bezier::{BezierCurve, BezierView, Jet, Method, MAX_DEGREE};
 pub use point::{ControlPoint, Point, MAX_DIMENSION};
 pub use power::PowerCurve;
+pub use typed::TypedCurve;

@@ -15,6 +15,7 @@
 //! plus terms of the order of `2^-126` for results that underflow.
 
 pub mod accuracy;
+mod curves;
 mod eval;
 pub mod layout;
 mod pack;
@@ -28,6 +29,7 @@ use crate::curve::Method;
 use crate::error::{Error, INSTALL_HINT};
 use shaders::{compose, Kernel};
 
+pub use curves::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTOR};
 pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use pack::{
     kernel_parameter, to_kernel_f32, uniform_step, KernelScaling, GPU_MAX_DEGREE,
@@ -113,6 +115,8 @@ struct Inner {
     floor_pipeline_layout: wgpu::PipelineLayout,
     tessellation_layout: wgpu::BindGroupLayout,
     tessellation_pipeline_layout: wgpu::PipelineLayout,
+    curves_layout: wgpu::BindGroupLayout,
+    curves_pipeline_layout: wgpu::PipelineLayout,
     /// Built on first use, then reused: (kernel, writes derivatives).
     pipelines: Mutex<HashMap<(Kernel, bool), wgpu::ComputePipeline>>,
     /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
@@ -229,6 +233,8 @@ impl Engine {
                 stage: shaders::MeshStage::Vertices,
             },
         );
+        let curves_layout =
+            eval::bind_group_layout(&device, Kernel::Curves(shaders::CurveStage::ArcLength));
         let pipeline_layout = |layout: &wgpu::BindGroupLayout, label| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
@@ -240,6 +246,7 @@ impl Engine {
         let floor_pipeline_layout = pipeline_layout(&floor_layout, "gputess floor");
         let tessellation_pipeline_layout =
             pipeline_layout(&tessellation_layout, "gputess tessellation");
+        let curves_pipeline_layout = pipeline_layout(&curves_layout, "gputess curves");
         let binomials = eval::binomial_buffer(&device);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Device(format!(
@@ -269,6 +276,8 @@ impl Engine {
                 floor_pipeline_layout,
                 tessellation_layout,
                 tessellation_pipeline_layout,
+                curves_layout,
+                curves_pipeline_layout,
                 pipelines: Mutex::new(HashMap::new()),
                 binomials,
                 max_chunk_bytes,
@@ -363,6 +372,7 @@ impl Engine {
         });
         let layout = match kernel {
             Kernel::StoreFloor => &self.inner.floor_pipeline_layout,
+            Kernel::Curves(_) => &self.inner.curves_pipeline_layout,
             k if k.is_tessellation() => &self.inner.tessellation_pipeline_layout,
             _ => &self.inner.eval_pipeline_layout,
         };

@@ -84,6 +84,29 @@ pub const TESSELLATION_BINDINGS: [Binding; 5] = [
     binding("indices", BindingKind::StorageReadWrite),
 ];
 
+/// The bindings of `curves.wgsl`.
+pub const CURVES_BINDINGS: [Binding; 6] = [
+    binding("info", BindingKind::Uniform),
+    binding("headers", BindingKind::StorageRead),
+    binding("points", BindingKind::StorageRead),
+    binding("counts", BindingKind::StorageReadWrite),
+    binding("output", BindingKind::StorageReadWrite),
+    binding("vertex_params", BindingKind::StorageReadWrite),
+];
+
+/// A stage of the per-curve jobs (`shaders/curves.wgsl`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CurveStage {
+    /// One arc length per curve.
+    ArcLength,
+    /// Parameters at equal arc-length steps.
+    ArcLengthParams,
+    /// Flattening, first pass: segments per curve.
+    FlattenCount,
+    /// Flattening, second pass: the vertices.
+    FlattenWrite,
+}
+
 /// The degree tier of a curve-evaluation kernel: each tier has its own
 /// entry point, so that low degrees keep their control points in
 /// registers.
@@ -161,11 +184,13 @@ pub enum Kernel {
         /// Vertices or indices.
         stage: MeshStage,
     },
+    /// A per-curve job (`shaders/curves.wgsl`).
+    Curves(CurveStage),
 }
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 11] = [
+    pub const ALL: [Kernel; 15] = [
         Kernel::Eval {
             method: Method::DeCasteljau,
             tier: Tier::Low,
@@ -207,6 +232,10 @@ impl Kernel {
             layout: MeshLayout::Adaptive,
             stage: MeshStage::Indices,
         },
+        Kernel::Curves(CurveStage::ArcLength),
+        Kernel::Curves(CurveStage::ArcLengthParams),
+        Kernel::Curves(CurveStage::FlattenCount),
+        Kernel::Curves(CurveStage::FlattenWrite),
     ];
 
     /// The entry point's name in the composed module.
@@ -229,6 +258,12 @@ impl Kernel {
                 (Uniform, Indices) => "tessellate_indices",
                 (Adaptive, Vertices) => "tessellate_adaptive_vertices",
                 (Adaptive, Indices) => "tessellate_adaptive_indices",
+            },
+            Kernel::Curves(stage) => match stage {
+                CurveStage::ArcLength => "arc_length",
+                CurveStage::ArcLengthParams => "arc_length_params",
+                CurveStage::FlattenCount => "flatten_count",
+                CurveStage::FlattenWrite => "flatten_write",
             },
         }
     }
@@ -257,6 +292,7 @@ impl Kernel {
     pub fn bindings(self) -> &'static [Binding] {
         match self {
             Kernel::StoreFloor => &FLOOR_BINDINGS,
+            Kernel::Curves(_) => &CURVES_BINDINGS,
             k if k.is_tessellation() => &TESSELLATION_BINDINGS,
             _ => &EVAL_BINDINGS,
         }
@@ -293,6 +329,7 @@ impl Kernel {
                 "tessellate.wgsl",
                 include_str!("../../shaders/tessellate.wgsl"),
             )],
+            Kernel::Curves(_) => vec![("curves.wgsl", include_str!("../../shaders/curves.wgsl"))],
             Kernel::StoreFloor => vec![(
                 "store_floor.wgsl",
                 include_str!("../../shaders/store_floor.wgsl"),
@@ -316,6 +353,18 @@ pub fn shared_constants(kernel: Kernel) -> Vec<(&'static str, u32)> {
     let workgroup = WORKGROUP_SIZE as u32;
     match kernel {
         Kernel::StoreFloor => vec![("WORKGROUP_SIZE", workgroup)],
+        Kernel::Curves(_) => vec![
+            ("CURVES_WORKGROUP_SIZE", workgroup),
+            ("CURVE_MAX_POINTS", GPU_MAX_DEGREE as u32 + 1),
+            ("ARC_MAX_PIECES", super::curves::ARC_MAX_PIECES),
+            ("ARC_MAX_PIECES_PLUS_ONE", super::curves::ARC_MAX_PIECES + 1),
+            ("ARC_PROBES", super::curves::ARC_PROBES),
+            ("FLATTEN_MAX_SHRINKS", crate::curve::flatten::MAX_SHRINKS),
+            (
+                "FLATTEN_MAX_RATIONAL_SHRINKS",
+                super::curves::FLATTEN_MAX_RATIONAL_SHRINKS,
+            ),
+        ],
         k if k.is_tessellation() => vec![
             ("PATCH_WORKGROUP_SIZE", workgroup),
             ("PATCH_MAX_POINTS", PATCH_MAX_DEGREE as u32 + 1),
@@ -346,6 +395,11 @@ pub fn compose(kernel: Kernel) -> String {
     let mut source = String::from("// ---- generated from gpu::shaders::shared_constants ----\n");
     for (name, value) in shared_constants(kernel) {
         source.push_str(&format!("const {name}: u32 = {value}u;\n"));
+    }
+    if let Kernel::Curves(_) = kernel {
+        for (name, value) in super::curves::float_constants() {
+            source.push_str(&format!("const {name}: f32 = {value:?};\n"));
+        }
     }
     for (path, text) in kernel.parts() {
         source.push_str("// ---- shaders/");

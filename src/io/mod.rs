@@ -14,7 +14,10 @@ pub use bpt::{parse_bpt, read_bpt};
 /// embedded: `parse_bpt(TEAPOT_BPT)` never fails.
 pub const TEAPOT_BPT: &str = include_str!("../../data/teapot.bpt");
 pub use glb::{check_glb, write_glb};
-pub use json::{json_error, parse_batch, parse_batch_reader, read_batch, write_json, JsonBatch};
+pub use json::{
+    json_error, merge_groups, parse_batch, parse_batch_reader, read_batch, write_json, CurveGroup,
+    JsonBatch,
+};
 pub use npy::{check_npy, check_npy_batch, write_npy};
 pub use obj::{write_mesh_json, write_obj};
 pub use patches_json::{parse_patches_json, read_patches_json};

@@ -1,0 +1,833 @@
+//! Arc length `s(u) = ∫_0^u |C'(t)| dt` of polynomial and rational Bézier
+//! curves of any degree, and its inverse (arc-length parameterisation).
+//!
+//! The reference integrates the speed `|C'(t)|` by adaptive Gauss-Kronrod
+//! quadrature (7 Gauss nodes embedded in 15 Kronrod nodes): an interval is
+//! accepted when the two rules agree to its share of the requested
+//! accuracy, else it is halved. `|C'|` is not a polynomial (it is the
+//! square root of one, with kinks at cusps), so no fixed rule is exact;
+//! the Kronrod value is far more accurate than the Gauss-Kronrod
+//! difference that accepts it, which makes the error estimate
+//! conservative. Segments and polynomial quadratics have closed forms.
+//!
+//! ```
+//! use gputess::curve::{arclength, BezierCurve};
+//! // A straight cubic of length 3 with an uneven parameterisation.
+//! let c = BezierCurve::from_points(&[[0.0, 0.0], [2.0, 0.0], [2.5, 0.0], [3.0, 0.0]])?;
+//! let s = arclength::arc_length(c.view(), arclength::DEFAULT_ACCURACY)?;
+//! assert!((s - 3.0).abs() < 1e-12);
+//! # Ok::<(), gputess::Error>(())
+//! ```
+
+use super::bezier::{BezierView, Lanes};
+use super::MAX_DEGREE;
+use crate::error::Error;
+use crate::scale::{largest_exponent, scale_by_power_of_two};
+
+/// The relative accuracy used when none is given: `1e-12`.
+pub const DEFAULT_ACCURACY: f64 = 1e-12;
+
+/// Halvings of `[0, 1]` after which an interval is accepted whatever its
+/// estimate (an interval of `2^-40`: only a cusp, where the speed has a
+/// kink, gets near it).
+const MAX_DEPTH: u32 = 40;
+
+/// The 8-point Gauss-Legendre rule on `[-1, 1]` as `(node, weight)` for
+/// the non-negative nodes (the rule is symmetric); exact for polynomials
+/// of degree 15. The GPU kernel's fixed-order rule.
+pub const GAUSS_LEGENDRE_8: [(f64, f64); 4] = [
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362_0),
+    (0.525_532_409_916_329_0, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
+];
+
+/// Kronrod nodes on `[0, 1)` of the 15-point rule (the odd ones,
+/// `KRONROD_NODES[1]`, `[3]`, `[5]`, and 0 are the 7 Gauss nodes).
+const KRONROD_NODES: [f64; 8] = [
+    0.991_455_371_120_812_6,
+    0.949_107_912_342_758_5,
+    0.864_864_423_359_769_1,
+    0.741_531_185_599_394_4,
+    0.586_087_235_467_691_1,
+    0.405_845_151_377_397_2,
+    0.207_784_955_007_898_5,
+    0.0,
+];
+const KRONROD_WEIGHTS: [f64; 8] = [
+    0.022_935_322_010_529_22,
+    0.063_092_092_629_978_55,
+    0.104_790_010_322_250_2,
+    0.140_653_259_715_525_9,
+    0.169_004_726_639_267_9,
+    0.190_350_578_064_785_4,
+    0.204_432_940_075_298_9,
+    0.209_482_141_084_727_8,
+];
+/// Weights of the 7-point Gauss rule at `KRONROD_NODES[1, 3, 5, 7]`.
+const GAUSS_7_WEIGHTS: [f64; 4] = [
+    0.129_484_966_168_869_7,
+    0.279_705_391_489_276_7,
+    0.381_830_050_505_118_9,
+    0.417_959_183_673_469_4,
+];
+
+/// Checks a relative accuracy: finite and in `(0, 1)`.
+///
+/// # Errors
+/// [`Error::InvalidOption`] naming `accuracy` otherwise.
+pub fn check_accuracy(accuracy: f64) -> Result<(), Error> {
+    if accuracy.is_finite() && accuracy > 0.0 && accuracy < 1.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidOption {
+            option: "accuracy",
+            reason: format!("{accuracy:?}; a relative accuracy must be in (0, 1), e.g. 1e-12"),
+        })
+    }
+}
+
+/// The speed `|C'(t)|` of one curve, with the curve scaled by a power of
+/// two when its coordinates or weights are far from 1 (lengths scale back
+/// exactly).
+pub(crate) struct Speed {
+    dimension: usize,
+    /// Polynomial curves: the hodograph `n (P_{i+1} - P_i)`, degree `n - 1`.
+    hodograph: Vec<[f64; 4]>,
+    /// Rational curves: homogeneous control points `(w_i P_i, w_i)`.
+    homogeneous: Option<Vec<Lanes>>,
+    work: Vec<Lanes>,
+    /// Lengths of the scaled curve are multiplied by `2^exponent`.
+    exponent: i32,
+}
+
+impl Speed {
+    pub(crate) fn new(curve: BezierView<'_>) -> Self {
+        let a = largest_exponent(curve.coords());
+        let b = curve.weights().map_or(0, largest_exponent);
+        let exponent = if a.abs() > 256 { a } else { 0 };
+        let weight_shift = if b.abs() > 256 { b } else { 0 };
+        let d = curve.dimension();
+        let n = curve.degree();
+        let scaled = |i: usize, c: usize| scale_by_power_of_two(curve.point(i)[c], -exponent);
+        let mut speed = Speed {
+            dimension: d,
+            hodograph: Vec::new(),
+            homogeneous: None,
+            work: Vec::with_capacity(n + 1),
+            exponent,
+        };
+        if curve.is_rational() {
+            let points = (0..=n)
+                .map(|i| {
+                    let w = scale_by_power_of_two(curve.weight(i), -weight_shift);
+                    let mut h = [0.0; 5];
+                    for (c, slot) in h.iter_mut().enumerate().take(d) {
+                        *slot = w * scaled(i, c);
+                    }
+                    h[4] = w;
+                    h
+                })
+                .collect();
+            speed.homogeneous = Some(points);
+        } else {
+            speed.hodograph = (0..n)
+                .map(|i| {
+                    let mut v = [0.0; 4];
+                    for (c, slot) in v.iter_mut().enumerate().take(d) {
+                        *slot = n as f64 * (scaled(i + 1, c) - scaled(i, c));
+                    }
+                    v
+                })
+                .collect();
+        }
+        speed
+    }
+
+    /// `|C'(t)|` of the scaled curve.
+    pub(crate) fn at(&mut self, t: f64) -> f64 {
+        let s = 1.0 - t;
+        let d = self.dimension;
+        match &self.homogeneous {
+            None => {
+                if self.hodograph.is_empty() {
+                    return 0.0;
+                }
+                let mut work = [[0.0; 4]; MAX_DEGREE];
+                let m = self.hodograph.len();
+                work[..m].copy_from_slice(&self.hodograph);
+                for level in (1..m).rev() {
+                    for i in 0..level {
+                        for c in 0..d {
+                            work[i][c] = s * work[i][c] + t * work[i + 1][c];
+                        }
+                    }
+                }
+                work[0][..d].iter().map(|x| x * x).sum::<f64>().sqrt()
+            }
+            Some(points) => {
+                let n = points.len() - 1;
+                if n == 0 {
+                    return 0.0;
+                }
+                self.work.clear();
+                self.work.extend_from_slice(points);
+                for level in (2..=n).rev() {
+                    for i in 0..level {
+                        for c in 0..5 {
+                            self.work[i][c] = s * self.work[i][c] + t * self.work[i + 1][c];
+                        }
+                    }
+                }
+                // Level 1: N = (1-t) b0 + t b1, N' = n (b1 - b0).
+                let (b0, b1) = (self.work[0], self.work[1]);
+                let w = s * b0[4] + t * b1[4];
+                let w1 = n as f64 * (b1[4] - b0[4]);
+                let mut sum = 0.0;
+                for c in 0..d {
+                    let p = (s * b0[c] + t * b1[c]) / w;
+                    let dp = (n as f64 * (b1[c] - b0[c]) - p * w1) / w;
+                    sum += dp * dp;
+                }
+                sum.sqrt()
+            }
+        }
+    }
+
+    /// The parameters in `(0, 1)` where a one-dimensional curve turns
+    /// back: sign changes of `C'`, where the speed `|C'|` has a kink.
+    /// (In two or more dimensions a kink needs every component of `C'` to
+    /// vanish at once, a cusp, which the error estimate catches.)
+    fn kinks(&mut self) -> Vec<f64> {
+        if self.dimension != 1 || self.homogeneous.is_some() || self.hodograph.len() < 2 {
+            return Vec::new();
+        }
+        let hodograph = |t: f64, h: &[[f64; 4]]| {
+            let mut work: Vec<f64> = h.iter().map(|v| v[0]).collect();
+            for level in (1..work.len()).rev() {
+                for i in 0..level {
+                    work[i] = (1.0 - t) * work[i] + t * work[i + 1];
+                }
+            }
+            work[0]
+        };
+        let samples = 8 * self.hodograph.len() + 1;
+        let mut roots = Vec::new();
+        let mut prev = (0.0, hodograph(0.0, &self.hodograph));
+        for j in 1..samples {
+            let t = j as f64 / (samples - 1) as f64;
+            let v = hodograph(t, &self.hodograph);
+            if (prev.1 < 0.0) != (v < 0.0) && prev.1 != 0.0 && v != 0.0 {
+                let (mut lo, mut hi) = (prev.0, t);
+                let lo_negative = prev.1 < 0.0;
+                for _ in 0..64 {
+                    let mid = 0.5 * (lo + hi);
+                    if (hodograph(mid, &self.hodograph) < 0.0) == lo_negative {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                roots.push(0.5 * (lo + hi));
+            }
+            prev = (t, v);
+        }
+        roots
+    }
+
+    /// Turns a length of the scaled curve into one of the curve.
+    pub(crate) fn unscale(&self, length: f64) -> f64 {
+        scale_by_power_of_two(length, self.exponent)
+    }
+
+    /// `(Kronrod-15, Gauss-7)` estimates of `∫_a^b |C'|`.
+    fn kronrod(&mut self, a: f64, b: f64) -> (f64, f64) {
+        let half = 0.5 * (b - a);
+        let mid = 0.5 * (a + b);
+        let centre = self.at(mid);
+        let mut k = KRONROD_WEIGHTS[7] * centre;
+        let mut g = GAUSS_7_WEIGHTS[3] * centre;
+        for j in 0..7 {
+            let x = half * KRONROD_NODES[j];
+            let f = self.at(mid - x) + self.at(mid + x);
+            k += KRONROD_WEIGHTS[j] * f;
+            if j % 2 == 1 {
+                g += GAUSS_7_WEIGHTS[j / 2] * f;
+            }
+        }
+        (k * half, g * half)
+    }
+}
+
+/// The cumulative arc length of a curve at the ends of the intervals the
+/// adaptive quadrature accepted: `s(knots[k]) = cumulative[k]`, with
+/// `knots[0] = 0`, `cumulative[0] = 0` and `knots.last() = 1`.
+///
+/// ```
+/// use gputess::curve::{arclength::ArcLengthTable, BezierCurve};
+/// let c = BezierCurve::from_points(&[[0.0, 0.0], [1.0, 2.0], [3.0, 3.0], [4.0, 0.0]])?;
+/// let table = ArcLengthTable::new(c.view(), 1e-12)?;
+/// let t = table.param_at(0.5 * table.length());
+/// assert!((table.length_at(t) - 0.5 * table.length()).abs() < 1e-10);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArcLengthTable {
+    knots: Vec<f64>,
+    cumulative: Vec<f64>,
+    /// The sum of the accepted intervals' error estimates (absolute).
+    error_estimate: f64,
+    accuracy: f64,
+    exponent: i32,
+    curve: crate::curve::BezierCurve,
+}
+
+impl ArcLengthTable {
+    /// Integrates `curve`'s speed to the relative `accuracy`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for an accuracy outside `(0, 1)`.
+    pub fn new(curve: BezierView<'_>, accuracy: f64) -> Result<Self, Error> {
+        check_accuracy(accuracy)?;
+        let mut speed = Speed::new(curve);
+        let (whole, coarse) = speed.kronrod(0.0, 1.0);
+        let chord = chord_length(curve);
+        // The tolerance is relative to the length; a first estimate (or
+        // the chord, a lower bound) stands in for it.
+        let scale = speed.unscale(1.0);
+        let budget = accuracy * whole.max(chord / scale).max(f64::MIN_POSITIVE);
+        let mut knots = vec![0.0];
+        let mut cumulative = vec![0.0];
+        let mut error_estimate = 0.0;
+        // Depth-first, left interval first, so that knots come out sorted.
+        // Intervals start at the speed's kinks, where both rules can agree
+        // and still be wrong.
+        let breaks = speed.kinks();
+        let mut stack: Vec<(f64, f64, u32, Option<(f64, f64)>)> = Vec::new();
+        if breaks.is_empty() {
+            stack.push((0.0, 1.0, 0, Some((whole, coarse))));
+        } else {
+            let mut ends = vec![1.0];
+            ends.extend(breaks.iter().rev());
+            ends.push(0.0);
+            for w in ends.windows(2) {
+                stack.push((w[1], w[0], 0, None));
+            }
+        }
+        while let Some((a, b, depth, known)) = stack.pop() {
+            let (k, g) = known.unwrap_or_else(|| speed.kronrod(a, b));
+            let error = (k - g).abs();
+            // Below a few ulps of the interval's own length no split can
+            // help: accept (a budget under f64's resolution would otherwise
+            // split forever).
+            let resolved = error <= 16.0 * f64::EPSILON * k.abs();
+            if error <= budget * (b - a) || resolved || depth >= MAX_DEPTH {
+                let total = cumulative.last().copied().unwrap_or(0.0) + k;
+                knots.push(b);
+                cumulative.push(total);
+                error_estimate += error;
+            } else {
+                let mid = 0.5 * (a + b);
+                stack.push((mid, b, depth + 1, None));
+                stack.push((a, mid, depth + 1, None));
+            }
+        }
+        let exponent = speed.exponent;
+        for c in &mut cumulative {
+            *c = scale_by_power_of_two(*c, exponent);
+        }
+        Ok(ArcLengthTable {
+            knots,
+            cumulative,
+            error_estimate: scale_by_power_of_two(error_estimate, exponent),
+            accuracy,
+            exponent,
+            curve: curve.to_curve(),
+        })
+    }
+
+    /// The whole length `s(1)`.
+    #[must_use]
+    pub fn length(&self) -> f64 {
+        self.cumulative.last().copied().unwrap_or(0.0)
+    }
+
+    /// The sum of the accepted intervals' Gauss-Kronrod differences: a
+    /// conservative estimate of the absolute error of [`Self::length`].
+    #[must_use]
+    pub fn error_estimate(&self) -> f64 {
+        self.error_estimate
+    }
+
+    /// The parameters at which the cumulative length is tabulated.
+    #[must_use]
+    pub fn knots(&self) -> &[f64] {
+        &self.knots
+    }
+
+    /// `s(t)` for `t` in `[0, 1]` (clamped).
+    #[must_use]
+    pub fn length_at(&self, t: f64) -> f64 {
+        let t = t.clamp(0.0, 1.0);
+        let k = self.interval_of_param(t);
+        let mut speed = Speed::new(self.curve.view());
+        let partial = speed.kronrod(self.knots[k], t).0;
+        self.cumulative[k] + speed.unscale(partial)
+    }
+
+    fn interval_of_param(&self, t: f64) -> usize {
+        let k = self.knots.partition_point(|&x| x <= t);
+        k.saturating_sub(1).min(self.knots.len() - 2)
+    }
+
+    /// The parameter `t` with `s(t) = s` (clamped to `[0, length]`), by a
+    /// Newton iteration on `s(t) - s` kept inside the bracketing table
+    /// interval (bisection whenever Newton would leave it).
+    #[must_use]
+    pub fn param_at(&self, s: f64) -> f64 {
+        let mut speed = Speed::new(self.curve.view());
+        self.solve(&mut speed, s)
+    }
+
+    fn solve(&self, speed: &mut Speed, s: f64) -> f64 {
+        let total = self.length();
+        if s <= 0.0 || total <= 0.0 {
+            return 0.0;
+        }
+        if s >= total {
+            return 1.0;
+        }
+        let k = self
+            .cumulative
+            .partition_point(|&c| c <= s)
+            .saturating_sub(1)
+            .min(self.knots.len() - 2);
+        let (mut lo, mut hi) = (self.knots[k], self.knots[k + 1]);
+        let (s_lo, s_hi) = (self.cumulative[k], self.cumulative[k + 1]);
+        let scale = scale_by_power_of_two(1.0, self.exponent);
+        // Work in the scaled curve's units.
+        let target = (s - s_lo) / scale;
+        let width = (s_hi - s_lo) / scale;
+        let start = self.knots[k];
+        let mut t = if width > 0.0 {
+            lo + (hi - lo) * (target / width)
+        } else {
+            lo
+        };
+        let goal = self.accuracy * total / scale;
+        for _ in 0..64 {
+            let f = speed.kronrod(start, t).0 - target;
+            if f.abs() <= goal {
+                break;
+            }
+            if f > 0.0 {
+                hi = t;
+            } else {
+                lo = t;
+            }
+            let v = speed.at(t);
+            let newton = t - f / v;
+            t = if v > 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            if hi - lo <= f64::EPSILON * hi {
+                break;
+            }
+        }
+        t
+    }
+
+    /// `n` parameters `t_j` with `s(t_j) = j / (n - 1) * length` (`t_0 = 0`,
+    /// `t_{n-1} = 1`; one sample means `t = 0`).
+    #[must_use]
+    pub fn equal_length_params(&self, n: usize) -> Vec<f64> {
+        let mut speed = Speed::new(self.curve.view());
+        let total = self.length();
+        (0..n)
+            .map(|j| match j {
+                0 => 0.0,
+                j if j + 1 == n => 1.0,
+                j => self.solve(&mut speed, total * j as f64 / (n - 1) as f64),
+            })
+            .collect()
+    }
+}
+
+/// The GPU kernel's rule in f64, for tests and tuning: the speed is
+/// sampled at `probes + 1` parameters, the piece count is
+/// `ceil(factor * max|Δs| * probes / max(s_min, min_ratio * s_max))` clamped
+/// to `1..=max_pieces`, and each equal piece gets the 8-point
+/// Gauss-Legendre rule. Returns `(length, pieces)`.
+#[must_use]
+pub fn fixed_order_length(
+    curve: BezierView<'_>,
+    factor: f64,
+    probes: u32,
+    min_ratio: f64,
+    max_pieces: u32,
+) -> (f64, u32) {
+    let mut speed = Speed::new(curve);
+    let mut previous = speed.at(0.0);
+    let (mut low, mut high, mut jump) = (previous, previous, 0.0f64);
+    for k in 1..=probes {
+        let v = speed.at(f64::from(k) / f64::from(probes));
+        jump = jump.max((v - previous).abs());
+        low = low.min(v);
+        high = high.max(v);
+        previous = v;
+    }
+    let floor = low.max(min_ratio * high);
+    let pieces = if floor > 0.0 {
+        (factor * jump * f64::from(probes) / floor)
+            .ceil()
+            .clamp(1.0, f64::from(max_pieces)) as u32
+    } else {
+        1
+    };
+    let mut total = 0.0;
+    for k in 0..pieces {
+        let (a, b) = (
+            f64::from(k) / f64::from(pieces),
+            f64::from(k + 1) / f64::from(pieces),
+        );
+        let (half, mid) = (0.5 * (b - a), 0.5 * (a + b));
+        for &(x, w) in &GAUSS_LEGENDRE_8 {
+            total += w * half * (speed.at(mid - half * x) + speed.at(mid + half * x));
+        }
+    }
+    (speed.unscale(total), pieces)
+}
+
+/// `|P_n - P_0|`, a lower bound of the length.
+fn chord_length(curve: BezierView<'_>) -> f64 {
+    let n = curve.degree();
+    let (a, b) = (curve.point(0), curve.point(n));
+    // Scaled by the largest coordinate so that the squares cannot overflow.
+    let m = a.iter().chain(b).fold(0.0f64, |m, x| m.max(x.abs()));
+    if m == 0.0 {
+        return 0.0;
+    }
+    m * a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| ((y - x) / m).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The arc length of `curve` to the relative `accuracy`: the closed form
+/// for segments and well-conditioned polynomial quadratics
+/// ([`quadratic_length`]), else adaptive Gauss-Kronrod ([`ArcLengthTable`]).
+///
+/// # Errors
+/// [`Error::InvalidOption`] for an accuracy outside `(0, 1)`.
+pub fn arc_length(curve: BezierView<'_>, accuracy: f64) -> Result<f64, Error> {
+    check_accuracy(accuracy)?;
+    if let Some(exact) = closed_form_length(curve) {
+        return Ok(exact);
+    }
+    Ok(ArcLengthTable::new(curve, accuracy)?.length())
+}
+
+/// The closed-form length where one applies: a polynomial segment (or a
+/// rational one, the same point set), a point, or a polynomial quadratic
+/// whose closed form is well conditioned.
+#[must_use]
+pub fn closed_form_length(curve: BezierView<'_>) -> Option<f64> {
+    match curve.degree() {
+        0 => Some(0.0),
+        1 => Some(chord_length(curve)),
+        2 if !curve.is_rational() => {
+            let p = |i: usize| curve.point(i);
+            quadratic_length(p(0), p(1), p(2))
+        }
+        _ => None,
+    }
+}
+
+/// The length of the polynomial quadratic with control points `p0, p1,
+/// p2`, in closed form. With `a = p0 - 2 p1 + p2`, `b = p1 - p0`,
+/// `C'(t) = 2 (a t + b)` and
+/// `L = 2 sqrt(A) [F(u)]_{u0}^{u1}`, `F(u) = (u sqrt(u^2 + k^2) + k^2 asinh(u / k)) / 2`,
+/// where `A = a.a`, `u0 = a.b / A`, `u1 = u0 + 1`, `k^2 = (A b.b - (a.b)^2) / A^2`.
+/// `None` where the formula would cancel badly (`|u0|` over 8: the curve
+/// is nearly a uniformly traced segment, and quadrature is exact enough).
+///
+/// ```
+/// // The parabola y = x^2 on [0, 1]: (0,0), (0.5,0), (1,1).
+/// let l = gputess::curve::arclength::quadratic_length(&[0.0, 0.0], &[0.5, 0.0], &[1.0, 1.0]).unwrap();
+/// let exact = (5f64.sqrt() / 2.0) + 2f64.asinh() / 4.0;
+/// assert!((l - exact).abs() < 1e-15);
+/// ```
+#[must_use]
+pub fn quadratic_length(p0: &[f64], p1: &[f64], p2: &[f64]) -> Option<f64> {
+    let m = p0
+        .iter()
+        .chain(p1)
+        .chain(p2)
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    if m == 0.0 || !m.is_finite() {
+        return (m == 0.0).then_some(0.0);
+    }
+    // Work at unit scale so that the squares stay in range.
+    let a: Vec<f64> = (0..p0.len())
+        .map(|c| (p0[c] - 2.0 * p1[c] + p2[c]) / m)
+        .collect();
+    let b: Vec<f64> = (0..p0.len()).map(|c| (p1[c] - p0[c]) / m).collect();
+    let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
+    let big_a = dot(&a, &a);
+    let ab = dot(&a, &b);
+    let bb = dot(&b, &b);
+    if big_a == 0.0 {
+        return Some(2.0 * bb.sqrt() * m);
+    }
+    let u0 = ab / big_a;
+    if u0.abs() > 8.0 {
+        return None;
+    }
+    let u1 = u0 + 1.0;
+    let k2 = ((big_a * bb - ab * ab) / (big_a * big_a)).max(0.0);
+    let k = k2.sqrt();
+    let f = |u: f64| {
+        let r = (u * u + k2).sqrt();
+        let log_term = if k > 0.0 { k2 * (u / k).asinh() } else { 0.0 };
+        0.5 * (u * r + log_term)
+    };
+    let f_abs = |u: f64| if k > 0.0 { f(u) } else { 0.5 * u * u.abs() };
+    Some(2.0 * big_a.sqrt() * (f_abs(u1) - f_abs(u0)) * m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::curve::BezierCurve;
+    use rand::{Rng, SeedableRng};
+
+    fn gauss_kronrod(f: impl Fn(f64) -> f64) -> (f64, f64) {
+        let mut k = KRONROD_WEIGHTS[7] * f(0.0);
+        let mut g = GAUSS_7_WEIGHTS[3] * f(0.0);
+        for j in 0..7 {
+            let x = KRONROD_NODES[j];
+            let v = f(x) + f(-x);
+            k += KRONROD_WEIGHTS[j] * v;
+            if j % 2 == 1 {
+                g += GAUSS_7_WEIGHTS[j / 2] * v;
+            }
+        }
+        (k, g)
+    }
+
+    #[test]
+    fn quadrature_rules_are_exact_to_their_degree() {
+        // Any wrong digit in a node or weight breaks exactness.
+        for power in 0..=22 {
+            let exact = if power % 2 == 1 {
+                0.0
+            } else {
+                2.0 / (power as f64 + 1.0)
+            };
+            let (k, g) = gauss_kronrod(|x| x.powi(power));
+            assert!(
+                (k - exact).abs() < 1e-15,
+                "Kronrod x^{power}: {k} vs {exact}"
+            );
+            if power <= 13 {
+                assert!((g - exact).abs() < 1e-15, "Gauss-7 x^{power}: {g}");
+            }
+            if power <= 15 {
+                let gl: f64 = GAUSS_LEGENDRE_8
+                    .iter()
+                    .map(|&(x, w)| w * (x.powi(power) + (-x).powi(power)))
+                    .sum();
+                assert!((gl - exact).abs() < 1e-15, "Gauss-8 x^{power}: {gl}");
+            }
+        }
+        let (k, _) = gauss_kronrod(|x| x.powi(24));
+        assert!((k - 2.0 / 25.0).abs() > 1e-12, "x^24 should not be exact");
+    }
+
+    #[test]
+    fn segments_and_straight_curves() {
+        let c = BezierCurve::from_points(&[[1.0, 1.0], [4.0, 5.0]]).unwrap();
+        assert_eq!(arc_length(c.view(), 1e-12).unwrap(), 5.0);
+        // A straight cubic traced unevenly: the speed has no kink.
+        let c =
+            BezierCurve::from_points(&[[0.0, 0.0], [3.0, 4.0], [3.3, 4.4], [6.0, 8.0]]).unwrap();
+        let s = ArcLengthTable::new(c.view(), 1e-12).unwrap().length();
+        assert!((s - 10.0).abs() < 1e-11, "{s}");
+        // A straight cubic that turns back: length 1 + 1 + 1 from 0 to 1.5 and back.
+        let c = BezierCurve::from_points(&[[0.0], [3.0], [-2.0], [1.0]]).unwrap();
+        let exact = reference_by_roots_1d(&[0.0, 3.0, -2.0, 1.0]);
+        let s = ArcLengthTable::new(c.view(), 1e-12).unwrap().length();
+        assert!((s - exact).abs() < 1e-10 * exact, "{s} vs {exact}");
+    }
+
+    /// Length of a 1D cubic: the total variation, from the roots of C'.
+    fn reference_by_roots_1d(p: &[f64; 4]) -> f64 {
+        let c = BezierCurve::from_slices(&p.map(|x| [x])).unwrap();
+        // C'(t) = 3[(p1-p0)(1-t)^2 + 2(p2-p1)t(1-t) + (p3-p2)t^2].
+        let (a, b, d) = (p[1] - p[0], p[2] - p[1], p[3] - p[2]);
+        let qa = a - 2.0 * b + d;
+        let qb = 2.0 * (b - a);
+        let qc = a;
+        let disc = qb * qb - 4.0 * qa * qc;
+        let mut ts = vec![0.0, 1.0];
+        if disc > 0.0 {
+            for r in [
+                (-qb - disc.sqrt()) / (2.0 * qa),
+                (-qb + disc.sqrt()) / (2.0 * qa),
+            ] {
+                if r > 0.0 && r < 1.0 {
+                    ts.push(r);
+                }
+            }
+        }
+        ts.sort_by(f64::total_cmp);
+        ts.windows(2)
+            .map(|w| (c.eval(w[1])[0] - c.eval(w[0])[0]).abs())
+            .sum()
+    }
+
+    #[test]
+    fn circle_arcs_match_r_theta() {
+        for &(theta, r) in &[
+            (0.3, 1.0),
+            (std::f64::consts::FRAC_PI_2, 2.5),
+            (2.5, 1e-3),
+            (1.0, 1e200),
+        ] {
+            let h: f64 = theta / 2.0;
+            let w = h.cos();
+            let c = BezierCurve::from_points(&[
+                [r, 0.0],
+                [r, r * h.tan()],
+                [r * theta.cos(), r * theta.sin()],
+            ])
+            .unwrap()
+            .with_weights(vec![1.0, w, 1.0])
+            .unwrap();
+            let s = arc_length(c.view(), 1e-12).unwrap();
+            let exact = r * theta;
+            assert!(
+                (s - exact).abs() <= 1e-12 * exact * 4.0,
+                "theta {theta} r {r}: {s} vs {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn quadratic_closed_form_matches_quadrature() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut checked = 0;
+        for _ in 0..2000 {
+            let p: Vec<[f64; 2]> = (0..3)
+                .map(|_| [rng.random::<f64>(), rng.random::<f64>()])
+                .collect();
+            let c = BezierCurve::from_points(&p).unwrap();
+            let numeric = ArcLengthTable::new(c.view(), 1e-14).unwrap().length();
+            if let Some(exact) = quadratic_length(&p[0], &p[1], &p[2]) {
+                assert!(
+                    (exact - numeric).abs() <= 1e-13 * numeric,
+                    "{p:?}: {exact} vs {numeric}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 1900, "closed form used for {checked}");
+        // A collinear quadratic that turns back (k = 0): length by hand.
+        let l = quadratic_length(&[0.0, 0.0], &[2.0, 0.0], &[0.0, 0.0]).unwrap();
+        assert!((l - 2.0).abs() < 1e-15, "{l}");
+    }
+
+    #[test]
+    fn random_curves_meet_the_requested_accuracy() {
+        // Reference: the same integral at 1e-15 with every interval split
+        // in four more, so that its own error is far below the checks.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut worst: f64 = 0.0;
+        for case in 0..300 {
+            let degree = 1 + case % 9;
+            let dim = 1 + case % 4;
+            let coords: Vec<f64> = (0..(degree + 1) * dim)
+                .map(|_| rng.random::<f64>() * 100.0)
+                .collect();
+            let mut c = BezierCurve::new(dim, coords).unwrap();
+            if case % 3 == 0 {
+                let w = (0..=degree)
+                    .map(|_| 0.2 + rng.random::<f64>() * 3.0)
+                    .collect();
+                c = c.with_weights(w).unwrap();
+            }
+            let table = ArcLengthTable::new(c.view(), 1e-10).unwrap();
+            let fine = refined_length(&c);
+            let rel = (table.length() - fine).abs() / fine;
+            worst = worst.max(rel);
+            assert!(
+                rel <= 1e-10,
+                "case {case}: {} vs {fine} ({rel:e})",
+                table.length()
+            );
+            assert!(table.error_estimate() <= 1e-10 * fine * 1.01);
+        }
+        assert!(worst > 0.0);
+    }
+
+    fn refined_length(c: &BezierCurve) -> f64 {
+        let table = ArcLengthTable::new(c.view(), 1e-14).unwrap();
+        let mut speed = Speed::new(c.view());
+        table
+            .knots()
+            .windows(2)
+            .map(|w| {
+                let h = (w[1] - w[0]) / 4.0;
+                (0..4)
+                    .map(|q| {
+                        speed
+                            .kronrod(w[0] + q as f64 * h, w[0] + (q + 1) as f64 * h)
+                            .0
+                    })
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+            * speed.unscale(1.0)
+    }
+
+    #[test]
+    fn equal_length_params_split_the_length_evenly() {
+        let c =
+            BezierCurve::from_points(&[[0.0, 0.0], [1.0, 3.0], [4.0, -2.0], [5.0, 1.0]]).unwrap();
+        let table = ArcLengthTable::new(c.view(), 1e-12).unwrap();
+        let n = 33;
+        let ts = table.equal_length_params(n);
+        assert_eq!((ts[0], ts[n - 1]), (0.0, 1.0));
+        for (j, &t) in ts.iter().enumerate() {
+            let s = table.length_at(t);
+            let want = table.length() * j as f64 / (n - 1) as f64;
+            assert!(
+                (s - want).abs() <= 1e-11 * table.length(),
+                "sample {j}: {s} vs {want}"
+            );
+        }
+        assert!(ts.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    #[test]
+    fn bad_accuracy_is_refused() {
+        let c = BezierCurve::from_points(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]]).unwrap();
+        for a in [0.0, -1e-9, 1.0, 2.0, f64::NAN, f64::INFINITY] {
+            let e = arc_length(c.view(), a).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    Error::InvalidOption {
+                        option: "accuracy",
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+        }
+    }
+}
