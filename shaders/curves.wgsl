@@ -470,3 +470,95 @@ fn flatten_write(@builtin(global_invocation_id) gid: vec3<u32>) {
     let written = march(h, true);
     counts[index] = written;
 }
+
+// ---- differential geometry ----
+
+// One invocation per sample: `counts` holds (curve, sample) pairs and
+// `vertex_params` the sample's parameter. Writes DIFFERENTIAL_FLOATS floats:
+// the unit tangent (4), the normal (4), and, for C' and C'' divided by m
+// (the larger's largest component), the curvature's numerator (the signed
+// cross product in 2D, |C' x C''| otherwise), the speed |C'| and m; the
+// host divides (κ = numerator / speed^3 / m, infinite at a cusp).
+@compute @workgroup_size(CURVES_WORKGROUP_SIZE)
+fn differential(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let item = curve_index(gid);
+    if (item >= info.curve_count) {
+        return;
+    }
+    let h = headers[counts[2u * item]];
+    let sample = counts[2u * item + 1u];
+    let t = vertex_params[item];
+    let n = h.degree;
+    load_curve(h);
+    for (var i = 0u; i <= n; i++) {
+        work[i] = ctrl[i];
+        work_w[i] = ctrl_w[i];
+    }
+    // De Casteljau with the derivatives read off the last levels:
+    // N' = n (b1 - b0) at level 1, N'' = n (n-1) (b2 - 2 b1 + b0) at level 2.
+    let s = 1.0 - t;
+    var first = vec4<f32>(0.0);
+    var first_w = 0.0;
+    var second = vec4<f32>(0.0);
+    var second_w = 0.0;
+    for (var level = n; level > 0u; level--) {
+        if (level == 2u) {
+            let nn = f32(n * (n - 1u));
+            second = nn * (work[2] - 2.0 * work[1] + work[0]);
+            second_w = nn * (work_w[2] - 2.0 * work_w[1] + work_w[0]);
+        }
+        if (level == 1u) {
+            first = f32(n) * (work[1] - work[0]);
+            first_w = f32(n) * (work_w[1] - work_w[0]);
+        }
+        for (var i = 0u; i < level; i++) {
+            work[i] = s * work[i] + t * work[i + 1u];
+            work_w[i] = s * work_w[i] + t * work_w[i + 1u];
+        }
+    }
+    let w = work_w[0];
+    let p = work[0] / w;
+    let d1 = (first - p * first_w) / w;
+    let d2 = (second - 2.0 * d1 * first_w - p * second_w) / w;
+    // Scaled by the larger derivative, as the reference does.
+    let m = max(max(abs(d1.x), max(abs(d1.y), max(abs(d1.z), abs(d1.w)))),
+                max(abs(d2.x), max(abs(d2.y), max(abs(d2.z), abs(d2.w)))));
+    var tangent = vec4<f32>(0.0);
+    var normal = vec4<f32>(0.0);
+    var numerator = 0.0;
+    var speed = 0.0;
+    if (m > 0.0) {
+        let a = d1 / m;
+        let b = d2 / m;
+        speed = length(a);
+        var direction = a;
+        if (speed == 0.0) {
+            direction = b;
+        }
+        tangent = direction / length(direction);
+        if (h.dimension == 2u) {
+            normal = vec4<f32>(-tangent.y, tangent.x, 0.0, 0.0);
+            numerator = a.x * b.y - a.y * b.x;
+        } else if (h.dimension > 2u) {
+            let perpendicular = b - dot(b, tangent) * tangent;
+            let size = length(perpendicular);
+            if (size > 0.0) {
+                normal = perpendicular / size;
+            }
+            if (h.dimension == 3u) {
+                numerator = length(cross(a.xyz, b.xyz));
+            } else {
+                // Lagrange's identity; it cancels where the curve is nearly straight.
+                numerator = sqrt(max(0.0, dot(a, a) * dot(b, b) - dot(a, b) * dot(a, b)));
+            }
+        }
+    }
+    let k = item * DIFFERENTIAL_FLOATS;
+    for (var c = 0u; c < 4u; c++) {
+        output[k + c] = tangent[c];
+        output[k + 4u + c] = normal[c];
+    }
+    output[k + 8u] = numerator;
+    output[k + 9u] = speed;
+    output[k + 10u] = m;
+}

@@ -424,6 +424,9 @@ struct EvalArgs {
     /// Also output first derivatives C'(t) (to `<name>.derivatives.npy` beside an NPY output).
     #[arg(long)]
     derivatives: bool,
+    /// Also output the unit tangent, the normal (2D: the left normal; 3D, 4D: the principal normal) and the curvature (signed in 2D; `null` at a cusp) at every sample (JSON output only).
+    #[arg(long)]
+    curvature: bool,
     /// Refuse batches whose output (positions and derivatives in memory) would exceed this many bytes; accepts K, M, G, T suffixes (powers of 1024). Default: half the memory available to the process.
     #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
     max_output: Option<u64>,
@@ -451,7 +454,7 @@ struct FlattenArgs {
     /// Where to compute.
     #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
     backend: BackendArg,
-    /// Output JSON file, or `-` (default) for standard output.
+    /// Output: JSON, or an SVG drawing of the polylines when it ends in `.svg`; `-` (default) is standard output (JSON).
     #[arg(short, long, default_value = "-")]
     output: PathBuf,
     /// Refuse a flattening of more segments than this (all curves together).
@@ -680,12 +683,160 @@ fn run_flatten(args: &FlattenArgs) -> Result<(), Error> {
             serde_json::json!({ "points": vertices })
         })
         .collect();
+    if args
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"))
+    {
+        return write_text(&args.output, &svg_of(&curves)?);
+    }
     let text = serde_json::json!({ "curves": curves }).to_string();
-    if args.output == Path::new("-") {
+    write_text(&args.output, &text)
+}
+
+/// The polylines as SVG paths (the first two coordinates; y up, flipped to
+/// SVG's y down), framed by their bounds with a 5% margin.
+fn svg_of(curves: &[serde_json::Value]) -> Result<String, Error> {
+    let mut paths = Vec::new();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for curve in curves {
+        let mut points = Vec::new();
+        for v in curve["points"].as_array().into_iter().flatten() {
+            let x = v[0].as_f64().unwrap_or(0.0);
+            let y = v.get(1).and_then(serde_json::Value::as_f64).unwrap_or(0.0);
+            lo = [lo[0].min(x), lo[1].min(y)];
+            hi = [hi[0].max(x), hi[1].max(y)];
+            points.push((x, y));
+        }
+        paths.push(points);
+    }
+    if paths.iter().all(Vec::is_empty) {
+        return Err(Error::Format {
+            format: "SVG",
+            reason: "the batch has no curve to draw".into(),
+        });
+    }
+    let size = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
+    let margin = 0.05 * size;
+    let (x0, y0, w, h) = (
+        lo[0] - margin,
+        -hi[1] - margin,
+        hi[0] - lo[0] + 2.0 * margin,
+        hi[1] - lo[1] + 2.0 * margin,
+    );
+    let stroke = size / 500.0;
+    let mut svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"{x0} {y0} {w} {h}\" width=\"800\" height=\"{:.0}\">\n",
+        800.0 * h / w
+    );
+    for points in paths {
+        let mut d = String::new();
+        for (k, (x, y)) in points.iter().enumerate() {
+            d.push_str(&format!("{}{x} {}", if k == 0 { "M" } else { " L" }, -y));
+        }
+        svg.push_str(&format!(
+            "<path d=\"{d}\" fill=\"none\" stroke=\"black\" stroke-width=\"{stroke}\"/>\n"
+        ));
+    }
+    svg.push_str("</svg>\n");
+    Ok(svg)
+}
+
+/// `eval --curvature`: positions (and derivatives) with the frame of every
+/// sample, pieces of a typed curve merged without repeating their joints.
+fn run_eval_with_curvature(
+    args: &EvalArgs,
+    parsed: &io::JsonBatch,
+    options: &EvalOptions,
+) -> Result<(), Error> {
+    let batch = &parsed.batch;
+    let widen = |v: &[f32]| -> Vec<f64> { v.iter().map(|&x| f64::from(x)).collect() };
+    // Per piece: positions, derivatives, tangents, normals, curvatures.
+    type Pieces = Vec<(Vec<f64>, Option<Vec<f64>>, Vec<f64>, Vec<f64>, Vec<f64>)>;
+    let pieces: Pieces = match args.backend {
+        BackendArg::Gpu => {
+            let engine = Engine::new()?;
+            let result = engine
+                .evaluate(batch, options)
+                .map_err(|e| parsed.group_error(e))?;
+            let frames = engine
+                .differential(batch)
+                .map_err(|e| parsed.group_error(e))?;
+            (0..batch.len())
+                .map(|i| {
+                    (
+                        widen(result.curve_positions(i)),
+                        result.curve_derivatives(i).map(widen),
+                        widen(frames.curve_tangents(i)),
+                        widen(frames.curve_normals(i)),
+                        widen(frames.curve_curvatures(i)),
+                    )
+                })
+                .collect()
+        }
+        BackendArg::Cpu => {
+            let result = cpu::evaluate(batch, options).map_err(|e| parsed.group_error(e))?;
+            let frames = cpu::differential(batch).map_err(|e| parsed.group_error(e))?;
+            (0..batch.len())
+                .map(|i| {
+                    (
+                        result.curve_positions(i).to_vec(),
+                        result.curve_derivatives(i).map(<[f64]>::to_vec),
+                        frames.curve_tangents(i).to_vec(),
+                        frames.curve_normals(i).to_vec(),
+                        frames.curve_curvatures(i).to_vec(),
+                    )
+                })
+                .collect()
+        }
+    };
+    let number = |x: f64| {
+        serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number)
+    };
+    let rows = |v: &[f64], d: usize, skip: usize| -> Vec<serde_json::Value> {
+        v.chunks(d)
+            .skip(skip)
+            .map(|p| serde_json::Value::Array(p.iter().map(|&x| number(x)).collect()))
+            .collect()
+    };
+    let mut curves = Vec::with_capacity(parsed.groups.len());
+    for group in &parsed.groups {
+        let d = batch.curve(group.pieces.start).dimension();
+        let mut fields: [Vec<serde_json::Value>; 5] = Default::default();
+        for (k, piece) in group.pieces.clone().enumerate() {
+            let skip = usize::from(k > 0);
+            let (p, dv, t, n, c) = &pieces[piece];
+            fields[0].extend(rows(p, d, skip));
+            if let Some(dv) = dv {
+                fields[1].extend(rows(dv, d, skip));
+            }
+            fields[2].extend(rows(t, d, skip));
+            fields[3].extend(rows(n, d, skip));
+            fields[4].extend(c.iter().skip(skip).map(|&x| number(x)));
+        }
+        let [points, derivatives, tangents, normals, curvatures] = fields;
+        let mut curve = serde_json::json!({
+            "points": points,
+            "tangents": tangents,
+            "normals": normals,
+            "curvatures": curvatures,
+        });
+        if args.derivatives {
+            curve["derivatives"] = serde_json::Value::Array(derivatives);
+        }
+        curves.push(curve);
+    }
+    let text = serde_json::json!({ "curves": curves }).to_string();
+    write_text(&args.output, &text)
+}
+
+/// Writes `text` and a newline to `output` (`-`: standard output).
+fn write_text(output: &Path, text: &str) -> Result<(), Error> {
+    if output == Path::new("-") {
         writeln!(std::io::stdout().lock(), "{text}").map_err(|e| io_error("-", &e))
     } else {
-        std::fs::write(&args.output, text + "\n")
-            .map_err(|e| io_error(&args.output.display().to_string(), &e))
+        std::fs::write(output, format!("{text}\n"))
+            .map_err(|e| io_error(&output.display().to_string(), &e))
     }
 }
 
@@ -696,9 +847,18 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
         // Refuse a ragged batch before evaluating it.
         parsed.check_npy()?;
     }
+    if args.curvature && is_npy(&args.output) {
+        return Err(Error::InvalidOption {
+            option: "--curvature",
+            reason: "is written as JSON; give an output that does not end in .npy".into(),
+        });
+    }
     let mut options = EvalOptions::new()
         .with_method(args.method.into())
         .with_derivatives(args.derivatives);
+    if args.curvature {
+        return run_eval_with_curvature(args, &parsed, &options);
+    }
     if let Some(cap) = args.max_output {
         options = options.with_max_output_bytes(cap);
     }

@@ -123,6 +123,51 @@ pub fn flatten(
     })
 }
 
+/// The unit tangent, normal and curvature of every curve of `batch` at
+/// its parameters ([`crate::curve::frame::Frame`]).
+///
+/// ```
+/// let mut batch = gputess::CurveBatch::new();
+/// batch.push_points(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]], None, gputess::Sampling::Uniform(3))?;
+/// let d = gputess::cpu::differential(&batch)?;
+/// // The parabola's apex: C' = (2, 0), C'' = (0, -4), κ = -4 / 8.
+/// assert_eq!(d.curve_curvatures(0)[1], -0.5);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// As [`evaluate`] for weight ratios.
+pub fn differential(batch: &CurveBatch) -> Result<crate::curve::frame::Differential<f64>, Error> {
+    use crate::curve::frame::{Differential, Frame};
+    check_weight_ratios(batch)?;
+    let mut out = Differential {
+        spans: Vec::with_capacity(batch.len()),
+        tangents: allocate_output(batch.total_scalars())?,
+        normals: allocate_output(batch.total_scalars())?,
+        curvatures: allocate_output(batch.total_points())?,
+    };
+    let mut work = Vec::new();
+    let mut scaled = ScaledCurve::default();
+    for i in 0..batch.len() {
+        let (curve, exponent) = scaled.of(batch.curve(i));
+        out.spans.push(crate::eval::CurveSpan {
+            offset: out.tangents.len(),
+            samples: batch.samples(i),
+            dimension: curve.dimension(),
+        });
+        for j in 0..batch.samples(i) {
+            let jet = curve.jet_de_casteljau(batch.parameter(i, j), 2, &mut work);
+            let frame = Frame::of(&jet);
+            out.tangents.extend_from_slice(&frame.tangent);
+            out.normals.extend_from_slice(&frame.normal);
+            // Coordinates were divided by 2^exponent; curvature is 1 / length.
+            out.curvatures
+                .push(scale_by_power_of_two(frame.curvature, -exponent));
+        }
+    }
+    Ok(out)
+}
+
 /// The largest ratio `max w_i / min w_i` of a rational curve's weights
 /// that the reference takes, `2^960`: once the largest weight is scaled to
 /// about 1, the smallest stays above `2^-961`, far from f64's underflow at

@@ -298,3 +298,95 @@ fn gpu_flattening_refuses_what_f32_cannot_hold() {
         ));
     }
 }
+
+#[test]
+fn gpu_frames_match_the_reference_within_derived_bounds() {
+    let Some(engine) = engine() else { return };
+    // Polynomial curves at f32-exact parameters (both sides see the same t).
+    let mut rng = StdRng::seed_from_u64(8);
+    let curves: Vec<BezierCurve> = random_curves(5, 600)
+        .into_iter()
+        .filter(|c| !c.is_rational() && c.degree() >= 2)
+        .collect();
+    let params: Vec<f64> = (0..33)
+        .map(|_| f64::from(rng.random::<f32>()))
+        .chain([0.0, 1.0])
+        .collect();
+    let mut batch = CurveBatch::new();
+    for c in &curves {
+        batch.push(c, Sampling::Params(&params)).unwrap();
+    }
+    let gpu = engine.differential(&batch).unwrap();
+    let reference = cpu::differential(&batch).unwrap();
+    let mut worst: f64 = 0.0;
+    for (i, c) in curves.iter().enumerate() {
+        let n = c.degree() as f64;
+        let d = c.dimension();
+        // Extent about the first point (the kernel's origin).
+        let extent = (0..=c.degree())
+            .map(|k| {
+                (0..d)
+                    .map(|a| (c.point(k)[a] - c.point(0)[a]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .fold(0.0, f64::max);
+        let gamma = |k: f64| k * U / (1.0 - k * U);
+        // NUMERICS.md: |ΔC'| <= 2 n gamma_{3n+1} max|P|, and the second
+        // differences n (n-1) (b2 - 2 b1 + b0) carry 4 such errors.
+        let e1 = 2.0 * n * gamma(3.0 * n + 1.0) * extent;
+        let e2 = 4.0 * n * (n - 1.0) * gamma(3.0 * n + 2.0) * extent;
+        for (j, &t) in params.iter().enumerate() {
+            let jet = c.view().jet(t);
+            let speed = jet.first.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let accel = jet.second.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if speed < 1e3 * e1 {
+                continue; // ill-conditioned: the tangent turns within rounding
+            }
+            let kappa = reference.curve_curvatures(i)[j];
+            let tangent_bound = 2.0 * e1 / speed + 8.0 * U;
+            let kappa_bound = 1.05
+                * ((e1 * accel + speed * e2) / speed.powi(3) + 3.0 * kappa.abs() * e1 / speed)
+                + 16.0 * U * kappa.abs()
+                // The f32 cross product rounds to about 2u |C'| |C''| (times
+                // two for the scaling and the norm).
+                + 4.0 * U * accel / (speed * speed);
+            let (gt, rt) = (
+                &gpu.curve_tangents(i)[j * d..(j + 1) * d],
+                &reference.curve_tangents(i)[j * d..(j + 1) * d],
+            );
+            let dt = gt
+                .iter()
+                .zip(rt)
+                .map(|(g, r)| (f64::from(*g) - r).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(
+                dt <= tangent_bound,
+                "curve {i} sample {j}: tangent off by {dt:e} (bound {tangent_bound:e})"
+            );
+            let dk = (f64::from(gpu.curve_curvatures(i)[j]) - kappa).abs();
+            worst = worst.max(dk / kappa_bound);
+            assert!(
+                dk <= kappa_bound,
+                "curve {i} sample {j}: κ {} vs {kappa} (bound {kappa_bound:e})",
+                gpu.curve_curvatures(i)[j]
+            );
+        }
+    }
+    assert!(worst > 0.0);
+    // A rational circle: κ = 1/r everywhere, the left normal towards the centre.
+    let w = std::f64::consts::FRAC_1_SQRT_2;
+    let mut batch = CurveBatch::new();
+    batch
+        .push_points(
+            &[[5.0, 0.0], [5.0, 5.0], [0.0, 5.0]],
+            Some(&[1.0, w, 1.0]),
+            Sampling::Uniform(9),
+        )
+        .unwrap();
+    let gpu = engine.differential(&batch).unwrap();
+    for &k in gpu.curve_curvatures(0) {
+        assert!((f64::from(k) - 0.2).abs() < 64.0 * U * 0.2, "{k}");
+    }
+}

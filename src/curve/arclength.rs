@@ -24,6 +24,9 @@ use super::MAX_DEGREE;
 use crate::error::Error;
 use crate::scale::{largest_exponent, scale_by_power_of_two};
 
+/// An interval to integrate: `(a, b, depth, its Kronrod and Gauss values if known)`.
+type Interval = (f64, f64, u32, Option<(f64, f64)>);
+
 /// The relative accuracy used when none is given: `1e-12`.
 pub const DEFAULT_ACCURACY: f64 = 1e-12;
 
@@ -36,40 +39,40 @@ const MAX_DEPTH: u32 = 40;
 /// the non-negative nodes (the rule is symmetric); exact for polynomials
 /// of degree 15. The GPU kernel's fixed-order rule.
 pub const GAUSS_LEGENDRE_8: [(f64, f64); 4] = [
-    (0.183_434_642_495_649_8, 0.362_683_783_378_362_0),
-    (0.525_532_409_916_329_0, 0.313_706_645_877_887_3),
-    (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
-    (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
+    (0.1834346424956498, 0.362683783378362),
+    (0.525532409916329, 0.3137066458778873),
+    (0.7966664774136267, 0.2223810344533745),
+    (0.9602898564975363, 0.1012285362903763),
 ];
 
 /// Kronrod nodes on `[0, 1)` of the 15-point rule (the odd ones,
 /// `KRONROD_NODES[1]`, `[3]`, `[5]`, and 0 are the 7 Gauss nodes).
 const KRONROD_NODES: [f64; 8] = [
-    0.991_455_371_120_812_6,
-    0.949_107_912_342_758_5,
-    0.864_864_423_359_769_1,
-    0.741_531_185_599_394_4,
-    0.586_087_235_467_691_1,
-    0.405_845_151_377_397_2,
-    0.207_784_955_007_898_5,
+    0.9914553711208126,
+    0.9491079123427585,
+    0.8648644233597691,
+    0.7415311855993943,
+    0.5860872354676911,
+    0.4058451513773972,
+    0.2077849550078985,
     0.0,
 ];
 const KRONROD_WEIGHTS: [f64; 8] = [
-    0.022_935_322_010_529_22,
-    0.063_092_092_629_978_55,
-    0.104_790_010_322_250_2,
-    0.140_653_259_715_525_9,
-    0.169_004_726_639_267_9,
-    0.190_350_578_064_785_4,
-    0.204_432_940_075_298_9,
-    0.209_482_141_084_727_8,
+    0.02293532201052922,
+    0.06309209262997854,
+    0.1047900103222502,
+    0.1406532597155259,
+    0.1690047266392679,
+    0.1903505780647854,
+    0.2044329400752989,
+    0.2094821410847278,
 ];
 /// Weights of the 7-point Gauss rule at `KRONROD_NODES[1, 3, 5, 7]`.
 const GAUSS_7_WEIGHTS: [f64; 4] = [
-    0.129_484_966_168_869_7,
-    0.279_705_391_489_276_7,
-    0.381_830_050_505_118_9,
-    0.417_959_183_673_469_4,
+    0.1294849661688697,
+    0.2797053914892767,
+    0.3818300505051189,
+    0.4179591836734694,
 ];
 
 /// Checks a relative accuracy: finite and in `(0, 1)`.
@@ -158,8 +161,9 @@ impl Speed {
                 work[..m].copy_from_slice(&self.hodograph);
                 for level in (1..m).rev() {
                     for i in 0..level {
-                        for c in 0..d {
-                            work[i][c] = s * work[i][c] + t * work[i + 1][c];
+                        let next = work[i + 1];
+                        for (x, y) in work[i].iter_mut().zip(next).take(d) {
+                            *x = s * *x + t * y;
                         }
                     }
                 }
@@ -303,7 +307,7 @@ impl ArcLengthTable {
         // Intervals start at the speed's kinks, where both rules can agree
         // and still be wrong.
         let breaks = speed.kinks();
-        let mut stack: Vec<(f64, f64, u32, Option<(f64, f64)>)> = Vec::new();
+        let mut stack: Vec<Interval> = Vec::new();
         if breaks.is_empty() {
             stack.push((0.0, 1.0, 0, Some((whole, coarse))));
         } else {

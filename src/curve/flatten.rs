@@ -344,8 +344,9 @@ pub(crate) fn subcurve(h: &[Lanes], a: f64, b: f64, out: &mut Vec<Lanes>) {
     left.push(out[0]);
     for level in (1..=n).rev() {
         for i in 0..level {
-            for c in 0..5 {
-                out[i][c] = (1.0 - b) * out[i][c] + b * out[i + 1][c];
+            let next = out[i + 1];
+            for (x, y) in out[i].iter_mut().zip(next) {
+                *x = (1.0 - b) * *x + b * y;
             }
         }
         left.push(out[0]);
@@ -357,8 +358,9 @@ pub(crate) fn subcurve(h: &[Lanes], a: f64, b: f64, out: &mut Vec<Lanes>) {
     let mut right = vec![out[n]];
     for level in (1..=n).rev() {
         for i in 0..level {
-            for c in 0..5 {
-                out[i][c] = (1.0 - s) * out[i][c] + s * out[i + 1][c];
+            let next = out[i + 1];
+            for (x, y) in out[i].iter_mut().zip(next) {
+                *x = (1.0 - s) * *x + s * y;
             }
         }
         right.push(out[level - 1]);

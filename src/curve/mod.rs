@@ -12,6 +12,7 @@ mod bezier;
 pub mod catmull_rom;
 pub mod conic;
 pub mod flatten;
+pub mod frame;
 pub mod hermite;
 mod point;
 mod power;

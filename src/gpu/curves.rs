@@ -36,6 +36,8 @@ pub const ARC_MIN_SPEED_RATIO: f64 = 1e-4;
 /// Shrinks of a rational piece before it is accepted whatever its hull
 /// bound (smooth curves never get near it).
 pub const FLATTEN_MAX_RATIONAL_SHRINKS: u32 = 1100;
+/// Floats the differential stage writes per sample.
+pub(crate) const DIFFERENTIAL_FLOATS: u32 = 11;
 /// Samples per invocation of the arc-length parameter stage.
 const PARAMS_PER_BLOCK: u32 = 1;
 
@@ -282,16 +284,19 @@ impl Engine {
         Ok((counts, output, params))
     }
 
-    /// The arc-length parameter stage over `blocks` (pairs of curve and
-    /// first sample).
-    fn run_params(
+    /// A per-item stage over `items` (pairs of a curve and a sample), with
+    /// optional per-item parameters in `vertex_params`.
+    fn run_items(
         &self,
+        stage: CurveStage,
         headers: &[CurveHeader],
         points: &wgpu::Buffer,
-        blocks: &[u32],
+        items: &[u32],
+        params: Option<&[f32]>,
         output_floats: u64,
     ) -> Result<wgpu::Buffer, Error> {
-        let kernel = Kernel::Curves(CurveStage::ArcLengthParams);
+        let blocks = items;
+        let kernel = Kernel::Curves(stage);
         let pipeline = self.pipeline(kernel, false)?;
         let count = blocks.len() / 2;
         let (x, y) = workgroup_grid(count, self.inner.max_workgroups_per_dimension);
@@ -312,7 +317,10 @@ impl Engine {
             OUTPUT_USAGE,
             "parameters",
         );
-        let unused = create_buffer(device, bytes_of_len::<f32>(1), OUTPUT_USAGE, "unused");
+        let unused = match params {
+            Some(p) => self.init_buffer(p, storage, "sample parameters"),
+            None => create_buffer(device, bytes_of_len::<f32>(1), OUTPUT_USAGE, "unused"),
+        };
         let group = bind_group(
             device,
             &self.inner.curves_layout,
@@ -464,8 +472,14 @@ impl Engine {
                         blocks.push(first);
                     }
                 }
-                let output =
-                    self.run_params(&headers, &points, &blocks, u64::from(offset).max(1))?;
+                let output = self.run_items(
+                    CurveStage::ArcLengthParams,
+                    &headers,
+                    &points,
+                    &blocks,
+                    None,
+                    u64::from(offset).max(1),
+                )?;
                 let mut params: Vec<f32> = Vec::new();
                 self.read_buffer(&output, u64::from(offset) * 4, &mut params)?;
                 for h in &headers {
@@ -476,6 +490,91 @@ impl Engine {
             Ok(())
         })?;
         Ok(result)
+    }
+
+    /// The unit tangent, normal and curvature of every curve of `batch` at
+    /// its parameters, in f32 ([`crate::curve::frame`]'s conventions; one
+    /// invocation per sample, the curvature's division done on the host).
+    ///
+    /// # Errors
+    /// As [`Engine::arc_lengths`].
+    pub fn differential(
+        &self,
+        batch: &CurveBatch,
+    ) -> Result<crate::curve::frame::Differential<f32>, Error> {
+        use crate::curve::frame::Differential;
+        let _exclusive = self.exclusive();
+        let packed = pack(batch, None)?;
+        let mut out = Differential {
+            spans: Vec::with_capacity(batch.len()),
+            tangents: Vec::with_capacity(batch.total_scalars()),
+            normals: Vec::with_capacity(batch.total_scalars()),
+            curvatures: Vec::with_capacity(batch.total_points()),
+        };
+        let floats = u64::from(DIFFERENTIAL_FLOATS);
+        self.scoped("computing curvature", || {
+            for range in self.curve_chunks(&packed, |i| batch.samples(i) as u64 * floats * 4) {
+                let (headers, points) = self.upload_points(&packed, &range);
+                let mut items: Vec<u32> = Vec::new();
+                let mut params: Vec<f32> = Vec::new();
+                for (k, i) in range.clone().enumerate() {
+                    for j in 0..batch.samples(i) {
+                        items.push(k as u32);
+                        items.push(j as u32);
+                        params.push(batch.parameter(i, j) as f32);
+                    }
+                }
+                if params.is_empty() {
+                    for i in range.clone() {
+                        out.spans.push(CurveSpan {
+                            offset: out.tangents.len(),
+                            samples: 0,
+                            dimension: batch.curve(i).dimension(),
+                        });
+                    }
+                    continue;
+                }
+                let output = self.run_items(
+                    CurveStage::Differential,
+                    &headers,
+                    &points,
+                    &items,
+                    Some(&params),
+                    params.len() as u64 * floats,
+                )?;
+                let mut values: Vec<f32> = Vec::new();
+                self.read_buffer(&output, params.len() as u64 * floats * 4, &mut values)?;
+                let mut sample = 0usize;
+                for i in range.clone() {
+                    let d = batch.curve(i).dimension();
+                    let exponent = packed.exponents[i];
+                    out.spans.push(CurveSpan {
+                        offset: out.tangents.len(),
+                        samples: batch.samples(i),
+                        dimension: d,
+                    });
+                    for _ in 0..batch.samples(i) {
+                        let v = &values[sample * floats as usize..(sample + 1) * floats as usize];
+                        out.tangents.extend_from_slice(&v[..d]);
+                        out.normals.extend_from_slice(&v[4..4 + d]);
+                        let (numerator, speed, m) =
+                            (f64::from(v[8]), f64::from(v[9]), f64::from(v[10]));
+                        let local = if d < 2 || m == 0.0 {
+                            0.0
+                        } else if speed > 0.0 {
+                            numerator / speed.powi(3) / m
+                        } else {
+                            f64::INFINITY
+                        };
+                        out.curvatures
+                            .push(scale_by_power_of_two(local, -exponent) as f32);
+                        sample += 1;
+                    }
+                }
+            }
+            Ok(())
+        })?;
+        Ok(out)
     }
 
     /// Flattens every curve of `batch` to `tolerance` (see

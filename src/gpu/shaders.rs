@@ -105,6 +105,8 @@ pub enum CurveStage {
     FlattenCount,
     /// Flattening, second pass: the vertices.
     FlattenWrite,
+    /// Unit tangent, normal and curvature per sample.
+    Differential,
 }
 
 /// The degree tier of a curve-evaluation kernel: each tier has its own
@@ -190,7 +192,7 @@ pub enum Kernel {
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 15] = [
+    pub const ALL: [Kernel; 16] = [
         Kernel::Eval {
             method: Method::DeCasteljau,
             tier: Tier::Low,
@@ -236,6 +238,7 @@ impl Kernel {
         Kernel::Curves(CurveStage::ArcLengthParams),
         Kernel::Curves(CurveStage::FlattenCount),
         Kernel::Curves(CurveStage::FlattenWrite),
+        Kernel::Curves(CurveStage::Differential),
     ];
 
     /// The entry point's name in the composed module.
@@ -264,6 +267,7 @@ impl Kernel {
                 CurveStage::ArcLengthParams => "arc_length_params",
                 CurveStage::FlattenCount => "flatten_count",
                 CurveStage::FlattenWrite => "flatten_write",
+                CurveStage::Differential => "differential",
             },
         }
     }
@@ -359,6 +363,7 @@ pub fn shared_constants(kernel: Kernel) -> Vec<(&'static str, u32)> {
             ("ARC_MAX_PIECES", super::curves::ARC_MAX_PIECES),
             ("ARC_MAX_PIECES_PLUS_ONE", super::curves::ARC_MAX_PIECES + 1),
             ("ARC_PROBES", super::curves::ARC_PROBES),
+            ("DIFFERENTIAL_FLOATS", super::curves::DIFFERENTIAL_FLOATS),
             ("FLATTEN_MAX_SHRINKS", crate::curve::flatten::MAX_SHRINKS),
             (
                 "FLATTEN_MAX_RATIONAL_SHRINKS",
