@@ -20,11 +20,10 @@
 //! ```
 
 use super::bezier::{BezierView, Lanes};
-use super::MAX_DEGREE;
 use crate::error::Error;
 use crate::scale::{largest_exponent, scale_by_power_of_two};
 
-/// An interval to integrate: `(a, b, depth, its Kronrod and Gauss values if known)`.
+/// An interval to integrate: `(a, b, depth, its value and error estimate if known)`.
 type Interval = (f64, f64, u32, Option<(f64, f64)>);
 
 /// The relative accuracy used when none is given: `1e-12`.
@@ -100,6 +99,10 @@ pub(crate) struct Speed {
     /// Rational curves: homogeneous control points `(w_i P_i, w_i)`.
     homogeneous: Option<Vec<Lanes>>,
     work: Vec<Lanes>,
+    /// Low-degree polynomial curves: the hodograph's power-basis
+    /// coefficients (well conditioned up to degree 3 on `[0, 1]`).
+    power: Option<Vec<[f64; 4]>>,
+    scratch: Vec<[f64; 4]>,
     /// Lengths of the scaled curve are multiplied by `2^exponent`.
     exponent: i32,
 }
@@ -118,6 +121,8 @@ impl Speed {
             hodograph: Vec::new(),
             homogeneous: None,
             work: Vec::with_capacity(n + 1),
+            power: None,
+            scratch: Vec::with_capacity(n + 1),
             exponent,
         };
         if curve.is_rational() {
@@ -143,6 +148,23 @@ impl Speed {
                     v
                 })
                 .collect();
+            if (1..=4).contains(&n) {
+                // Bernstein -> power basis for the hodograph (degree n - 1).
+                let m = n - 1;
+                let bezier = super::bezier_matrix(m);
+                let power: Vec<[f64; 4]> = (0..=m)
+                    .map(|k| {
+                        let mut a = [0.0; 4];
+                        for (i, point) in speed.hodograph.iter().enumerate() {
+                            for (c, slot) in a.iter_mut().enumerate().take(d) {
+                                *slot += bezier[k][i] * point[c];
+                            }
+                        }
+                        a
+                    })
+                    .collect();
+                speed.power = Some(power);
+            }
         }
         speed
     }
@@ -156,9 +178,19 @@ impl Speed {
                 if self.hodograph.is_empty() {
                     return 0.0;
                 }
-                let mut work = [[0.0; 4]; MAX_DEGREE];
-                let m = self.hodograph.len();
-                work[..m].copy_from_slice(&self.hodograph);
+                if let Some(power) = &self.power {
+                    // Horner in t: C'(t) = sum_k A_k t^k, degree <= 3.
+                    let mut sum = 0.0;
+                    for c in 0..d {
+                        let v = power.iter().rev().fold(0.0, |acc, a| acc * t + a[c]);
+                        sum += v * v;
+                    }
+                    return sum.sqrt();
+                }
+                let work = &mut self.scratch;
+                work.clear();
+                work.extend_from_slice(&self.hodograph);
+                let m = work.len();
                 for level in (1..m).rev() {
                     for i in 0..level {
                         let next = work[i + 1];
@@ -200,42 +232,27 @@ impl Speed {
 
     /// The parameters in `(0, 1)` where a one-dimensional curve turns
     /// back: sign changes of `C'`, where the speed `|C'|` has a kink.
-    /// (In two or more dimensions a kink needs every component of `C'` to
-    /// vanish at once, a cusp, which the error estimate catches.)
+    /// Roots are isolated on the Bernstein coefficients of `C'` (variation
+    /// diminishing: no sign change in the coefficients of an interval, no
+    /// root in it; one, exactly one), then bisected. (In two or more
+    /// dimensions a kink needs every component of `C'` to vanish at once,
+    /// a cusp, which the error estimate catches.)
     fn kinks(&mut self) -> Vec<f64> {
-        if self.dimension != 1 || self.homogeneous.is_some() || self.hodograph.len() < 2 {
+        if self.dimension != 1 {
             return Vec::new();
         }
-        let hodograph = |t: f64, h: &[[f64; 4]]| {
-            let mut work: Vec<f64> = h.iter().map(|v| v[0]).collect();
-            for level in (1..work.len()).rev() {
-                for i in 0..level {
-                    work[i] = (1.0 - t) * work[i] + t * work[i + 1];
-                }
-            }
-            work[0]
-        };
-        let samples = 8 * self.hodograph.len() + 1;
-        let mut roots = Vec::new();
-        let mut prev = (0.0, hodograph(0.0, &self.hodograph));
-        for j in 1..samples {
-            let t = j as f64 / (samples - 1) as f64;
-            let v = hodograph(t, &self.hodograph);
-            if (prev.1 < 0.0) != (v < 0.0) && prev.1 != 0.0 && v != 0.0 {
-                let (mut lo, mut hi) = (prev.0, t);
-                let lo_negative = prev.1 < 0.0;
-                for _ in 0..64 {
-                    let mid = 0.5 * (lo + hi);
-                    if (hodograph(mid, &self.hodograph) < 0.0) == lo_negative {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                roots.push(0.5 * (lo + hi));
-            }
-            prev = (t, v);
+        if let Some(points) = &self.homogeneous {
+            return rational_kinks(points);
         }
+        if self.hodograph.len() < 2 {
+            return Vec::new();
+        }
+        let coefficients: Vec<f64> = self.hodograph.iter().map(|v| v[0]).collect();
+        let mut roots = Vec::new();
+        isolate_roots(&coefficients, 0.0, 1.0, 0, &mut roots);
+        roots.retain(|&t| t > 0.0 && t < 1.0);
+        roots.sort_by(f64::total_cmp);
+        roots.dedup();
         roots
     }
 
@@ -244,22 +261,32 @@ impl Speed {
         scale_by_power_of_two(length, self.exponent)
     }
 
-    /// `(Kronrod-15, Gauss-7)` estimates of `∫_a^b |C'|`.
+    /// The Kronrod-15 value of `∫_a^b |C'|` and its error estimate, the
+    /// difference to the embedded Gauss-7 rule (conservative: the Kronrod
+    /// value is far more accurate than that).
     fn kronrod(&mut self, a: f64, b: f64) -> (f64, f64) {
         let half = 0.5 * (b - a);
         let mid = 0.5 * (a + b);
-        let centre = self.at(mid);
-        let mut k = KRONROD_WEIGHTS[7] * centre;
-        let mut g = GAUSS_7_WEIGHTS[3] * centre;
+        let mut values = [0.0; 15];
+        values[14] = self.at(mid);
         for j in 0..7 {
             let x = half * KRONROD_NODES[j];
-            let f = self.at(mid - x) + self.at(mid + x);
+            values[2 * j] = self.at(mid - x);
+            values[2 * j + 1] = self.at(mid + x);
+        }
+        let mut k = KRONROD_WEIGHTS[7] * values[14];
+        let mut g = GAUSS_7_WEIGHTS[3] * values[14];
+        for j in 0..7 {
+            let f = values[2 * j] + values[2 * j + 1];
             k += KRONROD_WEIGHTS[j] * f;
             if j % 2 == 1 {
                 g += GAUSS_7_WEIGHTS[j / 2] * f;
             }
         }
-        (k * half, g * half)
+        // The raw difference, not QUADPACK's scaled estimate: that one
+        // trusts smoothness and let near-cusps through at 3x the accuracy.
+        let error = ((k - g) * half).abs();
+        (k * half, error)
     }
 }
 
@@ -294,7 +321,7 @@ impl ArcLengthTable {
     pub fn new(curve: BezierView<'_>, accuracy: f64) -> Result<Self, Error> {
         check_accuracy(accuracy)?;
         let mut speed = Speed::new(curve);
-        let (whole, coarse) = speed.kronrod(0.0, 1.0);
+        let (whole, whole_error) = speed.kronrod(0.0, 1.0);
         let chord = chord_length(curve);
         // The tolerance is relative to the length; a first estimate (or
         // the chord, a lower bound) stands in for it.
@@ -309,7 +336,7 @@ impl ArcLengthTable {
         let breaks = speed.kinks();
         let mut stack: Vec<Interval> = Vec::new();
         if breaks.is_empty() {
-            stack.push((0.0, 1.0, 0, Some((whole, coarse))));
+            stack.push((0.0, 1.0, 0, Some((whole, whole_error))));
         } else {
             let mut ends = vec![1.0];
             ends.extend(breaks.iter().rev());
@@ -319,8 +346,7 @@ impl ArcLengthTable {
             }
         }
         while let Some((a, b, depth, known)) = stack.pop() {
-            let (k, g) = known.unwrap_or_else(|| speed.kronrod(a, b));
-            let error = (k - g).abs();
+            let (k, error) = known.unwrap_or_else(|| speed.kronrod(a, b));
             // Below a few ulps of the interval's own length no split can
             // help: accept (a budget under f64's resolution would otherwise
             // split forever).
@@ -502,6 +528,121 @@ pub fn fixed_order_length(
         }
     }
     (speed.unscale(total), pieces)
+}
+
+/// Sign changes of `R'` for a one-dimensional rational curve, found on
+/// `16 n + 1` samples of the numerator `N' W - N W'` (the sign of `R'`)
+/// and bisected. Two roots closer than a sample step are missed; the
+/// quadrature's error estimate then sees a sharp minimum of the speed.
+fn rational_kinks(points: &[Lanes]) -> Vec<f64> {
+    let n = points.len() - 1;
+    if n < 2 {
+        return Vec::new();
+    }
+    let x: Vec<f64> = points.iter().map(|h| h[0]).collect();
+    let w: Vec<f64> = points.iter().map(|h| h[4]).collect();
+    let dx: Vec<f64> = x.windows(2).map(|p| p[1] - p[0]).collect();
+    let dw: Vec<f64> = w.windows(2).map(|p| p[1] - p[0]).collect();
+    let sign = |t: f64| {
+        let (nx, nw) = (bernstein_value(&x, t), bernstein_value(&w, t));
+        bernstein_value(&dx, t) * nw - nx * bernstein_value(&dw, t)
+    };
+    let samples = 16 * n;
+    let mut roots = Vec::new();
+    let mut previous = (0.0, sign(0.0));
+    for j in 1..=samples {
+        let t = j as f64 / samples as f64;
+        let v = sign(t);
+        if previous.1 != 0.0 && v != 0.0 && (previous.1 < 0.0) != (v < 0.0) {
+            let (mut lo, mut hi) = (previous.0, t);
+            for _ in 0..60 {
+                let m = 0.5 * (lo + hi);
+                if (sign(m) < 0.0) == (previous.1 < 0.0) {
+                    lo = m;
+                } else {
+                    hi = m;
+                }
+            }
+            roots.push(0.5 * (lo + hi));
+        }
+        previous = (t, v);
+    }
+    roots.retain(|&t| t > 0.0 && t < 1.0);
+    roots
+}
+
+/// Sign changes of a Bernstein polynomial's coefficients on `[lo, hi]`
+/// (exact zeros skipped).
+fn sign_changes(c: &[f64]) -> usize {
+    let mut changes = 0;
+    let mut last = 0.0;
+    for &x in c {
+        if x != 0.0 {
+            if last != 0.0 && (x < 0.0) != (last < 0.0) {
+                changes += 1;
+            }
+            last = x;
+        }
+    }
+    changes
+}
+
+/// The Bernstein polynomial with coefficients `c` (on `[lo, hi]`) at the
+/// local parameter `s`.
+fn bernstein_value(c: &[f64], s: f64) -> f64 {
+    let mut work = c.to_vec();
+    for level in (1..work.len()).rev() {
+        for i in 0..level {
+            work[i] = (1.0 - s) * work[i] + s * work[i + 1];
+        }
+    }
+    work[0]
+}
+
+/// Appends the roots of the Bernstein polynomial `c` on `[lo, hi]` where
+/// it changes sign: split at the midpoint until each piece's coefficients
+/// change sign at most once, then bisect.
+fn isolate_roots(c: &[f64], lo: f64, hi: f64, depth: u32, roots: &mut Vec<f64>) {
+    match sign_changes(c) {
+        0 => {}
+        1 => {
+            let (first, last) = (bernstein_value(c, 0.0), bernstein_value(c, 1.0));
+            if first == 0.0 || last == 0.0 || (first < 0.0) == (last < 0.0) {
+                // A touching root or one at an end: no kink inside.
+                return;
+            }
+            let (mut a, mut b) = (0.0, 1.0);
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                if (bernstein_value(c, m) < 0.0) == (first < 0.0) {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            roots.push(lo + (hi - lo) * 0.5 * (a + b));
+        }
+        _ if depth >= 40 => roots.push(0.5 * (lo + hi)),
+        _ => {
+            // De Casteljau at 1/2: left points are the first of each
+            // level, right points the last.
+            let n = c.len() - 1;
+            let mut work = c.to_vec();
+            let mut left = vec![work[0]];
+            let mut right = vec![work[n]];
+            for level in (1..=n).rev() {
+                for i in 0..level {
+                    work[i] = 0.5 * (work[i] + work[i + 1]);
+                }
+                left.push(work[0]);
+                right.push(work[level - 1]);
+            }
+            right.reverse();
+            let mid = 0.5 * (lo + hi);
+            isolate_roots(&left, lo, mid, depth + 1, roots);
+            isolate_roots(&right, mid, hi, depth + 1, roots);
+        }
+    }
 }
 
 /// `|P_n - P_0|`, a lower bound of the length.

@@ -241,6 +241,7 @@ pub(crate) fn flatten_params(
         homogeneous: &homogeneous,
         checker: &checker,
         piece: Vec::with_capacity(n + 1),
+        euclidean: Vec::with_capacity(n + 1),
     };
     let mut params = vec![0.0];
     let mut a = 0.0;
@@ -275,12 +276,13 @@ struct March<'a> {
     homogeneous: &'a [Lanes],
     checker: &'a PieceChecker,
     piece: Vec<Lanes>,
+    euclidean: Vec<[f64; 4]>,
 }
 
 impl March<'_> {
     fn check(&mut self, a: f64, b: f64) -> (bool, f64) {
         subcurve(self.homogeneous, a, b, &mut self.piece);
-        self.checker.check(&self.piece)
+        self.checker.check(&self.piece, &mut self.euclidean)
     }
 
     /// The next breakpoints after `a` (one, or several from the
@@ -334,40 +336,29 @@ impl March<'_> {
 }
 
 /// The control points of the piece `[a, b]` (homogeneous) by two de
-/// Casteljau splits.
+/// Casteljau splits, in place: at `b` keeping the left part (whose point
+/// `i` is the first of level `i`), then at `a / b` keeping the right part.
 pub(crate) fn subcurve(h: &[Lanes], a: f64, b: f64, out: &mut Vec<Lanes>) {
     let n = h.len() - 1;
     out.clear();
     out.extend_from_slice(h);
-    // Left part [0, b]: the first point of each level.
-    let mut left = Vec::with_capacity(n + 1);
-    left.push(out[0]);
-    for level in (1..=n).rev() {
-        for i in 0..level {
-            let next = out[i + 1];
-            for (x, y) in out[i].iter_mut().zip(next) {
-                *x = (1.0 - b) * *x + b * y;
+    for level in 1..=n {
+        for i in (level..=n).rev() {
+            let previous = out[i - 1];
+            for (x, y) in out[i].iter_mut().zip(previous) {
+                *x = (1.0 - b) * y + b * *x;
             }
         }
-        left.push(out[0]);
     }
-    // Right part of [0, b] at a / b: the last point of each level.
     let s = if b > 0.0 { a / b } else { 0.0 };
-    out.clear();
-    out.extend_from_slice(&left);
-    let mut right = vec![out[n]];
-    for level in (1..=n).rev() {
-        for i in 0..level {
+    for level in 1..=n {
+        for i in 0..=n - level {
             let next = out[i + 1];
             for (x, y) in out[i].iter_mut().zip(next) {
                 *x = (1.0 - s) * *x + s * y;
             }
         }
-        right.push(out[level - 1]);
     }
-    right.reverse();
-    out.clear();
-    out.extend_from_slice(&right);
 }
 
 struct PieceChecker {
@@ -379,16 +370,15 @@ struct PieceChecker {
 impl PieceChecker {
     /// Whether the piece provably stays within the tolerance of its chord,
     /// and the bound that decided (the one to shrink by when it fails).
-    fn check(&self, piece: &[Lanes]) -> (bool, f64) {
+    fn check(&self, piece: &[Lanes], q: &mut Vec<[f64; 4]>) -> (bool, f64) {
         let d = self.dimension;
         let n = piece.len() - 1;
-        let q: Vec<[f64; 4]> = piece
-            .iter()
-            .map(|h| {
-                let w = if self.rational { h[4] } else { 1.0 };
-                std::array::from_fn(|c| if c < d { h[c] / w } else { 0.0 })
-            })
-            .collect();
+        q.clear();
+        q.extend(piece.iter().map(|h| {
+            let w = if self.rational { h[4] } else { 1.0 };
+            std::array::from_fn(|c| if c < d { h[c] / w } else { 0.0 })
+        }));
+        let q = &q[..];
         let tol = self.tolerance;
         let chord = sub(&q[n], &q[0]);
         let length = norm(&chord);
