@@ -50,6 +50,11 @@ var<private> work_w: array<f32, CURVE_MAX_POINTS>;
 var<private> piece: array<vec4<f32>, CURVE_MAX_POINTS>;
 var<private> piece_w: array<f32, CURVE_MAX_POINTS>;
 var<private> table: array<f32, ARC_MAX_PIECES_PLUS_ONE>;
+// Polynomial curves: the second-derivative curve n (n-1) Δ²P_i (degree
+// n - 2), its largest coefficient, and its piece on [a, b].
+var<private> second: array<vec4<f32>, CURVE_MAX_POINTS>;
+var<private> second_max: f32;
+var<private> second_piece: array<vec4<f32>, CURVE_MAX_POINTS>;
 
 fn curve_index(gid: vec3<u32>) -> u32 {
     return gid.x + gid.y * info.workgroups_x * CURVES_WORKGROUP_SIZE;
@@ -65,6 +70,41 @@ fn load_curve(h: CurveHeader) {
     if (h.rational == 0u) {
         for (var i = 0u; i < n; i++) {
             hodo[i] = f32(n) * (ctrl[i + 1u] - ctrl[i]);
+        }
+        second_max = 0.0;
+        for (var i = 0u; i + 2u <= n; i++) {
+            second[i] = f32(n * (n - 1u)) * (ctrl[i + 2u] - 2.0 * ctrl[i + 1u] + ctrl[i]);
+            second_max = max(second_max, length(second[i]));
+        }
+    }
+}
+
+// u's multiples: gamma_k = k u / (1 - k u).
+fn gamma(k: u32) -> f32 {
+    let ku = f32(k) * 5.9604645e-8;
+    return ku / (1.0 - ku);
+}
+
+// The piece of the second-derivative curve on [a, b], by the same two
+// in-place splits as `curve::flatten::subcurve`. Subdividing C'' itself
+// (rather than differencing the piece's points) keeps its f32 error
+// relative to |C''|, not to the curve's extent.
+fn load_second_piece(m: u32, a: f32, b: f32) {
+    for (var i = 0u; i <= m; i++) {
+        second_piece[i] = second[i];
+    }
+    for (var level = 1u; level <= m; level++) {
+        for (var i = m; i >= level; i--) {
+            second_piece[i] = (1.0 - b) * second_piece[i - 1u] + b * second_piece[i];
+        }
+    }
+    var r = 0.0;
+    if (b > 0.0) {
+        r = a / b;
+    }
+    for (var level = 1u; level <= m; level++) {
+        for (var i = 0u; i + level <= m; i++) {
+            second_piece[i] = (1.0 - r) * second_piece[i] + r * second_piece[i + 1u];
         }
     }
 }
@@ -290,7 +330,7 @@ struct Check {
 }
 
 // The bounds of `curve::flatten`, on the piece in `piece` (Euclidean).
-fn check_piece(h: CurveHeader) -> Check {
+fn check_piece(h: CurveHeader, a: f32, b: f32) -> Check {
     let n = h.degree;
     let tol = h.tolerance;
     let chord = piece[n] - piece[0];
@@ -309,10 +349,19 @@ fn check_piece(h: CurveHeader) -> Check {
     }
     var bound = 0.0;
     if (h.rational == 0u) {
-        for (var i = 0u; i + 2u <= n; i++) {
-            bound = max(bound, perpendicular(piece[i + 2u] - 2.0 * piece[i + 1u] + piece[i], unit));
+        // The piece's C'' in its own parameter is (b - a)^2 C''(t): the
+        // bound is (b - a)^2 / 8 max |C''_piece ⊥ T|, plus its f32 error:
+        // gamma_{3n+2} of the largest |C''| coefficient, and the chord
+        // direction's error (its ends carry delta = 4 gamma_{3n} each).
+        let m = n - 2u;
+        load_second_piece(m, a, b);
+        for (var i = 0u; i <= m; i++) {
+            bound = max(bound, perpendicular(second_piece[i], unit));
         }
-        bound *= f32(n * (n - 1u)) / 8.0;
+        let scale = (b - a) * (b - a) / 8.0;
+        let delta = 4.0 * gamma(3u * n);
+        bound = bound * scale * (1.0 + 4.0 * delta / chord_length)
+            + gamma(3u * n + 2u) * second_max * scale;
     } else if (n == 2u) {
         let w = piece_w[1] / sqrt(piece_w[0] * piece_w[2]);
         bound = w / (1.0 + w) * perpendicular(piece[1] - piece[0], unit);
@@ -327,7 +376,7 @@ fn check_piece(h: CurveHeader) -> Check {
 
 fn check_interval(h: CurveHeader, a: f32, b: f32) -> Check {
     load_piece(h.degree, a, b);
-    return check_piece(h);
+    return check_piece(h, a, b);
 }
 
 // The parametric (Wang) count of the piece in `piece`: n (n-1) / 8 max|Δ²Q|.

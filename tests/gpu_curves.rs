@@ -196,9 +196,16 @@ fn gpu_arc_length_params_are_equally_spaced() {
 #[test]
 fn gpu_flattening_stays_within_the_tolerance() {
     let Some(engine) = engine() else { return };
-    let curves = random_curves(2, 700);
-    let batch = batch_of(&curves);
-    for tol in [0.5, 0.05] {
+    let all = random_curves(2, 700);
+    // At 0.005 (5e-5 of the extent) f32 cannot guarantee degree 7: the
+    // engine refuses it (see the next test); degrees up to 3 are checked.
+    for (tol, max_degree) in [(0.5, 7), (0.05, 7), (0.005, 3)] {
+        let curves: Vec<BezierCurve> = all
+            .iter()
+            .filter(|c| c.degree() <= max_degree)
+            .cloned()
+            .collect();
+        let batch = batch_of(&curves);
         let gpu = engine.flatten(&batch, tol, 1 << 24).unwrap();
         let reference = cpu::flatten(&batch, tol, 1 << 24).unwrap();
         for (i, c) in curves.iter().enumerate() {

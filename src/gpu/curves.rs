@@ -162,14 +162,13 @@ fn pack(batch: &CurveBatch, tolerance: Option<f64>) -> Result<Packed, Error> {
                 let magnitude = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
                 // The piece's control points come from two de Casteljau
                 // splits: each within delta = 2 gamma_{3n} E of exact (E,
-                // the local extent, is at most 2). The perpendicular bound
-                // sums n (n-1) / 2 such errors in its second differences,
-                // the hull bound and the vertex two more; each written
+                // the local extent, is at most 2). The hull bound and the
+                // vertex carry two deltas each (the perpendicular bound adds
+                // its own error in the kernel, per piece); each written
                 // vertex also rounds once to f32 in world units.
                 let gamma = 3.0 * n as f64 * UNIT_ROUNDOFF / (1.0 - 3.0 * n as f64 * UNIT_ROUNDOFF);
                 let delta = 2.0 * gamma * 2.0;
-                let margin = ((n * n.saturating_sub(1)) as f64 / 2.0 + 2.0) * delta
-                    + 2.0 * UNIT_ROUNDOFF * magnitude / scale;
+                let margin = 4.0 * delta + 2.0 * UNIT_ROUNDOFF * magnitude / scale;
                 let local = tol / scale;
                 if !(scale as f32).is_normal() || margin > 0.5 * local {
                     return Err(Error::InvalidOption {
