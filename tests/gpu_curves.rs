@@ -3,7 +3,6 @@
 
 mod common;
 
-use common::engine;
 use gputess::curve::{arclength, flatten, BezierCurve};
 use gputess::gpu::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTOR};
 use gputess::{cpu, CurveBatch, Error, Sampling};
@@ -35,6 +34,12 @@ fn random_curves(seed: u64, count: usize) -> Vec<BezierCurve> {
             }
         })
         .collect()
+}
+
+/// The engine, unless it runs on OpenGL, where the curve jobs are refused
+/// (`gpu_curve_jobs_are_refused_on_opengl`).
+fn engine() -> Option<&'static gputess::gpu::Engine> {
+    common::engine().filter(|e| e.adapter_info().backend != wgpu::Backend::Gl)
 }
 
 fn batch_of(curves: &[BezierCurve]) -> CurveBatch {
@@ -395,5 +400,24 @@ fn gpu_frames_match_the_reference_within_derived_bounds() {
     let gpu = engine.differential(&batch).unwrap();
     for &k in gpu.curve_curvatures(0) {
         assert!((f64::from(k) - 0.2).abs() < 64.0 * U * 0.2, "{k}");
+    }
+}
+
+#[test]
+fn gpu_curve_jobs_are_refused_on_opengl() {
+    let Some(engine) = common::engine() else {
+        return;
+    };
+    if engine.adapter_info().backend != wgpu::Backend::Gl {
+        return;
+    }
+    let batch = batch_of(&random_curves(1, 3));
+    for e in [
+        engine.arc_lengths(&batch).unwrap_err(),
+        engine.flatten(&batch, 0.1, 100).unwrap_err(),
+        engine.differential(&batch).unwrap_err(),
+        engine.arc_length_params(&batch, |_| 3).unwrap_err(),
+    ] {
+        assert!(e.to_string().contains("OpenGL"), "{e}");
     }
 }

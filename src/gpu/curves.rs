@@ -222,6 +222,18 @@ pub(crate) fn float_constants() -> Vec<(String, f64)> {
 }
 
 impl Engine {
+    /// The per-curve jobs give wrong results on wgpu's OpenGL backend
+    /// (measured on llvmpipe: arc lengths as if the speed were constant),
+    /// so they are refused there rather than returning garbage.
+    fn check_curve_jobs_backend(&self, job: &str) -> Result<(), Error> {
+        if self.adapter_info().backend == wgpu::Backend::Gl {
+            return Err(Error::Device(format!(
+                "{job} is not available on the OpenGL backend (its kernel gives wrong results there); use Vulkan (WGPU_BACKEND=vulkan) or the CPU backend"
+            )));
+        }
+        Ok(())
+    }
+
     /// Runs one stage over `headers` and returns its buffers.
     #[allow(clippy::too_many_arguments)]
     fn run_curves(
@@ -410,6 +422,7 @@ impl Engine {
     /// As the evaluation kernels refuse curves (degree over 32, f32 range,
     /// weight ratio), and device errors.
     pub fn arc_lengths(&self, batch: &CurveBatch) -> Result<Vec<f32>, Error> {
+        self.check_curve_jobs_backend("arc length")?;
         let _exclusive = self.exclusive();
         let packed = pack(batch, None)?;
         let mut lengths = Vec::with_capacity(batch.len());
@@ -446,6 +459,7 @@ impl Engine {
         batch: &CurveBatch,
         samples: impl Fn(usize) -> u32,
     ) -> Result<Vec<Vec<f32>>, Error> {
+        self.check_curve_jobs_backend("arc-length sampling")?;
         let _exclusive = self.exclusive();
         let mut packed = pack(batch, None)?;
         for (i, h) in packed.headers.iter_mut().enumerate() {
@@ -501,6 +515,7 @@ impl Engine {
         &self,
         batch: &CurveBatch,
     ) -> Result<crate::curve::frame::Differential<f32>, Error> {
+        self.check_curve_jobs_backend("curvature")?;
         use crate::curve::frame::Differential;
         let _exclusive = self.exclusive();
         let packed = pack(batch, None)?;
@@ -592,6 +607,7 @@ impl Engine {
         tolerance: f64,
         max_segments: u64,
     ) -> Result<Flattened<f32>, Error> {
+        self.check_curve_jobs_backend("flattening")?;
         check_tolerance(tolerance)?;
         let _exclusive = self.exclusive();
         let packed = pack(batch, Some(tolerance))?;
