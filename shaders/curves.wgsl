@@ -49,7 +49,6 @@ var<private> work: array<vec4<f32>, CURVE_MAX_POINTS>;
 var<private> work_w: array<f32, CURVE_MAX_POINTS>;
 var<private> piece: array<vec4<f32>, CURVE_MAX_POINTS>;
 var<private> piece_w: array<f32, CURVE_MAX_POINTS>;
-var<private> table: array<f32, ARC_MAX_PIECES_PLUS_ONE>;
 // Polynomial curves: the second-derivative curve n (n-1) Δ²P_i (degree
 // n - 2), its largest coefficient, and its piece on [a, b].
 var<private> second: array<vec4<f32>, CURVE_MAX_POINTS>;
@@ -157,112 +156,84 @@ fn gauss_legendre(h: CurveHeader, a: f32, b: f32) -> f32 {
     return sum * half;
 }
 
-// Pieces for the fixed-order rule: GL_PIECE_FACTOR times the relative
-// speed change |s'| / s_min seen on ARC_PROBES + 1 samples (a near-cusp,
-// where s_min is small, needs short pieces), clamped to 1..ARC_MAX_PIECES.
-fn arc_pieces(h: CurveHeader) -> u32 {
-    var previous = speed(h, 0.0);
-    var lowest = previous;
-    var highest = previous;
-    var jump = 0.0;
-    for (var k = 1u; k <= ARC_PROBES; k++) {
-        let v = speed(h, f32(k) / f32(ARC_PROBES));
-        jump = max(jump, abs(v - previous));
-        lowest = min(lowest, v);
-        highest = max(highest, v);
-        previous = v;
-    }
-    let floor_speed = max(lowest, ARC_MIN_SPEED_RATIO * highest);
-    if (floor_speed <= 0.0) {
-        return 1u;
-    }
-    let ratio = jump * f32(ARC_PROBES) / floor_speed;
-    return u32(clamp(ceil(GL_PIECE_FACTOR * ratio), 1.0, f32(ARC_MAX_PIECES)));
-}
-
+// One invocation per piece of the fixed-order rule: `counts` holds
+// (curve, piece) pairs and the header's `output_count` the curve's piece
+// count (chosen on the host). Long loops in one invocation lost work on
+// lavapipe, so each invocation stays short.
 @compute @workgroup_size(CURVES_WORKGROUP_SIZE)
 fn arc_length(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let index = curve_index(gid);
-    if (index >= info.curve_count) {
+    let item = curve_index(gid);
+    if (item >= info.curve_count) {
         return;
     }
-    let h = headers[index];
+    let h = headers[counts[2u * item]];
+    let k = counts[2u * item + 1u];
+    let m = h.output_count;
     load_curve(h);
-    let m = arc_pieces(h);
-    var total = 0.0;
-    for (var k = 0u; k < m; k++) {
-        total += gauss_legendre(h, f32(k) / f32(m), f32(k + 1u) / f32(m));
-    }
-    // Local units: the host scales back in f64.
-    output[index] = total;
+    // Local units: the host scales back and sums in f64.
+    output[item] = gauss_legendre(h, f32(k) / f32(m), f32(k + 1u) / f32(m));
 }
 
-// Parameters t_j with s(t_j) = j / (samples - 1) * length: the cumulative
-// table of the pieces, then Newton on s(t) - target inside the piece,
-// falling back to bisection when a step leaves the bracket.
+// Parameters at equal arc length, one invocation per sample: `counts`
+// holds (curve, sample, first table entry) triples, the header the piece
+// count (`output_count`) and the samples (`output_offset`), and
+// `vertex_params` the
+// curves' cumulative piece lengths (local units, from the arc-length
+// stage); Newton on s(t) - target inside the sample's piece, bisection
+// when a step leaves the bracket.
 @compute @workgroup_size(CURVES_WORKGROUP_SIZE)
 fn arc_length_params(@builtin(global_invocation_id) gid: vec3<u32>) {
-    // One invocation per block of PARAMS_PER_BLOCK samples of one curve
-    // (`counts` holds each block's curve and first sample): long sample
-    // loops per invocation lost their last iterations on lavapipe.
-    let block = curve_index(gid);
-    if (block >= info.curve_count) {
+    let item = curve_index(gid);
+    if (item >= info.curve_count) {
         return;
     }
-    let h = headers[counts[2u * block]];
-    let first_sample = counts[2u * block + 1u];
+    let h = headers[counts[3u * item]];
+    let j = counts[3u * item + 1u];
+    let first = counts[3u * item + 2u];
+    let m = h.output_count;
+    let samples = h.output_offset;
     load_curve(h);
-    let m = arc_pieces(h);
-    table[0] = 0.0;
-    for (var k = 0u; k < m; k++) {
-        table[k + 1u] = table[k] + gauss_legendre(h, f32(k) / f32(m), f32(k + 1u) / f32(m));
-    }
-    let total = table[m];
-    let samples = h.output_count;
-    let last_sample = min(samples, first_sample + PARAMS_PER_BLOCK);
-    for (var j = first_sample; j < last_sample; j++) {
-        var t = 0.0;
-        if (j + 1u == samples && j > 0u) {
-            t = 1.0;
-        } else if (j > 0u && total > 0.0) {
-            let target_length = total * f32(j) / f32(samples - 1u);
-            // The last piece whose start is below the target.
-            var k = 0u;
-            for (var q = 1u; q < m; q++) {
-                if (table[q] < target_length) {
-                    k = q;
-                }
-            }
-            var lo = f32(k) / f32(m);
-            var hi = f32(k + 1u) / f32(m);
-            let start = lo;
-            let width = table[k + 1u] - table[k];
-            let wanted = target_length - table[k];
-            t = lo + (hi - lo) * select(0.0, wanted / width, width > 0.0);
-            for (var iteration = 0u; iteration < NEWTON_STEPS; iteration++) {
-                let f = gauss_legendre(h, start, t) - wanted;
-                if (f > 0.0) {
-                    hi = t;
-                } else {
-                    lo = t;
-                }
-                let v = speed(h, t);
-                let newton = t - f / v;
-                // Inclusive: a converged step lands on a bracket end.
-                if (v > 0.0 && newton >= lo && newton <= hi) {
-                    t = newton;
-                } else {
-                    t = 0.5 * (lo + hi);
-                }
+    let total = vertex_params[first + m];
+    var t = 0.0;
+    if (j + 1u == samples && j > 0u) {
+        t = 1.0;
+    } else if (j > 0u && total > 0.0) {
+        let target_length = total * f32(j) / f32(samples - 1u);
+        // The last piece whose start is below the target.
+        var k = 0u;
+        for (var q = 1u; q < m; q++) {
+            if (vertex_params[first + q] < target_length) {
+                k = q;
             }
         }
-        output[h.output_offset + j] = t;
+        var lo = f32(k) / f32(m);
+        var hi = f32(k + 1u) / f32(m);
+        let start = lo;
+        let width = vertex_params[first + k + 1u] - vertex_params[first + k];
+        let wanted = target_length - vertex_params[first + k];
+        t = lo + (hi - lo) * select(0.0, wanted / width, width > 0.0);
+        for (var iteration = 0u; iteration < NEWTON_STEPS; iteration++) {
+            let f = gauss_legendre(h, start, t) - wanted;
+            if (f > 0.0) {
+                hi = t;
+            } else {
+                lo = t;
+            }
+            let v = speed(h, t);
+            let newton = t - f / v;
+            // Inclusive: a converged step lands on a bracket end.
+            if (v > 0.0 && newton >= lo && newton <= hi) {
+                t = newton;
+            } else {
+                t = 0.5 * (lo + hi);
+            }
+        }
     }
+    output[item] = t;
 }
 
-// Newton from the in-piece linear guess: eight steps (bisection where Newton leaves the bracket).
-const NEWTON_STEPS: u32 = 8u;
-const PARAMS_PER_BLOCK: u32 = 1u;
+// Newton from the in-piece linear guess; bisection where it leaves the bracket.
+const NEWTON_STEPS: u32 = 6u;
 
 // ---- flattening ----
 
@@ -580,6 +551,10 @@ fn differential(@builtin(global_invocation_id) gid: vec3<u32>) {
         let a = d1 / m;
         let b = d2 / m;
         speed = length(a);
+        // Within rounding of zero (relative to C''): a cusp, as on the CPU.
+        if (speed <= 64.0 * 1.1920929e-7 * length(b)) {
+            speed = 0.0;
+        }
         var direction = a;
         if (speed == 0.0) {
             direction = b;

@@ -694,8 +694,8 @@ fn run_flatten(args: &FlattenArgs) -> Result<(), Error> {
     write_text(&args.output, &text)
 }
 
-/// The polylines as SVG paths (the first two coordinates; y up, flipped to
-/// SVG's y down), framed by their bounds with a 5% margin.
+/// The polylines as SVG paths (the first two coordinates, y up), fitted
+/// into a 1000-unit box with a 5% margin; a 1D curve is drawn on y = 0.
 fn svg_of(curves: &[serde_json::Value]) -> Result<String, Error> {
     let mut paths = Vec::new();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -716,26 +716,25 @@ fn svg_of(curves: &[serde_json::Value]) -> Result<String, Error> {
             reason: "the batch has no curve to draw".into(),
         });
     }
-    let size = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
-    let margin = 0.05 * size;
-    let (x0, y0, w, h) = (
-        lo[0] - margin,
-        -hi[1] - margin,
-        hi[0] - lo[0] + 2.0 * margin,
-        hi[1] - lo[1] + 2.0 * margin,
-    );
-    let stroke = size / 500.0;
-    let mut svg = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"{x0} {y0} {w} {h}\" width=\"800\" height=\"{:.0}\">\n",
-        800.0 * h / w
+    // Drawn in a 1000-unit box (readable numbers at any scale), y up.
+    let size = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let scale = if size > 0.0 && size.is_finite() {
+        900.0 / size
+    } else {
+        1.0
+    };
+    let to_box = |(x, y): (f64, f64)| (50.0 + (x - lo[0]) * scale, 950.0 - (y - lo[1]) * scale);
+    let mut svg = String::from(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 1000 1000\" width=\"800\" height=\"800\">\n",
     );
     for points in paths {
         let mut d = String::new();
-        for (k, (x, y)) in points.iter().enumerate() {
-            d.push_str(&format!("{}{x} {}", if k == 0 { "M" } else { " L" }, -y));
+        for (k, &p) in points.iter().enumerate() {
+            let (x, y) = to_box(p);
+            d.push_str(&format!("{}{x:.3} {y:.3}", if k == 0 { "M" } else { " L" }));
         }
         svg.push_str(&format!(
-            "<path d=\"{d}\" fill=\"none\" stroke=\"black\" stroke-width=\"{stroke}\"/>\n"
+            "<path d=\"{d}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>\n"
         ));
     }
     svg.push_str("</svg>\n");

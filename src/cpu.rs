@@ -76,7 +76,22 @@ pub fn evaluate(batch: &CurveBatch, options: &EvalOptions) -> Result<Evaluated<f
 pub fn arc_lengths(batch: &CurveBatch, accuracy: f64) -> Result<Vec<f64>, Error> {
     crate::curve::arclength::check_accuracy(accuracy)?;
     (0..batch.len())
-        .map(|i| crate::curve::arclength::arc_length(batch.curve(i), accuracy))
+        .map(|i| {
+            let length = crate::curve::arclength::arc_length(batch.curve(i), accuracy)?;
+            if length.is_finite() {
+                Ok(length)
+            } else {
+                Err(Error::curve(
+                    i,
+                    crate::CurveError::ResultOutOfRange {
+                        quantity: "arc length",
+                        value: length,
+                        output: "f64",
+                        hint: "",
+                    },
+                ))
+            }
+        })
         .collect()
 }
 

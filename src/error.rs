@@ -127,6 +127,20 @@ pub enum CurveError {
         /// Which evaluator has the limit.
         evaluator: &'static str,
     },
+    /// A per-curve result (an arc length, a curvature) outside the range
+    /// of the output type: it would overflow, or a nonzero value would
+    /// round to zero.
+    #[error("its {quantity} ({value:e}) is outside the range of {output}{hint}")]
+    ResultOutOfRange {
+        /// `"arc length"`, `"curvature"`.
+        quantity: &'static str,
+        /// The value in f64 (infinite when it overflowed f64 itself).
+        value: f64,
+        /// `"f32"` or `"f64"`.
+        output: &'static str,
+        /// Advice, e.g. `"; use the CPU backend"`.
+        hint: &'static str,
+    },
     /// A result that the output type cannot represent: a position or
     /// derivative whose magnitude exceeds the largest f32 (GPU) or f64
     /// (CPU).
@@ -587,7 +601,7 @@ pub enum Error {
         max: u32,
     },
     /// A flattening would write more segments than its cap.
-    #[error("curve {curve}: flattening needs {segments} segments here, over the cap of {cap} (raise the tolerance or the cap)")]
+    #[error("curve {curve}: flattening needs {segments} or more segments here, over the cap of {cap} (raise the tolerance or the cap)")]
     TooManySegments {
         /// The first curve whose segments cross the cap.
         curve: usize,

@@ -66,7 +66,17 @@ fn polygon_length(c: &BezierCurve) -> f64 {
 #[test]
 fn gpu_arc_lengths_follow_the_fixed_order_rule_to_f32_rounding() {
     let Some(engine) = engine() else { return };
-    let curves = random_curves(1, 3000);
+    // Low degrees, and degrees 8 to 32 mixed in one batch (long loops in
+    // one invocation once lost work on lavapipe at high degrees).
+    let mut rng = StdRng::seed_from_u64(12);
+    let mut curves = random_curves(1, 3000);
+    for k in 0..150 {
+        let degree = 8 + k % 25;
+        let coords = (0..(degree + 1) * 2)
+            .map(|_| f64::from((rng.random::<f64>() * 2.0 - 1.0) as f32))
+            .collect();
+        curves.push(BezierCurve::new(2, coords).unwrap());
+    }
     let gpu = engine.arc_lengths(&batch_of(&curves)).unwrap();
     let mut worst: f64 = 0.0;
     for (k, c) in curves.iter().enumerate() {
@@ -77,6 +87,18 @@ fn gpu_arc_lengths_follow_the_fixed_order_rule_to_f32_rounding() {
             ARC_MIN_SPEED_RATIO,
             ARC_MAX_PIECES,
         );
+        if pieces >= ARC_MAX_PIECES {
+            // Saturated: the engine measures these by the reference (1e-9),
+            // rounded once to f32.
+            let reference = arclength::arc_length(c.view(), 1e-9).unwrap();
+            let bound = 1e-9 * reference + U * reference;
+            assert!(
+                (f64::from(gpu[k]) - reference).abs() <= bound,
+                "curve {k}: {} vs {reference}",
+                gpu[k]
+            );
+            continue;
+        }
         // Each speed is a de Casteljau sum of the hodograph: its error is
         // within gamma_{3n+4} of sum |D_i| B_i, whose integral is the
         // control polygon's length; the 8 m weighted terms add

@@ -34,6 +34,12 @@ pub const DEFAULT_ACCURACY: f64 = 1e-12;
 /// kink, gets near it).
 const MAX_DEPTH: u32 = 40;
 
+/// Intervals after which every remaining one is accepted as it is (its
+/// estimate still counts in [`ArcLengthTable::error_estimate`]): rounding
+/// noise in the speed can keep an accuracy near f64's resolution out of
+/// reach everywhere, and halving everything to `MAX_DEPTH` would not end.
+const MAX_INTERVALS: u32 = 1 << 14;
+
 /// The 8-point Gauss-Legendre rule on `[-1, 1]` as `(node, weight)` for
 /// the non-negative nodes (the rule is symmetric); exact for polynomials
 /// of degree 15. The GPU kernel's fixed-order rule.
@@ -109,13 +115,21 @@ pub(crate) struct Speed {
 
 impl Speed {
     pub(crate) fn new(curve: BezierView<'_>) -> Self {
-        let a = largest_exponent(curve.coords());
+        let d = curve.dimension();
+        let n = curve.degree();
+        // Lengths do not depend on position: moving P0 to the origin keeps
+        // a small curve far from it (a circle of radius 1 at 1e5) from
+        // losing its speed's digits to cancellation.
+        let origin = curve.point(0);
+        let offsets: Vec<f64> = (0..=n)
+            .flat_map(|i| (0..d).map(move |c| (i, c)))
+            .map(|(i, c)| curve.point(i)[c] - origin[c])
+            .collect();
+        let a = largest_exponent(&offsets);
         let b = curve.weights().map_or(0, largest_exponent);
         let exponent = if a.abs() > 256 { a } else { 0 };
         let weight_shift = if b.abs() > 256 { b } else { 0 };
-        let d = curve.dimension();
-        let n = curve.degree();
-        let scaled = |i: usize, c: usize| scale_by_power_of_two(curve.point(i)[c], -exponent);
+        let scaled = |i: usize, c: usize| scale_by_power_of_two(offsets[i * d + c], -exponent);
         let mut speed = Speed {
             dimension: d,
             hodograph: Vec::new(),
@@ -330,6 +344,7 @@ impl ArcLengthTable {
         let mut knots = vec![0.0];
         let mut cumulative = vec![0.0];
         let mut error_estimate = 0.0;
+        let mut evaluations = 0u32;
         // Depth-first, left interval first, so that knots come out sorted.
         // Intervals start at the speed's kinks, where both rules can agree
         // and still be wrong.
@@ -351,7 +366,12 @@ impl ArcLengthTable {
             // help: accept (a budget under f64's resolution would otherwise
             // split forever).
             let resolved = error <= 16.0 * f64::EPSILON * k.abs();
-            if error <= budget * (b - a) || resolved || depth >= MAX_DEPTH {
+            evaluations += 1;
+            if error <= budget * (b - a)
+                || resolved
+                || depth >= MAX_DEPTH
+                || evaluations > MAX_INTERVALS
+            {
                 let total = cumulative.last().copied().unwrap_or(0.0) + k;
                 knots.push(b);
                 cumulative.push(total);
@@ -485,6 +505,46 @@ impl ArcLengthTable {
     }
 }
 
+/// The piece count of [`fixed_order_length`]'s rule (the GPU's), from
+/// `probes + 1` speed samples.
+#[must_use]
+pub fn fixed_order_pieces(
+    curve: BezierView<'_>,
+    factor: f64,
+    probes: u32,
+    min_ratio: f64,
+    max_pieces: u32,
+) -> u32 {
+    let mut speed = Speed::new(curve);
+    fixed_order_pieces_of(&mut speed, factor, probes, min_ratio, max_pieces)
+}
+
+fn fixed_order_pieces_of(
+    speed: &mut Speed,
+    factor: f64,
+    probes: u32,
+    min_ratio: f64,
+    max_pieces: u32,
+) -> u32 {
+    let mut previous = speed.at(0.0);
+    let (mut low, mut high, mut jump) = (previous, previous, 0.0f64);
+    for k in 1..=probes {
+        let v = speed.at(f64::from(k) / f64::from(probes));
+        jump = jump.max((v - previous).abs());
+        low = low.min(v);
+        high = high.max(v);
+        previous = v;
+    }
+    let floor = low.max(min_ratio * high);
+    if floor > 0.0 {
+        (factor * jump * f64::from(probes) / floor)
+            .ceil()
+            .clamp(1.0, f64::from(max_pieces)) as u32
+    } else {
+        1
+    }
+}
+
 /// The GPU kernel's rule in f64, for tests and tuning: the speed is
 /// sampled at `probes + 1` parameters, the piece count is
 /// `ceil(factor * max|Δs| * probes / max(s_min, min_ratio * s_max))` clamped
@@ -499,23 +559,7 @@ pub fn fixed_order_length(
     max_pieces: u32,
 ) -> (f64, u32) {
     let mut speed = Speed::new(curve);
-    let mut previous = speed.at(0.0);
-    let (mut low, mut high, mut jump) = (previous, previous, 0.0f64);
-    for k in 1..=probes {
-        let v = speed.at(f64::from(k) / f64::from(probes));
-        jump = jump.max((v - previous).abs());
-        low = low.min(v);
-        high = high.max(v);
-        previous = v;
-    }
-    let floor = low.max(min_ratio * high);
-    let pieces = if floor > 0.0 {
-        (factor * jump * f64::from(probes) / floor)
-            .ceil()
-            .clamp(1.0, f64::from(max_pieces)) as u32
-    } else {
-        1
-    };
+    let pieces = fixed_order_pieces_of(&mut speed, factor, probes, min_ratio, max_pieces);
     let mut total = 0.0;
     for k in 0..pieces {
         let (a, b) = (
@@ -956,6 +1000,28 @@ mod tests {
             );
         }
         assert!(ts.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    #[test]
+    fn small_curves_far_from_the_origin_finish() {
+        // Radius 1 at 1e5 and 1e300: the speed's digits would cancel
+        // without the move to P0, and rounding noise must not split forever.
+        for centre in [1e5, 1e300] {
+            let (theta, r): (f64, f64) = (1.5, 1.0);
+            let h = theta / 2.0;
+            let c = BezierCurve::from_points(&[
+                [centre + r, 0.0],
+                [centre + r, r * h.tan()],
+                [centre + r * theta.cos(), r * theta.sin()],
+            ])
+            .unwrap()
+            .with_weights(vec![1.0, h.cos(), 1.0])
+            .unwrap();
+            let s = ArcLengthTable::new(c.view(), 1e-12).unwrap().length();
+            // The control points themselves round at 1e300 * 2^-53.
+            let slack = if centre > 1e100 { 1.0 } else { 1e-9 };
+            assert!((s - r * theta).abs() <= slack, "centre {centre}: {s}");
+        }
     }
 
     #[test]

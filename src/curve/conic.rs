@@ -73,6 +73,13 @@ pub fn circle_arc(
     check_center(center)?;
     check_radius(radius)?;
     check_finite("start", start_angle)?;
+    // Angles repeat every turn; far from 0 (here past 32 turns) the sines
+    // lose their digits, so such a start is reduced first.
+    let start_angle = if start_angle.abs() > 64.0 * std::f64::consts::PI {
+        start_angle.rem_euclid(std::f64::consts::TAU)
+    } else {
+        start_angle
+    };
     if !(sweep.is_finite() && sweep != 0.0 && sweep.abs() <= TAU) {
         return Err(CurveError::InvalidSweep { value: sweep });
     }

@@ -179,6 +179,27 @@ pub fn wang_segments(curve: BezierView<'_>, tolerance: f64) -> u64 {
     (count as u64).max(1)
 }
 
+/// Wang's count `ceil(sqrt(n (n-1) / (8 tol) max|Δ²h|))` on homogeneous
+/// points (their weights ignored), at least 1; saturates at `u64::MAX`.
+fn wang_count(h: &[Lanes], d: usize, tolerance: f64) -> u64 {
+    let n = h.len() - 1;
+    let m = h
+        .windows(3)
+        .map(|w| {
+            (0..d)
+                .map(|c| (w[2][c] / w[2][4] - 2.0 * w[1][c] / w[1][4] + w[0][c] / w[0][4]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max);
+    let count = ((n * (n - 1)) as f64 / (8.0 * tolerance) * m).sqrt().ceil();
+    if count.is_finite() {
+        (count as u64).max(1)
+    } else {
+        u64::MAX
+    }
+}
+
 /// Flattens one curve to `tolerance` (in the curve's units).
 ///
 /// # Errors
@@ -231,12 +252,46 @@ pub(crate) fn flatten_params(
         // A point or a segment (a rational segment traces the same points).
         return Ok(vec![0.0, 1.0]);
     }
-    let homogeneous: Vec<Lanes> = (0..=n).map(|i| curve.homogeneous(i)).collect();
+    // Work on a copy moved to P0 and scaled by powers of two to unit
+    // extent (tolerance alike): exact, and the bounds' squares then cannot
+    // overflow or underflow whatever the curve's scale.
+    let d = curve.dimension();
+    let origin = curve.point(0);
+    let offsets: Vec<f64> = (0..=n)
+        .flat_map(|i| (0..d).map(move |c| (i, c)))
+        .map(|(i, c)| curve.point(i)[c] - origin[c])
+        .collect();
+    let exponent = crate::scale::largest_exponent(&offsets);
+    let weight_exponent = curve.weights().map_or(0, crate::scale::largest_exponent);
+    let unit = |x: f64, e: i32| crate::scale::scale_by_power_of_two(x, -e);
+    let homogeneous: Vec<Lanes> = (0..=n)
+        .map(|i| {
+            let w = unit(curve.weight(i), weight_exponent);
+            let mut h = [0.0; 5];
+            for c in 0..d {
+                h[c] = w * unit(offsets[i * d + c], exponent);
+            }
+            h[4] = w;
+            h
+        })
+        .collect();
+    let tolerance = unit(tolerance, exponent);
+    if tolerance == 0.0 || !tolerance.is_finite() {
+        return Err(cap.saturating_add(1));
+    }
     let checker = PieceChecker {
-        dimension: curve.dimension(),
+        dimension: d,
         rational: curve.is_rational(),
         tolerance,
     };
+    // Wang's uniform count (polynomial second differences, on the unit
+    // copy): the march needs about half of it, so far more than the cap is
+    // refused before marching.
+    let wang = wang_count(&homogeneous, d, tolerance);
+    let estimate = (wang / 2).max(1);
+    if estimate > cap {
+        return Err(estimate);
+    }
     let mut march = March {
         homogeneous: &homogeneous,
         checker: &checker,
@@ -247,14 +302,14 @@ pub(crate) fn flatten_params(
     let mut a = 0.0;
     // Wang's uniform step is the first guess (it holds for polynomials);
     // each piece then carries its accepted step to the next.
-    let mut step = 1.0 / wang_segments(curve, tolerance).min(cap.max(1)) as f64;
+    let mut step = 1.0 / wang.clamp(1, cap.max(1)) as f64;
     while a < 1.0 {
         let b = march.next_break(a, step, tolerance);
         for &t in &b {
             params.push(t);
         }
         if params.len() as u64 > cap + 1 {
-            return Err(params.len() as u64 - 1);
+            return Err((params.len() as u64 - 1).max(estimate));
         }
         let last = b.last().copied().unwrap_or(1.0);
         let previous = params[params.len().saturating_sub(2)];
@@ -479,12 +534,26 @@ pub fn max_deviation(curve: BezierView<'_>, polyline: &Polyline) -> f64 {
 #[must_use]
 pub fn max_deviation_of(curve: BezierView<'_>, points: &[f64], params: &[f64]) -> f64 {
     let d = curve.dimension();
+    // Measured about P0 at unit extent (powers of two, exact), so that
+    // squared distances neither overflow nor underflow at any scale.
+    let origin = curve.point(0);
+    let offsets: Vec<f64> = (0..=curve.degree())
+        .flat_map(|i| (0..d).map(move |c| curve.point(i)[c] - origin[c]))
+        .collect();
+    let exponent = crate::scale::largest_exponent(&offsets);
+    let unit = |x: f64, c: usize| crate::scale::scale_by_power_of_two(x - origin[c], -exponent);
     let vertex = |k: usize| -> [f64; 4] {
-        std::array::from_fn(|c| if c < d { points[k * d + c] } else { 0.0 })
+        std::array::from_fn(|c| {
+            if c < d {
+                unit(points[k * d + c], c)
+            } else {
+                0.0
+            }
+        })
     };
     let at = |t: f64| -> [f64; 4] {
         let p = curve.eval_de_casteljau(t);
-        std::array::from_fn(|c| if c < d { p[c] } else { 0.0 })
+        std::array::from_fn(|c| if c < d { unit(p[c], c) } else { 0.0 })
     };
     let mut worst: f64 = 0.0;
     for k in 0..params.len().saturating_sub(1) {
@@ -515,7 +584,7 @@ pub fn max_deviation_of(curve: BezierView<'_>, points: &[f64], params: &[f64]) -
         }
         worst = worst.max(best.0);
     }
-    worst
+    crate::scale::scale_by_power_of_two(worst, exponent)
 }
 
 #[cfg(test)]
@@ -624,6 +693,23 @@ mod tests {
                 let line = flatten(c.view(), tol).unwrap();
                 assert!(max_deviation(c.view(), &line) <= tol, "{pts:?}");
             }
+        }
+    }
+
+    #[test]
+    fn any_scale_keeps_the_tolerance() {
+        // The bounds square coordinates: without the move to unit extent
+        // they underflow at 1e-200 and overflow at 1e160.
+        for scale in [1e-200, 1e-100, 1.0, 1e100, 1e160, 1e300] {
+            let c = BezierCurve::from_points(&[[0.0, 0.0], [1.0, 2.0], [3.0, 3.0], [4.0, 0.0]])
+                .unwrap()
+                .map_points(|p| [p[0] * scale, p[1] * scale, 0.0, 0.0])
+                .unwrap();
+            let tol = 0.01 * scale;
+            let line = flatten(c.view(), tol).unwrap();
+            assert!(line.len() > 5, "scale {scale}: {} vertices", line.len());
+            let dev = max_deviation(c.view(), &line);
+            assert!(dev <= tol, "scale {scale}: deviation {} x tol", dev / tol);
         }
     }
 

@@ -60,7 +60,14 @@ impl Frame {
         }
         let a: Vec<f64> = a.iter().map(|x| x / m).collect();
         let b: Vec<f64> = b.iter().map(|x| x / m).collect();
-        let speed = dot(&a, &a).sqrt();
+        // A speed within rounding of zero (relative to C'') is a cusp: its
+        // direction is noise, C'''s is the limit tangent.
+        let raw_speed = dot(&a, &a).sqrt();
+        let speed = if raw_speed > 64.0 * f64::EPSILON * dot(&b, &b).sqrt() {
+            raw_speed
+        } else {
+            0.0
+        };
         let direction = if speed > 0.0 { &a } else { &b };
         let length = dot(direction, direction).sqrt();
         for c in 0..d {

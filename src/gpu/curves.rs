@@ -36,10 +36,16 @@ pub const ARC_MIN_SPEED_RATIO: f64 = 1e-4;
 /// Shrinks of a rational piece before it is accepted whatever its hull
 /// bound (smooth curves never get near it).
 pub const FLATTEN_MAX_RATIONAL_SHRINKS: u32 = 1100;
+/// Floats a per-item stage writes per item.
+fn per_item_floats(stage: CurveStage) -> usize {
+    match stage {
+        CurveStage::Differential => DIFFERENTIAL_FLOATS as usize,
+        _ => 1,
+    }
+}
+
 /// Floats the differential stage writes per sample.
 pub(crate) const DIFFERENTIAL_FLOATS: u32 = 11;
-/// Samples per invocation of the arc-length parameter stage.
-const PARAMS_PER_BLOCK: u32 = 1;
 
 const UNIT_ROUNDOFF: f64 = 1.0 / (1u64 << 24) as f64;
 
@@ -309,7 +315,7 @@ impl Engine {
         let blocks = items;
         let kernel = Kernel::Curves(stage);
         let pipeline = self.pipeline(kernel, false)?;
-        let count = blocks.len() / 2;
+        let count = output_floats as usize / per_item_floats(stage);
         let (x, y) = workgroup_grid(count, self.inner.max_workgroups_per_dimension);
         let info = CurvesInfo {
             curve_count: count as u32,
@@ -406,12 +412,76 @@ impl Engine {
         (headers, buffer)
     }
 
-    /// The arc length of every curve of `batch` (its samples are ignored),
-    /// by the fixed-order Gauss-Legendre rule of
-    /// [`crate::curve::arclength::fixed_order_length`], in f32.
+    /// The fixed-order rule's piece count of every curve (chosen on the
+    /// host in f64, [`crate::curve::arclength::fixed_order_pieces`]).
+    fn arc_pieces(batch: &CurveBatch) -> Vec<u32> {
+        (0..batch.len())
+            .map(|i| {
+                crate::curve::arclength::fixed_order_pieces(
+                    batch.curve(i),
+                    GL_PIECE_FACTOR,
+                    ARC_PROBES,
+                    ARC_MIN_SPEED_RATIO,
+                    ARC_MAX_PIECES,
+                )
+            })
+            .collect()
+    }
+
+    /// Every piece's integral, in local units, one invocation per piece,
+    /// as `(chunk range, headers, point buffer, piece lengths)` per chunk.
+    fn piece_lengths(
+        &self,
+        packed: &Packed,
+        pieces: &[u32],
+    ) -> Result<
+        Vec<(
+            std::ops::Range<usize>,
+            Vec<CurveHeader>,
+            wgpu::Buffer,
+            Vec<f32>,
+        )>,
+        Error,
+    > {
+        let mut chunks = Vec::new();
+        for range in self.curve_chunks(packed, |i| u64::from(pieces[i]) * 8) {
+            let (mut headers, points) = self.upload_points(packed, &range);
+            let mut items: Vec<u32> = Vec::new();
+            for (k, i) in range.clone().enumerate() {
+                headers[k].output_count = pieces[i];
+                for piece in 0..pieces[i] {
+                    items.push(k as u32);
+                    items.push(piece);
+                }
+            }
+            let count = items.len() as u64 / 2;
+            let output = self.run_items(
+                CurveStage::ArcLength,
+                &headers,
+                &points,
+                &items,
+                None,
+                count.max(1),
+            )?;
+            let mut lengths: Vec<f32> = Vec::new();
+            self.read_buffer(&output, count * 4, &mut lengths)?;
+            chunks.push((range, headers, points, lengths));
+        }
+        Ok(chunks)
+    }
+
+    /// The arc length of every curve of `batch` (its samples are ignored)
+    /// by the fixed-order rule of
+    /// [`crate::curve::arclength::fixed_order_length`] in f32, one
+    /// invocation per piece, summed on the host in f64. A curve whose
+    /// speed varies too sharply for the rule (its piece count reaches
+    /// [`ARC_MAX_PIECES`]: near-cusps, weight ratios over about 100) is
+    /// measured by the f64 reference instead (to 1e-9), so that no length
+    /// misses the rule's accuracy silently.
     ///
     /// ```
     /// # let Ok(engine) = gputess::gpu::Engine::new() else { return Ok(()) };
+    /// # if engine.adapter_info().backend == wgpu::Backend::Gl { return Ok(()) }
     /// let mut batch = gputess::CurveBatch::new();
     /// batch.push_points(&[[0.0, 0.0], [3.0, 4.0]], None, gputess::Sampling::Uniform(2))?;
     /// assert!((engine.arc_lengths(&batch)?[0] - 5.0).abs() < 1e-5);
@@ -425,23 +495,33 @@ impl Engine {
         self.check_curve_jobs_backend("arc length")?;
         let _exclusive = self.exclusive();
         let packed = pack(batch, None)?;
+        let pieces = Self::arc_pieces(batch);
         let mut lengths = Vec::with_capacity(batch.len());
         self.scoped("computing arc lengths", || {
-            for range in self.curve_chunks(&packed, |_| 4) {
-                let (headers, points) = self.upload_points(&packed, &range);
-                let (_, output, _) = self.run_curves(
-                    CurveStage::ArcLength,
-                    &headers,
-                    &points,
-                    headers.len() as u64,
-                    0,
-                    0,
-                )?;
-                let mut local: Vec<f32> = Vec::new();
-                self.read_buffer(&output, headers.len() as u64 * 4, &mut local)?;
-                for (k, l) in local.into_iter().enumerate() {
-                    let e = packed.exponents[range.start + k];
-                    lengths.push(scale_by_power_of_two(f64::from(l), e) as f32);
+            for (range, _, _, local) in self.piece_lengths(&packed, &pieces)? {
+                let mut next = 0usize;
+                for i in range {
+                    let m = pieces[i] as usize;
+                    let sum: f64 = local[next..next + m].iter().map(|&l| f64::from(l)).sum();
+                    next += m;
+                    let length = if pieces[i] >= ARC_MAX_PIECES {
+                        crate::curve::arclength::arc_length(batch.curve(i), 1e-9)?
+                    } else {
+                        scale_by_power_of_two(sum, packed.exponents[i])
+                    };
+                    let narrow = length as f32;
+                    if !narrow.is_finite() || (narrow == 0.0 && length != 0.0) {
+                        return Err(Error::curve(
+                            i,
+                            CurveError::ResultOutOfRange {
+                                quantity: "arc length",
+                                value: length,
+                                output: "f32",
+                                hint: "; use the CPU backend",
+                            },
+                        ));
+                    }
+                    lengths.push(narrow);
                 }
             }
             Ok(())
@@ -450,7 +530,11 @@ impl Engine {
     }
 
     /// Parameters at equal arc-length steps: for curve `i`, `samples(i)`
-    /// parameters `t_j` with `s(t_j) = j / (samples - 1) * s(1)`.
+    /// parameters `t_j` with `s(t_j) = j / (samples - 1) * s(1)`: the
+    /// pieces' lengths as in [`Engine::arc_lengths`], their cumulative
+    /// table, then one invocation per sample (Newton inside its piece).
+    /// Curves whose piece count saturates get the f64 reference's
+    /// parameters, as their lengths do.
     ///
     /// # Errors
     /// As [`Engine::arc_lengths`].
@@ -461,43 +545,58 @@ impl Engine {
     ) -> Result<Vec<Vec<f32>>, Error> {
         self.check_curve_jobs_backend("arc-length sampling")?;
         let _exclusive = self.exclusive();
-        let mut packed = pack(batch, None)?;
-        for (i, h) in packed.headers.iter_mut().enumerate() {
-            h.output_count = samples(i);
-        }
+        let packed = pack(batch, None)?;
+        let pieces = Self::arc_pieces(batch);
         let mut result = Vec::with_capacity(batch.len());
         self.scoped("computing arc-length parameters", || {
-            let counts: Vec<u64> = packed
-                .headers
-                .iter()
-                .map(|h| u64::from(h.output_count))
-                .collect();
-            for range in self.curve_chunks(&packed, |i| counts[i] * 4) {
-                let (mut headers, points) = self.upload_points(&packed, &range);
-                let mut offset = 0u32;
-                // Blocks of the kernel's samples (one each): (curve, first sample).
-                let mut blocks: Vec<u32> = Vec::new();
-                for (k, h) in headers.iter_mut().enumerate() {
-                    h.output_offset = offset;
-                    offset += h.output_count;
-                    for first in (0..h.output_count).step_by(PARAMS_PER_BLOCK as usize) {
-                        blocks.push(k as u32);
-                        blocks.push(first);
+            for (range, mut headers, points, local) in self.piece_lengths(&packed, &pieces)? {
+                // Cumulative tables (m + 1 entries a curve) and the samples.
+                let mut table: Vec<f32> = Vec::new();
+                let mut items: Vec<u32> = Vec::new();
+                let mut next = 0usize;
+                for (k, i) in range.clone().enumerate() {
+                    let m = pieces[i] as usize;
+                    let first = table.len() as u32;
+                    let mut total = 0.0f64;
+                    table.push(0.0);
+                    for &l in &local[next..next + m] {
+                        total += f64::from(l);
+                        table.push(total as f32);
+                    }
+                    next += m;
+                    headers[k].output_offset = samples(i);
+                    for j in 0..samples(i) {
+                        items.extend_from_slice(&[k as u32, j, first]);
                     }
                 }
+                let count = items.len() as u64 / 3;
                 let output = self.run_items(
                     CurveStage::ArcLengthParams,
                     &headers,
                     &points,
-                    &blocks,
-                    None,
-                    u64::from(offset).max(1),
+                    &items,
+                    Some(&table),
+                    count.max(1),
                 )?;
                 let mut params: Vec<f32> = Vec::new();
-                self.read_buffer(&output, u64::from(offset) * 4, &mut params)?;
-                for h in &headers {
-                    let start = h.output_offset as usize;
-                    result.push(params[start..start + h.output_count as usize].to_vec());
+                self.read_buffer(&output, count * 4, &mut params)?;
+                let mut start = 0usize;
+                for i in range {
+                    let n = samples(i) as usize;
+                    if pieces[i] >= ARC_MAX_PIECES {
+                        let table =
+                            crate::curve::arclength::ArcLengthTable::new(batch.curve(i), 1e-9)?;
+                        result.push(
+                            table
+                                .equal_length_params(n)
+                                .into_iter()
+                                .map(|t| t as f32)
+                                .collect(),
+                        );
+                    } else {
+                        result.push(params[start..start + n].to_vec());
+                    }
+                    start += n;
                 }
             }
             Ok(())
@@ -580,8 +679,22 @@ impl Engine {
                         } else {
                             f64::INFINITY
                         };
-                        out.curvatures
-                            .push(scale_by_power_of_two(local, -exponent) as f32);
+                        let world = scale_by_power_of_two(local, -exponent);
+                        let narrow = world as f32;
+                        if (world.is_finite() && !narrow.is_finite())
+                            || (narrow == 0.0 && world != 0.0)
+                        {
+                            return Err(Error::curve(
+                                i,
+                                CurveError::ResultOutOfRange {
+                                    quantity: "curvature",
+                                    value: world,
+                                    output: "f32",
+                                    hint: "; use the CPU backend",
+                                },
+                            ));
+                        }
+                        out.curvatures.push(narrow);
                         sample += 1;
                     }
                 }
