@@ -76,6 +76,15 @@ struct CurvesInfo {
     pad: u32,
 }
 
+/// One chunk's curves, their rebased headers, their points on the
+/// device and their pieces' lengths (local units).
+type PieceChunk = (
+    std::ops::Range<usize>,
+    Vec<CurveHeader>,
+    wgpu::Buffer,
+    Vec<f32>,
+);
+
 /// A batch in the kernel's form.
 struct Packed {
     headers: Vec<CurveHeader>,
@@ -430,19 +439,7 @@ impl Engine {
 
     /// Every piece's integral, in local units, one invocation per piece,
     /// as `(chunk range, headers, point buffer, piece lengths)` per chunk.
-    fn piece_lengths(
-        &self,
-        packed: &Packed,
-        pieces: &[u32],
-    ) -> Result<
-        Vec<(
-            std::ops::Range<usize>,
-            Vec<CurveHeader>,
-            wgpu::Buffer,
-            Vec<f32>,
-        )>,
-        Error,
-    > {
+    fn piece_lengths(&self, packed: &Packed, pieces: &[u32]) -> Result<Vec<PieceChunk>, Error> {
         let mut chunks = Vec::new();
         for range in self.curve_chunks(packed, |i| u64::from(pieces[i]) * 8) {
             let (mut headers, points) = self.upload_points(packed, &range);
