@@ -443,3 +443,67 @@ fn gpu_curve_jobs_are_refused_on_opengl() {
         assert!(e.to_string().contains("OpenGL"), "{e}");
     }
 }
+
+#[test]
+fn gpu_circles_stay_on_their_circle_within_the_rational_bound() {
+    let Some(engine) = engine() else { return };
+    use gputess::curve::conic;
+    let mut rng = StdRng::seed_from_u64(21);
+    let mut batch = CurveBatch::new();
+    let mut circles = Vec::new();
+    for k in 0..60 {
+        let center = [
+            rng.random::<f64>() * 20.0 - 10.0,
+            rng.random::<f64>() * 20.0 - 10.0,
+        ];
+        let radius = 0.1 + rng.random::<f64>() * 10.0;
+        let pieces = if k % 2 == 0 {
+            conic::circle(center, radius).unwrap()
+        } else {
+            vec![conic::circle_quintic(center, radius).unwrap()]
+        };
+        for p in pieces {
+            // The GPU sees f32 control points and weights: measure against
+            // the circle those define, i.e. compare with the f64 reference
+            // on the same rounded data.
+            let coords: Vec<f64> = p.coords().iter().map(|&x| f64::from(x as f32)).collect();
+            let weights: Vec<f64> = p
+                .weights()
+                .unwrap()
+                .iter()
+                .map(|&w| f64::from(w as f32))
+                .collect();
+            let q = BezierCurve::new(2, coords)
+                .unwrap()
+                .with_weights(weights)
+                .unwrap();
+            batch.push(&q, Sampling::Uniform(33)).unwrap();
+            circles.push(q);
+        }
+    }
+    let gpu = engine
+        .evaluate(&batch, &gputess::EvalOptions::new())
+        .unwrap();
+    let reference = cpu::evaluate(&batch, &gputess::EvalOptions::new()).unwrap();
+    for (i, q) in circles.iter().enumerate() {
+        let n = q.degree() as f64;
+        let w = q.weights().unwrap();
+        let ratio =
+            w.iter().copied().fold(0.0, f64::max) / w.iter().copied().fold(f64::INFINITY, f64::min);
+        let magnitude = q.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // NUMERICS.md: (gamma_{3n} + u)(1 + w_max / w_min) max|P| + u max|P|,
+        // componentwise (t = j / 32 is exact in f32).
+        let gamma = 3.0 * n * U / (1.0 - 3.0 * n * U);
+        let bound = ((gamma + U) * (1.0 + ratio) + U) * magnitude * 1.01;
+        for (g, r) in gpu
+            .curve_positions(i)
+            .iter()
+            .zip(reference.curve_positions(i))
+        {
+            assert!(
+                (f64::from(*g) - r).abs() <= bound,
+                "piece {i}: {g} vs {r} (bound {bound:e})"
+            );
+        }
+    }
+}
