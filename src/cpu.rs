@@ -145,8 +145,8 @@ pub fn flatten(
 /// let mut batch = gputess::CurveBatch::new();
 /// batch.push_points(&[[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]], None, gputess::Sampling::Uniform(3))?;
 /// let d = gputess::cpu::differential(&batch)?;
-/// // The parabola's apex: C' = (2, 0), C'' = (0, -4), κ = -4 / 8.
-/// assert_eq!(d.curve_curvatures(0)[1], -0.5);
+/// // The parabola's apex: C' = (2, 0), C'' = (0, -4), κ = (2 (-4) - 0) / 2^3.
+/// assert_eq!(d.curve_curvatures(0)[1], -1.0);
 /// # Ok::<(), gputess::Error>(())
 /// ```
 ///

@@ -13,7 +13,7 @@
 //! ```
 //! use gputess::curve::{arclength, BezierCurve};
 //! // A straight cubic of length 3 with an uneven parameterisation.
-//! let c = BezierCurve::from_points(&[[0.0, 0.0], [2.0, 0.0], [2.5, 0.0], [3.0, 0.0]])?;
+//! let c = BezierCurve::from_points(&[[0.0, 0.0], [2.0, 0.0], [2.5, 0.0], [3.0, 0.0]]).unwrap();
 //! let s = arclength::arc_length(c.view(), arclength::DEFAULT_ACCURACY)?;
 //! assert!((s - 3.0).abs() < 1e-12);
 //! # Ok::<(), gputess::Error>(())
@@ -310,7 +310,7 @@ impl Speed {
 ///
 /// ```
 /// use gputess::curve::{arclength::ArcLengthTable, BezierCurve};
-/// let c = BezierCurve::from_points(&[[0.0, 0.0], [1.0, 2.0], [3.0, 3.0], [4.0, 0.0]])?;
+/// let c = BezierCurve::from_points(&[[0.0, 0.0], [1.0, 2.0], [3.0, 3.0], [4.0, 0.0]]).unwrap();
 /// let table = ArcLengthTable::new(c.view(), 1e-12)?;
 /// let t = table.param_at(0.5 * table.length());
 /// assert!((table.length_at(t) - 0.5 * table.length()).abs() < 1e-10);

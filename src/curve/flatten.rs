@@ -39,7 +39,7 @@
 //!
 //! ```
 //! use gputess::curve::{flatten, BezierCurve};
-//! let c = BezierCurve::from_points(&[[0.0, 0.0], [30.0, 90.0], [70.0, -40.0], [100.0, 20.0]])?;
+//! let c = BezierCurve::from_points(&[[0.0, 0.0], [30.0, 90.0], [70.0, -40.0], [100.0, 20.0]]).unwrap();
 //! let line = flatten::flatten(c.view(), 0.1)?;
 //! assert!(line.len() < flatten::wang_segments(c.view(), 0.1) as usize);
 //! assert!(flatten::max_deviation(c.view(), &line) <= 0.1);
