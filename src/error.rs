@@ -548,6 +548,9 @@ pub enum Error {
         /// Why not.
         reason: String,
     },
+    /// An implicit-curve job is invalid (expression, bounds, resolution).
+    #[error("{0}")]
+    Implicit(#[from] crate::implicit::ImplicitError),
     /// No GPU adapter could be found.
     #[error("no GPU adapter found ({requested}). {hint}")]
     NoAdapter {
@@ -644,3 +647,9 @@ or use the CPU backend (`--backend cpu`).";
 pub const RENDER_INSTALL_HINT: &str = "Rendering needs a GPU adapter; install Mesa's software \
 Vulkan driver (lavapipe): `apt-get install mesa-vulkan-drivers libvulkan1` on Debian/Ubuntu, \
 then run with WGPU_BACKEND=vulkan (or WGPU_BACKEND=gl to use Mesa's llvmpipe OpenGL).";
+
+impl From<crate::implicit::ExprError> for Error {
+    fn from(e: crate::implicit::ExprError) -> Self {
+        Error::Implicit(e.into())
+    }
+}

@@ -44,6 +44,7 @@ pub mod curve;
 mod error;
 pub mod eval;
 pub mod gpu;
+pub mod implicit;
 pub mod io;
 pub mod render;
 mod scale;

@@ -17,6 +17,7 @@
 pub mod accuracy;
 mod curves;
 mod eval;
+mod implicit;
 pub mod layout;
 mod pack;
 pub mod shaders;
@@ -31,6 +32,7 @@ use shaders::{compose, Kernel};
 
 pub use curves::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTOR};
 pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
+pub use implicit::{implicit_kernel_source, IMPLICIT_WGSL};
 pub use pack::{
     kernel_parameter, to_kernel_f32, uniform_step, KernelScaling, GPU_MAX_DEGREE,
     GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS,
@@ -117,6 +119,11 @@ struct Inner {
     tessellation_pipeline_layout: wgpu::PipelineLayout,
     curves_layout: wgpu::BindGroupLayout,
     curves_pipeline_layout: wgpu::PipelineLayout,
+    implicit_layout: wgpu::BindGroupLayout,
+    implicit_pipeline_layout: wgpu::PipelineLayout,
+    /// Implicit-curve kernels, built on first use per expression: (the
+    /// kernel's whole source, entry point).
+    implicit_pipelines: Mutex<HashMap<(String, implicit::ImplicitStage), wgpu::ComputePipeline>>,
     /// Built on first use, then reused: (kernel, writes derivatives).
     pipelines: Mutex<HashMap<(Kernel, bool), wgpu::ComputePipeline>>,
     /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
@@ -247,6 +254,8 @@ impl Engine {
         let tessellation_pipeline_layout =
             pipeline_layout(&tessellation_layout, "gputess tessellation");
         let curves_pipeline_layout = pipeline_layout(&curves_layout, "gputess curves");
+        let implicit_layout = implicit::implicit_bind_group_layout(&device);
+        let implicit_pipeline_layout = pipeline_layout(&implicit_layout, "gputess implicit");
         let binomials = eval::binomial_buffer(&device);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Device(format!(
@@ -278,6 +287,9 @@ impl Engine {
                 tessellation_pipeline_layout,
                 curves_layout,
                 curves_pipeline_layout,
+                implicit_layout,
+                implicit_pipeline_layout,
+                implicit_pipelines: Mutex::new(HashMap::new()),
                 pipelines: Mutex::new(HashMap::new()),
                 binomials,
                 max_chunk_bytes,

@@ -1,0 +1,274 @@
+//! Display by subdivision: an adaptive quadtree over the grid that drops a
+//! box when interval arithmetic proves f has no zero in it and splits it
+//! otherwise, down to the grid's cells.
+//!
+//! A surviving cell whose corners change sign is contoured exactly as on
+//! the full grid, so the polylines are those of [`super::contour`] at the
+//! same resolution, found while evaluating a small fraction of the cells.
+//! A surviving cell whose corners do not change sign may still hold a
+//! piece of the curve (a loop smaller than the cell, a tangency, a curve
+//! that enters and leaves through one edge): it is searched further, in
+//! `extra_depth` more levels of boxes below the cell, and reported as
+//! unresolved unless that search proves it empty. Nothing that may hold a
+//! zero is dropped silently.
+
+use super::contour::{cell_crossing, link_segments};
+use super::{Contours, Grid, ImplicitError, ImplicitFn, Interval};
+
+/// Options of [`subdivide`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubdivisionOptions {
+    /// Levels of boxes below a grid cell searched before a cell without a
+    /// sign change is reported as unresolved (each level halves the box).
+    pub extra_depth: u32,
+    /// Most crossing plus unresolved cells before the job stops with
+    /// [`ImplicitError::TooManyCrossings`].
+    pub max_crossings: u64,
+}
+
+impl Default for SubdivisionOptions {
+    fn default() -> Self {
+        SubdivisionOptions {
+            extra_depth: 4,
+            max_crossings: super::DEFAULT_MAX_CROSSINGS,
+        }
+    }
+}
+
+/// A grid cell that subdivision could neither prove empty nor contour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnresolvedCell {
+    /// Column of the cell.
+    pub i: u32,
+    /// Row of the cell.
+    pub j: u32,
+    /// The cell: [min x, min y, max x, max y].
+    pub bounds: [f64; 4],
+    /// Whether f changes sign between two points of the search inside the
+    /// cell: then the cell certainly holds a zero (f continuous there).
+    pub zero_found: bool,
+}
+
+/// What subdivision found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Subdivision {
+    /// Polylines through the cells whose corners change sign, with the
+    /// grid's counts (`cells` is the number of boxes evaluated).
+    pub contours: Contours,
+    /// Cells that may hold a zero the polylines miss.
+    pub unresolved: Vec<UnresolvedCell>,
+    /// Boxes proved to hold no zero (dropped).
+    pub proved_empty: u64,
+}
+
+/// Runs subdivision over `grid` (its resolution is the finest cell size).
+///
+/// ```
+/// use gputess::implicit::{subdivide, Bounds, Expr, Grid};
+/// // A circle of radius 0.01, far smaller than the cells.
+/// let speck = Expr::parse_2d("(x - 0.3)^2 + (y - 0.2)^2 - 0.0001")?;
+/// let grid = Grid::new(Bounds::new([-1.0, -1.0], [1.0, 1.0])?, 16)?;
+/// let found = subdivide(&speck, &grid, &Default::default())?;
+/// assert!(found.contours.polylines.is_empty());
+/// assert_eq!(found.unresolved.len(), 1); // reported, not dropped
+/// assert!(found.unresolved[0].zero_found);
+/// # Ok::<(), gputess::implicit::ImplicitError>(())
+/// ```
+///
+/// # Errors
+/// [`ImplicitError::NoIntervalBounds`] for a function without interval
+/// bounds; [`ImplicitError::TooManyCrossings`] past the cap.
+pub fn subdivide(
+    f: &dyn ImplicitFn,
+    grid: &Grid,
+    options: &SubdivisionOptions,
+) -> Result<Subdivision, ImplicitError> {
+    let probe = [Interval::point(0.0); 3];
+    if f.interval(&probe).is_none() {
+        return Err(ImplicitError::NoIntervalBounds);
+    }
+    let side = grid.nx.max(grid.ny).next_power_of_two();
+    let mut stack = vec![(0u32, 0u32, side)];
+    let mut crossings = Vec::new();
+    let mut unresolved = Vec::new();
+    let (mut proved_empty, mut skipped, mut visited) = (0u64, 0u64, 0u64);
+    while let Some((i0, j0, size)) = stack.pop() {
+        if i0 >= grid.nx || j0 >= grid.ny {
+            continue;
+        }
+        let (i1, j1) = ((i0 + size).min(grid.nx), (j0 + size).min(grid.ny));
+        let (lo, hi) = (grid.node(i0, j0), grid.node(i1, j1));
+        visited += 1;
+        let range = enclosure(f, lo, hi);
+        if range.is_empty() {
+            // Defined nowhere on the box: its cells are skipped.
+            skipped += u64::from(i1 - i0) * u64::from(j1 - j0);
+            continue;
+        }
+        if !range.contains(0.0) {
+            proved_empty += 1;
+            continue;
+        }
+        if size > 1 {
+            let half = size / 2;
+            // Pushed in reverse so that boxes are visited row by row.
+            for (di, dj) in [(1, 1), (0, 1), (1, 0), (0, 0)] {
+                stack.push((i0 + di * half, j0 + dj * half, half));
+            }
+            continue;
+        }
+        let corners = [
+            f.value([lo[0], lo[1], 0.0]),
+            f.value([hi[0], lo[1], 0.0]),
+            f.value([hi[0], hi[1], 0.0]),
+            f.value([lo[0], hi[1], 0.0]),
+        ];
+        if corners.iter().any(|v| v.is_nan()) {
+            skipped += 1;
+            continue;
+        }
+        if let Some(cell) = cell_crossing(f, grid, i0, j0, corners) {
+            crossings.push(cell);
+        } else {
+            let search = search_cell(f, lo, hi, options.extra_depth);
+            if !search.empty {
+                unresolved.push(UnresolvedCell {
+                    i: i0,
+                    j: j0,
+                    bounds: [lo[0], lo[1], hi[0], hi[1]],
+                    zero_found: search.zero_found,
+                });
+            }
+        }
+        let found = (crossings.len() + unresolved.len()) as u64;
+        if found > options.max_crossings {
+            return Err(ImplicitError::TooManyCrossings {
+                cells: found,
+                cap: options.max_crossings,
+            });
+        }
+    }
+    unresolved.sort_by_key(|c| (c.j, c.i));
+    Ok(Subdivision {
+        contours: Contours {
+            polylines: link_segments(grid, &crossings),
+            skipped_cells: skipped,
+            crossing_cells: crossings.len() as u64,
+            cells: visited,
+        },
+        unresolved,
+        proved_empty,
+    })
+}
+
+/// f's enclosure over the box [lo, hi].
+fn enclosure(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2]) -> Interval {
+    let b = [
+        Interval::new(lo[0], hi[0]),
+        Interval::new(lo[1], hi[1]),
+        Interval::point(0.0),
+    ];
+    f.interval(&b).unwrap_or(Interval::ENTIRE)
+}
+
+/// Whether f, whose corner values on the box [lo, hi] share one sign, is
+/// proved to keep it (up to zeros exactly at corners): f defined and
+/// continuous on the box and monotone along x (or y), so that its extremes
+/// lie on the two edges across that axis, each of which is proved free of
+/// zeros by its own enclosure or by f being monotone along it (extremes at
+/// its corners).
+fn monotone_without_zero(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2]) -> bool {
+    let b = [
+        Interval::new(lo[0], hi[0]),
+        Interval::new(lo[1], hi[1]),
+        Interval::point(0.0),
+    ];
+    let Some(jet) = f.interval_jet(&b) else {
+        return false;
+    };
+    if !jet.value.total {
+        return false;
+    }
+    // Monotone, not necessarily strictly: then f on a segment lies between
+    // its values at the ends, so it vanishes only where an end does (a
+    // corner with f = 0 exactly, which the neighbouring cells' polylines
+    // pass through).
+    let one_signed = |d: Interval| !d.is_empty() && (d.lo >= 0.0 || d.hi <= 0.0);
+    let edge_clear = |edge: [Interval; 3], along: usize| match f.interval_jet(&edge) {
+        Some(e) => e.value.total && (!e.value.contains(0.0) || one_signed(e.gradient[along])),
+        None => false,
+    };
+    for axis in 0..2 {
+        if !one_signed(jet.gradient[axis]) {
+            continue;
+        }
+        let other = 1 - axis;
+        let ends = [(lo[axis], lo[axis]), (hi[axis], hi[axis])];
+        if ends.iter().all(|&(a, c)| {
+            let mut edge = b;
+            edge[axis] = Interval::new(a, c);
+            edge_clear(edge, other)
+        }) {
+            return true;
+        }
+    }
+    false
+}
+
+struct Search {
+    empty: bool,
+    zero_found: bool,
+}
+
+/// Searches the box below grid level: proved empty when every box at
+/// `depth` more levels is; a sign change between the corners of any box
+/// visited is a zero found.
+fn search_cell(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2], depth: u32) -> Search {
+    let range = enclosure(f, lo, hi);
+    if range.is_empty() || !range.contains(0.0) {
+        return Search {
+            empty: true,
+            zero_found: false,
+        };
+    }
+    let corners = [
+        f.value([lo[0], lo[1], 0.0]),
+        f.value([hi[0], lo[1], 0.0]),
+        f.value([hi[0], hi[1], 0.0]),
+        f.value([lo[0], hi[1], 0.0]),
+    ];
+    let defined: Vec<f64> = corners.into_iter().filter(|v| !v.is_nan()).collect();
+    let sign_change = defined.iter().any(|v| *v < 0.0) && defined.iter().any(|v| *v >= 0.0);
+    if !sign_change && defined.len() == 4 && monotone_without_zero(f, lo, hi) {
+        return Search {
+            empty: true,
+            zero_found: false,
+        };
+    }
+    if depth == 0 || sign_change {
+        return Search {
+            empty: false,
+            zero_found: sign_change && range.total,
+        };
+    }
+    let mid = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+    let mut result = Search {
+        empty: true,
+        zero_found: false,
+    };
+    for (a, b) in [
+        ([lo[0], lo[1]], mid),
+        ([mid[0], lo[1]], [hi[0], mid[1]]),
+        ([lo[0], mid[1]], [mid[0], hi[1]]),
+        (mid, hi),
+    ] {
+        let part = search_cell(f, a, b, depth - 1);
+        result.empty &= part.empty;
+        result.zero_found |= part.zero_found;
+        if result.zero_found {
+            result.empty = false;
+            break;
+        }
+    }
+    result
+}
