@@ -39,6 +39,8 @@ enum Command {
     Arclength(ArclengthArgs),
     /// Flatten every curve of a JSON batch into a polyline that provably stays within a tolerance: {"curves": [{"points": [...]}]}.
     Flatten(FlattenArgs),
+    /// Implicit curves f(x, y) = 0 (chain coding on a grid, or subdivision), space curves f = g = 0, and the bulk sign test (`implicit classify`): {"polylines": [{"closed": true, "points": [[x, y], ...]}]}.
+    Implicit(crate::implicit_cli::ImplicitArgs),
     /// Evaluate the embedded example on the GPU and the CPU, compare them, and time a large batch.
     Demo,
     /// Tessellate Bézier patches (BPT or JSON; default: the Utah teapot) on a uniform grid or to a tolerance into a triangle mesh (OBJ, binary glTF or JSON).
@@ -611,6 +613,7 @@ pub fn run(args: Args) -> Result<(), Error> {
         Some(Command::Eval(eval)) => run_eval(&eval),
         Some(Command::Arclength(args)) => run_arclength(&args),
         Some(Command::Flatten(args)) => run_flatten(&args),
+        Some(Command::Implicit(args)) => crate::implicit_cli::run(&args),
         Some(Command::Tessellate(args)) => run_tessellate(&args),
         Some(Command::Info) => info(),
         Some(Command::Bench(bench)) => run_bench(&bench),

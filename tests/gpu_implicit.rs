@@ -69,7 +69,10 @@ fn sign_test_matches_the_reference_wherever_f32_decides_the_sign() {
             );
             undecided += 1;
         }
-        assert!(undecided < pts.len() / 1000, "{text}: {undecided} undecided");
+        assert!(
+            undecided < pts.len() / 1000,
+            "{text}: {undecided} undecided"
+        );
         // The undefined region is the same on both (sqrt of x < 0).
         if text.starts_with("sqrt") {
             let undefined = gpu.iter().filter(|c| **c == Class::Undefined).count();
@@ -93,8 +96,12 @@ fn distance_band_of_the_sign_test_on_a_circle() {
             // of eps |grad f| (the norm of (2x, 2y): 4 u relative).
             let r2 = p[0] * p[0] + p[1] * p[1];
             let margin = (r2 - 36.0).abs() - eps * 2.0 * r2.sqrt();
-            let bound = f.f32_error_bound([p[0], p[1], 0.0], [0.0; 3]) + 4.0 * U * eps * 2.0 * r2.sqrt() * 2.0;
-            assert!(margin.abs() <= bound, "{p:?}: GPU {g:?}, CPU {c:?}, margin {margin:e}");
+            let bound = f.f32_error_bound([p[0], p[1], 0.0], [0.0; 3])
+                + 4.0 * U * eps * 2.0 * r2.sqrt() * 2.0;
+            assert!(
+                margin.abs() <= bound,
+                "{p:?}: GPU {g:?}, CPU {c:?}, margin {margin:e}"
+            );
         }
     }
     assert!(gpu.iter().filter(|c| **c == Class::On).count() > 100);
@@ -103,9 +110,8 @@ fn distance_band_of_the_sign_test_on_a_circle() {
 /// Nodes (and saddle-cell centres) whose sign f32 may not decide: where
 /// GPU and CPU may legitimately disagree on topology.
 fn undecided_nodes(f: &Expr, g: &Grid) -> usize {
-    let coordinate_error = |axis: usize| {
-        3.0 * U * (g.bounds.min[axis].abs() + g.bounds.max[axis].abs())
-    };
+    let coordinate_error =
+        |axis: usize| 3.0 * U * (g.bounds.min[axis].abs() + g.bounds.max[axis].abs());
     let ce = [coordinate_error(0), coordinate_error(1), 0.0];
     let mut count = 0;
     let [hx, hy] = g.spacing();
@@ -134,7 +140,10 @@ fn assert_same_curves(f: &Expr, g: &Grid, gpu: &Contours, cpu: &Contours, case: 
     assert_eq!(gpu.polylines.len(), cpu.polylines.len(), "{case}");
     assert_eq!(gpu.crossing_cells, cpu.crossing_cells, "{case}");
     assert_eq!(gpu.skipped_cells, cpu.skipped_cells, "{case}");
-    let ce = 3.0 * U * (g.bounds.min[0].abs().max(g.bounds.min[1].abs()) + g.bounds.max[0].abs().max(g.bounds.max[1].abs()));
+    let ce = 3.0
+        * U
+        * (g.bounds.min[0].abs().max(g.bounds.min[1].abs())
+            + g.bounds.max[0].abs().max(g.bounds.max[1].abs()));
     for (a, b) in gpu.polylines.iter().zip(&cpu.polylines) {
         assert_eq!(a.closed, b.closed, "{case}");
         assert_eq!(a.points.len(), b.points.len(), "{case}");
@@ -147,7 +156,10 @@ fn assert_same_curves(f: &Expr, g: &Grid, gpu: &Contours, cpu: &Contours, case: 
             let rounding = f.f32_error_bound(at, [ce, ce, 0.0]);
             let bound = g.cell_size() * 2f64.powi(-19) + 2.0 * rounding / slope + 2.0 * ce;
             let d = (p[0] - q[0]).hypot(p[1] - q[1]);
-            assert!(d <= bound.min(g.cell_size()), "{case}: {p:?} vs {q:?}: {d:e} > {bound:e}");
+            assert!(
+                d <= bound.min(g.cell_size()),
+                "{case}: {p:?} vs {q:?}: {d:e} > {bound:e}"
+            );
         }
     }
 }
@@ -164,7 +176,10 @@ fn circle_at_resolution_512_on_the_gpu() {
     assert!((length / (12.0 * PI) - 1.0).abs() < 1e-3, "{length}");
     for p in &gpu.polylines[0].points {
         let (v, grad) = f.jet([p[0], p[1], 0.0]);
-        assert!(v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(), "{p:?}");
+        assert!(
+            v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
+            "{p:?}"
+        );
     }
     let cpu = contour(&f, &g, &ContourOptions::default()).unwrap();
     // The only nodes whose sign f32 might not decide are the four where
@@ -229,14 +244,21 @@ fn bands_and_narrow_dispatches_give_identical_curves() {
     // Undefined for x < -6: skipped cells counted alike.
     assert!(whole.skipped_cells > 0);
     let pts = points(5, 10_001, 7.0);
-    assert_eq!(engine.classify(&f, &pts, 0.01).unwrap(), small.classify(&f, &pts, 0.01).unwrap());
+    assert_eq!(
+        engine.classify(&f, &pts, 0.01).unwrap(),
+        small.classify(&f, &pts, 0.01).unwrap()
+    );
 }
 
 #[test]
 fn the_largest_accepted_expressions_compile_for_the_device() {
     let Some(engine) = engine() else { return };
     // Nested to the parser's limit, and as many nodes as it accepts.
-    let deep = format!("{}x{} - 0.5", "sin(".repeat(MAX_NESTING / 2 - 1), ")".repeat(MAX_NESTING / 2 - 1));
+    let deep = format!(
+        "{}x{} - 0.5",
+        "sin(".repeat(MAX_NESTING / 2 - 1),
+        ")".repeat(MAX_NESTING / 2 - 1)
+    );
     let wide = format!("{} - 3", vec!["x * y"; 1000].join(" + "));
     for text in [deep, wide] {
         let f = Expr::parse_2d(&text).unwrap();
@@ -255,26 +277,69 @@ fn bad_input_gets_typed_errors_on_the_gpu() {
     let options = ContourOptions::default();
     // Bounds f32 cannot hold, and cells below f32's resolution there.
     let huge = grid([-1e39, -1.0], [1e39, 1.0], 16);
-    assert!(matches!(engine.contour(&f, &huge, &options), Err(Error::Implicit(ImplicitError::OutOfGpuRange { .. }))));
+    assert!(matches!(
+        engine.contour(&f, &huge, &options),
+        Err(Error::Implicit(ImplicitError::OutOfGpuRange { .. }))
+    ));
     let narrow = grid([1e6, 0.0], [1e6 + 1e-3, 1.0], 64);
-    assert!(matches!(engine.contour(&f, &narrow, &options), Err(Error::Implicit(ImplicitError::OutOfGpuRange { .. }))));
+    assert!(matches!(
+        engine.contour(&f, &narrow, &options),
+        Err(Error::Implicit(ImplicitError::OutOfGpuRange { .. }))
+    ));
     // Constants f32 cannot hold.
     let big = Expr::parse_2d("x - 1e39").unwrap();
     let g = grid([-1.0, -1.0], [1.0, 1.0], 16);
-    assert!(matches!(engine.contour(&big, &g, &options), Err(Error::Implicit(ImplicitError::NumberOutOfGpuRange { .. }))));
+    assert!(matches!(
+        engine.contour(&big, &g, &options),
+        Err(Error::Implicit(ImplicitError::NumberOutOfGpuRange { .. }))
+    ));
     // A function of x, y, z.
     let space = Expr::parse("x + z").unwrap();
-    assert!(matches!(engine.contour(&space, &g, &options), Err(Error::Implicit(ImplicitError::Dimension { .. }))));
+    assert!(matches!(
+        engine.contour(&space, &g, &options),
+        Err(Error::Implicit(ImplicitError::Dimension { .. }))
+    ));
     // The crossing cap.
     let busy = Expr::parse_2d("sin(40 * x) * sin(40 * y)").unwrap();
-    let capped = engine.contour(&busy, &grid([0.0, 0.0], [1.0, 1.0], 256), &ContourOptions { max_crossings: 100 });
-    assert!(matches!(capped, Err(Error::Implicit(ImplicitError::TooManyCrossings { cap: 100, .. }))), "{capped:?}");
+    let capped = engine.contour(
+        &busy,
+        &grid([0.0, 0.0], [1.0, 1.0], 256),
+        &ContourOptions { max_crossings: 100 },
+    );
+    assert!(
+        matches!(
+            capped,
+            Err(Error::Implicit(ImplicitError::TooManyCrossings {
+                cap: 100,
+                ..
+            }))
+        ),
+        "{capped:?}"
+    );
     // Points: non-finite or outside f32.
-    let e = engine.classify(&f, &[[0.0, 0.0], [0.0, f64::NAN]], 0.0).unwrap_err();
-    assert!(matches!(e, Error::Implicit(ImplicitError::NonFinitePoint { point: 1, axis: 1, .. })), "{e}");
+    let e = engine
+        .classify(&f, &[[0.0, 0.0], [0.0, f64::NAN]], 0.0)
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Implicit(ImplicitError::NonFinitePoint {
+                point: 1,
+                axis: 1,
+                ..
+            })
+        ),
+        "{e}"
+    );
     let e = engine.classify(&f, &[[1e300, 0.0]], 0.0).unwrap_err();
     assert!(e.to_string().contains("point 0"), "{e}");
-    assert!(matches!(engine.classify(&f, &[[0.0, 0.0]], f64::NAN), Err(Error::Implicit(ImplicitError::InvalidParameter { .. }))));
+    assert!(matches!(
+        engine.classify(&f, &[[0.0, 0.0]], f64::NAN),
+        Err(Error::Implicit(ImplicitError::InvalidParameter { .. }))
+    ));
     // The engine is still usable.
-    assert_eq!(engine.classify(&f, &[[0.0, 0.0]], 0.0).unwrap(), [Class::Inside]);
+    assert_eq!(
+        engine.classify(&f, &[[0.0, 0.0]], 0.0).unwrap(),
+        [Class::Inside]
+    );
 }

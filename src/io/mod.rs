@@ -18,7 +18,7 @@ pub use json::{
     json_error, merge_groups, parse_batch, parse_batch_reader, read_batch, write_json, CurveGroup,
     JsonBatch,
 };
-pub use npy::{check_npy, check_npy_batch, write_npy};
+pub use npy::{bytes_npy, check_npy, check_npy_batch, points_npy, read_points_npy, write_npy};
 pub use obj::{write_mesh_json, write_obj};
 pub use patches_json::{parse_patches_json, read_patches_json};
 

@@ -123,6 +123,128 @@ pub fn write_npy<S: Scalar>(
 /// Values converted per write.
 const BLOCK_VALUES: usize = 8192;
 
+/// Reads points from an NPY array of shape `(n, d)` (C order, little-endian
+/// `f8` or `f4`), as rows of `d` coordinates, for the sign test. Anything
+/// else is a typed error naming what was found.
+///
+/// ```
+/// let npy = gputess::io::points_npy(&[[1.0, 2.0], [3.0, 4.0]]);
+/// let (rows, d) = gputess::io::read_points_npy(&npy, "points.npy")?;
+/// assert_eq!((rows, d), (vec![1.0, 2.0, 3.0, 4.0], 2));
+/// # Ok::<(), gputess::Error>(())
+/// ```
+pub fn read_points_npy(bytes: &[u8], path: &str) -> Result<(Vec<f64>, usize), Error> {
+    let bad = |reason: String| Error::Format {
+        format: "NPY",
+        reason: format!("{path}: {reason}"),
+    };
+    if bytes.len() < 10 || !bytes.starts_with(b"\x93NUMPY") {
+        return Err(bad("not an NPY file (no \\x93NUMPY magic)".into()));
+    }
+    let (header_len, start) = match bytes[6] {
+        1 => (usize::from(u16::from_le_bytes([bytes[8], bytes[9]])), 10),
+        2 | 3 if bytes.len() >= 12 => (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        ),
+        v => return Err(bad(format!("NPY format version {v} is not supported"))),
+    };
+    let header = bytes
+        .get(start..start + header_len)
+        .and_then(|h| std::str::from_utf8(h).ok())
+        .ok_or_else(|| bad("truncated or non-text header".into()))?;
+    let field = |name: &str| {
+        let key = format!("'{name}':");
+        header
+            .find(&key)
+            .map(|k| header[k + key.len()..].trim_start())
+    };
+    let descr = field("descr").ok_or_else(|| bad("header has no 'descr'".into()))?;
+    let width = if descr.starts_with("'<f8'") {
+        8
+    } else if descr.starts_with("'<f4'") {
+        4
+    } else {
+        let shown: String = descr.chars().take(8).collect();
+        return Err(bad(format!("dtype {shown} is not little-endian f8 or f4")));
+    };
+    if field("fortran_order").is_some_and(|v| v.starts_with("True")) {
+        return Err(bad(
+            "Fortran-order arrays are not supported; save in C order".into(),
+        ));
+    }
+    let shape_text = field("shape").ok_or_else(|| bad("header has no 'shape'".into()))?;
+    let close = shape_text
+        .find(')')
+        .ok_or_else(|| bad("malformed shape".into()))?;
+    let dims: Result<Vec<usize>, _> = shape_text[1..close]
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(str::parse::<usize>)
+        .collect();
+    let dims = dims.map_err(|_| bad("malformed shape".into()))?;
+    let [rows, d] = dims[..] else {
+        return Err(bad(format!(
+            "shape {dims:?}: points need shape (n, 2) or (n, 3)"
+        )));
+    };
+    if !(2..=3).contains(&d) {
+        return Err(bad(format!("shape {dims:?}: points need 2 or 3 columns")));
+    }
+    let data = &bytes[start + header_len..];
+    let expected = rows
+        .checked_mul(d)
+        .and_then(|n| n.checked_mul(width))
+        .ok_or_else(|| bad("shape too large".into()))?;
+    if data.len() != expected {
+        return Err(bad(format!(
+            "shape {dims:?} needs {expected} bytes of data, the file has {}",
+            data.len()
+        )));
+    }
+    let values = if width == 8 {
+        data.chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+            .collect()
+    } else {
+        data.chunks_exact(4)
+            .map(|c| f64::from(f32::from_le_bytes(c.try_into().unwrap_or([0; 4]))))
+            .collect()
+    };
+    Ok((values, d))
+}
+
+fn npy_header(descr: &str, shape: &str) -> Vec<u8> {
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+    // Magic (6) + version (2) + length (2) + header + '\n', padded to 64.
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    out.extend_from_slice(header.as_bytes());
+    out
+}
+
+/// An NPY array of shape `(n, 2)` of f8 (for tests and examples).
+pub fn points_npy(points: &[[f64; 2]]) -> Vec<u8> {
+    let mut out = npy_header("<f8", &format!("({}, 2)", points.len()));
+    for p in points {
+        out.extend_from_slice(&p[0].to_le_bytes());
+        out.extend_from_slice(&p[1].to_le_bytes());
+    }
+    out
+}
+
+/// An NPY array of shape `(n,)` of unsigned bytes.
+pub fn bytes_npy(values: &[u8]) -> Vec<u8> {
+    let mut out = npy_header("|u1", &format!("({},)", values.len()));
+    out.extend_from_slice(values);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -31,6 +31,7 @@
 
 pub mod camera;
 pub mod gallery;
+pub mod implicit;
 mod plot;
 pub mod scene;
 
