@@ -397,9 +397,8 @@ fn run_gallery(args: &GalleryArgs) -> Result<(), Error> {
     let renderer = render::Renderer::new(&engine)?;
     let written = render::gallery::write_gallery(&renderer, &args.output, args.width, args.height)?;
     println!(
-        "wrote {} figures ({} more listed as not drawn yet) and {} in {:.1} s ({})",
+        "wrote {} figures and {} in {:.1} s ({})",
         written.figures,
-        written.pending,
         written.index.display(),
         started.elapsed().as_secs_f64(),
         engine.describe()

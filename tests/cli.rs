@@ -1070,7 +1070,10 @@ fn gallery_writes_every_figure_and_an_index() {
         );
         assert_eq!(png_size(&dir.join(&file)), (64, 48));
     }
-    assert!(index.contains("Not drawn yet"), "pending figures say so");
+    assert!(
+        drawn.len() == gputess::render::gallery::figures().len(),
+        "every figure is drawn"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -241,7 +241,7 @@ enum Token {
 impl fmt::Display for Token {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Token::Number(v) => write!(f, "the number {v}"),
+            Token::Number(v) => write!(f, "the number {v:?}"),
             Token::Name(n) => write!(f, "`{n}`"),
             Token::Op(c) => write!(f, "`{c}`"),
             Token::End => write!(f, "the end"),
@@ -606,15 +606,28 @@ impl Expr {
     /// The value at `p` = (x, y, z) in f64; NaN outside the domain
     /// (`sqrt(-1)`, `ln 0`, `1/0`, ...) and where it overflows.
     pub fn value(&self, p: [f64; 3]) -> f64 {
+        // An undefined operand makes the whole undefined, even where IEEE
+        // functions would forget it (1^NaN = 1, min(NaN, 2) = 2).
         let v = match self {
             Expr::Number(v) => *v,
             Expr::Var(v) => p[v.index()],
             Expr::Unary(op, a) => unary_value(*op, a.value(p)),
-            Expr::Binary(Binary::Pow, a, b) => match integer_exponent(b) {
-                Some(n) => a.value(p).powi(n),
-                None => real_pow(a.value(p), b.value(p)),
-            },
-            Expr::Binary(op, a, b) => binary_value(*op, a.value(p), b.value(p)),
+            Expr::Binary(op, a, b) => {
+                let u = a.value(p);
+                if u.is_nan() {
+                    return f64::NAN;
+                }
+                match (op, integer_exponent(b)) {
+                    (Binary::Pow, Some(n)) => u.powi(n),
+                    _ => {
+                        let w = b.value(p);
+                        if w.is_nan() {
+                            return f64::NAN;
+                        }
+                        binary_value(*op, u, w)
+                    }
+                }
+            }
         };
         if v.is_finite() {
             v
@@ -630,7 +643,7 @@ impl Expr {
     /// follow their first argument on ties, `floor' = 0`.
     pub fn jet(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
         let (v, g) = self.jet_raw(p);
-        if v.is_finite() && g.iter().all(|c| c.is_finite()) {
+        if v.is_finite() && g.iter().all(|c| c.is_finite()) && !self.value(p).is_nan() {
             (v, g)
         } else {
             (f64::NAN, [f64::NAN; 3])
@@ -815,7 +828,7 @@ impl fmt::Display for Expr {
     /// Fully parenthesised text that parses back to the same tree.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Expr::Number(v) if *v < 0.0 => write!(f, "({v:?})"),
+            Expr::Number(v) if v.is_sign_negative() => write!(f, "({v:?})"),
             Expr::Number(v) => write!(f, "{v:?}"),
             Expr::Var(Var::X) => write!(f, "x"),
             Expr::Var(Var::Y) => write!(f, "y"),

@@ -24,6 +24,9 @@ pub struct SubdivisionOptions {
     /// Most crossing plus unresolved cells before the job stops with
     /// [`ImplicitError::TooManyCrossings`].
     pub max_crossings: u64,
+    /// Keep every box proved empty in [`Subdivision::empty_boxes`] (to
+    /// draw the quadtree).
+    pub record_boxes: bool,
 }
 
 impl Default for SubdivisionOptions {
@@ -31,6 +34,7 @@ impl Default for SubdivisionOptions {
         SubdivisionOptions {
             extra_depth: 4,
             max_crossings: super::DEFAULT_MAX_CROSSINGS,
+            record_boxes: false,
         }
     }
 }
@@ -59,6 +63,9 @@ pub struct Subdivision {
     pub unresolved: Vec<UnresolvedCell>,
     /// Boxes proved to hold no zero (dropped).
     pub proved_empty: u64,
+    /// Those boxes, [min x, min y, max x, max y], when
+    /// [`SubdivisionOptions::record_boxes`] asks for them.
+    pub empty_boxes: Vec<[f64; 4]>,
 }
 
 /// Runs subdivision over `grid` (its resolution is the finest cell size).
@@ -91,6 +98,7 @@ pub fn subdivide(
     let mut stack = vec![(0u32, 0u32, side)];
     let mut crossings = Vec::new();
     let mut unresolved = Vec::new();
+    let mut empty_boxes = Vec::new();
     let (mut proved_empty, mut skipped, mut visited) = (0u64, 0u64, 0u64);
     while let Some((i0, j0, size)) = stack.pop() {
         if i0 >= grid.nx || j0 >= grid.ny {
@@ -107,6 +115,9 @@ pub fn subdivide(
         }
         if !range.contains(0.0) {
             proved_empty += 1;
+            if options.record_boxes {
+                empty_boxes.push([lo[0], lo[1], hi[0], hi[1]]);
+            }
             continue;
         }
         if size > 1 {
@@ -158,6 +169,7 @@ pub fn subdivide(
         },
         unresolved,
         proved_empty,
+        empty_boxes,
     })
 }
 

@@ -1,7 +1,6 @@
 //! The course's figures, each drawn by the engine: curves are evaluated
 //! and surfaces tessellated on the GPU, then rendered by [`Renderer`].
-//! Figures that need a capability the engine does not have yet are listed
-//! in the index with what they wait for, and not drawn.
+//! The implicit figures are contoured on the renderer's GPU.
 //!
 //! Constructions (the de Casteljau levels, hull corners, sample markers)
 //! are computed on the host from the control points; every curve and
@@ -28,8 +27,9 @@ pub struct Figure {
     pub title: &'static str,
     /// What the figure shows.
     pub caption: String,
-    /// The scene, or what the figure waits for.
-    pub content: Result<Scene, &'static str>,
+    /// The scene, or why it could not be built (a device error of the
+    /// implicit figures' contouring).
+    pub content: Result<Scene, String>,
 }
 
 /// A palette that stays distinct on white (and for most colour-blind
@@ -449,11 +449,246 @@ fn surface_figure() -> Scene {
     scene
 }
 
-/// Every figure, in the course's order.
+/// Uniform (alpha 0) and centripetal (alpha 1/2) Catmull-Rom splines
+/// through the same points, each segment its own colour; the curves are
+/// the splines' exact Bézier pieces, evaluated on the GPU when drawn.
+fn catmull_rom_figure() -> Scene {
+    use crate::curve::catmull_rom::{catmull_rom, CatmullRomEnds, CENTRIPETAL, UNIFORM};
+    let mut scene = plot(true);
+    let points = [
+        [0.0, 0.0],
+        [1.0, 2.0],
+        [1.3, 2.1],
+        [3.0, 0.5],
+        [4.0, 2.5],
+        [6.0, 1.0],
+    ];
+    for (row, alpha) in [(0.0, UNIFORM), (-3.5, CENTRIPETAL)] {
+        let shifted: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[1] + row]).collect();
+        let Ok(pieces) = catmull_rom(&shifted, alpha, CatmullRomEnds::Reflect) else {
+            continue;
+        };
+        for (k, piece) in pieces.iter().enumerate() {
+            let view = piece.view();
+            let control = (0..=view.degree())
+                .map(|i| {
+                    let p = view.point(i);
+                    DVec3::new(p[0], p[1], 0.0)
+                })
+                .collect();
+            scene
+                .curves
+                .push(curve(control, PALETTE[k % PALETTE.len()], 3.5));
+        }
+        scene.points.push(ScenePoints {
+            points: xy(&shifted),
+            style: CONTROL_POINTS,
+        });
+    }
+    scene
+}
+
+/// The circle x^2 + y^2 - 36 = 0 of the implicit figures.
+const IMPLICIT_CIRCLE: &str = "x^2 + y^2 - 36";
+
+fn implicit_bounds() -> crate::implicit::Bounds {
+    crate::implicit::Bounds {
+        min: [-8.0, -8.0],
+        max: [8.0, 8.0],
+    }
+}
+
+/// Contours on the GPU when there is an engine, else by the reference.
+fn contour_on(
+    engine: Option<&crate::gpu::Engine>,
+    f: &crate::implicit::Expr,
+    grid: &crate::implicit::Grid,
+) -> Result<crate::implicit::Contours, Error> {
+    let options = crate::implicit::ContourOptions::default();
+    match engine {
+        Some(e) => e.contour(f, grid, &options),
+        None => Ok(crate::implicit::contour(f, grid, &options)?),
+    }
+}
+
+/// The sign test on a lattice of points: inside (blue), outside (orange),
+/// with the curve.
+fn sign_test_figure(engine: Option<&crate::gpu::Engine>) -> Result<Scene, Error> {
+    use crate::implicit::{Class, Expr, Grid};
+    let f = Expr::parse_2d(IMPLICIT_CIRCLE)?;
+    let points: Vec<[f64; 2]> = (0..33)
+        .flat_map(|j| (0..33).map(move |i| [-8.0 + 0.5 * f64::from(i), -8.0 + 0.5 * f64::from(j)]))
+        .collect();
+    let classes = match engine {
+        Some(e) => e.classify(&f, &points, 0.0)?,
+        None => crate::implicit::classify(&f, &points, 0.0)?,
+    };
+    let grid = Grid::new(implicit_bounds(), 512)?;
+    let curve = contour_on(engine, &f, &grid)?;
+    let mut scene = super::implicit::contour_scene(&curve.polylines, &[], &implicit_bounds(), 3.0);
+    for (class, color) in [
+        (Class::Inside, PALETTE[0]),
+        (Class::Outside, PALETTE[1]),
+        (Class::On, Color::BLACK),
+    ] {
+        let chosen: Vec<[f64; 2]> = points
+            .iter()
+            .zip(&classes)
+            .filter(|(_, c)| **c == class)
+            .map(|(p, _)| *p)
+            .collect();
+        if !chosen.is_empty() {
+            scene.points.push(ScenePoints {
+                points: xy(&chosen),
+                style: LineStyle::new(color, 7.0),
+            });
+        }
+    }
+    Ok(scene)
+}
+
+/// Chain coding on a coarse grid: the grid, its crossing vertices, and the
+/// linked polyline.
+fn chain_code_figure(engine: Option<&crate::gpu::Engine>) -> Result<Scene, Error> {
+    use crate::implicit::{Expr, Grid};
+    let f = Expr::parse_2d(IMPLICIT_CIRCLE)?;
+    let grid = Grid::new(implicit_bounds(), 16)?;
+    let curve = contour_on(engine, &f, &grid)?;
+    let mut scene = super::implicit::contour_scene(&curve.polylines, &[], &implicit_bounds(), 3.0);
+    scene.view = View::Plot {
+        x: Some([-8.0, 8.0]),
+        y: Some([-8.0, 8.0]),
+        equal_aspect: true,
+        grid: false,
+        axes: false,
+    };
+    let thin = LineStyle::new(Color([0.75, 0.75, 0.78, 1.0]), 1.0);
+    for k in 0..=16 {
+        let c = -8.0 + f64::from(k);
+        scene
+            .polylines
+            .insert(0, ScenePolyline::new(xy(&[[c, -8.0], [c, 8.0]]), thin));
+        scene
+            .polylines
+            .insert(0, ScenePolyline::new(xy(&[[-8.0, c], [8.0, c]]), thin));
+    }
+    for line in &curve.polylines {
+        scene.points.push(ScenePoints {
+            points: xy(&line.points),
+            style: LineStyle::new(PALETTE[1], 8.0),
+        });
+    }
+    Ok(scene)
+}
+
+/// Subdivision of the same circle with a speck of radius 0.05 that the
+/// chain-coding grid misses: the boxes proved empty (outlined), the curve
+/// found down to cells of 1/32.
+fn subdivision_figure() -> Result<Scene, Error> {
+    use crate::implicit::{subdivide, Expr, Grid, SubdivisionOptions};
+    let f = Expr::parse_2d("min(x^2 + y^2 - 36, (x - 6.6)^2 + (y - 5.1)^2 - 0.0025)")?;
+    let grid = Grid::new(implicit_bounds(), 512)?;
+    let options = SubdivisionOptions {
+        record_boxes: true,
+        ..Default::default()
+    };
+    let found = subdivide(&f, &grid, &options)?;
+    let mut scene = super::implicit::contour_scene(
+        &found.contours.polylines,
+        &found.unresolved,
+        &implicit_bounds(),
+        2.5,
+    );
+    scene.view = View::Plot {
+        x: Some([-8.0, 8.0]),
+        y: Some([-8.0, 8.0]),
+        equal_aspect: true,
+        grid: false,
+        axes: false,
+    };
+    let edge = LineStyle::new(Color([0.55, 0.55, 0.6, 1.0]), 1.0);
+    // Boxes smaller than a pixel of the figure would only grey it out.
+    for b in found.empty_boxes.iter().filter(|b| b[2] - b[0] >= 0.12) {
+        let corners = [[b[0], b[1]], [b[2], b[1]], [b[2], b[3]], [b[0], b[3]]];
+        let mut outline = ScenePolyline::new(xy(&corners), edge);
+        outline.closed = true;
+        scene.polylines.insert(0, outline);
+    }
+    Ok(scene)
+}
+
+/// The ovals of Cassini on both sides of the lemniscate (b = 0.95: two
+/// ovals; b = 1: the lemniscate; b = 1.05 and 1.3: one loop).
+fn cassini_figure(engine: Option<&crate::gpu::Engine>) -> Result<Scene, Error> {
+    use crate::implicit::{Bounds, Expr, Grid};
+    let bounds = Bounds::new([-1.8, -1.0], [1.8, 1.0])?;
+    let grid = Grid::new(bounds, 720)?;
+    let mut scene = super::implicit::contour_scene(&[], &[], &bounds, 3.0);
+    for (k, b) in [0.95f64, 1.0, 1.05, 1.3].iter().enumerate() {
+        let f = Expr::parse_2d(&format!("(x^2 + y^2)^2 - 2 * (x^2 - y^2) + 1 - {b}^4"))?;
+        let curve = contour_on(engine, &f, &grid)?;
+        for line in &curve.polylines {
+            let mut p = ScenePolyline::new(xy(&line.points), LineStyle::new(PALETTE[k], 3.0));
+            p.closed = line.closed;
+            scene.polylines.push(p);
+        }
+    }
+    Ok(scene)
+}
+
+/// Viviani's curve: the sphere of radius 2 and the cylinder of radius 1
+/// through its centre, traced as f = g = 0, with rings of both surfaces and the box it was traced in.
+fn viviani_figure() -> Result<Scene, Error> {
+    use crate::implicit::{trace_space_curve, Bounds3, Expr, SpaceOptions};
+    let sphere = Expr::parse("x^2 + y^2 + z^2 - 4")?;
+    let cylinder = Expr::parse("(x - 1)^2 + y^2 - 1")?;
+    let bounds = Bounds3::new([-2.2; 3], [2.2; 3])?;
+    let found = trace_space_curve(&sphere, &cylinder, &bounds, &SpaceOptions::default())?;
+    let mut scene = super::implicit::space_scene(&found.curves, &bounds, 4.0);
+    let ring = |centre: DVec3, radius: f64, axis: usize| {
+        let points = (0..96)
+            .map(|k| {
+                let a = std::f64::consts::TAU * f64::from(k) / 96.0;
+                let (c, s) = (radius * a.cos(), radius * a.sin());
+                centre
+                    + match axis {
+                        0 => DVec3::new(0.0, c, s),
+                        1 => DVec3::new(c, 0.0, s),
+                        _ => DVec3::new(c, s, 0.0),
+                    }
+            })
+            .collect();
+        let mut p = ScenePolyline::new(points, LineStyle::new(Color([0.6, 0.6, 0.65, 1.0]), 1.0));
+        p.closed = true;
+        p
+    };
+    for k in -3..=3 {
+        let z = 0.6 * f64::from(k);
+        let r = (4.0 - z * z).sqrt();
+        scene
+            .polylines
+            .insert(0, ring(DVec3::new(0.0, 0.0, z), r, 2));
+        scene
+            .polylines
+            .insert(0, ring(DVec3::new(1.0, 0.0, z), 1.0, 2));
+    }
+    scene.polylines.insert(0, ring(DVec3::ZERO, 2.0, 0));
+    scene.polylines.insert(0, ring(DVec3::ZERO, 2.0, 1));
+    Ok(scene)
+}
+
+/// Every figure, in the course's order, with the implicit curves
+/// contoured by the reference (see [`figures_on`]).
 #[must_use]
 pub fn figures() -> Vec<Figure> {
-    let pending_curves = "the Catmull-Rom curves of the curves capability (not built yet)";
-    let pending_implicit = "the implicit-curve capability (not built yet)";
+    figures_on(None)
+}
+
+/// Every figure; the implicit ones contoured (and sign-tested) on
+/// `engine`'s GPU when given, by the f64 reference otherwise.
+#[must_use]
+pub fn figures_on(engine: Option<&crate::gpu::Engine>) -> Vec<Figure> {
+    let or_failed = |scene: Result<Scene, Error>| scene.map_err(|e| e.to_string());
     vec![
         Figure {
             name: "parametric-circle",
@@ -482,8 +717,8 @@ pub fn figures() -> Vec<Figure> {
         Figure {
             name: "catmull-rom",
             title: "Catmull-Rom spline, uniform and centripetal",
-            caption: "N points give N − 1 segments, each coloured; uniform against centripetal parametrisation.".into(),
-            content: Err(pending_curves),
+            caption: "Six points give five segments, each coloured: uniform (alpha = 0, top) against centripetal (alpha = 1/2, below) parametrisation of the same points, with reflected end tangents. The uniform spline overshoots into a sharp kink between the close pair; the centripetal one stays smooth and tight there.".into(),
+            content: Ok(catmull_rom_figure()),
         },
         Figure {
             name: "bezier-degrees",
@@ -540,10 +775,34 @@ pub fn figures() -> Vec<Figure> {
             content: Ok(super::default_scene()),
         },
         Figure {
-            name: "implicit-circle",
-            title: "Implicit circle f(x, y) = x² + y² − r² = 0",
-            caption: "The sign test, chain-coded (contour-traced) display and display by subdivision.".into(),
-            content: Err(pending_implicit),
+            name: "implicit-sign-test",
+            title: "The sign test of f(x, y) = x² + y² − 36",
+            caption: "A lattice of points classified on the GPU: inside (f < 0, blue) and outside (f > 0, orange), with the curve f = 0 chain-coded at resolution 512.".into(),
+            content: or_failed(sign_test_figure(engine)),
+        },
+        Figure {
+            name: "implicit-chain-code",
+            title: "Display by chain coding",
+            caption: "f on a 16 × 16 grid (GPU); every cell whose corners change sign gets a segment between the crossings on its edges (refined by bisection on f), and the segments are linked into one closed polyline (orange vertices).".into(),
+            content: or_failed(chain_code_figure(engine)),
+        },
+        Figure {
+            name: "implicit-subdivision",
+            title: "Display by subdivision",
+            caption: "The same circle and a speck of radius 0.05 at (6.6, 5.1), which the 16 × 16 grid misses entirely: a quadtree drops every box where interval arithmetic proves f ≠ 0 (outlined; the smallest not drawn) and splits the rest down to cells of 1/32, where the speck appears as a closed loop. Computed by the f64 reference.".into(),
+            content: or_failed(subdivision_figure()),
+        },
+        Figure {
+            name: "ovals-of-cassini",
+            title: "Ovals of Cassini",
+            caption: "(x² + y²)² − 2(x² − y²) + 1 − b⁴ = 0 for b = 0.95 (two ovals, blue), 1 (the lemniscate, orange), 1.05 and 1.3 (one loop): the curve splits in two below the lemniscate. Chain-coded at 720 × 400 on the GPU.".into(),
+            content: or_failed(cassini_figure(engine)),
+        },
+        Figure {
+            name: "viviani",
+            title: "Viviani's curve: a 3D curve as f = g = 0",
+            caption: "The sphere x² + y² + z² = 4 (grey rings, in the box of the search) cut by the cylinder (x − 1)² + y² = 1: traced from seeds of a coarse grid search by stepping along ∇f × ∇g and projecting back onto both surfaces by Newton's method, through the double point (2, 0, 0), into one closed loop.".into(),
+            content: or_failed(viviani_figure()),
         },
     ]
 }
@@ -553,8 +812,7 @@ pub fn figures() -> Vec<Figure> {
 pub struct Written {
     /// Figures drawn.
     pub figures: usize,
-    /// Figures listed as pending.
-    pub pending: usize,
+
     /// The index page.
     pub index: PathBuf,
 }
@@ -579,13 +837,11 @@ pub fn write_gallery(
         "body { font-family: system-ui, sans-serif; max-width: 1400px; margin: 2em auto; padding: 0 1em; color: #222; }\n",
         ".grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(420px, 1fr)); gap: 1.5em; }\n",
         "figure { margin: 0; } img { width: 100%; border: 1px solid #ddd; }\n",
-        ".pending { border: 1px dashed #aaa; padding: 2em 1em; color: #666; }\n",
         "figcaption { font-size: 0.9em; line-height: 1.4; }\n</style>\n</head>\n<body>\n",
         "<h1>gputess gallery</h1>\n<p>Every figure is drawn by the engine: curves evaluated and surfaces tessellated on the GPU, rendered headlessly.</p>\n<div class=\"grid\">\n"
     ));
     let mut drawn = 0;
-    let mut pending = 0;
-    for figure in figures() {
+    for figure in figures_on(Some(renderer.engine())) {
         let title = escape(figure.title);
         let caption = escape(&figure.caption);
         match &figure.content {
@@ -603,12 +859,11 @@ pub fn write_gallery(
                 ));
                 drawn += 1;
             }
-            Err(needs) => {
-                html.push_str(&format!(
-                    "<figure><div class=\"pending\">Not drawn yet: this figure needs {}.</div><figcaption><b>{title}.</b> {caption}</figcaption></figure>\n",
-                    escape(needs)
-                ));
-                pending += 1;
+            Err(reason) => {
+                return Err(Error::InvalidScene {
+                    item: format!("gallery figure {}", figure.name),
+                    reason: reason.clone(),
+                });
             }
         }
     }
@@ -617,7 +872,6 @@ pub fn write_gallery(
     std::fs::write(&index, html).map_err(|e| Error::io(index.display(), e))?;
     Ok(Written {
         figures: drawn,
-        pending,
         index,
     })
 }
