@@ -1245,3 +1245,185 @@ fn bad_typed_curves_are_refused_by_the_file_index() {
         "curve 0: has radius -1.0; the radius must be finite and positive",
     );
 }
+
+#[test]
+fn implicit_writes_polylines_and_names_bad_input() {
+    // The command, on both backends: one closed loop of length
+    // 12 pi, the same vertex count.
+    let mut counts = Vec::new();
+    for backend in ["cpu", "gpu"] {
+        let json = json_output(
+            &[
+                "implicit",
+                "x^2 + y^2 - 36",
+                "--bounds",
+                "-8,-8,8,8",
+                "--backend",
+                backend,
+            ],
+            None,
+        );
+        let lines = json["polylines"].as_array().unwrap();
+        assert_eq!(lines.len(), 1, "{backend}");
+        assert_eq!(lines[0]["closed"], true);
+        let points: Vec<[f64; 2]> = serde_json::from_value(lines[0]["points"].clone()).unwrap();
+        let n = points.len();
+        let length: f64 = (0..n)
+            .map(|k| {
+                let (a, b) = (points[k], points[(k + 1) % n]);
+                (b[0] - a[0]).hypot(b[1] - a[1])
+            })
+            .sum();
+        assert!(
+            (length / (12.0 * std::f64::consts::PI) - 1.0).abs() < 1e-3,
+            "{length}"
+        );
+        counts.push(n);
+    }
+    assert_eq!(counts[0], counts[1]);
+    // Subdivision reports what it could not resolve.
+    let json = json_output(
+        &[
+            "implicit",
+            "(x^2 + y^2 - 1)^2",
+            "--bounds",
+            "-2,-2,2,2",
+            "--resolution",
+            "32",
+            "--method",
+            "subdivision",
+        ],
+        None,
+    );
+    assert!(json["polylines"].as_array().unwrap().is_empty());
+    assert!(json["unresolved"].as_array().unwrap().len() > 10);
+    // A space curve.
+    let json = json_output(
+        &[
+            "implicit",
+            "x^2 + y^2 + z^2 - 4",
+            "(x - 1)^2 + y^2 - 1",
+            "--bounds",
+            "-3,-3,-3,3,3,3",
+        ],
+        None,
+    );
+    assert_eq!(json["polylines"].as_array().unwrap().len(), 1);
+    assert_eq!(json["polylines"][0]["closed"], true);
+    // Errors: the column of a syntax error, a suggestion, bad bounds and
+    // resolution, each with exit status 1 and a message.
+    for (args, expected) in [
+        (
+            vec!["implicit", "x^2 + y^^2", "--bounds", "-8,-8,8,8"],
+            "column 9",
+        ),
+        (
+            vec!["implicit", "x^2 + sine(y)", "--bounds", "-8,-8,8,8"],
+            "did you mean `sin`",
+        ),
+        (
+            vec!["implicit", "x + z", "--bounds", "-8,-8,8,8"],
+            "`z` is not a variable",
+        ),
+        (
+            vec!["implicit", "x", "--bounds", "1,0,0,1"],
+            "the box is empty along x",
+        ),
+        (vec!["implicit", "x", "--bounds", "nan,0,1,1"], "finite"),
+        (
+            vec![
+                "implicit",
+                "x",
+                "--bounds",
+                "-1,-1,1,1",
+                "--resolution",
+                "9000",
+            ],
+            "resolution 9000",
+        ),
+    ] {
+        let out = gputess(&args, None);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+    // Unusable arguments: exit status 2.
+    let out = gputess(&["implicit", "x", "--bounds", "1,2,3"], None);
+    assert_eq!(out.status.code(), Some(2));
+    let out = gputess(
+        &["implicit", "x", "--bounds", "-1,-1,1,1", "-o", "out.txt"],
+        None,
+    );
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn implicit_classify_reads_and_writes_npy() {
+    let dir = temp_dir("classify");
+    let points = [[0.0, 0.0], [7.0, 0.0], [6.0, 0.0], [-1.0, 2.0]];
+    let input = dir.join("points.npy");
+    std::fs::write(&input, gputess::io::points_npy(&points)).unwrap();
+    let output = dir.join("classes.npy");
+    for backend in ["cpu", "gpu"] {
+        let out = gputess(
+            &[
+                "implicit",
+                "classify",
+                "x^2 + y^2 - 36",
+                "--points",
+                input.to_str().unwrap(),
+                "--eps",
+                "0.001",
+                "-o",
+                output.to_str().unwrap(),
+                "--backend",
+                backend,
+            ],
+            None,
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let bytes = std::fs::read(&output).unwrap();
+        // Codes: inside 0, outside 1, on 2.
+        assert_eq!(&bytes[bytes.len() - 4..], &[0, 1, 2, 0], "{backend}");
+    }
+    let json = json_output(
+        &[
+            "implicit",
+            "classify",
+            "x^2 + y^2 - 36",
+            "--bounds",
+            "-8,-8,8,8",
+            "--random",
+            "1000",
+            "--summary",
+        ],
+        None,
+    );
+    let counts = &json["counts"];
+    let total: u64 = ["inside", "outside", "on", "undefined"]
+        .iter()
+        .map(|k| counts[k].as_u64().unwrap())
+        .sum();
+    assert_eq!(total, 1000);
+    assert!(json.get("classes").is_none());
+    // A malformed NPY file is a typed error naming the file.
+    let bad = dir.join("bad.npy");
+    std::fs::write(&bad, b"\x93NUMPY\x01\x00\x10\x00{'descr': '<i4'}").unwrap();
+    let out = gputess(
+        &[
+            "implicit",
+            "classify",
+            "x",
+            "--points",
+            bad.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.npy"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
