@@ -151,12 +151,19 @@ fn refine_edge(a: vec2<f32>, b: vec2<f32>, fa: f32, fb: f32) -> f32 {
         }
     }
     let d = flo - fhi;
-    if (d == 0.0) { return 0.5 * (lo + hi); }
-    return lo + (hi - lo) * clamp(flo / d, 0.0, 1.0);
+    var t = 0.5 * (lo + hi);
+    if (d != 0.0) { t = lo + (hi - lo) * clamp(flo / d, 0.0, 1.0); }
+    // A sign change where |f| stays large is a pole or a jump, not a
+    // crossing (DISCONTINUITY_RATIO, as in the reference): flagged by a
+    // negative result.
+    let r = implicit_value(a + (b - a) * t);
+    if (!r.ok || !(abs(r.value) <= DISCONTINUITY_RATIO * max(abs(fa), abs(fb)))) { return -1.0; }
+    return t;
 }
 
 // One record of six words per crossing cell: the cell (i + j cells_x),
-// the negative corners in bits 0-3 and the centre's sign in bit 4, and the
+// the negative corners in bits 0-3, the centre's sign in bit 4, a pole or
+// jump in bit 5 (the host skips the cell), and the
 // cut of each crossed edge (bottom, right, top, left; from its lower
 // node) as f32 bits.
 @compute @workgroup_size(IMPLICIT_WORKGROUP_SIZE)
@@ -189,6 +196,7 @@ fn cells_write(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (negative.y != negative.z) { cut.y = refine_edge(corner[1], corner[2], value.y, value.z); }
     if (negative.w != negative.z) { cut.z = refine_edge(corner[3], corner[2], value.w, value.z); }
     if (negative.x != negative.w) { cut.w = refine_edge(corner[0], corner[3], value.x, value.w); }
+    if (min(min(cut.x, cut.y), min(cut.z, cut.w)) < 0.0) { flags = flags | 32u; }
     let base = slot * 6u;
     output[base] = i + j * info.cells_x;
     output[base + 1u] = flags;

@@ -17,7 +17,7 @@ use gputess::{io, Error};
     after_help = "Examples:\n  gputess implicit \"x^2 + y^2 - 36\" --bounds -8,-8,8,8\n  gputess implicit \"x^2 + y^2 - 36\" --bounds -8,-8,8,8 --method subdivision -o circle.png\n  gputess implicit \"x^2+y^2+z^2-4\" \"(x-1)^2+y^2-1\" --bounds -3,-3,-3,3,3,3 -o viviani.png\n  gputess implicit classify \"x^2 + y^2 - 36\" --points points.npy -o classes.npy\n  gputess implicit classify \"x^2 + y^2 - 36\" --bounds -8,-8,8,8 --random 10000000"
 )]
 pub struct ImplicitArgs {
-    /// f(x, y) for a curve in the plane; f and g (of x, y, z) for the space curve f = g = 0; or `classify` then f for the sign test. An expression starting with `-` goes after `--`.
+    /// f(x, y) for a curve in the plane; f and g (of x, y, z) for the space curve f = g = 0; or `classify` then f for the sign test. An expression starting with `-` goes after `--`, with every option before it.
     #[arg(required = true, num_args = 1..=3)]
     expressions: Vec<String>,
     /// The region: `XMIN,YMIN,XMAX,YMAX`, or `XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX` for a space curve.
@@ -29,15 +29,15 @@ pub struct ImplicitArgs {
     /// Chain coding on the full grid, or subdivision (interval arithmetic; CPU) down to the grid's cells.
     #[arg(long, value_enum, default_value_t = MethodArg::Grid)]
     method: MethodArg,
-    /// Where to compute (subdivision and space curves run on the CPU).
-    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
-    backend: BackendArg,
+    /// Where to compute: gpu (default; subdivision and space curves always run on the CPU) or cpu.
+    #[arg(long, value_enum)]
+    backend: Option<BackendArg>,
     /// Output: JSON (default, `-` is standard output), an SVG drawing (`*.svg`, plane curves), a PNG (`*.png`), or for `classify` an NPY array of class codes (`*.npy`).
     #[arg(short, long, default_value = "-")]
     output: PathBuf,
-    /// Refuse more crossing (and unresolved) cells than this.
-    #[arg(long, default_value_t = implicit::DEFAULT_MAX_CROSSINGS)]
-    max_crossings: u64,
+    /// Refuse more crossing (and unresolved) cells than this (curves in the plane; default 16777216).
+    #[arg(long)]
+    max_crossings: Option<u64>,
     /// Space curves: the longest step along the curve (default: an eighth of a seed cell).
     #[arg(long)]
     step: Option<f64>,
@@ -47,12 +47,12 @@ pub struct ImplicitArgs {
     /// `classify`: this many random points in the bounds instead of a file (uniform, seeded).
     #[arg(long)]
     random: Option<usize>,
-    /// `classify`: the seed of `--random`.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// `classify`: a point within this distance of the curve (|f| <= eps |grad f|) is `on` it.
-    #[arg(long, default_value_t = 0.0)]
-    eps: f64,
+    /// `classify`: the seed of `--random` (default 1).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// `classify`: a point within this distance of the curve (|f| <= eps |grad f|) is `on` it (default 0).
+    #[arg(long)]
+    eps: Option<f64>,
     /// `classify`: write only the counts of each class (JSON), not every point's.
     #[arg(long)]
     summary: bool,
@@ -94,9 +94,30 @@ fn parse_bounds(text: &str) -> Result<BoundsArg, String> {
 /// An argument problem: clap's usage error (exit status 2).
 fn usage(message: &str) -> ! {
     use clap::CommandFactory;
-    crate::cli::Args::command()
-        .error(clap::error::ErrorKind::ArgumentConflict, message)
-        .exit()
+    let mut command = crate::cli::Args::command();
+    command.build();
+    match command.find_subcommand_mut("implicit") {
+        Some(sub) => sub
+            .clone()
+            .bin_name("gputess implicit")
+            .error(clap::error::ErrorKind::ArgumentConflict, message)
+            .exit(),
+        None => command
+            .error(clap::error::ErrorKind::ArgumentConflict, message)
+            .exit(),
+    }
+}
+
+/// Most points `--random` makes (16 bytes each in f64).
+const MAX_RANDOM_POINTS: usize = 200_000_000;
+
+/// Refuses options that the chosen mode would ignore.
+fn refuse_unused(mode: &str, unused: &[(&str, bool)]) {
+    for (name, given) in unused {
+        if *given {
+            usage(&format!("{name} does not apply to {mode}"));
+        }
+    }
 }
 
 fn extension(path: &Path) -> String {
@@ -131,8 +152,22 @@ fn parse(text: &str, two_d: bool) -> Result<Expr, Error> {
         Expr::parse(text)
     };
     parsed.map_err(|e| {
+        // A window of the text around the column, so that a huge
+        // expression does not flood the terminal.
         if e.column() > 0 {
-            eprintln!("  {text}\n  {}^", " ".repeat(e.column() - 1));
+            let chars: Vec<char> = text.chars().collect();
+            let at = e.column() - 1;
+            let start = at.saturating_sub(40);
+            let end = (at + 40).min(chars.len());
+            let window: String = chars[start..end].iter().collect();
+            let (open, close) = (
+                if start > 0 { "..." } else { "" },
+                if end < chars.len() { "..." } else { "" },
+            );
+            eprintln!(
+                "  {open}{window}{close}\n  {}^",
+                " ".repeat(open.len() + at - start)
+            );
         }
         e.into()
     })
@@ -147,11 +182,43 @@ pub fn run(args: &ImplicitArgs) -> Result<(), Error> {
             args.output.display()
         ));
     }
+    let plane_only = [
+        ("--method", args.method != MethodArg::Grid),
+        ("--max-crossings", args.max_crossings.is_some()),
+    ];
+    let classify_only = [
+        ("--points", args.points.is_some()),
+        ("--random", args.random.is_some()),
+        ("--seed", args.seed.is_some()),
+        ("--eps", args.eps.is_some()),
+        ("--summary", args.summary),
+    ];
     match args.expressions.as_slice() {
-        [mode, f] if mode == "classify" => classify(args, f),
+        [mode, f] if mode == "classify" => {
+            refuse_unused("classify", &plane_only);
+            refuse_unused(
+                "classify",
+                &[
+                    ("--step", args.step.is_some()),
+                    ("--resolution", args.resolution.is_some()),
+                ],
+            );
+            if matches!(extension(&args.output).as_str(), "png" | "svg") {
+                usage("classify writes JSON (*.json or -) or NPY (*.npy)");
+            }
+            classify(args, f)
+        }
         [mode, ..] if mode == "classify" => usage("classify takes one expression f(x, y)"),
-        [f] => plane_curve(args, f),
-        [f, g] => space_curve(args, f, g),
+        [f] => {
+            refuse_unused("a curve in the plane", &classify_only);
+            refuse_unused("a curve in the plane", &[("--step", args.step.is_some())]);
+            plane_curve(args, f)
+        }
+        [f, g] => {
+            refuse_unused("a space curve", &classify_only);
+            refuse_unused("a space curve", &plane_only);
+            space_curve(args, f, g)
+        }
         _ => usage("give f(x, y), or f and g of (x, y, z), or classify and f(x, y)"),
     }
 }
@@ -169,41 +236,43 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
     let bounds = plane_bounds(args)?;
     let grid = Grid::new(bounds, args.resolution.unwrap_or(512))?;
     let start = Instant::now();
-    let (contours, unresolved, proved_empty, backend) = match (args.method, args.backend) {
-        (MethodArg::Grid, BackendArg::Gpu) => {
-            let engine = Engine::new()?;
-            let options = ContourOptions {
-                max_crossings: args.max_crossings,
-            };
-            let c = engine.contour(&f, &grid, &options)?;
-            (c, Vec::new(), None, engine.describe())
-        }
-        (MethodArg::Grid, BackendArg::Cpu) => {
-            let options = ContourOptions {
-                max_crossings: args.max_crossings,
-            };
-            let c = implicit::contour(&f, &grid, &options)?;
-            (c, Vec::new(), None, "CPU reference (f64)".to_string())
-        }
-        (MethodArg::Subdivision, backend) => {
-            if backend == BackendArg::Gpu && args.backend == BackendArg::Gpu {
-                // Subdivision is the CPU reference's; say so rather than
-                // pretend.
-                eprintln!("gputess: note: subdivision runs on the CPU (f64 interval arithmetic)");
+    let max_crossings = args
+        .max_crossings
+        .unwrap_or(implicit::DEFAULT_MAX_CROSSINGS);
+    let (contours, unresolved, proved_empty, backend) =
+        match (args.method, args.backend.unwrap_or(BackendArg::Gpu)) {
+            (MethodArg::Grid, BackendArg::Gpu) => {
+                let engine = Engine::new()?;
+                let options = ContourOptions { max_crossings };
+                let c = engine.contour(&f, &grid, &options)?;
+                (c, Vec::new(), None, engine.describe())
             }
-            let options = SubdivisionOptions {
-                max_crossings: args.max_crossings,
-                ..Default::default()
-            };
-            let s = implicit::subdivide(&f, &grid, &options)?;
-            (
-                s.contours,
-                s.unresolved,
-                Some(s.proved_empty),
-                "CPU reference (f64 intervals)".to_string(),
-            )
-        }
-    };
+            (MethodArg::Grid, BackendArg::Cpu) => {
+                let options = ContourOptions { max_crossings };
+                let c = implicit::contour(&f, &grid, &options)?;
+                (c, Vec::new(), None, "CPU reference (f64)".to_string())
+            }
+            (MethodArg::Subdivision, _) => {
+                if args.backend == Some(BackendArg::Gpu) {
+                    // Subdivision is the CPU reference's; say so rather than
+                    // pretend.
+                    eprintln!(
+                        "gputess: note: subdivision runs on the CPU (f64 interval arithmetic)"
+                    );
+                }
+                let options = SubdivisionOptions {
+                    max_crossings,
+                    ..Default::default()
+                };
+                let s = implicit::subdivide(&f, &grid, &options)?;
+                (
+                    s.contours,
+                    s.unresolved,
+                    Some(s.proved_empty),
+                    "CPU reference (f64 intervals)".to_string(),
+                )
+            }
+        };
     let compute_ms = ms(start);
     if args.timings {
         eprintln!(
@@ -316,10 +385,10 @@ fn space_curve(args: &ImplicitArgs, f_text: &str, g_text: &str) -> Result<(), Er
         Some(_) => usage("a space curve needs --bounds XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX (6 numbers)"),
         None => usage("--bounds XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX is required"),
     };
-    if args.method == MethodArg::Subdivision {
-        usage("space curves are traced (predictor-corrector); --method applies to curves in the plane");
+    if matches!(extension(&args.output).as_str(), "svg" | "npy") {
+        usage("a space curve is written as JSON or PNG");
     }
-    if args.backend == BackendArg::Gpu {
+    if args.backend == Some(BackendArg::Gpu) {
         eprintln!("gputess: note: space curves are traced on the CPU (f64)");
     }
     let options = SpaceOptions {
@@ -329,6 +398,12 @@ fn space_curve(args: &ImplicitArgs, f_text: &str, g_text: &str) -> Result<(), Er
     };
     let start = Instant::now();
     let found = implicit::trace_space_curve(&f, &g, &bounds, &options)?;
+    if found.curves.is_empty() && found.seed_cells > 0 {
+        eprintln!(
+            "gputess: note: {} seed cells, but no curve where the surfaces cross at an angle (tangent or coincident surfaces?)",
+            found.seed_cells
+        );
+    }
     if args.timings {
         eprintln!(
             "{} seed cells, {} curves in {:.1} ms",
@@ -342,7 +417,6 @@ fn space_curve(args: &ImplicitArgs, f_text: &str, g_text: &str) -> Result<(), Er
             &scenes::space_scene(&found.curves, &bounds, 3.0),
             &args.output,
         ),
-        "svg" | "npy" => usage("a space curve is written as JSON or PNG"),
         _ => {
             let doc = serde_json::json!({
                 "polylines": found.curves.iter().map(|c| serde_json::json!({
@@ -366,9 +440,12 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
         (Some(_), Some(_)) => usage("give --points or --random, not both"),
         (None, None) => usage("classify needs --points FILE or --random N (with --bounds)"),
         (None, Some(n)) => {
+            if n > MAX_RANDOM_POINTS {
+                usage(&format!("--random {n}: at most {MAX_RANDOM_POINTS} points"));
+            }
             let b = plane_bounds(args)?;
             // A small PCG-style generator: reproducible across platforms.
-            let mut state = args.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+            let mut state = args.seed.unwrap_or(1).wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
             let mut next = move || {
                 state = state
                     .wrapping_mul(6_364_136_223_846_793_005)
@@ -407,7 +484,7 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
             #[derive(serde::Deserialize)]
             #[serde(deny_unknown_fields)]
             struct PointsFile {
-                points: Vec<[f64; 2]>,
+                points: Vec<Vec<f64>>,
             }
             let parsed: PointsFile = serde_json::from_slice(&bytes).map_err(|e| Error::Json {
                 line: e.line(),
@@ -416,7 +493,21 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
                     "{name}: {e} (expected {{\"points\": [[x, y], ...]}} or an NPY file)"
                 ),
             })?;
-            Ok(parsed.points)
+            parsed
+                .points
+                .iter()
+                .enumerate()
+                .map(|(k, p)| match p.as_slice() {
+                    [x, y] => Ok([*x, *y]),
+                    _ => Err(Error::Io {
+                        path: name.clone(),
+                        message: format!(
+                            "point {k} has {} coordinates; classify takes points of 2",
+                            p.len()
+                        ),
+                    }),
+                })
+                .collect()
         }
     }
 }
@@ -425,13 +516,14 @@ fn classify(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
     let f = parse(text, true)?;
     let points = classify_points(args)?;
     let start = Instant::now();
-    let (classes, backend) = match args.backend {
+    let eps = args.eps.unwrap_or(0.0);
+    let (classes, backend) = match args.backend.unwrap_or(BackendArg::Gpu) {
         BackendArg::Gpu => {
             let engine = Engine::new()?;
-            (engine.classify(&f, &points, args.eps)?, engine.describe())
+            (engine.classify(&f, &points, eps)?, engine.describe())
         }
         BackendArg::Cpu => (
-            implicit::classify(&f, &points, args.eps)?,
+            implicit::classify(&f, &points, eps)?,
             "CPU reference (f64)".to_string(),
         ),
     };

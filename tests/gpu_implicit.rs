@@ -343,3 +343,35 @@ fn bad_input_gets_typed_errors_on_the_gpu() {
         [Class::Inside]
     );
 }
+
+#[test]
+fn poles_are_skipped_on_the_gpu_as_on_the_cpu() {
+    let Some(engine) = engine() else { return };
+    for (text, lo, hi) in [
+        ("1 / (x^2 + y^2 - 1)", [-2.0, -2.0], [2.1, 2.0]),
+        ("1 / x - y", [-1.0, -2.0], [1.1, 2.0]),
+        ("tan(x) - y", [-5.0, -5.0], [5.0, 5.0]),
+    ] {
+        let f = Expr::parse_2d(text).unwrap();
+        let g = grid(lo, hi, 63);
+        let gpu = engine.contour(&f, &g, &ContourOptions::default()).unwrap();
+        let cpu = contour(&f, &g, &ContourOptions::default()).unwrap();
+        assert_eq!(gpu.polylines.len(), cpu.polylines.len(), "{text}");
+        assert!(gpu.skipped_cells > 0, "{text}");
+        for p in gpu.polylines.iter().flat_map(|l| &l.points) {
+            let (v, grad) = f.jet([p[0], p[1], 0.0]);
+            assert!(
+                v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
+                "{text}: {p:?}"
+            );
+        }
+    }
+    // Where the gradient is infinite (sqrt at 0), both call the point
+    // undefined.
+    let f = Expr::parse_2d("sqrt(x) + asin(y)").unwrap();
+    let pts = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.5]];
+    assert_eq!(
+        engine.classify(&f, &pts, 0.1).unwrap(),
+        classify(&f, &pts, 0.1).unwrap()
+    );
+}

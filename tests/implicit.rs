@@ -475,3 +475,97 @@ fn bad_input_gets_typed_errors() {
     let same = trace_space_curve(&sphere, &sphere, &b3, &Default::default()).unwrap();
     assert!(same.curves.is_empty());
 }
+
+#[test]
+fn poles_and_jumps_are_skipped_not_drawn() {
+    // f changes sign across a pole or a jump without vanishing: no curve.
+    for (text, bounds, real) in [
+        ("1 / (x^2 + y^2 - 1)", ([-2.0, -2.0], [2.1, 2.0]), 0),
+        ("1 / x - y", ([-1.0, -2.0], [1.1, 2.0]), 2),
+        ("tan(x) - y", ([-5.0, -5.0], [5.0, 5.0]), 4),
+    ] {
+        let g = grid(bounds.0, bounds.1, 63);
+        let f = Expr::parse_2d(text).unwrap();
+        let c = contour(&f, &g, &Default::default()).unwrap();
+        assert!(c.skipped_cells > 0, "{text}");
+        // The real branches only: every vertex on the curve.
+        assert!(worst_distance(&f, &c) < 1e-9 * g.cell_size(), "{text}");
+        let long = c.polylines.iter().filter(|l| l.points.len() > 2).count();
+        assert!(
+            long <= real + 1 && (real == 0) == c.polylines.is_empty(),
+            "{text}: {} polylines",
+            c.polylines.len()
+        );
+        let s = subdivide(&f, &g, &Default::default()).unwrap();
+        assert_eq!(s.contours.polylines, c.polylines, "{text}");
+    }
+}
+
+#[test]
+fn subdivision_reports_a_line_of_double_roots() {
+    // x^2 vanishes on the whole line x = 0 without changing sign; the
+    // grid's nodes lie on it.
+    let g = grid([-1.0, -1.0], [1.0, 1.0], 64);
+    let s = subdivide(&Expr::parse_2d("x^2").unwrap(), &g, &Default::default()).unwrap();
+    assert!(s.contours.polylines.is_empty());
+    assert!(s.unresolved.len() >= 64, "{}", s.unresolved.len());
+    assert!(s
+        .unresolved
+        .iter()
+        .all(|c| c.bounds[0] <= 0.0 && c.bounds[2] >= 0.0));
+    let point = subdivide(
+        &Expr::parse_2d("x^2 + y^2").unwrap(),
+        &g,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(!point.unresolved.is_empty());
+    assert!(point
+        .unresolved
+        .iter()
+        .all(|c| c.zero_found || c.bounds[0].abs() < 0.1));
+}
+
+#[test]
+fn degenerate_space_curves_are_refused_or_empty() {
+    let sphere = Expr::parse("x^2 + y^2 + z^2 - 1").unwrap();
+    let b = Bounds3::new([-3.0; 3], [3.0; 3]).unwrap();
+    // A tangent plane meets the sphere in one point: no curve.
+    let touching = trace_space_curve(
+        &sphere,
+        &Expr::parse("z - 1").unwrap(),
+        &b,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(
+        touching.curves.iter().all(|c| c.length() < 0.1),
+        "{:?}",
+        touching
+            .curves
+            .iter()
+            .map(|c| c.points.len())
+            .collect::<Vec<_>>()
+    );
+    // Steps out of proportion with the bounds.
+    for step in [1e-12, 1e9] {
+        let options = SpaceOptions {
+            step: Some(step),
+            ..Default::default()
+        };
+        let r = trace_space_curve(&sphere, &Expr::parse("z - x").unwrap(), &b, &options);
+        assert!(
+            matches!(r, Err(ImplicitError::InvalidParameter { name: "step", .. })),
+            "{r:?}"
+        );
+    }
+    // The point budget holds across curves.
+    let options = SpaceOptions {
+        max_points: 500,
+        ..Default::default()
+    };
+    let planes = Expr::parse("sin(3 * z)").unwrap();
+    let found = trace_space_curve(&sphere, &planes, &b, &options).unwrap();
+    let total: usize = found.curves.iter().map(|c| c.points.len()).sum();
+    assert!(total <= 500 + found.curves.len(), "{total}");
+}

@@ -64,7 +64,10 @@ pub const IMPLICIT_WGSL: &str = include_str!("../../shaders/implicit.wgsl");
 /// the generated functions, then `shaders/implicit.wgsl`, validated by
 /// naga. The runtime and the tests both call this.
 pub fn implicit_kernel_source(expr: &Expr) -> Result<String, ImplicitError> {
-    let mut source = format!("const IMPLICIT_WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\n");
+    let mut source = format!(
+        "const IMPLICIT_WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\nconst DISCONTINUITY_RATIO: f32 = {:?};\n",
+        implicit::DISCONTINUITY_RATIO as f32
+    );
     source.push_str(&wgsl::function_source(expr, 2)?);
     source.push_str("// ---- shaders/implicit.wgsl ----\n");
     source.push_str(IMPLICIT_WGSL);
@@ -115,8 +118,9 @@ fn grid_info(grid: &Grid) -> Result<ImplicitInfo, ImplicitError> {
         let size = f32_range("the bounds' size", b.max[axis] - b.min[axis])?;
         let magnitude = b.min[axis].abs().max(b.max[axis].abs());
         let cell = grid.spacing()[axis];
-        // Nodes must stay distinct in f32 with room to spare.
-        if cell < 64.0 * f64::from(f32::EPSILON) * magnitude {
+        // Nodes must stay distinct in f32 with room to spare: a cell at
+        // least 8 f32 steps wide.
+        if cell < 8.0 * f64::from(f32::EPSILON) * magnitude {
             return Err(ImplicitError::OutOfGpuRange {
                 what: format!(
                     "the cell size along {} (at coordinates up to {magnitude:e})",
@@ -130,6 +134,26 @@ fn grid_info(grid: &Grid) -> Result<ImplicitInfo, ImplicitError> {
         info.extent[axis] = size;
     }
     Ok(info)
+}
+
+/// f's values on a 17 x 17 sample of the grid's nodes, in f64, must lie
+/// within f32's normal range with room for the arithmetic on them (1e-30
+/// to 1e30, or exactly 0): otherwise the kernel's f32 would flush them to
+/// zero or overflow, and the curve would vanish without a word.
+fn check_value_range(f: &Expr, grid: &Grid) -> Result<(), ImplicitError> {
+    for a in 0..=16u32 {
+        for b in 0..=16u32 {
+            let p = grid.node(a * grid.nx / 16, b * grid.ny / 16);
+            let v = f.value([p[0], p[1], 0.0]);
+            if v.is_finite() && v != 0.0 && !(1e-30..=1e30).contains(&v.abs()) {
+                return Err(ImplicitError::OutOfGpuRange {
+                    what: format!("f at the node ({:?}, {:?})", p[0], p[1]),
+                    value: v,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 impl Engine {
@@ -226,9 +250,14 @@ impl Engine {
         implicit::check_points(points)?;
         let mut narrow = Vec::with_capacity(points.len());
         for (k, p) in points.iter().enumerate() {
-            let what = || format!("point {k}");
-            let x = f32_range(&what(), p[0])?;
-            let y = f32_range(&what(), p[1])?;
+            let (x, y) = (p[0] as f32, p[1] as f32);
+            let fits = |v: f64, f: f32| f.is_finite() && (v == 0.0 || f.abs() >= f32::MIN_POSITIVE);
+            if !(fits(p[0], x) && fits(p[1], y)) {
+                let bad = if fits(p[0], x) { p[1] } else { p[0] };
+                return Err(f32_range(&format!("point {k}"), bad)
+                    .err()
+                    .map_or_else(|| Error::Device("point range check".into()), Error::from));
+            }
             narrow.push([x, y]);
         }
         self.classify_f32(f, &narrow, eps)
@@ -317,6 +346,7 @@ impl Engine {
         options: &ContourOptions,
     ) -> Result<Contours, Error> {
         let base = grid_info(grid)?;
+        check_value_range(f, grid)?;
         let _guard = self.exclusive();
         let source = implicit_kernel_source(f)?;
         self.scoped("contouring", || {
@@ -471,8 +501,13 @@ impl Engine {
         )?;
         let mut words: Vec<u32> = Vec::new();
         self.read_buffer(&output, crossing * record_bytes, &mut words)?;
+        let discontinuous = words
+            .chunks_exact(RECORD_WORDS)
+            .filter(|r| r[1] & 32 != 0)
+            .count() as u64;
         let records = words
             .chunks_exact(RECORD_WORDS)
+            .filter(|r| r[1] & 32 == 0)
             .map(|r| CellCrossing {
                 i: r[0] % grid.nx,
                 j: r[0] / grid.nx,
@@ -486,6 +521,6 @@ impl Engine {
                 ],
             })
             .collect();
-        Ok((records, skipped))
+        Ok((records, skipped + discontinuous))
     }
 }

@@ -61,6 +61,7 @@ pub(crate) fn check_eps(eps: f64) -> Result<(), ImplicitError> {
         Err(ImplicitError::InvalidParameter {
             name: "eps",
             value: eps,
+            expected: "a finite number >= 0",
         })
     }
 }

@@ -83,7 +83,8 @@ pub struct Contours {
     /// Closed loops and open chains, in a deterministic order (open chains
     /// first, each group by its first edge).
     pub polylines: Vec<Polyline2>,
-    /// Cells with a corner where f is undefined (NaN, infinite): skipped.
+    /// Cells skipped: a corner where f is undefined (NaN, infinite), or a
+    /// sign change across a pole or jump (see [`DISCONTINUITY_RATIO`]).
     pub skipped_cells: u64,
     /// Cells the curve crosses.
     pub crossing_cells: u64,
@@ -304,15 +305,31 @@ pub(crate) fn refine_edge(f: &dyn ImplicitFn, a: [f64; 2], b: [f64; 2], fa: f64,
     }
 }
 
-/// The crossing record of cell (i, j) from its corner values, or `None`
-/// when the curve does not cross it.
+/// A crossing must bring |f| down to this fraction of its larger end
+/// value; a sign change where |f| stays large is a pole (`1/x`, `tan`) or a
+/// jump (`floor`), not a curve. Both backends apply it (the GPU's f32
+/// bisection leaves residuals near 1e-6 of the ends, far below it).
+pub const DISCONTINUITY_RATIO: f64 = 1e-2;
+
+/// What one cell holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum CellCase {
+    /// The corners do not change sign.
+    Empty,
+    /// The curve crosses the cell.
+    Crossing(CellCrossing),
+    /// The sign changes across a pole or a jump of f: skipped.
+    Discontinuous,
+}
+
+/// What cell (i, j) holds, from its corner values.
 pub(crate) fn cell_crossing(
     f: &dyn ImplicitFn,
     grid: &Grid,
     i: u32,
     j: u32,
     corners: [f64; 4],
-) -> Option<CellCrossing> {
+) -> CellCase {
     let mut negative_corners = 0u8;
     for (k, v) in corners.iter().enumerate() {
         if *v < 0.0 {
@@ -320,7 +337,7 @@ pub(crate) fn cell_crossing(
         }
     }
     if negative_corners == 0 || negative_corners == 15 {
-        return None;
+        return CellCase::Empty;
     }
     let centre_negative = if negative_corners == 0b0101 || negative_corners == 0b1010 {
         let [hx, hy] = grid.spacing();
@@ -352,10 +369,21 @@ pub(crate) fn cell_crossing(
     let canonical = [(0usize, 1usize), (1, 2), (3, 2), (0, 3)];
     for (edge, &(a, b)) in canonical.iter().enumerate() {
         if cell.crosses(edge) {
-            cell.t[edge] = refine_edge(f, nodes[a], nodes[b], corners[a], corners[b]);
+            let t = refine_edge(f, nodes[a], nodes[b], corners[a], corners[b]);
+            let (pa, pb) = (nodes[a], nodes[b]);
+            let at = f.value([
+                pa[0] + t * (pb[0] - pa[0]),
+                pa[1] + t * (pb[1] - pa[1]),
+                0.0,
+            ]);
+            let ends = corners[a].abs().max(corners[b].abs());
+            if !(at.abs() <= DISCONTINUITY_RATIO * ends) {
+                return CellCase::Discontinuous;
+            }
+            cell.t[edge] = t;
         }
     }
-    Some(cell)
+    CellCase::Crossing(cell)
 }
 
 /// Contours f = 0 on `grid` with the f64 reference: every node evaluated,
@@ -384,14 +412,18 @@ pub fn contour(
                 skipped += 1;
                 continue;
             }
-            if let Some(cell) = cell_crossing(f, grid, i, j, corners) {
-                crossings.push(cell);
-                if crossings.len() as u64 > options.max_crossings {
-                    return Err(ImplicitError::TooManyCrossings {
-                        cells: crossings.len() as u64,
-                        cap: options.max_crossings,
-                    });
+            match cell_crossing(f, grid, i, j, corners) {
+                CellCase::Crossing(cell) => {
+                    crossings.push(cell);
+                    if crossings.len() as u64 > options.max_crossings {
+                        return Err(ImplicitError::TooManyCrossings {
+                            cells: crossings.len() as u64,
+                            cap: options.max_crossings,
+                        });
+                    }
                 }
+                CellCase::Discontinuous => skipped += 1,
+                CellCase::Empty => {}
             }
         }
         debug_assert_eq!(above.len(), row);

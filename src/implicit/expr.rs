@@ -473,10 +473,10 @@ impl Parser {
                 Ok(Expr::Number(v))
             }
             Token::Op('(') => {
+                // The nesting is counted where every level passes, in
+                // `unary`: once per visible level.
                 self.at += 1;
-                self.descend()?;
                 let inner = self.sum()?;
-                self.depth -= 1;
                 if *self.peek() != Token::Op(')') {
                     return Err(self.expected("`)` or an operator"));
                 }
@@ -506,13 +506,11 @@ impl Parser {
                     return Err(self.expected(&format!("`(` after the function `{name}`")));
                 }
                 self.at += 1;
-                self.descend()?;
                 let mut args = vec![self.sum()?];
                 while *self.peek() == Token::Op(',') {
                     self.at += 1;
                     args.push(self.sum()?);
                 }
-                self.depth -= 1;
                 if *self.peek() != Token::Op(')') {
                     return Err(self.expected("`,`, `)` or an operator"));
                 }

@@ -48,7 +48,7 @@ pub(crate) use classify::{check_eps, check_points};
 pub use classify::{classify, Class};
 pub use contour::{
     contour, link_segments, CellCrossing, ContourOptions, Contours, Polyline2,
-    DEFAULT_MAX_CROSSINGS,
+    DEFAULT_MAX_CROSSINGS, DISCONTINUITY_RATIO,
 };
 pub use expr::{Binary, Expr, ExprError, Unary, Var, MAX_NESTING, MAX_NODES};
 pub use interval::{Interval, IntervalJet, LIBRARY_ULPS};
@@ -121,13 +121,15 @@ pub enum ImplicitError {
         /// The value.
         value: f64,
     },
-    /// A parameter (tolerance, step) that must be positive and finite.
-    #[error("{name} is {value}; it must be a positive finite number")]
+    /// A parameter (band, step, turn) outside its range.
+    #[error("{name} is {value:?}; it must be {expected}")]
     InvalidParameter {
         /// The parameter.
         name: &'static str,
         /// The value given.
         value: f64,
+        /// Its range, e.g. `a finite number >= 0`.
+        expected: &'static str,
     },
     /// Subdivision needs interval bounds, which a closure does not give.
     #[error("subdivision needs interval bounds of the function (an expression has them; a closure does not)")]
@@ -231,7 +233,10 @@ impl Bounds {
     /// Checks the box: finite corners, min < max on both axes, and a
     /// width that does not overflow.
     pub fn new(min: [f64; 2], max: [f64; 2]) -> Result<Self, ImplicitError> {
-        let text = format!("[{}, {}] to [{}, {}]", min[0], min[1], max[0], max[1]);
+        let text = format!(
+            "[{:?}, {:?}] to [{:?}, {:?}]",
+            min[0], min[1], max[0], max[1]
+        );
         let invalid = |reason: &str| ImplicitError::InvalidBounds {
             bounds: text.clone(),
             reason: reason.into(),

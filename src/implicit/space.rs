@@ -64,7 +64,8 @@ pub struct SpaceOptions {
     pub step: Option<f64>,
     /// Largest turn of the tangent over one step, in radians.
     pub max_turn: f64,
-    /// Most points of one curve (it is reported as truncated past this).
+    /// Most points of all curves together (the curve being traced when
+    /// the budget runs out is reported as truncated, and tracing stops).
     pub max_points: usize,
 }
 
@@ -212,13 +213,14 @@ impl Tracer<'_> {
         direction: [f64; 3],
         options: &SpaceOptions,
         max_step: f64,
+        budget: usize,
     ) -> (Vec<[f64; 3]>, bool, bool) {
         let mut points = Vec::new();
         let (mut p, mut t) = (seed, direction);
         let mut h = max_step;
         let mut travelled = 0.0;
         let min_step = max_step / 1024.0;
-        while points.len() < options.max_points {
+        while points.len() < budget {
             let predicted = add_scaled(p, t, h);
             let next = self
                 .project(predicted, 2.0 * h)
@@ -289,6 +291,7 @@ pub fn trace_space_curve(
         return Err(ImplicitError::InvalidParameter {
             name: "max turn",
             value: options.max_turn,
+            expected: "in (0, 1] radians",
         });
     }
     let size = sub(bounds.max, bounds.min);
@@ -305,10 +308,14 @@ pub fn trace_space_curve(
     let max_step = options
         .step
         .unwrap_or(cell[0].min(cell[1]).min(cell[2]) / 8.0);
-    if !(max_step > 0.0 && max_step.is_finite()) {
+    // A step below 1e-6 of the box would need millions of points per
+    // curve; one over a quarter of it would jump between curves.
+    let diagonal = bounds.diagonal();
+    if !(max_step >= 1e-6 * diagonal && max_step <= 0.25 * diagonal) {
         return Err(ImplicitError::InvalidParameter {
             name: "step",
             value: max_step,
+            expected: "between 1e-6 and 1/4 of the bounds' diagonal",
         });
     }
     let tracer = Tracer {
@@ -382,17 +389,29 @@ pub fn trace_space_curve(
         })
     };
     let mut curves = Vec::new();
+    let mut budget = options.max_points;
     for centre in seeds {
+        if budget == 0 {
+            break;
+        }
         let Some(seed) = tracer.project(centre, cell_diagonal) else {
             continue;
         };
         if !bounds.contains(seed) || near_traced(seed, &traced) {
             continue;
         }
+        // Only where the surfaces cross at a clear angle: at a tangency
+        // (the sphere on a tangent plane) the "curve" is a point that
+        // Newton's tolerance smears into a blob.
+        let (_, gf) = f.jet(seed);
+        let (_, gg) = g.jet(seed);
+        if !(norm(cross(gf, gg)) > 1e-4 * norm(gf) * norm(gg)) {
+            continue;
+        }
         let Some(direction) = tracer.tangent(seed, None) else {
             continue;
         };
-        let (forward, closed, truncated) = tracer.march(seed, direction, options, max_step);
+        let (forward, closed, truncated) = tracer.march(seed, direction, options, max_step, budget);
         let mut points = Vec::new();
         let mut truncated = truncated;
         if closed {
@@ -400,12 +419,14 @@ pub fn trace_space_curve(
             points.extend(forward);
         } else {
             let back = [-direction[0], -direction[1], -direction[2]];
-            let (backward, _, cut) = tracer.march(seed, back, options, max_step);
+            let left = budget.saturating_sub(forward.len());
+            let (backward, _, cut) = tracer.march(seed, back, options, max_step, left);
             truncated |= cut;
             points.extend(backward.into_iter().rev());
             points.push(seed);
             points.extend(forward);
         }
+        budget = budget.saturating_sub(points.len());
         for p in &points {
             traced.entry(key(*p)).or_default().push(*p);
         }

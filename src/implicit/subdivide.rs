@@ -12,7 +12,7 @@
 //! unresolved unless that search proves it empty. Nothing that may hold a
 //! zero is dropped silently.
 
-use super::contour::{cell_crossing, link_segments};
+use super::contour::{cell_crossing, link_segments, CellCase};
 use super::{Contours, Grid, ImplicitError, ImplicitFn, Interval};
 
 /// Options of [`subdivide`].
@@ -138,10 +138,13 @@ pub fn subdivide(
             skipped += 1;
             continue;
         }
-        if let Some(cell) = cell_crossing(f, grid, i0, j0, corners) {
+        let case = cell_crossing(f, grid, i0, j0, corners);
+        if let CellCase::Crossing(cell) = case {
             crossings.push(cell);
+        } else if case == CellCase::Discontinuous {
+            skipped += 1;
         } else {
-            let search = search_cell(f, lo, hi, options.extra_depth);
+            let search = search_cell(f, lo, hi, options.extra_depth, Some((grid, i0, j0)));
             if !search.empty {
                 unresolved.push(UnresolvedCell {
                     i: i0,
@@ -183,48 +186,104 @@ fn enclosure(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2]) -> Interval {
     f.interval(&b).unwrap_or(Interval::ENTIRE)
 }
 
-/// Whether f, whose corner values on the box [lo, hi] share one sign, is
-/// proved to keep it (up to zeros exactly at corners): f defined and
-/// continuous on the box and monotone along x (or y), so that its extremes
-/// lie on the two edges across that axis, each of which is proved free of
-/// zeros by its own enclosure or by f being monotone along it (extremes at
-/// its corners).
-fn monotone_without_zero(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2]) -> bool {
+/// What the monotonicity argument proves about a box whose corner values
+/// share one sign.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Proof {
+    /// No zero in the box.
+    Empty,
+    /// No zero except at corners where f = 0 exactly.
+    CornerZeros,
+    /// Nothing.
+    Unproved,
+}
+
+/// The monotonicity argument on the box [lo, hi] with corner values
+/// `corners` (counter-clockwise from the lower left), all of one sign:
+/// f defined and continuous on the box and monotone along x (or y) lies
+/// between its values on the two edges across that axis, and each edge is
+/// cleared by its own enclosure, or by f being monotone along it between
+/// two non-zero ends. With an end where f = 0 exactly, f may vanish there;
+/// it may also vanish on a flat stretch next to it, which the argument
+/// cannot see, so [`Proof::CornerZeros`] is trusted only where a polyline
+/// passes through that corner (see `search_cell`), and never when two
+/// adjacent corners are zero (f may vanish along their edge, as x^2 does
+/// on x = 0).
+fn monotone_proof(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2], corners: [f64; 4]) -> Proof {
     let b = [
         Interval::new(lo[0], hi[0]),
         Interval::new(lo[1], hi[1]),
         Interval::point(0.0),
     ];
     let Some(jet) = f.interval_jet(&b) else {
-        return false;
+        return Proof::Unproved;
     };
     if !jet.value.total {
-        return false;
+        return Proof::Unproved;
     }
-    // Monotone, not necessarily strictly: then f on a segment lies between
-    // its values at the ends, so it vanishes only where an end does (a
-    // corner with f = 0 exactly, which the neighbouring cells' polylines
-    // pass through).
     let one_signed = |d: Interval| !d.is_empty() && (d.lo >= 0.0 || d.hi <= 0.0);
-    let edge_clear = |edge: [Interval; 3], along: usize| match f.interval_jet(&edge) {
-        Some(e) => e.value.total && (!e.value.contains(0.0) || one_signed(e.gradient[along])),
-        None => false,
+    // An edge: None when not cleared, Some(true) when it may vanish at an
+    // end where f = 0, Some(false) when it has no zero.
+    let edge_check = |edge: [Interval; 3], along: usize, ends: (f64, f64)| -> Option<bool> {
+        let e = f.interval_jet(&edge)?;
+        if !e.value.total {
+            return None;
+        }
+        if !e.value.contains(0.0) {
+            return Some(false);
+        }
+        let zero_end = ends.0 == 0.0 || ends.1 == 0.0;
+        if !zero_end && one_signed(e.gradient[along]) {
+            return Some(false);
+        }
+        (zero_end && one_signed(e.gradient[along])).then_some(true)
     };
+    // Two adjacent zero corners: f may vanish along their whole edge.
+    if (0..4).any(|k| corners[k] == 0.0 && corners[(k + 1) % 4] == 0.0) {
+        return Proof::Unproved;
+    }
     for axis in 0..2 {
-        if !one_signed(jet.gradient[axis]) {
+        let d = jet.gradient[axis];
+        if !one_signed(d) {
             continue;
         }
         let other = 1 - axis;
-        let ends = [(lo[axis], lo[axis]), (hi[axis], hi[axis])];
-        if ends.iter().all(|&(a, c)| {
+        // The corners on the lower and the upper edge across `axis`.
+        let ends = if axis == 0 {
+            [(corners[0], corners[3]), (corners[1], corners[2])]
+        } else {
+            [(corners[0], corners[1]), (corners[3], corners[2])]
+        };
+        let mut results = [None; 2];
+        for (k, at) in [lo[axis], hi[axis]].into_iter().enumerate() {
             let mut edge = b;
-            edge[axis] = Interval::new(a, c);
-            edge_clear(edge, other)
-        }) {
-            return true;
+            edge[axis] = Interval::point(at);
+            results[k] = edge_check(edge, other, ends[k]);
+        }
+        match results {
+            [Some(false), Some(false)] => return Proof::Empty,
+            [Some(_), Some(_)] => return Proof::CornerZeros,
+            _ => {}
         }
     }
-    false
+    Proof::Unproved
+}
+
+/// Whether a lattice neighbour of node (i, j) has f < 0.
+fn node_has_negative_neighbour(f: &dyn ImplicitFn, grid: &Grid, i: u32, j: u32) -> bool {
+    let candidates = [
+        (i.checked_sub(1), Some(j)),
+        (Some(i + 1).filter(|&n| n <= grid.nx), Some(j)),
+        (Some(i), j.checked_sub(1)),
+        (Some(i), Some(j + 1).filter(|&n| n <= grid.ny)),
+    ];
+    candidates.iter().any(|c| match *c {
+        (Some(ni), Some(nj)) => {
+            let p = grid.node(ni, nj);
+            f.value([p[0], p[1], 0.0]) < 0.0
+        }
+        _ => false,
+    })
 }
 
 struct Search {
@@ -235,7 +294,13 @@ struct Search {
 /// Searches the box below grid level: proved empty when every box at
 /// `depth` more levels is; a sign change between the corners of any box
 /// visited is a zero found.
-fn search_cell(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2], depth: u32) -> Search {
+fn search_cell(
+    f: &dyn ImplicitFn,
+    lo: [f64; 2],
+    hi: [f64; 2],
+    depth: u32,
+    cell: Option<(&Grid, u32, u32)>,
+) -> Search {
     let range = enclosure(f, lo, hi);
     if range.is_empty() || !range.contains(0.0) {
         return Search {
@@ -251,11 +316,33 @@ fn search_cell(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2], depth: u32) -> Se
     ];
     let defined: Vec<f64> = corners.into_iter().filter(|v| !v.is_nan()).collect();
     let sign_change = defined.iter().any(|v| *v < 0.0) && defined.iter().any(|v| *v >= 0.0);
-    if !sign_change && defined.len() == 4 && monotone_without_zero(f, lo, hi) {
-        return Search {
-            empty: true,
-            zero_found: false,
-        };
+    if !sign_change && defined.len() == 4 {
+        match monotone_proof(f, lo, hi, corners) {
+            Proof::Empty => {
+                return Search {
+                    empty: true,
+                    zero_found: false,
+                }
+            }
+            // Zeros only at corners: inside a grid cell they are zeros the
+            // polylines miss; at a grid node they are on a polyline when a
+            // neighbouring node is negative (the crossing on that edge
+            // lands on the node).
+            Proof::CornerZeros => {
+                let covered = cell.is_some_and(|(grid, i, j)| {
+                    [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
+                        .iter()
+                        .zip(corners)
+                        .filter(|(_, v)| *v == 0.0)
+                        .all(|(&(ni, nj), _)| node_has_negative_neighbour(f, grid, ni, nj))
+                });
+                return Search {
+                    empty: covered,
+                    zero_found: !covered,
+                };
+            }
+            Proof::Unproved => {}
+        }
     }
     if depth == 0 || sign_change {
         return Search {
@@ -274,7 +361,7 @@ fn search_cell(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2], depth: u32) -> Se
         ([lo[0], mid[1]], [mid[0], hi[1]]),
         (mid, hi),
     ] {
-        let part = search_cell(f, a, b, depth - 1);
+        let part = search_cell(f, a, b, depth - 1, None);
         result.empty &= part.empty;
         result.zero_found |= part.zero_found;
         if result.zero_found {

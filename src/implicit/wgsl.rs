@@ -188,7 +188,10 @@ impl Emitter {
                 )
             }
             Unary::Asin | Unary::Acos => {
-                self.check(&format!("abs({va}) <= 1.0"));
+                // With the gradient, the ends (where the slope is
+                // infinite) are undefined, as in the reference's jet.
+                let domain = if self.gradient { "<" } else { "<=" };
+                self.check(&format!("abs({va}) {domain} 1.0"));
                 let clamped = format!("clamp({va}, -1.0, 1.0)");
                 let slope = format!("inverseSqrt(max(1.0 - {clamped} * {clamped}, 1.1754944e-38))");
                 if op == Unary::Asin {
@@ -219,7 +222,8 @@ impl Emitter {
                 self.push(&value, &format!("{factor} * {ga}"))
             }
             Unary::Sqrt => {
-                self.check(&format!("{va} >= 0.0"));
+                let domain = if self.gradient { ">" } else { ">=" };
+                self.check(&format!("{va} {domain} 0.0"));
                 let k = self.next;
                 self.push(
                     &format!("sqrt(max({va}, 0.0))"),
@@ -280,7 +284,9 @@ impl Emitter {
                 )
             }
             Binary::Pow => {
-                self.check(&format!("{va} > 0.0 || ({va} == 0.0 && {vb} > 0.0)"));
+                // At a = 0 the slope b a^(b-1) is finite only for b > 1.
+                let least = if self.gradient { "1.0" } else { "0.0" };
+                self.check(&format!("{va} > 0.0 || ({va} == 0.0 && {vb} > {least})"));
                 let safe = format!("select(1.0, {va}, {va} > 0.0)");
                 let k = self.next;
                 self.push(

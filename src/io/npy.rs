@@ -134,9 +134,9 @@ const BLOCK_VALUES: usize = 8192;
 /// # Ok::<(), gputess::Error>(())
 /// ```
 pub fn read_points_npy(bytes: &[u8], path: &str) -> Result<(Vec<f64>, usize), Error> {
-    let bad = |reason: String| Error::Format {
-        format: "NPY",
-        reason: format!("{path}: {reason}"),
+    let bad = |reason: String| Error::Io {
+        path: path.to_string(),
+        message: format!("not a usable NPY array of points: {reason}"),
     };
     if bytes.len() < 10 || !bytes.starts_with(b"\x93NUMPY") {
         return Err(bad("not an NPY file (no \\x93NUMPY magic)".into()));
@@ -165,8 +165,13 @@ pub fn read_points_npy(bytes: &[u8], path: &str) -> Result<(Vec<f64>, usize), Er
     } else if descr.starts_with("'<f4'") {
         4
     } else {
-        let shown: String = descr.chars().take(8).collect();
-        return Err(bad(format!("dtype {shown} is not little-endian f8 or f4")));
+        let shown = descr
+            .strip_prefix('\'')
+            .and_then(|d| d.split('\'').next())
+            .unwrap_or("?");
+        return Err(bad(format!(
+            "dtype '{shown}' is not little-endian f8 or f4 ('<f8', '<f4')"
+        )));
     };
     if field("fortran_order").is_some_and(|v| v.starts_with("True")) {
         return Err(bad(
