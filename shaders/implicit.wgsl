@@ -25,10 +25,16 @@ struct ImplicitInfo {
     eps: f32,
     // Write pass: crossing records the output holds.
     capacity: u32,
+    // Count pass: cell indices the list (output) holds; write pass: 1
+    // when it runs over that list (in input) instead of every cell.
+    list_capacity: u32,
+    listed: u32,
 }
 
 @group(0) @binding(0) var<uniform> info: ImplicitInfo;
-@group(0) @binding(1) var<storage, read> points: array<vec2<f32>>;
+// Points (x, y as f32 bits) for the sign test; the list of crossing
+// cells for the write pass.
+@group(0) @binding(1) var<storage, read> input: array<u32>;
 @group(0) @binding(2) var<storage, read_write> values: array<u32>;
 @group(0) @binding(3) var<storage, read_write> counters: array<atomic<u32>, 4>;
 @group(0) @binding(4) var<storage, read_write> output: array<u32>;
@@ -66,7 +72,8 @@ fn classify_points(@builtin(global_invocation_id) gid: vec3<u32>) {
         let index = first + k;
         var code = 3u;
         if (index < info.count) {
-            let jet = implicit_jet(points[index]);
+            let p = vec2<f32>(bitcast<f32>(input[2u * index]), bitcast<f32>(input[2u * index + 1u]));
+            let jet = implicit_jet(p);
             if (jet.ok) {
                 let grad_norm = length(jet.grad);
                 if (abs(jet.value) <= info.eps * grad_norm) {
@@ -112,8 +119,9 @@ fn negative_corners(bits: vec4<u32>) -> u32 {
     return code;
 }
 
-// counters[0]: crossing cells; counters[1]: skipped cells (a corner
-// undefined); counters[2]: the write pass's next record.
+// counters[0]: crossing cells, listed in output while list_capacity
+// lasts, so that the write pass visits only them; counters[1]: skipped
+// cells (a corner undefined); counters[2]: the write pass's next record.
 @compute @workgroup_size(IMPLICIT_WORKGROUP_SIZE)
 fn cells_count(@builtin(global_invocation_id) gid: vec3<u32>) {
     let index = item_index(gid);
@@ -125,7 +133,8 @@ fn cells_count(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let code = negative_corners(bits);
     if (code != 0u && code != 15u) {
-        atomicAdd(&counters[0], 1u);
+        let slot = atomicAdd(&counters[0], 1u);
+        if (slot < info.list_capacity) { output[slot] = index; }
     }
 }
 
@@ -168,8 +177,10 @@ fn refine_edge(a: vec2<f32>, b: vec2<f32>, fa: f32, fb: f32) -> f32 {
 // node) as f32 bits.
 @compute @workgroup_size(IMPLICIT_WORKGROUP_SIZE)
 fn cells_write(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let index = item_index(gid);
-    if (index >= info.count) { return; }
+    let item = item_index(gid);
+    if (item >= info.count) { return; }
+    var index = item;
+    if (info.listed == 1u) { index = input[item]; }
     let i = index % info.cells_x;
     let jj = index / info.cells_x;
     let bits = corner_bits(i, jj);

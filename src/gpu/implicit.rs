@@ -55,6 +55,8 @@ struct ImplicitInfo {
     workgroups_x: u32,
     eps: f32,
     capacity: u32,
+    list_capacity: u32,
+    listed: u32,
 }
 
 /// The static part of the kernel.
@@ -346,9 +348,9 @@ impl Engine {
         options: &ContourOptions,
     ) -> Result<Contours, Error> {
         let base = grid_info(grid)?;
+        let source = implicit_kernel_source(f)?;
         check_value_range(f, grid)?;
         let _guard = self.exclusive();
-        let source = implicit_kernel_source(f)?;
         self.scoped("contouring", || {
             let stages = [
                 ImplicitStage::GridValues,
@@ -416,8 +418,13 @@ impl Engine {
             count: nodes as u32,
             ..info
         };
+        // The crossing cells' list: room for a curve of length many times
+        // the box's perimeter; a busier field overflows it and the write
+        // pass visits every cell instead.
+        let list_capacity = cells.min((64 * (grid.nx as usize + rows as usize)).max(1 << 16));
         let cell_info = ImplicitInfo {
             count: cells as u32,
+            list_capacity: list_capacity as u32,
             ..info
         };
         let unused = create_buffer(device, 16, wgpu::BufferUsages::STORAGE, "unused");
@@ -432,18 +439,23 @@ impl Engine {
             OUTPUT_USAGE | wgpu::BufferUsages::COPY_DST,
             "counters",
         );
-        let empty = create_buffer(device, 32, OUTPUT_USAGE, "no records yet");
+        let list = create_buffer(
+            device,
+            bytes_of_len::<u32>(list_capacity),
+            OUTPUT_USAGE,
+            "crossing cells",
+        );
         self.implicit_dispatch(
             &pipelines[0],
             node_info,
             nodes,
-            [&unused, &values, &counters, &empty],
+            [&unused, &values, &counters, &list],
         )?;
         self.implicit_dispatch(
             &pipelines[1],
             cell_info,
             cells,
-            [&unused, &values, &counters, &empty],
+            [&unused, &values, &counters, &list],
         )?;
         let mut counts: Vec<u32> = Vec::new();
         self.read_buffer(&counters, 16, &mut counts)?;
@@ -489,15 +501,23 @@ impl Engine {
             OUTPUT_USAGE,
             "crossing records",
         );
+        let listed = crossing as usize <= list_capacity;
         let write_info = ImplicitInfo {
             capacity: crossing as u32,
+            listed: u32::from(listed),
+            count: if listed {
+                crossing as u32
+            } else {
+                cells as u32
+            },
             ..cell_info
         };
+        let invocations = if listed { crossing as usize } else { cells };
         self.implicit_dispatch(
             &pipelines[2],
             write_info,
-            cells,
-            [&unused, &values, &counters, &output],
+            invocations,
+            [&list, &values, &counters, &output],
         )?;
         let mut words: Vec<u32> = Vec::new();
         self.read_buffer(&output, crossing * record_bytes, &mut words)?;
@@ -522,5 +542,118 @@ impl Engine {
             })
             .collect();
         Ok((records, skipped + discontinuous))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::offset_of;
+    use wgpu::naga;
+
+    fn module(text: &str) -> naga::Module {
+        let expr = Expr::parse_2d(text).expect("expression");
+        let source = implicit_kernel_source(&expr).expect("kernel validates");
+        naga::front::wgsl::parse_str(&source).expect("parses")
+    }
+
+    /// The uniform's Rust twin has the WGSL struct's layout.
+    #[test]
+    fn info_matches_the_wgsl_layout() {
+        let m = module("x^2 + y^2 - 36");
+        let (members, span) = m
+            .types
+            .iter()
+            .find_map(|(_, ty)| match (&ty.name, &ty.inner) {
+                (Some(n), naga::TypeInner::Struct { members, span }) if n == "ImplicitInfo" => {
+                    Some((
+                        members
+                            .iter()
+                            .map(|m| (m.offset as usize, m.name.clone().unwrap_or_default()))
+                            .collect::<Vec<_>>(),
+                        *span as usize,
+                    ))
+                }
+                _ => None,
+            })
+            .expect("ImplicitInfo in the module");
+        let rust = vec![
+            (offset_of!(ImplicitInfo, origin), "origin"),
+            (offset_of!(ImplicitInfo, extent), "extent"),
+            (offset_of!(ImplicitInfo, cells_x), "cells_x"),
+            (offset_of!(ImplicitInfo, cells_y), "cells_y"),
+            (offset_of!(ImplicitInfo, first_row), "first_row"),
+            (offset_of!(ImplicitInfo, rows), "rows"),
+            (offset_of!(ImplicitInfo, count), "count"),
+            (offset_of!(ImplicitInfo, workgroups_x), "workgroups_x"),
+            (offset_of!(ImplicitInfo, eps), "eps"),
+            (offset_of!(ImplicitInfo, capacity), "capacity"),
+            (offset_of!(ImplicitInfo, list_capacity), "list_capacity"),
+            (offset_of!(ImplicitInfo, listed), "listed"),
+        ];
+        let rust: Vec<(usize, String)> =
+            rust.into_iter().map(|(o, n)| (o, n.to_string())).collect();
+        assert_eq!(members, rust);
+        assert_eq!(span, std::mem::size_of::<ImplicitInfo>());
+    }
+
+    /// Every stage's entry point exists, and the bindings are the layout's.
+    #[test]
+    fn entry_points_and_bindings() {
+        let m = module("sin(x) * cos(y) - atan2(y, x) + sqrt(abs(x)) - ln(1 + y^2)");
+        for stage in [
+            ImplicitStage::Classify,
+            ImplicitStage::GridValues,
+            ImplicitStage::CellsCount,
+            ImplicitStage::CellsWrite,
+        ] {
+            assert!(
+                m.entry_points.iter().any(|e| e.name == stage.entry_point()),
+                "{stage:?}"
+            );
+        }
+        let mut bindings: Vec<(u32, String, bool)> = m
+            .global_variables
+            .iter()
+            .filter_map(|(_, g)| {
+                let b = g.binding.as_ref()?;
+                let writable = matches!(g.space, naga::AddressSpace::Storage { access } if access.contains(naga::StorageAccess::STORE));
+                Some((b.binding, g.name.clone().unwrap_or_default(), writable))
+            })
+            .collect();
+        bindings.sort();
+        let expected = [
+            (0, "info", false),
+            (1, "input", false),
+            (2, "values", true),
+            (3, "counters", true),
+            (4, "output", true),
+        ];
+        let expected: Vec<(u32, String, bool)> = expected
+            .iter()
+            .map(|(b, n, w)| (*b, n.to_string(), *w))
+            .collect();
+        assert_eq!(bindings, expected);
+    }
+
+    /// Expressions of x, y, z and constants f32 cannot hold are typed
+    /// refusals before anything reaches naga or the device.
+    #[test]
+    fn refusals_before_validation() {
+        let space = Expr::parse("x + z").expect("expression");
+        assert!(matches!(
+            implicit_kernel_source(&space),
+            Err(ImplicitError::Dimension { .. })
+        ));
+        let big = Expr::parse_2d("x - 1e39").expect("expression");
+        assert!(matches!(
+            implicit_kernel_source(&big),
+            Err(ImplicitError::NumberOutOfGpuRange { .. })
+        ));
+        let tiny = Expr::parse_2d("x - 1e-39").expect("expression");
+        assert!(matches!(
+            implicit_kernel_source(&tiny),
+            Err(ImplicitError::NumberOutOfGpuRange { .. })
+        ));
     }
 }
