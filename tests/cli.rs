@@ -1337,9 +1337,9 @@ fn implicit_writes_polylines_and_names_bad_input() {
                 "--bounds",
                 "-1,-1,1,1",
                 "--resolution",
-                "9000",
+                "40000",
             ],
-            "resolution 9000",
+            "resolution 40000",
         ),
     ] {
         let out = gputess(&args, None);

@@ -56,8 +56,10 @@ pub use space::{trace_space_curve, Bounds3, SpaceCurve, SpaceCurves, SpaceOption
 pub use subdivide::{subdivide, Subdivision, SubdivisionOptions, UnresolvedCell};
 
 /// Largest grid resolution (cells along the longer side of the bounds):
-/// the f64 reference holds (N + 1)^2 values, 537 MB at this size.
-pub const MAX_RESOLUTION: u32 = 8192;
+/// the GPU's crossing records index cells in 32 bits (32768^2 = 2^30
+/// cells). Memory is bounded by rows (the reference holds two rows of
+/// values, the GPU a band) and by the crossing cap, not by the grid.
+pub const MAX_RESOLUTION: u32 = 32768;
 
 /// What is wrong with an implicit-curve job.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
