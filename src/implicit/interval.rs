@@ -279,20 +279,23 @@ fn hits(lo: f64, hi: f64, offset: f64, period: f64) -> bool {
     at <= hi + slack || offset + (k - 1.0) * period >= lo - slack
 }
 
-fn sin(a: Interval) -> Interval {
+/// sin or cos over `a`: the ends' values, widened to 1 (or -1) where the
+/// interval holds a maximum at `peak + 2k pi` (or a minimum half a turn
+/// later).
+fn periodic(a: Interval, f: fn(f64) -> f64, peak: f64) -> Interval {
     if a.is_empty() {
         return Interval::EMPTY;
     }
     if !(a.hi - a.lo < 2.0 * PI) {
         return Interval::new(-1.0, 1.0).with_total(a.total);
     }
-    let (s0, s1) = (a.lo.sin(), a.hi.sin());
-    let mut lo = s0.min(s1);
-    let mut hi = s0.max(s1);
-    if hits(a.lo, a.hi, FRAC_PI_2, 2.0 * PI) {
+    let (v0, v1) = (f(a.lo), f(a.hi));
+    let mut lo = v0.min(v1);
+    let mut hi = v0.max(v1);
+    if hits(a.lo, a.hi, peak, 2.0 * PI) {
         hi = 1.0;
     }
-    if hits(a.lo, a.hi, -FRAC_PI_2, 2.0 * PI) {
+    if hits(a.lo, a.hi, peak - PI, 2.0 * PI) {
         lo = -1.0;
     }
     Interval {
@@ -305,30 +308,12 @@ fn sin(a: Interval) -> Interval {
     .with_total(a.total)
 }
 
+fn sin(a: Interval) -> Interval {
+    periodic(a, f64::sin, FRAC_PI_2)
+}
+
 fn cos(a: Interval) -> Interval {
-    if a.is_empty() {
-        return Interval::EMPTY;
-    }
-    if !(a.hi - a.lo < 2.0 * PI) {
-        return Interval::new(-1.0, 1.0).with_total(a.total);
-    }
-    let (c0, c1) = (a.lo.cos(), a.hi.cos());
-    let mut lo = c0.min(c1);
-    let mut hi = c0.max(c1);
-    if hits(a.lo, a.hi, 0.0, 2.0 * PI) {
-        hi = 1.0;
-    }
-    if hits(a.lo, a.hi, PI, 2.0 * PI) {
-        lo = -1.0;
-    }
-    Interval {
-        lo,
-        hi,
-        total: a.total,
-    }
-    .widen(LIBRARY_ULPS)
-    .restrict(-1.0, 1.0)
-    .with_total(a.total)
+    periodic(a, f64::cos, 0.0)
 }
 
 fn tan(a: Interval) -> Interval {

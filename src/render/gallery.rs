@@ -498,6 +498,18 @@ fn implicit_bounds() -> crate::implicit::Bounds {
     }
 }
 
+/// The implicit figures' square [-8, 8]^2 without grid or axes (they draw
+/// their own cells).
+fn bare_implicit_view() -> View {
+    View::Plot {
+        x: Some([-8.0, 8.0]),
+        y: Some([-8.0, 8.0]),
+        equal_aspect: true,
+        grid: false,
+        axes: false,
+    }
+}
+
 /// Contours on the GPU when there is an engine, else by the reference.
 fn contour_on(
     engine: Option<&crate::gpu::Engine>,
@@ -555,13 +567,7 @@ fn chain_code_figure(engine: Option<&crate::gpu::Engine>) -> Result<Scene, Error
     let grid = Grid::new(implicit_bounds(), 16)?;
     let curve = contour_on(engine, &f, &grid)?;
     let mut scene = super::implicit::contour_scene(&curve.polylines, &[], &implicit_bounds(), 3.0);
-    scene.view = View::Plot {
-        x: Some([-8.0, 8.0]),
-        y: Some([-8.0, 8.0]),
-        equal_aspect: true,
-        grid: false,
-        axes: false,
-    };
+    scene.view = bare_implicit_view();
     let thin = LineStyle::new(Color([0.75, 0.75, 0.78, 1.0]), 1.0);
     for k in 0..=16 {
         let c = -8.0 + f64::from(k);
@@ -599,13 +605,7 @@ fn subdivision_figure() -> Result<Scene, Error> {
         &implicit_bounds(),
         2.5,
     );
-    scene.view = View::Plot {
-        x: Some([-8.0, 8.0]),
-        y: Some([-8.0, 8.0]),
-        equal_aspect: true,
-        grid: false,
-        axes: false,
-    };
+    scene.view = bare_implicit_view();
     let edge = LineStyle::new(Color([0.55, 0.55, 0.6, 1.0]), 1.0);
     // Boxes smaller than a pixel of the figure would only grey it out.
     for b in found.empty_boxes.iter().filter(|b| b[2] - b[0] >= 0.12) {
