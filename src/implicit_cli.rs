@@ -39,7 +39,7 @@ pub struct ImplicitArgs {
     #[arg(long)]
     max_crossings: Option<u64>,
     /// Space curves: the longest step along the curve (default: an eighth of a seed cell).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     step: Option<f64>,
     /// `classify`: points as NPY (shape (n, 2), f8 or f4) or JSON ({"points": [[x, y], ...]}).
     #[arg(long)]
@@ -51,7 +51,7 @@ pub struct ImplicitArgs {
     #[arg(long)]
     seed: Option<u64>,
     /// `classify`: a point within this distance of the curve (|f| <= eps |grad f|) is `on` it (default 0).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     eps: Option<f64>,
     /// `classify`: write only the counts of each class (JSON), not every point's.
     #[arg(long)]
@@ -274,6 +274,16 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
             }
         };
     let compute_ms = ms(start);
+    if contours.cells > 0 && contours.skipped_cells == contours.cells {
+        eprintln!(
+            "gputess: note: every cell was skipped: f is undefined at the nodes{}",
+            if backend.contains("CPU") {
+                ""
+            } else {
+                ", or outside the range of the GPU's f32 there (try --backend cpu)"
+            }
+        );
+    }
     if args.timings {
         eprintln!(
             "{} x {} cells, {} crossing, {} polylines in {compute_ms:.1} ms on {backend}",
@@ -458,6 +468,9 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
                 .collect())
         }
         (Some(path), None) => {
+            if args.bounds.is_some() {
+                usage("--bounds applies to --random points, not to a --points file");
+            }
             let name = path.display().to_string();
             let bytes = if path == Path::new("-") {
                 let mut v = Vec::new();

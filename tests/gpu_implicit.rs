@@ -375,3 +375,44 @@ fn poles_are_skipped_on_the_gpu_as_on_the_cpu() {
         classify(&f, &pts, 0.1).unwrap()
     );
 }
+
+/// A field with more crossing cells than the count pass lists (64 per
+/// row and column of the band here): the write pass then visits every
+/// cell, with the same result as the reference.
+#[test]
+fn busy_fields_overflow_the_crossing_list_and_still_match() {
+    let Some(engine) = engine() else { return };
+    let f = Expr::parse_2d("sin(20 * x) * sin(20 * y) - 0.3").unwrap();
+    let g = grid([0.013, 0.017], [20.013, 20.017], 1024);
+    let cpu = contour(&f, &g, &ContourOptions::default()).unwrap();
+    assert!(cpu.crossing_cells > 64 * 2048, "{}", cpu.crossing_cells);
+    let undecided = undecided_nodes(&f, &g);
+    let gpu = engine.contour(&f, &g, &ContourOptions::default()).unwrap();
+    if undecided == 0 {
+        assert_same_curves(&f, &g, &gpu, &cpu, "busy field");
+    } else {
+        // Only the cells at undecided nodes may differ.
+        assert!(gpu.crossing_cells.abs_diff(cpu.crossing_cells) <= 4 * undecided as u64);
+    }
+}
+
+/// Values that f32 cannot hold (an exponential that underflows) make
+/// nodes undefined on the GPU, never a fake sign.
+#[test]
+fn f32_underflow_is_undefined_not_a_sign() {
+    let Some(engine) = engine() else { return };
+    let f = Expr::parse_2d("(x^2 + y^2 - 1) * exp(-200 * sin(4 * pi * x)^2)").unwrap();
+    let g = grid([-2.0, -2.0], [2.0, 2.0], 64);
+    let gpu = engine.contour(&f, &g, &ContourOptions::default()).unwrap();
+    assert!(gpu.skipped_cells > 0);
+    for p in gpu.polylines.iter().flat_map(|l| &l.points) {
+        let (v, grad) = f.jet([p[0], p[1], 0.0]);
+        assert!(v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(), "{p:?}");
+    }
+    let tiny = Expr::parse_2d("1e-36 * x * y - 1e-37").unwrap();
+    let gpu = engine.contour(&tiny, &g, &ContourOptions::default()).unwrap();
+    for p in gpu.polylines.iter().flat_map(|l| &l.points) {
+        let (v, grad) = tiny.jet([p[0], p[1], 0.0]);
+        assert!(v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(), "{p:?}");
+    }
+}

@@ -273,7 +273,20 @@ fn subdivision_reports_a_tangency_it_cannot_resolve() {
             near.0 <= 1.0 + 2.0 * h && near.1 >= 1.0 - 2.0 * h,
             "{cell:?}"
         );
-        assert!(!cell.zero_found);
+        // f never changes sign; it is exactly 0 at a point of the search
+        // only at the circle's dyadic points (+-1, 0) and (0, +-1).
+        if cell.zero_found {
+            let holds = |x: f64, y: f64| {
+                cell.bounds[0] <= x
+                    && x <= cell.bounds[2]
+                    && cell.bounds[1] <= y
+                    && y <= cell.bounds[3]
+            };
+            assert!(
+                holds(1.0, 0.0) || holds(-1.0, 0.0) || holds(0.0, 1.0) || holds(0.0, -1.0),
+                "{cell:?}"
+            );
+        }
     }
     // A closure has no interval bounds: a typed refusal.
     let closure = FromFn(|p: [f64; 3]| p[0]);
@@ -568,4 +581,30 @@ fn degenerate_space_curves_are_refused_or_empty() {
     let found = trace_space_curve(&sphere, &planes, &b, &options).unwrap();
     let total: usize = found.curves.iter().map(|c| c.points.len()).sum();
     assert!(total <= 500 + found.curves.len(), "{total}");
+}
+
+#[test]
+fn round_two_edge_cases() {
+    // Space curves do not depend on how f and g are scaled.
+    let b = Bounds3::new([-2.0; 3], [2.0; 3]).unwrap();
+    for (f, g) in [
+        ("1e6 * (x^2 + y^2 + z^2 - 1)", "z"),
+        ("x^2 + y^2 + z^2 - 1", "1e-6 * z"),
+    ] {
+        let found = trace_space_curve(&Expr::parse(f).unwrap(), &Expr::parse(g).unwrap(), &b, &Default::default()).unwrap();
+        assert_eq!(found.curves.len(), 1, "{f}, {g}");
+        assert!((found.curves[0].length() / (2.0 * PI) - 1.0).abs() < 1e-3, "{f}, {g}");
+    }
+    // A steep function: regula falsi stalls, the bisections do not.
+    let f = Expr::parse_2d("exp(700 * (y - x - 0.01)) - 1").unwrap();
+    let g = grid([-1.0, -1.0], [1.0, 1.0], 4);
+    let c = contour(&f, &g, &Default::default()).unwrap();
+    for p in c.polylines.iter().flat_map(|l| &l.points) {
+        assert!((p[1] - p[0] - 0.01).abs() < 1e-12, "{p:?}");
+    }
+    // Cells below f64's resolution at their coordinates.
+    // At 1e15, f64's step is 0.125: a cell must span 8 of them.
+    let far = Bounds::new([1e15, 0.0], [1e15 + 64.0, 64.0]).unwrap();
+    assert!(matches!(Grid::new(far, 64), Err(ImplicitError::InvalidBounds { .. })));
+    assert!(Grid::new(far, 16).is_ok());
 }

@@ -92,6 +92,20 @@ pub(super) fn implicit_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGro
     })
 }
 
+/// A cut within the bisection's resolution (2^-20 of the edge) of a node
+/// is put on the node, so that crossings at nodes and chains ending on the
+/// bounds land exactly there.
+fn snap(t: f64) -> f64 {
+    const NEAR: f64 = 1.0 / (1u64 << 19) as f64;
+    if t < NEAR {
+        0.0
+    } else if t > 1.0 - NEAR {
+        1.0
+    } else {
+        t
+    }
+}
+
 /// Checks that f32 can hold a value the kernel needs.
 fn f32_range(what: &str, v: f64) -> Result<f32, ImplicitError> {
     let f = v as f32;
@@ -136,26 +150,6 @@ fn grid_info(grid: &Grid) -> Result<ImplicitInfo, ImplicitError> {
         info.extent[axis] = size;
     }
     Ok(info)
-}
-
-/// f's values on a 17 x 17 sample of the grid's nodes, in f64, must lie
-/// within f32's normal range with room for the arithmetic on them (1e-30
-/// to 1e30, or exactly 0): otherwise the kernel's f32 would flush them to
-/// zero or overflow, and the curve would vanish without a word.
-fn check_value_range(f: &Expr, grid: &Grid) -> Result<(), ImplicitError> {
-    for a in 0..=16u32 {
-        for b in 0..=16u32 {
-            let p = grid.node(a * grid.nx / 16, b * grid.ny / 16);
-            let v = f.value([p[0], p[1], 0.0]);
-            if v.is_finite() && v != 0.0 && !(1e-30..=1e30).contains(&v.abs()) {
-                return Err(ImplicitError::OutOfGpuRange {
-                    what: format!("f at the node ({:?}, {:?})", p[0], p[1]),
-                    value: v,
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 impl Engine {
@@ -349,7 +343,6 @@ impl Engine {
     ) -> Result<Contours, Error> {
         let base = grid_info(grid)?;
         let source = implicit_kernel_source(f)?;
-        check_value_range(f, grid)?;
         let _guard = self.exclusive();
         self.scoped("contouring", || {
             let stages = [
@@ -533,12 +526,7 @@ impl Engine {
                 j: r[0] / grid.nx,
                 negative_corners: (r[1] & 15) as u8,
                 centre_negative: r[1] & 16 != 0,
-                t: [
-                    f64::from(f32::from_bits(r[2])),
-                    f64::from(f32::from_bits(r[3])),
-                    f64::from(f32::from_bits(r[4])),
-                    f64::from(f32::from_bits(r[5])),
-                ],
+                t: [r[2], r[3], r[4], r[5]].map(|bits| snap(f64::from(f32::from_bits(bits)))),
             })
             .collect();
         Ok((records, skipped + discontinuous))

@@ -62,6 +62,7 @@ pub(crate) fn check_eps(eps: f64) -> Result<(), ImplicitError> {
             name: "eps",
             value: eps,
             expected: "a finite number >= 0",
+            limits: None,
         })
     }
 }

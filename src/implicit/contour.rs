@@ -179,8 +179,8 @@ impl CellCrossing {
 
 /// Links the segments of `crossings` into polylines: open chains (from a
 /// segment nothing leads into) first, then closed loops, each group in
-/// the order of its first edge. Consecutive repeated points (a crossing
-/// exactly on a node) are dropped.
+/// the order of its first edge. Consecutive points within 1e-6 of a cell
+/// of each other (crossings on a node) are merged.
 pub fn link_segments(grid: &Grid, crossings: &[CellCrossing]) -> Vec<Polyline2> {
     let mut next: HashMap<u64, u64> = HashMap::new();
     let mut points: HashMap<u64, [f64; 2]> = HashMap::new();
@@ -216,15 +216,20 @@ pub fn link_segments(grid: &Grid, crossings: &[CellCrossing]) -> Vec<Polyline2> 
         }
         (keys, false)
     };
+    // Crossings on two edges at one node (f = 0 there, or a cut within
+    // rounding of the node) are one vertex.
+    let merge = 1e-6 * grid.cell_size();
+    let same =
+        |a: &[f64; 2], b: &[f64; 2]| (a[0] - b[0]).abs() <= merge && (a[1] - b[1]).abs() <= merge;
     let mut make = |keys: Vec<u64>, closed: bool| {
         let mut line: Vec<[f64; 2]> = Vec::with_capacity(keys.len());
         for key in keys {
             let p = points[&key];
-            if line.last() != Some(&p) {
+            if !line.last().is_some_and(|q| same(q, &p)) {
                 line.push(p);
             }
         }
-        if closed && line.len() > 1 && line.first() == line.last() {
+        if closed && line.len() > 1 && same(&line[0], &line[line.len() - 1]) {
             line.pop();
         }
         polylines.push(Polyline2 {
@@ -249,8 +254,9 @@ pub fn link_segments(grid: &Grid, crossings: &[CellCrossing]) -> Vec<Polyline2> 
 
 /// Where f crosses zero on the segment from `a` (value `fa`) to `b`
 /// (value `fb`), as a fraction from `a`: regula falsi with the Illinois
-/// modification until the bracket stops shrinking (at most 100 steps), so
-/// the point is on the curve to f64 rounding. A point inside where f is
+/// modification, with a bisection after every step that did not halve the
+/// bracket, until the bracket stops shrinking, so the point is on the curve
+/// to f64 rounding. A point inside where f is
 /// undefined counts as non-negative, like a node.
 pub(crate) fn refine_edge(f: &dyn ImplicitFn, a: [f64; 2], b: [f64; 2], fa: f64, fb: f64) -> f64 {
     let at = |t: f64| {
@@ -264,9 +270,14 @@ pub(crate) fn refine_edge(f: &dyn ImplicitFn, a: [f64; 2], b: [f64; 2], fa: f64,
     let negative = |v: f64| v < 0.0;
     let (mut lo, mut hi, mut flo, mut fhi) = (0.0f64, 1.0f64, fa, fb);
     let mut side = 0i8;
-    for _ in 0..100 {
+    // Regula falsi stalls on steep functions (exp(700 x)); a step that did
+    // not halve the bracket is followed by a bisection, so the bracket
+    // shrinks to f64 resolution within about 2 x 53 steps.
+    let mut slow = false;
+    for _ in 0..200 {
+        let width = hi - lo;
         let denominator = fhi - flo;
-        let mut t = if denominator != 0.0 {
+        let mut t = if denominator != 0.0 && !slow {
             lo - flo * (hi - lo) / denominator
         } else {
             0.5 * (lo + hi)
@@ -281,6 +292,12 @@ pub(crate) fn refine_edge(f: &dyn ImplicitFn, a: [f64; 2], b: [f64; 2], fa: f64,
         if v == 0.0 {
             return t;
         }
+        let shrunk = if negative(v) == negative(flo) {
+            hi - t
+        } else {
+            t - lo
+        };
+        slow = shrunk > 0.5 * width;
         if negative(v) == negative(flo) {
             lo = t;
             flo = v;

@@ -124,7 +124,7 @@ pub enum ImplicitError {
         value: f64,
     },
     /// A parameter (band, step, turn) outside its range.
-    #[error("{name} is {value:?}; it must be {expected}")]
+    #[error("{name} is {value:?}; it must be {expected}{}", limits.map(|[a, b]| format!(" ({a:e} to {b:e} here)")).unwrap_or_default())]
     InvalidParameter {
         /// The parameter.
         name: &'static str,
@@ -132,6 +132,8 @@ pub enum ImplicitError {
         value: f64,
         /// Its range, e.g. `a finite number >= 0`.
         expected: &'static str,
+        /// The range in numbers, where it depends on the job.
+        limits: Option<[f64; 2]>,
     },
     /// Subdivision needs interval bounds, which a closure does not give.
     #[error("subdivision needs interval bounds of the function (an expression has them; a closure does not)")]
@@ -299,7 +301,23 @@ impl Grid {
         } else {
             (short(h, w), resolution)
         };
-        Ok(Grid { bounds, nx, ny })
+        let grid = Grid { bounds, nx, ny };
+        // Nodes must stay distinct in f64 with room to spare: cells at
+        // least 8 f64 steps wide at their coordinates.
+        for axis in 0..2 {
+            let magnitude = bounds.min[axis].abs().max(bounds.max[axis].abs());
+            let cell = grid.spacing()[axis];
+            if cell < 8.0 * f64::EPSILON * magnitude {
+                return Err(ImplicitError::InvalidBounds {
+                    bounds: format!("{:?} to {:?}", bounds.min, bounds.max),
+                    reason: format!(
+                        "cells of {cell:e} along {} are too small for f64 at coordinates up to {magnitude:e}; lower the resolution",
+                        ["x", "y"][axis]
+                    ),
+                });
+            }
+        }
+        Ok(grid)
     }
 
     /// The spacing of nodes along x and y.

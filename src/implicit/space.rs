@@ -166,7 +166,11 @@ impl Tracer<'_> {
             if fv.abs() <= self.tolerance * nf && gv.abs() <= self.tolerance * ng {
                 return Some(p);
             }
-            // Solve (J J^T + mu I) c = -F, step = J^T c.
+            // Each equation divided by its gradient's norm, so that the
+            // step does not depend on how f and g are scaled; then solve
+            // (J J^T + mu I) c = -F, step = J^T c.
+            let (fv, gf) = (fv / nf, gf.map(|c| c / nf));
+            let (gv, gg) = (gv / ng, gg.map(|c| c / ng));
             let (a, b, d) = (dot(gf, gf), dot(gf, gg), dot(gg, gg));
             let mu = 1e-12 * (a + d);
             let (a, d) = (a + mu, d + mu);
@@ -292,6 +296,7 @@ pub fn trace_space_curve(
             name: "max turn",
             value: options.max_turn,
             expected: "in (0, 1] radians",
+            limits: None,
         });
     }
     let size = sub(bounds.max, bounds.min);
@@ -316,6 +321,7 @@ pub fn trace_space_curve(
             name: "step",
             value: max_step,
             expected: "between 1e-6 and 1/4 of the bounds' diagonal",
+            limits: Some([1e-6 * diagonal, 0.25 * diagonal]),
         });
     }
     let tracer = Tracer {

@@ -48,8 +48,9 @@ pub struct UnresolvedCell {
     pub j: u32,
     /// The cell: [min x, min y, max x, max y].
     pub bounds: [f64; 4],
-    /// Whether f changes sign between two points of the search inside the
-    /// cell: then the cell certainly holds a zero (f continuous there).
+    /// Whether the search inside the cell found a zero: f changes sign
+    /// between two of its points (f continuous there), or is exactly 0 at
+    /// one of them (inside the cell, or at a corner no polyline passes).
     pub zero_found: bool,
 }
 
@@ -316,6 +317,14 @@ fn search_cell(
     ];
     let defined: Vec<f64> = corners.into_iter().filter(|v| !v.is_nan()).collect();
     let sign_change = defined.iter().any(|v| *v < 0.0) && defined.iter().any(|v| *v >= 0.0);
+    // Inside the grid cell (below its level), f = 0 exactly at a corner of
+    // the search is a zero found.
+    if cell.is_none() && defined.contains(&0.0) && range.total {
+        return Search {
+            empty: false,
+            zero_found: true,
+        };
+    }
     if !sign_change && defined.len() == 4 {
         match monotone_proof(f, lo, hi, corners) {
             Proof::Empty => {

@@ -5,8 +5,10 @@
 //!
 //! Every operation outside its domain (a division by zero, `sqrt` of a
 //! negative number, `ln` of a non-positive one, `asin` past 1, ...) clears
-//! the flag and continues on a safe argument; a non-finite result clears
-//! it at the end. The generated functions are
+//! the flag and continues on a safe argument; so does an underflow (a
+//! product, quotient, power or exponential of non-zero values that f32
+//! rounds or flushes to zero, which would fake a sign); a non-finite
+//! result clears it at the end. The generated functions are
 //!
 //! ```text
 //! fn implicit_value(p: vec2<f32>) -> ImplicitValue   // { value, ok }
@@ -205,8 +207,12 @@ impl Emitter {
                 &format!("{ga} / (1.0 + {va} * {va})"),
             ),
             Unary::Exp => {
+                // exp is never 0: a zero is an underflow of f32 (or a
+                // flush to zero), which would fake a sign.
                 let k = self.next;
-                self.push(&format!("exp({va})"), &format!("v{k} * {ga}"))
+                let r = self.push(&format!("exp({va})"), &format!("v{k} * {ga}"));
+                self.check(&format!("v{r} > 0.0"));
+                r
             }
             Unary::Ln | Unary::Log => {
                 self.check(&format!("{va} > 0.0"));
@@ -248,7 +254,9 @@ impl Emitter {
         let power = format!("implicit_powi({va}, {m}u)");
         let slope = format!("{}.0 * implicit_powi({va}, {}u)", m, m - 1);
         if n > 0 {
-            return self.push(&power, &format!("{slope} * {ga}"));
+            let r = self.push(&power, &format!("{slope} * {ga}"));
+            self.check(&format!("v{r} != 0.0 || {va} == 0.0"));
+            return r;
         }
         // a^-m = 1 / a^m, defined for a != 0.
         self.check(&format!("{va} != 0.0"));
@@ -270,18 +278,24 @@ impl Emitter {
         match op {
             Binary::Add => self.push(&format!("{va} + {vb}"), &format!("{ga} + {gb}")),
             Binary::Sub => self.push(&format!("{va} - {vb}"), &format!("{ga} - {gb}")),
-            Binary::Mul => self.push(
-                &format!("{va} * {vb}"),
-                &format!("{ga} * {vb} + {gb} * {va}"),
-            ),
+            Binary::Mul => {
+                let r = self.push(
+                    &format!("{va} * {vb}"),
+                    &format!("{ga} * {vb} + {gb} * {va}"),
+                );
+                self.check(&format!("v{r} != 0.0 || {va} == 0.0 || {vb} == 0.0"));
+                r
+            }
             Binary::Div => {
                 self.check(&format!("{vb} != 0.0"));
                 let safe = format!("select(1.0, {vb}, {vb} != 0.0)");
                 let k = self.next;
-                self.push(
+                let r = self.push(
                     &format!("{va} / {safe}"),
                     &format!("({ga} - v{k} * {gb}) / {safe}"),
-                )
+                );
+                self.check(&format!("v{r} != 0.0 || {va} == 0.0"));
+                r
             }
             Binary::Pow => {
                 // At a = 0 the slope b a^(b-1) is finite only for b > 1.
