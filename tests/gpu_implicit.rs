@@ -407,12 +407,20 @@ fn f32_underflow_is_undefined_not_a_sign() {
     assert!(gpu.skipped_cells > 0);
     for p in gpu.polylines.iter().flat_map(|l| &l.points) {
         let (v, grad) = f.jet([p[0], p[1], 0.0]);
-        assert!(v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(), "{p:?}");
+        assert!(
+            v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
+            "{p:?}"
+        );
     }
     let tiny = Expr::parse_2d("1e-36 * x * y - 1e-37").unwrap();
-    let gpu = engine.contour(&tiny, &g, &ContourOptions::default()).unwrap();
+    let gpu = engine
+        .contour(&tiny, &g, &ContourOptions::default())
+        .unwrap();
     for p in gpu.polylines.iter().flat_map(|l| &l.points) {
         let (v, grad) = tiny.jet([p[0], p[1], 0.0]);
-        assert!(v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(), "{p:?}");
+        assert!(
+            v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
+            "{p:?}"
+        );
     }
 }

@@ -591,9 +591,18 @@ fn round_two_edge_cases() {
         ("1e6 * (x^2 + y^2 + z^2 - 1)", "z"),
         ("x^2 + y^2 + z^2 - 1", "1e-6 * z"),
     ] {
-        let found = trace_space_curve(&Expr::parse(f).unwrap(), &Expr::parse(g).unwrap(), &b, &Default::default()).unwrap();
+        let found = trace_space_curve(
+            &Expr::parse(f).unwrap(),
+            &Expr::parse(g).unwrap(),
+            &b,
+            &Default::default(),
+        )
+        .unwrap();
         assert_eq!(found.curves.len(), 1, "{f}, {g}");
-        assert!((found.curves[0].length() / (2.0 * PI) - 1.0).abs() < 1e-3, "{f}, {g}");
+        assert!(
+            (found.curves[0].length() / (2.0 * PI) - 1.0).abs() < 1e-3,
+            "{f}, {g}"
+        );
     }
     // A steep function: regula falsi stalls, the bisections do not.
     let f = Expr::parse_2d("exp(700 * (y - x - 0.01)) - 1").unwrap();
@@ -605,6 +614,9 @@ fn round_two_edge_cases() {
     // Cells below f64's resolution at their coordinates.
     // At 1e15, f64's step is 0.125: a cell must span 8 of them.
     let far = Bounds::new([1e15, 0.0], [1e15 + 64.0, 64.0]).unwrap();
-    assert!(matches!(Grid::new(far, 64), Err(ImplicitError::InvalidBounds { .. })));
+    assert!(matches!(
+        Grid::new(far, 64),
+        Err(ImplicitError::InvalidBounds { .. })
+    ));
     assert!(Grid::new(far, 16).is_ok());
 }

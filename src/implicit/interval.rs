@@ -359,6 +359,19 @@ fn unary(op: Unary, a: Interval) -> Interval {
     if a.is_empty() {
         return Interval::EMPTY;
     }
+    // Values every libm gives exactly: kept exact, so that sin(pi y) on
+    // an edge at y = 0 is 0 and its derivatives keep their signs.
+    if a.lo == a.hi {
+        let exact = match (op, a.lo) {
+            (Unary::Sin | Unary::Tan | Unary::Asin | Unary::Atan, 0.0) => Some(0.0),
+            (Unary::Cos | Unary::Exp, 0.0) => Some(1.0),
+            (Unary::Ln | Unary::Log, 1.0) => Some(0.0),
+            _ => None,
+        };
+        if let Some(v) = exact {
+            return Interval::point(v).with_total(a.total);
+        }
+    }
     let log_of = |a: Interval, f: fn(f64) -> f64| {
         let r = a.restrict(0.0, f64::INFINITY);
         if r.is_empty() || r.hi == 0.0 {

@@ -145,13 +145,26 @@ pub fn subdivide(
         } else if case == CellCase::Discontinuous {
             skipped += 1;
         } else {
-            let search = search_cell(f, lo, hi, options.extra_depth, Some((grid, i0, j0)));
+            let search = search_cell(
+                f,
+                lo,
+                hi,
+                options.extra_depth,
+                Some((grid, i0, j0)),
+                (lo, hi),
+            );
             if !search.empty {
+                // A corner where f = 0 exactly that no polyline passes
+                // through is a zero found too.
+                let nodes = [(i0, j0), (i0 + 1, j0), (i0 + 1, j0 + 1), (i0, j0 + 1)];
+                let bare_zero = nodes.iter().zip(corners).any(|(&(ni, nj), v)| {
+                    v == 0.0 && !node_has_negative_neighbour(f, grid, ni, nj)
+                });
                 unresolved.push(UnresolvedCell {
                     i: i0,
                     j: j0,
                     bounds: [lo[0], lo[1], hi[0], hi[1]],
-                    zero_found: search.zero_found,
+                    zero_found: search.zero_found || bare_zero,
                 });
             }
         }
@@ -195,6 +208,9 @@ enum Proof {
     Empty,
     /// No zero except at corners where f = 0 exactly.
     CornerZeros,
+    /// f vanishes on all of edge k (0 bottom, 1 right, 2 top, 3 left),
+    /// whose corners are 0, and nowhere else.
+    EdgeZero(usize),
     /// Nothing.
     Unproved,
 }
@@ -239,8 +255,29 @@ fn monotone_proof(f: &dyn ImplicitFn, lo: [f64; 2], hi: [f64; 2], corners: [f64;
         }
         (zero_end && one_signed(e.gradient[along])).then_some(true)
     };
-    // Two adjacent zero corners: f may vanish along their whole edge.
-    if (0..4).any(|k| corners[k] == 0.0 && corners[(k + 1) % 4] == 0.0) {
+    // Two adjacent zero corners: f may vanish along their whole edge. It
+    // does, and only there, when f is monotone along the edge (between two
+    // zeros: zero) and strictly monotone across it (away from it: not
+    // zero), as f = x on a cell with an edge on x = 0.
+    if let Some(k) = (0..4).find(|&k| corners[k] == 0.0 && corners[(k + 1) % 4] == 0.0) {
+        let others_nonzero = corners[(k + 2) % 4] != 0.0 && corners[(k + 3) % 4] != 0.0;
+        let along = if k % 2 == 0 { 0 } else { 1 };
+        let across = 1 - along;
+        let at = match k {
+            0 => lo[1],
+            1 => hi[0],
+            2 => hi[1],
+            _ => lo[0],
+        };
+        let mut edge = b;
+        edge[across] = Interval::point(at);
+        let strict = |d: Interval| !d.is_empty() && (d.lo > 0.0 || d.hi < 0.0);
+        let flat = f
+            .interval_jet(&edge)
+            .is_some_and(|e| e.value.total && one_signed(e.gradient[along]));
+        if others_nonzero && flat && strict(jet.gradient[across]) {
+            return Proof::EdgeZero(k);
+        }
         return Proof::Unproved;
     }
     for axis in 0..2 {
@@ -301,6 +338,7 @@ fn search_cell(
     hi: [f64; 2],
     depth: u32,
     cell: Option<(&Grid, u32, u32)>,
+    outer: ([f64; 2], [f64; 2]),
 ) -> Search {
     let range = enclosure(f, lo, hi);
     if range.is_empty() || !range.contains(0.0) {
@@ -317,9 +355,21 @@ fn search_cell(
     ];
     let defined: Vec<f64> = corners.into_iter().filter(|v| !v.is_nan()).collect();
     let sign_change = defined.iter().any(|v| *v < 0.0) && defined.iter().any(|v| *v >= 0.0);
-    // Inside the grid cell (below its level), f = 0 exactly at a corner of
-    // the search is a zero found.
-    if cell.is_none() && defined.contains(&0.0) && range.total {
+    // f = 0 exactly at a corner of the search strictly inside the grid
+    // cell is a zero found (zeros on the cell's edges are the neighbours'
+    // and the proofs' business).
+    let inside = |p: [f64; 2]| (0..2).all(|a| outer.0[a] < p[a] && p[a] < outer.1[a]);
+    let points = [
+        [lo[0], lo[1]],
+        [hi[0], lo[1]],
+        [hi[0], hi[1]],
+        [lo[0], hi[1]],
+    ];
+    let interior_zero = points
+        .iter()
+        .zip(corners)
+        .any(|(p, v)| v == 0.0 && inside(*p));
+    if interior_zero && range.total {
         return Search {
             empty: false,
             zero_found: true,
@@ -350,6 +400,34 @@ fn search_cell(
                     zero_found: !covered,
                 };
             }
+            // A zero edge of a grid cell is drawn by the cell across it
+            // when that cell's two far corners are negative (its segment
+            // then runs along the edge).
+            Proof::EdgeZero(k) => {
+                let covered = cell.is_some_and(|(grid, i, j)| {
+                    let (i, j) = (i64::from(i), i64::from(j));
+                    let far = match k {
+                        0 => [(i, j - 1), (i + 1, j - 1)],
+                        1 => [(i + 2, j), (i + 2, j + 1)],
+                        2 => [(i, j + 2), (i + 1, j + 2)],
+                        _ => [(i - 1, j), (i - 1, j + 1)],
+                    };
+                    far.iter().all(|&(ni, nj)| {
+                        let inside = ni >= 0
+                            && nj >= 0
+                            && ni <= i64::from(grid.nx)
+                            && nj <= i64::from(grid.ny);
+                        inside && {
+                            let p = grid.node(ni as u32, nj as u32);
+                            f.value([p[0], p[1], 0.0]) < 0.0
+                        }
+                    })
+                });
+                return Search {
+                    empty: covered,
+                    zero_found: !covered,
+                };
+            }
             Proof::Unproved => {}
         }
     }
@@ -370,7 +448,7 @@ fn search_cell(
         ([lo[0], mid[1]], [mid[0], hi[1]]),
         (mid, hi),
     ] {
-        let part = search_cell(f, a, b, depth - 1, None);
+        let part = search_cell(f, a, b, depth - 1, None, outer);
         result.empty &= part.empty;
         result.zero_found |= part.zero_found;
         if result.zero_found {
