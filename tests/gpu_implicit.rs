@@ -6,8 +6,8 @@
 
 mod common;
 
-use common::engine;
-use gputess::gpu::{Engine, EngineOptions};
+use common::{engine, engine_with};
+use gputess::gpu::EngineOptions;
 use gputess::implicit::{
     classify, contour, Bounds, Class, ContourOptions, Contours, Expr, Grid, ImplicitError,
     MAX_NESTING,
@@ -21,6 +21,18 @@ const U: f64 = f32::EPSILON as f64 * 0.5;
 
 fn grid(min: [f64; 2], max: [f64; 2], resolution: u32) -> Grid {
     Grid::new(Bounds::new(min, max).unwrap(), resolution).unwrap()
+}
+
+/// Every vertex within 1e-3 of a cell of the curve, to first order
+/// (|f| / |grad f| in f64).
+fn assert_on_curve(f: &Expr, g: &Grid, c: &Contours, case: &str) {
+    for p in c.polylines.iter().flat_map(|l| &l.points) {
+        let (v, grad) = f.jet([p[0], p[1], 0.0]);
+        assert!(
+            v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
+            "{case}: {p:?}"
+        );
+    }
 }
 
 /// Random f32-exact points, so that both backends see the same inputs.
@@ -174,13 +186,7 @@ fn circle_at_resolution_512_on_the_gpu() {
     assert!(gpu.polylines[0].closed);
     let length = gpu.polylines[0].length();
     assert!((length / (12.0 * PI) - 1.0).abs() < 1e-3, "{length}");
-    for p in &gpu.polylines[0].points {
-        let (v, grad) = f.jet([p[0], p[1], 0.0]);
-        assert!(
-            v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
-            "{p:?}"
-        );
-    }
+    assert_on_curve(&f, &g, &gpu, "circle");
     let cpu = contour(&f, &g, &ContourOptions::default()).unwrap();
     // The only nodes whose sign f32 might not decide are the four where
     // f = 0 exactly ((+-6, 0), (0, +-6)), which f32 computes exactly.
@@ -227,15 +233,12 @@ fn random_conics_and_ovals_give_the_reference_topology() {
 #[test]
 fn bands_and_narrow_dispatches_give_identical_curves() {
     let Some(engine) = engine() else { return };
-    let small = Engine::from_device(
-        engine.adapter_info().clone(),
-        engine.device().clone(),
-        engine.queue().clone(),
+    let small = engine_with(
+        engine,
         &EngineOptions::new()
             .with_max_chunk_bytes(Some(4096))
             .with_max_workgroups_per_dimension(Some(3)),
-    )
-    .unwrap();
+    );
     let f = Expr::parse_2d("sin(3 * x) * sin(3 * y) - 0.1 + sqrt(x + 6) * 0").unwrap();
     let g = grid([-7.0, -5.0], [7.0, 5.0], 300);
     let whole = engine.contour(&f, &g, &ContourOptions::default()).unwrap();
@@ -358,13 +361,7 @@ fn poles_are_skipped_on_the_gpu_as_on_the_cpu() {
         let cpu = contour(&f, &g, &ContourOptions::default()).unwrap();
         assert_eq!(gpu.polylines.len(), cpu.polylines.len(), "{text}");
         assert!(gpu.skipped_cells > 0, "{text}");
-        for p in gpu.polylines.iter().flat_map(|l| &l.points) {
-            let (v, grad) = f.jet([p[0], p[1], 0.0]);
-            assert!(
-                v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
-                "{text}: {p:?}"
-            );
-        }
+        assert_on_curve(&f, &g, &gpu, text);
     }
     // Where the gradient is infinite (sqrt at 0), both call the point
     // undefined.
@@ -405,22 +402,10 @@ fn f32_underflow_is_undefined_not_a_sign() {
     let g = grid([-2.0, -2.0], [2.0, 2.0], 64);
     let gpu = engine.contour(&f, &g, &ContourOptions::default()).unwrap();
     assert!(gpu.skipped_cells > 0);
-    for p in gpu.polylines.iter().flat_map(|l| &l.points) {
-        let (v, grad) = f.jet([p[0], p[1], 0.0]);
-        assert!(
-            v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
-            "{p:?}"
-        );
-    }
+    assert_on_curve(&f, &g, &gpu, "exp underflow");
     let tiny = Expr::parse_2d("1e-36 * x * y - 1e-37").unwrap();
     let gpu = engine
         .contour(&tiny, &g, &ContourOptions::default())
         .unwrap();
-    for p in gpu.polylines.iter().flat_map(|l| &l.points) {
-        let (v, grad) = tiny.jet([p[0], p[1], 0.0]);
-        assert!(
-            v.abs() / grad[0].hypot(grad[1]) < 1e-3 * g.cell_size(),
-            "{p:?}"
-        );
-    }
+    assert_on_curve(&tiny, &g, &gpu, "product underflow");
 }

@@ -66,6 +66,14 @@ pub const IMPLICIT_WGSL: &str = include_str!("../../shaders/implicit.wgsl");
 /// the generated functions, then `shaders/implicit.wgsl`, validated by
 /// naga. The runtime and the tests both call this.
 pub fn implicit_kernel_source(expr: &Expr) -> Result<String, ImplicitError> {
+    let source = compose_source(expr)?;
+    wgsl::validate(&source)?;
+    Ok(source)
+}
+
+/// [`implicit_kernel_source`] before validation: the engine validates a
+/// source once, when it builds its pipelines, not on every call.
+fn compose_source(expr: &Expr) -> Result<String, ImplicitError> {
     let mut source = format!(
         "const IMPLICIT_WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\nconst DISCONTINUITY_RATIO: f32 = {:?};\n",
         implicit::DISCONTINUITY_RATIO as f32
@@ -73,7 +81,6 @@ pub fn implicit_kernel_source(expr: &Expr) -> Result<String, ImplicitError> {
     source.push_str(&wgsl::function_source(expr, 2)?);
     source.push_str("// ---- shaders/implicit.wgsl ----\n");
     source.push_str(IMPLICIT_WGSL);
-    wgsl::validate(&source)?;
     Ok(source)
 }
 
@@ -168,6 +175,10 @@ impl Engine {
         let key = (source.to_string(), stage);
         if let Some(p) = cache.get(&key) {
             return Ok(p.clone());
+        }
+        // Validated once per source, before its first pipeline.
+        if !cache.keys().any(|(known, _)| known == source) {
+            wgsl::validate(source)?;
         }
         let device = self.device();
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -276,7 +287,7 @@ impl Engine {
             return Err(ImplicitError::NonFinitePoint { point, axis, value }.into());
         }
         let _guard = self.exclusive();
-        let source = implicit_kernel_source(f)?;
+        let source = compose_source(f)?;
         self.scoped("classifying points", || {
             let pipeline = self.implicit_pipeline(&source, ImplicitStage::Classify)?;
             let device = self.device();
@@ -342,7 +353,7 @@ impl Engine {
         options: &ContourOptions,
     ) -> Result<Contours, Error> {
         let base = grid_info(grid)?;
-        let source = implicit_kernel_source(f)?;
+        let source = compose_source(f)?;
         let _guard = self.exclusive();
         self.scoped("contouring", || {
             let stages = [

@@ -641,7 +641,7 @@ impl Expr {
     /// follow their first argument on ties, `floor' = 0`.
     pub fn jet(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
         let (v, g) = self.jet_raw(p);
-        if v.is_finite() && g.iter().all(|c| c.is_finite()) && !self.value(p).is_nan() {
+        if v.is_finite() && g.iter().all(|c| c.is_finite()) {
             (v, g)
         } else {
             (f64::NAN, [f64::NAN; 3])
@@ -666,6 +666,9 @@ impl Expr {
             }
             Expr::Unary(op, a) => {
                 let (u, du) = a.jet_raw(p);
+                if !u.is_finite() {
+                    return (f64::NAN, [f64::NAN; 3]);
+                }
                 let v = unary_value(*op, u);
                 let d = match op {
                     Unary::Neg => -1.0,
@@ -694,6 +697,11 @@ impl Expr {
             }
             Expr::Binary(op, a, b) => {
                 let (u, du) = a.jet_raw(p);
+                // As in `value`: an undefined (or overflowed) operand stays
+                // undefined.
+                if !u.is_finite() {
+                    return (f64::NAN, [f64::NAN; 3]);
+                }
                 if let (Binary::Pow, Some(n)) = (op, integer_exponent(b)) {
                     let d = if n == 0 {
                         0.0
@@ -703,6 +711,9 @@ impl Expr {
                     return (u.powi(n), scale(du, d));
                 }
                 let (w, dw) = b.jet_raw(p);
+                if !w.is_finite() {
+                    return (f64::NAN, [f64::NAN; 3]);
+                }
                 let v = binary_value(*op, u, w);
                 let g = match op {
                     Binary::Add => combine(du, 1.0, dw, 1.0),

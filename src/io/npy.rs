@@ -179,10 +179,12 @@ pub fn read_points_npy(bytes: &[u8], path: &str) -> Result<(Vec<f64>, usize), Er
         ));
     }
     let shape_text = field("shape").ok_or_else(|| bad("header has no 'shape'".into()))?;
-    let close = shape_text
-        .find(')')
+    let inner = shape_text
+        .strip_prefix('(')
+        .and_then(|rest| rest.split_once(')'))
+        .map(|(inner, _)| inner)
         .ok_or_else(|| bad("malformed shape".into()))?;
-    let dims: Result<Vec<usize>, _> = shape_text[1..close]
+    let dims: Result<Vec<usize>, _> = inner
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
@@ -313,5 +315,35 @@ mod tests {
         }
         assert!(check_npy(&result, true).is_err());
         assert!(write_npy(&result, false, &mut Vec::new()).is_err());
+    }
+
+    /// Mutated NPY files (bytes flipped, inserted, cut) come back as
+    /// points or a typed error naming the file, never a panic.
+    #[test]
+    fn mutated_point_files_are_read_or_refused() {
+        let good = points_npy(&[[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]);
+        assert_eq!(read_points_npy(&good, "p.npy").unwrap().0.len(), 6);
+        let mut state = 99u64;
+        let mut next = move |n: usize| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as usize % n.max(1)
+        };
+        for _ in 0..20_000 {
+            let mut bytes = good.clone();
+            for _ in 0..1 + next(3) {
+                let at = next(bytes.len() + 1);
+                match next(3) {
+                    0 if at < bytes.len() => bytes[at] = next(256) as u8,
+                    1 => bytes.insert(at, b"(,)'<4f2"[next(8)]),
+                    _ => bytes.truncate(at),
+                }
+            }
+            match read_points_npy(&bytes, "p.npy") {
+                Ok((values, d)) => assert!((2..=3).contains(&d) && values.len() % d == 0),
+                Err(e) => assert!(e.to_string().starts_with("p.npy: "), "{e}"),
+            }
+        }
     }
 }

@@ -35,6 +35,17 @@ pub fn engine() -> Option<&'static Engine> {
         .as_ref()
 }
 
+/// An engine on the shared device with other options.
+pub fn engine_with(engine: &Engine, options: &gputess::gpu::EngineOptions) -> Engine {
+    Engine::from_device(
+        engine.adapter_info().clone(),
+        engine.device().clone(),
+        engine.queue().clone(),
+        options,
+    )
+    .unwrap()
+}
+
 /// Whether `GPUTESS_REQUIRE_GPU` asks for a GPU: `1`, `true` or `yes`
 /// (any case).
 pub fn gpu_required(value: Option<&str>) -> bool {
