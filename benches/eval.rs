@@ -70,8 +70,8 @@ fn bench(c: &mut Criterion) {
 }
 
 fn summary(batch: &CurveBatch) {
-    let Some(engine) = engine() else { return };
-    match gputess::bench::measure(&engine, batch, 7, 3) {
+    let engine = engine();
+    match gputess::bench::measure(engine.as_ref(), batch, 7, 3) {
         Ok(m) => println!("\n== side by side ==\n{m}"),
         Err(e) => eprintln!("side-by-side measurement failed: {e}"),
     }

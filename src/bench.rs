@@ -62,93 +62,289 @@ pub fn random_curves(curves: usize, degree: usize, samples: u32) -> Result<Curve
     Ok(batch)
 }
 
-/// The result of [`measure`]: medians in seconds.
+/// One variant of [`measure`]: what ran and its median.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// A stable identifier for scripts: `floor`, `gpu-kernel-de-casteljau`,
+    /// `gpu-kernel-bernstein`, `gpu-end-to-end`, `cpu-write-floor`,
+    /// `cpu-f32`, `cpu-f32-into`, `cpu-f64`, `cpu-f64-into`,
+    /// `cpu-f32-derivatives`, `cpu-f32-rational`, `cpu-reference`.
+    pub id: &'static str,
+    /// What the row measures, for people.
+    pub label: &'static str,
+    /// Median wall time of one run, in seconds.
+    pub median: f64,
+    /// Output bytes one run writes.
+    pub bytes: u64,
+}
+
+/// The result of [`measure`]: medians in seconds, one [`Row`] per variant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Measurements {
-    /// The adapter, as [`Engine::describe`] puts it.
-    pub adapter: String,
+    /// The adapter, as [`Engine::describe`] puts it; `None` without one.
+    pub adapter: Option<String>,
+    /// CPU threads the fast backend ran on.
+    pub threads: usize,
     /// Curves in the batch.
     pub curves: usize,
+    /// Degree of the curves.
+    pub degree: usize,
     /// Output points.
     pub points: usize,
     /// Bytes of f32 positions written.
     pub output_bytes: u64,
     /// Rounds the medians are taken over.
     pub rounds: usize,
-    /// The store-only kernel writing the same bytes.
-    pub floor: f64,
-    /// Each method's kernels alone (inputs uploaded beforehand).
-    pub kernels: Vec<(Method, f64)>,
-    /// `Engine::evaluate` with de Casteljau: packing, upload, kernels, readback.
-    pub end_to_end: f64,
-    /// `cpu::evaluate` (f64, one thread), if it was measured.
-    pub cpu_reference: Option<f64>,
-    /// Host memory the end-to-end call added at its peak (Linux only).
+    /// Every variant measured, in the order of [`Row::id`]'s list.
+    pub rows: Vec<Row>,
+    /// Host memory the GPU end-to-end call added at its peak (Linux only).
     pub peak_host_bytes: Option<u64>,
+}
+
+impl Measurements {
+    /// The row with this id.
+    #[must_use]
+    pub fn row(&self, id: &str) -> Option<&Row> {
+        self.rows.iter().find(|r| r.id == id)
+    }
+
+    /// The median of the row with this id, in seconds.
+    #[must_use]
+    pub fn median(&self, id: &str) -> Option<f64> {
+        self.row(id).map(|r| r.median)
+    }
+
+    /// The floor rows are divided by: the GPU's store-only kernel, or
+    /// without a GPU the CPU's own write floor.
+    fn floor(&self) -> Option<f64> {
+        self.median("floor")
+            .or_else(|| self.median("cpu-write-floor"))
+    }
+
+    /// The rows as JSON: the batch, then one object per row with `id`,
+    /// `label`, `median_ms`, `points_per_s`, `bytes_per_s` and
+    /// `ratio_to_floor` (to `floor`, the GPU store-only kernel, or to
+    /// `cpu-write-floor` without a GPU).
+    #[must_use]
+    pub fn to_json(&self) -> serde_json::Value {
+        let floor = self.floor();
+        let rows: Vec<_> = self
+            .rows
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "id": r.id,
+                    "label": r.label,
+                    "median_ms": r.median * 1e3,
+                    "points_per_s": self.points as f64 / r.median,
+                    "bytes_per_s": r.bytes as f64 / r.median,
+                    "ratio_to_floor": floor.map(|f| r.median / f),
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "adapter": self.adapter,
+            "threads": self.threads,
+            "curves": self.curves,
+            "degree": self.degree,
+            "dimension": 2,
+            "samples_per_curve": self.points / self.curves.max(1),
+            "points": self.points,
+            "rounds": self.rounds,
+            "peak_host_bytes_gpu_end_to_end": self.peak_host_bytes,
+            "rows": rows,
+        })
+    }
+}
+
+/// The same batch with random weights in `[0.5, 2]` on every curve (fixed
+/// seed), for the rational rows.
+fn rational_copy(batch: &CurveBatch) -> Result<CurveBatch, Error> {
+    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut weight = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        0.5 + 1.5 * f64::from((state >> 40) as u32) / f64::from(1u32 << 24)
+    };
+    let mut rational = CurveBatch::new();
+    rational.try_reserve(batch.len(), batch.raw_coords().len())?;
+    let mut weights = Vec::new();
+    for i in 0..batch.len() {
+        let curve = batch.curve(i);
+        weights.clear();
+        weights.extend((0..=curve.degree()).map(|_| weight()));
+        rational.push_flat(
+            curve.dimension(),
+            curve.coords(),
+            Some(&weights),
+            Sampling::Uniform(batch.samples(i) as u32),
+        )?;
+    }
+    Ok(rational)
 }
 
 /// Times every variant `rounds` times, interleaved (the CPU reference only
 /// in the first `cpu_rounds` rounds, as it is much slower), and returns the
-/// medians.
+/// medians: the GPU rows when `engine` is given, the fast CPU backend's
+/// rows always.
 ///
 /// # Errors
 /// Whatever the evaluations return.
 pub fn measure(
-    engine: &Engine,
+    engine: Option<&Engine>,
     batch: &CurveBatch,
     rounds: usize,
     cpu_rounds: usize,
 ) -> Result<Measurements, Error> {
+    use crate::cpu::fast;
     let rounds = rounds.max(1);
     let options = EvalOptions::new();
-    let methods = [Method::DeCasteljau, Method::Bernstein];
+    let with_derivatives = options.with_derivatives(true);
+    let scalars = batch.total_scalars();
+    let f32_bytes = scalars as u64 * 4;
+    let rational = rational_copy(batch)?;
     // Memory first, while the allocator holds nothing freed by earlier
     // rounds that the call could reuse unseen; a tiny batch (one low-degree
     // and one general curve) compiles the pipelines beforehand so that their
     // memory is not counted.
-    let mut warm_up = random_curves(1, 1, 2)?;
-    warm_up.push_flat(1, &[0.0; 6], None, Sampling::Uniform(2))?;
-    engine.evaluate(&warm_up, &options)?;
-    let peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
-    let floor = engine.store_floor(batch.total_points(), 2)?;
-    let kernels = methods
-        .iter()
-        .map(|&m| engine.upload(batch, &options.with_method(m)))
-        .collect::<Result<Vec<_>, _>>()?;
-    // Warm-up: the first dispatch of a pipeline compiles lazily.
-    floor.compute()?;
-    for kernel in &kernels {
-        kernel.compute()?;
-    }
-    let mut floor_times = Vec::new();
-    let mut kernel_times = vec![Vec::new(); kernels.len()];
-    let mut end_to_end = Vec::new();
-    let mut cpu_times = Vec::new();
-    for round in 0..rounds {
-        floor_times.push(seconds(|| floor.compute())?);
-        for (times, kernel) in kernel_times.iter_mut().zip(&kernels) {
-            times.push(seconds(|| kernel.compute())?);
+    let mut gpu = None;
+    let mut peak_host_bytes = None;
+    if let Some(engine) = engine {
+        let mut warm_up = random_curves(1, 1, 2)?;
+        warm_up.push_flat(1, &[0.0; 6], None, Sampling::Uniform(2))?;
+        engine.evaluate(&warm_up, &options)?;
+        peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
+        let floor = engine.store_floor(batch.total_points(), 2)?;
+        let kernels = [Method::DeCasteljau, Method::Bernstein]
+            .iter()
+            .map(|&m| engine.upload(batch, &options.with_method(m)))
+            .collect::<Result<Vec<_>, _>>()?;
+        // Warm-up: the first dispatch of a pipeline compiles lazily.
+        floor.compute()?;
+        for kernel in &kernels {
+            kernel.compute()?;
         }
-        end_to_end.push(seconds(|| engine.evaluate(batch, &options).map(drop))?);
+        gpu = Some((engine, floor, kernels));
+    }
+    let mut buffer_f32 = crate::cpu::allocate_output::<f32>(scalars)?;
+    buffer_f32.resize(scalars, 0.0);
+    let mut buffer_f64 = crate::cpu::allocate_output::<f64>(scalars)?;
+    buffer_f64.resize(scalars, 0.0);
+    let mut times: Vec<(&'static str, &'static str, u64, Vec<f64>)> = Vec::new();
+    let mut record = |id, label, bytes, t: f64| match times.iter_mut().find(|r| r.0 == id) {
+        Some(row) => row.3.push(t),
+        None => times.push((id, label, bytes, vec![t])),
+    };
+    for round in 0..rounds {
+        if let Some((engine, floor, kernels)) = &gpu {
+            record(
+                "floor",
+                "GPU store-only floor (same bytes)",
+                f32_bytes,
+                seconds(|| floor.compute())?,
+            );
+            for (kernel, (id, label)) in kernels.iter().zip([
+                ("gpu-kernel-de-casteljau", "GPU kernel, de Casteljau"),
+                ("gpu-kernel-bernstein", "GPU kernel, Bernstein"),
+            ]) {
+                record(id, label, f32_bytes, seconds(|| kernel.compute())?);
+            }
+            record(
+                "gpu-end-to-end",
+                "GPU end to end (de Casteljau)",
+                f32_bytes,
+                seconds(|| engine.evaluate(batch, &options).map(drop))?,
+            );
+        }
+        record(
+            "cpu-write-floor",
+            "CPU write floor (all threads fill f32)",
+            f32_bytes,
+            seconds(|| {
+                write_floor(&mut buffer_f32);
+                Ok(())
+            })?,
+        );
+        record(
+            "cpu-f32",
+            "fast CPU, f32, new output",
+            f32_bytes,
+            seconds(|| fast::evaluate::<f32>(batch, &options).map(drop))?,
+        );
+        record(
+            "cpu-f32-into",
+            "fast CPU, f32, into a reused buffer",
+            f32_bytes,
+            seconds(|| fast::evaluate_into(batch, &mut buffer_f32, None))?,
+        );
+        record(
+            "cpu-f64",
+            "fast CPU, f64, new output",
+            f32_bytes * 2,
+            seconds(|| fast::evaluate::<f64>(batch, &options).map(drop))?,
+        );
+        record(
+            "cpu-f64-into",
+            "fast CPU, f64, into a reused buffer",
+            f32_bytes * 2,
+            seconds(|| fast::evaluate_into(batch, &mut buffer_f64, None))?,
+        );
+        record(
+            "cpu-f32-derivatives",
+            "fast CPU, f32, positions + derivatives",
+            f32_bytes * 2,
+            seconds(|| fast::evaluate::<f32>(batch, &with_derivatives).map(drop))?,
+        );
+        record(
+            "cpu-f32-rational",
+            "fast CPU, f32, rational (random weights)",
+            f32_bytes,
+            seconds(|| fast::evaluate::<f32>(&rational, &options).map(drop))?,
+        );
         if round < cpu_rounds {
-            cpu_times.push(seconds(|| cpu::evaluate(batch, &options).map(drop))?);
+            record(
+                "cpu-reference",
+                "CPU reference (f64, 1 thread)",
+                f32_bytes * 2,
+                seconds(|| cpu::evaluate(batch, &options).map(drop))?,
+            );
         }
     }
     Ok(Measurements {
-        adapter: engine.describe(),
+        adapter: engine.map(Engine::describe),
+        threads: rayon::current_num_threads(),
         curves: batch.len(),
+        degree: batch
+            .entries()
+            .iter()
+            .map(|e| e.degree as usize)
+            .max()
+            .unwrap_or(0),
         points: batch.total_points(),
-        output_bytes: batch.total_scalars() as u64 * 4,
+        output_bytes: f32_bytes,
         rounds,
-        floor: median(floor_times),
-        kernels: methods
+        rows: times
             .into_iter()
-            .zip(kernel_times.into_iter().map(median))
+            .map(|(id, label, bytes, t)| Row {
+                id,
+                label,
+                median: median(t),
+                bytes,
+            })
             .collect(),
-        end_to_end: median(end_to_end),
-        cpu_reference: (!cpu_times.is_empty()).then(|| median(cpu_times)),
         peak_host_bytes,
     })
+}
+
+/// Fills `buffer` from every thread, as fast as the memory takes writes:
+/// what no evaluation writing the same bytes can beat.
+fn write_floor(buffer: &mut [f32]) {
+    use rayon::prelude::*;
+    buffer
+        .par_chunks_mut(1 << 18)
+        .enumerate()
+        .for_each(|(k, chunk)| chunk.fill(k as f32));
 }
 
 fn seconds(f: impl FnOnce() -> Result<(), Error>) -> Result<f64, Error> {
@@ -197,40 +393,40 @@ impl fmt::Display for Measurements {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{} curves, {} points, {:.1} MB of f32 positions, on {}; medians of {} interleaved rounds",
+            "{} curves of degree {}, {} points, {:.1} MB of f32 positions, on {} and {} CPU threads; medians of {} interleaved rounds",
             self.curves,
+            self.degree,
             self.points,
             self.output_bytes as f64 / 1e6,
-            self.adapter,
+            self.adapter.as_deref().unwrap_or("no GPU adapter"),
+            self.threads,
             self.rounds
         )?;
         let points = self.points as f64;
-        let row = |f: &mut fmt::Formatter<'_>, name: &str, t: f64| {
-            writeln!(
+        let floor = self.floor();
+        for row in &self.rows {
+            write!(
                 f,
-                "  {name:<32} {:9.1} ms {:9.1} M points/s {:6.2} GB/s {:6.2}x floor",
-                t * 1e3,
-                points / t / 1e6,
-                self.output_bytes as f64 / t / 1e9,
-                t / self.floor
-            )
-        };
-        row(f, "store-only floor (same bytes)", self.floor)?;
-        for (method, t) in &self.kernels {
-            row(f, &format!("kernel {method:?}"), *t)?;
-        }
-        row(f, "GPU end to end (DeCasteljau)", self.end_to_end)?;
-        if let Some(t) = self.cpu_reference {
-            row(f, "CPU reference (f64, 1 thread)", t)?;
+                "  {:<24} {:<42} {:9.1} ms {:9.1} M points/s {:6.2} GB/s",
+                row.id,
+                row.label,
+                row.median * 1e3,
+                points / row.median / 1e6,
+                row.bytes as f64 / row.median / 1e9,
+            )?;
+            match floor {
+                Some(floor) => writeln!(f, " {:6.2}x floor", row.median / floor)?,
+                None => writeln!(f)?,
+            }
         }
         match self.peak_host_bytes {
             Some(peak) => write!(
                 f,
-                "  peak host memory of the end-to-end call: {:.1} MB = {:.2}x the output",
+                "  peak host memory of the GPU end-to-end call: {:.1} MB = {:.2}x the output",
                 peak as f64 / 1e6,
                 peak as f64 / self.output_bytes as f64
             ),
-            None => write!(f, "  peak host memory: not measurable here"),
+            None => write!(f, "  peak host memory: not measured (no GPU, or not Linux)"),
         }
     }
 }

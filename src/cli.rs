@@ -573,6 +573,9 @@ struct BenchArgs {
     /// Compare adaptive tessellation of the embedded teapot at these tolerances (comma-separated) with the uniform grids that meet them.
     #[arg(long, value_delimiter = ',', value_parser = parse_tolerance, conflicts_with = "teapot")]
     teapot_tolerance: Vec<f64>,
+    /// Print the curve-evaluation table as JSON (one object per row, with stable ids such as `floor`, `gpu-end-to-end`, `cpu-f32`).
+    #[arg(long, conflicts_with_all = ["teapot", "teapot_tolerance", "render"])]
+    json: bool,
     /// Rounds that also time the (slow) CPU reference; 0 skips it.
     #[arg(long, default_value_t = 1)]
     cpu_rounds: usize,
@@ -1064,12 +1067,20 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
         reason: "more curves than this host can index".into(),
     })?;
     let batch = gputess::bench::random_curves(curves, args.degree.into(), args.samples)?;
-    let engine = Engine::new()?;
+    let engine = match Engine::new() {
+        Ok(engine) => Some(engine),
+        Err(e) => {
+            eprintln!("no GPU adapter, so only the CPU rows are measured: {e}");
+            None
+        }
+    };
     let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
-    println!(
-        "{}",
-        gputess::bench::measure(&engine, &batch, rounds, args.cpu_rounds)?
-    );
+    let measured = gputess::bench::measure(engine.as_ref(), &batch, rounds, args.cpu_rounds)?;
+    if args.json {
+        println!("{}", measured.to_json());
+    } else {
+        println!("{measured}");
+    }
     Ok(())
 }
 

@@ -110,6 +110,15 @@ pub enum CurveError {
         /// The value found.
         value: f64,
     },
+    /// A coordinate that rounds to infinity in f32, the output precision
+    /// asked of the fast CPU backend.
+    #[error("point {point} has coordinate {value:?}, which rounds to infinity in f32, the output precision asked for; use f64 output")]
+    OutOfF32Range {
+        /// Index of the offending point.
+        point: usize,
+        /// The value found.
+        value: f64,
+    },
     /// The largest weight over the smallest exceeds what an evaluator
     /// resolves: `2^40` for the f32 GPU kernels
     /// (`gpu::GPU_MAX_WEIGHT_RATIO`), `2^960` for the f64 CPU reference

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    use_transparent_huge_pages();
     quiet_headless_vulkan();
     let args = cli::Args::parse();
     match cli::run(args) {
@@ -50,5 +51,54 @@ fn quiet_headless_vulkan() {
                 return;
             }
         }
+    }
+}
+
+/// The environment variable through which glibc's allocator is asked to
+/// back large allocations with transparent huge pages.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+const GLIBC_TUNABLES: &str = "GLIBC_TUNABLES";
+
+/// Restarts the process with glibc's `glibc.malloc.hugetlb=1` tunable
+/// when the kernel offers transparent huge pages only on request
+/// (`madvise` mode, the common default) and the tunable is not set yet.
+///
+/// Why: the outputs of bulk evaluation are hundreds of megabytes that are
+/// written once, and with 4 KiB pages the page faults cost more than the
+/// evaluation itself (on the 2-core reference machine, 1M cubics x 64
+/// samples: 270 ms of faults for 55 ms of work). With the tunable, glibc
+/// asks for 2 MiB pages on its large allocations, which cuts the faults by
+/// about 500x. Tunables are read only at process start, hence the
+/// restart; it happens once (the restarted process sees the tunable) and
+/// is skipped wherever it cannot help or fails.
+fn use_transparent_huge_pages() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        use std::os::unix::process::CommandExt;
+        let current = std::env::var(GLIBC_TUNABLES).unwrap_or_default();
+        if current.contains("glibc.malloc.hugetlb") {
+            return;
+        }
+        let on_request = std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled")
+            .is_ok_and(|mode| mode.contains("[madvise]"));
+        let Ok(exe) = std::env::current_exe() else {
+            return;
+        };
+        if !on_request {
+            return;
+        }
+        let tunables = if current.is_empty() {
+            "glibc.malloc.hugetlb=1".to_string()
+        } else {
+            format!("{current}:glibc.malloc.hugetlb=1")
+        };
+        let mut args = std::env::args_os();
+        let program = args.next();
+        let mut command = std::process::Command::new(exe);
+        if let Some(program) = program {
+            command.arg0(program);
+        }
+        // `exec` only returns on failure; then this process just goes on.
+        let _ = command.args(args).env(GLIBC_TUNABLES, tunables).exec();
     }
 }

@@ -12,7 +12,7 @@
 //! the inputs the kernels see: coordinates, weights and parameters rounded
 //! to f32 (add `u S` for the rounding of f64 inputs).
 //!
-//! Every curve is scaled first ([`KernelScaling`]): the kernel evaluates
+//! Every curve is scaled first ([`KernelScaling`](super::pack::KernelScaling)): the kernel evaluates
 //! the curve with coordinates `x 2^-a` and weights `w 2^-b`, both at most 1
 //! in magnitude, then multiplies by `2^a`. Scaling by powers of two is
 //! exact, so the bounds below hold in the scaled units and are multiplied
@@ -74,7 +74,7 @@
 //! [`GPU_MAX_WEIGHT_RATIO`]), so `W >= 2^-41` and dividing the `lambda` terms
 //! by `W` keeps them below `2^-60` of the curve's size.
 
-use super::pack::{KernelScaling, GPU_MAX_WEIGHT_RATIO};
+use super::pack::GPU_MAX_WEIGHT_RATIO;
 use crate::curve::{bernstein, BezierView};
 use crate::scale::scale_by_power_of_two;
 
@@ -135,8 +135,23 @@ struct Lane {
     derivative_error: f64,
 }
 
-fn lane(n: usize, t: f64, value: &dyn Fn(usize) -> f64) -> Lane {
-    let g = gamma(rounding_count(n));
+/// The unit roundoff and smallest normal of one precision, and the
+/// flush terms they give.
+#[derive(Clone, Copy)]
+struct Units {
+    roundoff: f64,
+    smallest_normal: f64,
+}
+
+impl Units {
+    fn gamma(self, k: usize) -> f64 {
+        let ku = k as f64 * self.roundoff;
+        ku / (1.0 - ku)
+    }
+}
+
+fn lane(n: usize, t: f64, units: Units, value: &dyn Fn(usize) -> f64) -> Lane {
+    let g = units.gamma(rounding_count(n));
     let b = |k: usize| bernstein(k, n, t);
     let b1 = |k: usize| if n == 0 { 0.0 } else { bernstein(k, n - 1, t) };
     let magnitude: f64 = (0..=n).map(|k| value(k).abs() * b(k)).sum();
@@ -147,18 +162,21 @@ fn lane(n: usize, t: f64, value: &dyn Fn(usize) -> f64) -> Lane {
     let derivative: f64 = (0..n)
         .map(|k| n as f64 * (value(k + 1) - value(k)) * b1(k))
         .sum();
+    let flush = units.smallest_normal / SMALLEST_NORMAL;
     Lane {
         value: exact,
         derivative,
-        error: g * magnitude + flush_term(n),
+        error: g * magnitude + flush_term(n) * flush,
         derivative_error: n as f64 * g * legs
-            + 2.0 * UNIT_ROUNDOFF * derivative.abs()
-            + flush_term_derivative(n),
+            + 2.0 * units.roundoff * derivative.abs()
+            + flush_term_derivative(n) * flush,
     }
 }
 
 /// The bounds the GPU kernels (either method, any tier) meet for `curve`
-/// at the f32 parameter `t`, derived in the module docs.
+/// at the f32 parameter `t`, derived in the module docs. The fast CPU
+/// backend's f32 path meets them too, with fewer roundings
+/// ([`crate::cpu::fast`]).
 ///
 /// ```
 /// use gputess::{gpu::accuracy::{error_bounds, UNIT_ROUNDOFF}, BezierCurve};
@@ -169,26 +187,45 @@ fn lane(n: usize, t: f64, value: &dyn Fn(usize) -> f64) -> Lane {
 /// ```
 #[must_use]
 pub fn error_bounds(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
+    error_bounds_in::<f32>(curve, t)
+}
+
+/// [`error_bounds`] for an evaluation in `S` with the same operations and
+/// the same power-of-two scaling (the exponent clamped to `S`'s range):
+/// `S = f32` gives the kernels' bounds, `S = f64` the fast CPU backend's
+/// f64 bounds.
+#[must_use]
+pub fn error_bounds_in<S: crate::cpu::fast::FastScalar>(
+    curve: &BezierView<'_>,
+    t: f64,
+) -> ErrorBounds {
     let n = curve.degree();
     let d = curve.dimension();
-    let scaling = KernelScaling::of(curve);
-    let coordinate = |k: usize, c: usize| f64::from(scaling.kernel_coordinate(curve.point(k)[c]));
-    let weight = |k: usize| f64::from(scaling.kernel_weight(curve.weight(k)));
-    let back = |x: f64| scale_by_power_of_two(x, scaling.coordinate_exponent) + SMALLEST_NORMAL;
+    let (lo, hi) = S::EXPONENT_RANGE;
+    let a = crate::scale::largest_exponent(curve.coords()).clamp(lo, hi);
+    let b = curve.weights().map_or(0, crate::scale::largest_exponent);
+    let rounded = |x: f64| S::from_f64(x).to_f64();
+    let coordinate = |k: usize, c: usize| rounded(scale_by_power_of_two(curve.point(k)[c], -a));
+    let weight = |k: usize| rounded(scale_by_power_of_two(curve.weight(k), -b));
+    let units = Units {
+        roundoff: S::UNIT_ROUNDOFF,
+        smallest_normal: S::SMALLEST_NORMAL,
+    };
+    let back = |x: f64| scale_by_power_of_two(x, a) + units.smallest_normal;
     let mut bounds = ErrorBounds {
         position: Vec::with_capacity(d),
         derivative: Vec::with_capacity(d),
     };
-    let u = UNIT_ROUNDOFF;
-    let w = curve.is_rational().then(|| lane(n, t, &weight));
+    let u = units.roundoff;
+    let w = curve.is_rational().then(|| lane(n, t, units, &weight));
     for c in 0..d {
         let (e, e_d) = match &w {
             None => {
-                let p = lane(n, t, &|k| coordinate(k, c));
+                let p = lane(n, t, units, &|k| coordinate(k, c));
                 (p.error, p.derivative_error)
             }
             Some(w) => {
-                let h = lane(n, t, &|k| weight(k) * coordinate(k, c));
+                let h = lane(n, t, units, &|k| weight(k) * coordinate(k, c));
                 let r = h.value / w.value;
                 let r_d = (h.derivative - r * w.derivative) / w.value;
                 let e_r = (h.error + r.abs() * w.error) / w.value + 6.0 * u * r.abs();

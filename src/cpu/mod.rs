@@ -1,5 +1,7 @@
 //! The CPU backend: the f64 reference applied to a whole batch.
 
+pub mod fast;
+
 use crate::batch::CurveBatch;
 use crate::curve::{BezierView, Method};
 use crate::error::Error;

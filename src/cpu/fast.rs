@@ -1,0 +1,638 @@
+//! The fast CPU backend: the same batches and the same contract as the
+//! GPU kernels, in f32 or f64, on every core, written so that the compiler
+//! vectorises it.
+//!
+//! # How it evaluates
+//! Every curve is evaluated in its Bernstein form from a **basis table**:
+//! the values `B_{i,n}(t_j)` (and `B'_{i,n}(t_j)` for derivatives) of the
+//! curve's parameters, computed in f64 and rounded once to the output type.
+//! A uniform sampling shares one table between all curves of the same
+//! degree and sample count, so the work per output scalar is `n + 1`
+//! multiply-adds over [`LANES`] samples at a time: a small matrix product
+//! `table (samples x (n+1)) x points ((n+1) x dimension)` that stays in
+//! the first-level cache and is bound by the stores to the output. Loops
+//! are specialised for degrees 1 to 7 and dimensions 1 to 4; a general
+//! loop takes any degree up to [`crate::curve::MAX_DEGREE`].
+//!
+//! Rational curves run in homogeneous coordinates (`w_i P_i` and `w_i`),
+//! then divide: `R = N / W` and `R' = (N' - R W') / W`.
+//!
+//! # What it guarantees
+//! Every curve is first scaled by powers of two as the GPU kernels scale
+//! it ([`crate::gpu::KernelScaling`]), so no intermediate overflows. In
+//! f32, the work is the kernels' model of [`crate::gpu::accuracy`] with
+//! fewer roundings on every path (the table entry 1 and a little of f64,
+//! the product 1, the sum `n`: at most `n + 3 <= 3n + 6`), so
+//! [`crate::gpu::accuracy::error_bounds`] holds for it unchanged. In f64,
+//! the same count gives [`error_bounds_f64`], which is the reference's own
+//! order (`gamma_{3n+6}` in f64 units); both backends of the f64 contract
+//! are then within a few units in the last place of `sum |P_i| B_i(t)`.
+
+use rayon::prelude::*;
+
+use crate::batch::CurveBatch;
+use crate::curve::{binomial, BezierView, MAX_DEGREE};
+use crate::error::{CurveError, Error};
+use crate::eval::{EvalOptions, Evaluated, OutputScalar};
+use crate::gpu::accuracy::ErrorBounds;
+use crate::scale::{binary_exponent, largest_exponent, power_of_two, scale_by_power_of_two};
+
+/// Samples evaluated together: the width of the accumulators the compiler
+/// keeps in vector registers.
+pub const LANES: usize = 8;
+
+/// Output scalars of one parallel task at least (a megabyte of f32): big
+/// enough that scheduling costs nothing, small enough to balance.
+const TASK_SCALARS: usize = 1 << 18;
+
+/// A scalar the fast backend computes and writes in: `f32` or `f64`.
+pub trait FastScalar:
+    OutputScalar
+    + Default
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+{
+    /// The unit roundoff `u`: `2^-24` or `2^-53`.
+    const UNIT_ROUNDOFF: f64;
+    /// The smallest normal number.
+    const SMALLEST_NORMAL: f64;
+    /// The largest ratio of a curve's weights this precision resolves (see
+    /// the module docs of [`crate::gpu::accuracy`]): `2^40` in f32 (as on
+    /// the GPU), [`crate::cpu::MAX_WEIGHT_RATIO`] in f64.
+    const MAX_WEIGHT_RATIO: f64;
+    /// The range of the coordinate scaling exponent `a`.
+    const EXPONENT_RANGE: (i32, i32);
+    /// The largest finite value, as f64.
+    const MAX: f64;
+    /// The value, exactly, as f64.
+    fn to_f64(self) -> f64;
+}
+
+impl FastScalar for f32 {
+    const UNIT_ROUNDOFF: f64 = crate::gpu::accuracy::UNIT_ROUNDOFF;
+    const SMALLEST_NORMAL: f64 = f32::MIN_POSITIVE as f64;
+    const MAX_WEIGHT_RATIO: f64 = crate::gpu::GPU_MAX_WEIGHT_RATIO;
+    const EXPONENT_RANGE: (i32, i32) = (-126, 127);
+    const MAX: f64 = f32::MAX as f64;
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+}
+
+impl FastScalar for f64 {
+    const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
+    const SMALLEST_NORMAL: f64 = f64::MIN_POSITIVE;
+    const MAX_WEIGHT_RATIO: f64 = super::MAX_WEIGHT_RATIO;
+    const EXPONENT_RANGE: (i32, i32) = (-1021, 1021);
+    const MAX: f64 = f64::MAX;
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+/// Evaluates every curve of `batch` at its parameters, on every core, in
+/// `S = f32` or `S = f64`, into a new [`Evaluated`] with the layout of
+/// [`crate::cpu::evaluate`]. The method of `options` does not matter: the
+/// basis table serves both, within one bound (module docs).
+///
+/// ```
+/// use gputess::{cpu::fast, CurveBatch, EvalOptions, Sampling};
+/// let mut batch = CurveBatch::new();
+/// batch.push_points(&[[0.0, 0.0], [1.0, 2.0], [2.0, 0.0]], None, Sampling::Uniform(3))?;
+/// let out = fast::evaluate::<f32>(&batch, &EvalOptions::new().with_derivatives(true))?;
+/// assert_eq!(out.positions(), &[0.0, 0.0, 1.0, 1.0, 2.0, 0.0]);
+/// // C'(t) = 2 (P1 - P0) (1 - t) + 2 (P2 - P1) t
+/// assert_eq!(out.curve_derivatives(0).unwrap(), &[2.0, 4.0, 2.0, 0.0, 2.0, -4.0]);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::InvalidCurve`] naming the curve for a coordinate beyond `S`
+/// ([`CurveError::OutOfF32Range`]), weights spanning more than
+/// [`FastScalar::MAX_WEIGHT_RATIO`], or a result that overflows `S`;
+/// [`Error::OutputTooLarge`] and [`Error::TooLarge`] as
+/// [`crate::cpu::evaluate`].
+pub fn evaluate<S: FastScalar>(
+    batch: &CurveBatch,
+    options: &EvalOptions,
+) -> Result<Evaluated<S>, Error> {
+    options.check_output_size::<S>(batch)?;
+    let mut positions = zeroed::<S>(batch.total_scalars());
+    let mut derivatives = options
+        .derivatives
+        .then(|| zeroed::<S>(batch.total_scalars()));
+    let may_overflow = fill(batch, &mut positions, derivatives.as_deref_mut())?;
+    let out = Evaluated::new(batch, positions, derivatives);
+    if may_overflow {
+        out.check_finite(batch)
+    } else {
+        Ok(out)
+    }
+}
+
+/// [`evaluate`] into caller-owned arrays (reused from call to call, the
+/// fastest way to run many batches): `positions` (and `derivatives` when
+/// given) must hold exactly [`CurveBatch::total_scalars`] values, laid
+/// out as [`crate::Evaluated::positions`].
+///
+/// ```
+/// use gputess::{cpu::fast, CurveBatch, Sampling};
+/// let mut batch = CurveBatch::new();
+/// batch.push_points(&[[0.0], [4.0]], None, Sampling::Uniform(5))?;
+/// let mut out = vec![0.0f64; batch.total_scalars()];
+/// fast::evaluate_into(&batch, &mut out, None)?;
+/// assert_eq!(out, [0.0, 1.0, 2.0, 3.0, 4.0]);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::InvalidOption`] for arrays of the wrong length; otherwise as
+/// [`evaluate`] (an overflowing result is reported, and the arrays then
+/// hold partial results).
+pub fn evaluate_into<S: FastScalar>(
+    batch: &CurveBatch,
+    positions: &mut [S],
+    mut derivatives: Option<&mut [S]>,
+) -> Result<(), Error> {
+    let expected = batch.total_scalars();
+    let lengths = std::iter::once(("positions", positions.len()))
+        .chain(derivatives.as_deref().map(|d| ("derivatives", d.len())));
+    for (option, len) in lengths {
+        if len != expected {
+            return Err(Error::InvalidOption {
+                option,
+                reason: format!(
+                    "the array holds {len} values; this batch has {expected} output scalars"
+                ),
+            });
+        }
+    }
+    let may_overflow = fill(batch, positions, derivatives.as_deref_mut())?;
+    if may_overflow {
+        let spans = crate::eval::spans_of(batch);
+        // The scan only reads; the arrays stay the caller's.
+        Evaluated::from_spans(spans, positions.to_vec(), derivatives.map(|d| d.to_vec()))
+            .check_finite_with(|i, j| batch.parameter(i, j))?;
+    }
+    Ok(())
+}
+
+/// A zero-filled output array. Zeroed memory comes straight from the
+/// operating system, so this costs nothing until the evaluation writes it.
+///
+/// The caller has checked the size against the output cap, so the
+/// allocation stays within the memory the process can get.
+fn zeroed<S: FastScalar>(scalars: usize) -> Vec<S> {
+    vec![S::default(); scalars]
+}
+
+/// Checks what the precision `S` limits for curve `i` (a coordinate `S`
+/// cannot hold, weights it cannot resolve, the degree), given its largest
+/// coordinate magnitude, and says whether a result could overflow `S` and
+/// so needs the finiteness scan (the GPU's rule: `8 n r max |P_i|` below
+/// half of `S::MAX`).
+fn check_limits<S: FastScalar>(
+    i: usize,
+    curve: &BezierView<'_>,
+    largest: f64,
+) -> Result<bool, Error> {
+    let fail = |problem| Err(Error::curve(i, problem));
+    if curve.degree() > MAX_DEGREE {
+        return fail(CurveError::DegreeTooHigh {
+            degree: curve.degree(),
+            max: MAX_DEGREE,
+            evaluator: "the fast CPU backend",
+        });
+    }
+    if !S::from_f64(largest).is_finite() {
+        let index = curve
+            .coords()
+            .iter()
+            .position(|x| x.abs() == largest)
+            .unwrap_or(0);
+        return fail(CurveError::OutOfF32Range {
+            point: index / curve.dimension(),
+            value: curve.coords()[index],
+        });
+    }
+    let mut ratio = 1.0;
+    if let Some(weights) = curve.weights() {
+        let min = weights.iter().fold(f64::INFINITY, |m, &w| m.min(w));
+        let max = weights.iter().fold(0.0f64, |m, &w| m.max(w));
+        if max > min * S::MAX_WEIGHT_RATIO {
+            let f32_output = S::NAME == "f32";
+            return fail(CurveError::WeightRatioTooLarge {
+                min,
+                max,
+                limit: if f32_output {
+                    "2^40 (about 1.1e12)"
+                } else {
+                    "2^960 (about 9.7e288)"
+                },
+                evaluator: if f32_output {
+                    "f32 evaluation (f64 takes up to 2^960)"
+                } else {
+                    "f64 evaluation"
+                },
+            });
+        }
+        ratio = max / min;
+    }
+    let growth = (8 * curve.degree().max(1)) as f64 * ratio;
+    Ok(largest * growth >= S::MAX / 2.0)
+}
+
+/// Splits the outputs into tasks of whole curves and evaluates them in
+/// parallel; returns whether any result may have overflowed, or the
+/// error of the first curve (in batch order) that `S` cannot take.
+fn fill<S: FastScalar>(
+    batch: &CurveBatch,
+    positions: &mut [S],
+    derivatives: Option<&mut [S]>,
+) -> Result<bool, Error> {
+    let entries = batch.entries();
+    // Task boundaries: curve indices where a task starts.
+    let mut starts = vec![0];
+    let mut since = 0;
+    for (i, e) in entries.iter().enumerate() {
+        if since >= TASK_SCALARS {
+            starts.push(i);
+            since = 0;
+        }
+        since += e.samples as usize * e.dimension as usize;
+    }
+    starts.push(entries.len());
+    let offset = |curve: usize| {
+        entries
+            .get(curve)
+            .map_or(batch.total_scalars(), |e| e.output_scalar)
+    };
+    let mut tasks = Vec::with_capacity(starts.len());
+    let (mut rest_p, mut rest_d) = (positions, derivatives);
+    for w in starts.windows(2) {
+        let len = offset(w[1]) - offset(w[0]);
+        let (p, tail) = rest_p.split_at_mut(len);
+        rest_p = tail;
+        let d = match rest_d.take() {
+            Some(all) => {
+                let (d, tail) = all.split_at_mut(len);
+                rest_d = Some(tail);
+                Some(d)
+            }
+            None => None,
+        };
+        tasks.push((w[0]..w[1], p, d));
+    }
+    let outcomes: Vec<Result<bool, Error>> = tasks
+        .into_par_iter()
+        .map(|(curves, p, mut d)| {
+            let mut worker = Worker::<S>::default();
+            let base = offset(curves.start);
+            let mut may_overflow = false;
+            for i in curves {
+                let start = entries[i].output_scalar - base;
+                let end = offset(i + 1) - base;
+                let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
+                may_overflow |= worker.curve(batch, i, &mut p[start..end], d_curve)?;
+            }
+            Ok(may_overflow)
+        })
+        .collect();
+    let mut may_overflow = false;
+    for outcome in outcomes {
+        may_overflow |= outcome?;
+    }
+    Ok(may_overflow)
+}
+
+/// One task's reusable state: the current basis table and the curve's
+/// scaled control points.
+#[derive(Default)]
+struct Worker<S> {
+    table: BasisTable<S>,
+    /// The (weighted) scaled control points, `D` values each.
+    coefficients: Vec<S>,
+    /// The scaled weights (rational curves only).
+    weights: Vec<S>,
+}
+
+impl<S: FastScalar> Worker<S> {
+    fn curve(
+        &mut self,
+        batch: &CurveBatch,
+        i: usize,
+        positions: &mut [S],
+        derivatives: Option<&mut [S]>,
+    ) -> Result<bool, Error> {
+        let curve = batch.curve(i);
+        let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let may_overflow = check_limits::<S>(i, &curve, largest)?;
+        let (degree, dimension) = (curve.degree(), curve.dimension());
+        let with_derivatives = derivatives.is_some();
+        match batch.explicit_params(i) {
+            Some(params) => self
+                .table
+                .build(degree, dimension, params, with_derivatives),
+            None => self
+                .table
+                .build_uniform(degree, dimension, batch.samples(i), with_derivatives),
+        }
+        let scale = self.scale(&curve, largest);
+        let rational = curve.is_rational();
+        macro_rules! by_degree {
+            ($d:literal, $w:literal) => {{
+                let work = Work {
+                    table: &self.table,
+                    coefficients: &self.coefficients,
+                    weights: rational.then_some(&self.weights[..]),
+                    scale,
+                };
+                match degree + 1 {
+                    2 => work.run::<$d, $w, 2>(positions, derivatives),
+                    3 => work.run::<$d, $w, 3>(positions, derivatives),
+                    4 => work.run::<$d, $w, 4>(positions, derivatives),
+                    5 => work.run::<$d, $w, 5>(positions, derivatives),
+                    6 => work.run::<$d, $w, 6>(positions, derivatives),
+                    7 => work.run::<$d, $w, 7>(positions, derivatives),
+                    8 => work.run::<$d, $w, 8>(positions, derivatives),
+                    _ => work.run::<$d, $w, 0>(positions, derivatives),
+                }
+            }};
+        }
+        match dimension {
+            1 => by_degree!(1, 8),
+            2 => by_degree!(2, 16),
+            3 => by_degree!(3, 24),
+            _ => by_degree!(4, 32),
+        }
+        Ok(may_overflow)
+    }
+
+    /// Fills `coefficients` with the curve's control points scaled by
+    /// `2^-a` (and `weights` with its weights scaled by `2^-b`, the
+    /// coefficients then holding `w_i P_i` formed in `S` from the scaled
+    /// values, as the kernels do); returns `2^a`.
+    fn scale(&mut self, curve: &BezierView<'_>, largest: f64) -> S {
+        let (lo, hi) = S::EXPONENT_RANGE;
+        let a = if largest > 0.0 {
+            binary_exponent(largest).clamp(lo, hi)
+        } else {
+            0
+        };
+        let coordinate_factor = power_of_two(-a);
+        let d = curve.dimension();
+        self.coefficients.clear();
+        self.coefficients.extend(
+            curve
+                .coords()
+                .iter()
+                .map(|&x| S::from_f64(x * coordinate_factor)),
+        );
+        self.weights.clear();
+        if let Some(w) = curve.weights() {
+            let b = largest_exponent(w);
+            self.weights
+                .extend(w.iter().map(|&x| S::from_f64(scale_by_power_of_two(x, -b))));
+            for (point, &weight) in self.coefficients.chunks_exact_mut(d).zip(&self.weights) {
+                for x in point {
+                    *x = weight * *x;
+                }
+            }
+        }
+        S::from_f64(power_of_two(a))
+    }
+}
+
+/// The basis values of one degree at one list of parameters, interleaved
+/// for dimension `D`: entry `(block, i, k)`, `k < LANES D`, is
+/// `B_{i,n}(t_{block LANES + k / D})`, 0 past the last sample; the same
+/// for `B'_{i,n}` when derivatives are wanted.
+#[derive(Default)]
+struct BasisTable<S> {
+    /// (degree, dimension, uniform sample count, derivatives) of the table
+    /// held; `None` after an explicit list, which is rebuilt every time.
+    uniform_key: Option<(usize, usize, usize, bool)>,
+    degree: usize,
+    samples: usize,
+    values: Vec<S>,
+    derivatives: Vec<S>,
+    /// f64 scratch: rows of basis values and powers.
+    row: Vec<f64>,
+    row_lower: Vec<f64>,
+    powers_t: Vec<f64>,
+    powers_s: Vec<f64>,
+}
+
+impl<S: FastScalar> BasisTable<S> {
+    fn build_uniform(
+        &mut self,
+        degree: usize,
+        dimension: usize,
+        samples: usize,
+        derivatives: bool,
+    ) {
+        let key = (degree, dimension, samples, derivatives);
+        if self.uniform_key == Some(key) {
+            return;
+        }
+        self.fill_with(degree, dimension, samples, derivatives, |j| {
+            crate::batch::uniform_parameter(j, samples)
+        });
+        self.uniform_key = Some(key);
+    }
+
+    fn build(&mut self, degree: usize, dimension: usize, params: &[f64], derivatives: bool) {
+        self.fill_with(degree, dimension, params.len(), derivatives, |j| params[j]);
+        self.uniform_key = None;
+    }
+
+    fn fill_with(
+        &mut self,
+        degree: usize,
+        dimension: usize,
+        samples: usize,
+        derivatives: bool,
+        parameter: impl Fn(usize) -> f64,
+    ) {
+        let points = degree + 1;
+        let slots = LANES * dimension;
+        let len = samples.div_ceil(LANES) * points * slots;
+        self.degree = degree;
+        self.samples = samples;
+        self.values.clear();
+        self.values.resize(len, S::default());
+        self.derivatives.clear();
+        if derivatives {
+            self.derivatives.resize(len, S::default());
+        }
+        for j in 0..samples {
+            let t = parameter(j);
+            let (block, lane) = (j / LANES, j % LANES);
+            let first = |i: usize| (block * points + i) * slots + lane * dimension;
+            basis_row(
+                degree,
+                t,
+                &mut self.row,
+                &mut self.powers_t,
+                &mut self.powers_s,
+            );
+            for i in 0..points {
+                let at = first(i);
+                self.values[at..at + dimension].fill(S::from_f64(self.row[i]));
+            }
+            if derivatives && degree > 0 {
+                basis_row(
+                    degree - 1,
+                    t,
+                    &mut self.row_lower,
+                    &mut self.powers_t,
+                    &mut self.powers_s,
+                );
+                let n = degree as f64;
+                for i in 0..points {
+                    let left = if i == 0 { 0.0 } else { self.row_lower[i - 1] };
+                    let right = self.row_lower.get(i).copied().unwrap_or(0.0);
+                    let at = first(i);
+                    self.derivatives[at..at + dimension].fill(S::from_f64(n * (left - right)));
+                }
+            }
+        }
+    }
+}
+
+/// `row[i] = C(n, i) t^i (1 - t)^(n - i)` for `i = 0..=n`, in f64 with at
+/// most `n + 3` roundings each (powers by repeated products, the binomial
+/// rounded once).
+fn basis_row(
+    n: usize,
+    t: f64,
+    row: &mut Vec<f64>,
+    powers_t: &mut Vec<f64>,
+    powers_s: &mut Vec<f64>,
+) {
+    let s = 1.0 - t;
+    powers_t.clear();
+    powers_s.clear();
+    let (mut pt, mut ps) = (1.0, 1.0);
+    for _ in 0..=n {
+        powers_t.push(pt);
+        powers_s.push(ps);
+        pt *= t;
+        ps *= s;
+    }
+    row.clear();
+    row.extend((0..=n).map(|i| binomial(n, i) * powers_t[i] * powers_s[n - i]));
+}
+
+/// One curve ready to run: its table, replicated coefficients and scale.
+struct Work<'a, S> {
+    table: &'a BasisTable<S>,
+    coefficients: &'a [S],
+    weights: Option<&'a [S]>,
+    scale: S,
+}
+
+/// `acc[k] = sum_i block[i][k] * points[i][k % D]` over one block's `W`
+/// interleaved slots (`D` coordinates per point, `W = LANES D`); `POINTS`
+/// is the number of control points, 0 for "any" (the general loop).
+#[inline(always)]
+fn accumulate<S: FastScalar, const D: usize, const W: usize, const POINTS: usize>(
+    block: &[S],
+    coordinates: &[S],
+    points: usize,
+) -> [S; W] {
+    let points = if POINTS == 0 { points } else { POINTS };
+    let mut acc = [S::default(); W];
+    for (basis, point) in block
+        .chunks_exact(W)
+        .zip(coordinates.chunks_exact(D))
+        .take(points)
+    {
+        for k in 0..W {
+            acc[k] = acc[k] + basis[k] * point[k % D];
+        }
+    }
+    acc
+}
+
+/// The same sum for a rational curve's weights: one value per point,
+/// repeated over the `D` slots of every sample.
+#[inline(always)]
+fn accumulate_weights<S: FastScalar, const D: usize, const W: usize, const POINTS: usize>(
+    block: &[S],
+    weights: &[S],
+    points: usize,
+) -> [S; W] {
+    let points = if POINTS == 0 { points } else { POINTS };
+    let mut acc = [S::default(); W];
+    for (basis, &weight) in block.chunks_exact(W).zip(weights).take(points) {
+        for k in 0..W {
+            acc[k] = acc[k] + basis[k] * weight;
+        }
+    }
+    acc
+}
+
+impl<S: FastScalar> Work<'_, S> {
+    /// Evaluates the curve: `D` coordinates per sample, `W = LANES D`
+    /// slots per block, `POINTS` control points (0: any).
+    fn run<const D: usize, const W: usize, const POINTS: usize>(
+        &self,
+        positions: &mut [S],
+        mut derivatives: Option<&mut [S]>,
+    ) {
+        let table = self.table;
+        let points = table.degree + 1;
+        let block_len = points * W;
+        for b in 0..table.samples.div_ceil(LANES) {
+            let first = b * W;
+            let count = W.min(table.samples * D - first);
+            let block = &table.values[b * block_len..(b + 1) * block_len];
+            let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
+            let mut slope = derivatives.as_ref().map(|_| {
+                let block = &table.derivatives[b * block_len..(b + 1) * block_len];
+                accumulate::<S, D, W, POINTS>(block, self.coefficients, points)
+            });
+            if let Some(weights) = self.weights {
+                // R = N / W and R' = (N' - R W') / W, slot by slot (every
+                // slot of a sample holds the same W).
+                let w = accumulate_weights::<S, D, W, POINTS>(block, weights, points);
+                for k in 0..W {
+                    value[k] = value[k] / w[k];
+                }
+                if let Some(slope) = slope.as_mut() {
+                    let block = &table.derivatives[b * block_len..(b + 1) * block_len];
+                    let w_d = accumulate_weights::<S, D, W, POINTS>(block, weights, points);
+                    for k in 0..W {
+                        slope[k] = (slope[k] - value[k] * w_d[k]) / w[k];
+                    }
+                }
+            }
+            let scale = self.scale;
+            let write = |out: &mut [S], mut lanes: [S; W]| {
+                for x in &mut lanes {
+                    *x = *x * scale;
+                }
+                if count == W {
+                    out[first..first + W].copy_from_slice(&lanes);
+                } else {
+                    out[first..first + count].copy_from_slice(&lanes[..count]);
+                }
+            };
+            write(positions, value);
+            if let (Some(all), Some(slope)) = (derivatives.as_deref_mut(), slope) {
+                write(all, slope);
+            }
+        }
+    }
+}
+
+/// The bounds the f64 fast path meets for `curve` at `t`: the formulas of
+/// [`crate::gpu::accuracy`] in f64 units (`u = 2^-53`, `lambda = 2^-1022`),
+/// for the same scaling.
+#[must_use]
+pub fn error_bounds_f64(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
+    crate::gpu::accuracy::error_bounds_in::<f64>(curve, t)
+}

@@ -1,0 +1,260 @@
+//! The fast CPU backend against the f64 reference: the f32 path within the
+//! kernels' bounds, the f64 path within its own f64 bounds (plus the
+//! reference's, which is of the same form), on seeded random and extreme
+//! batches of every degree up to 64, every dimension, rational or not,
+//! uniform or explicit parameters.
+
+mod common;
+
+use common::{extreme_batch, random_batch};
+use gputess::cpu::{self, fast};
+use gputess::curve::MAX_DEGREE;
+use gputess::gpu::accuracy::{error_bounds, error_bounds_in};
+use gputess::{CurveBatch, CurveError, Error, EvalOptions, Evaluated, Sampling};
+
+/// Largest |fast - reference| / bound over every component, positions and
+/// derivatives separately; fails on the first component over its bound.
+/// `bound(i, t)` gives the componentwise bounds of curve `i` at `t`.
+fn check<S: fast::FastScalar + Into<f64>>(
+    batch: &CurveBatch,
+    got: &Evaluated<S>,
+    bound: impl Fn(usize, f64) -> (Vec<f64>, Vec<f64>),
+) -> (f64, f64) {
+    let options = EvalOptions::new().with_derivatives(true);
+    let reference = cpu::evaluate(batch, &options).expect("reference");
+    let mut worst = (0.0f64, 0.0f64);
+    for i in 0..batch.len() {
+        let curve = batch.curve(i);
+        let d = curve.dimension();
+        for j in 0..batch.samples(i) {
+            let t = batch.parameter(i, j);
+            let (b, b_d) = bound(i, t);
+            let pairs = [
+                (got.curve_positions(i), reference.curve_positions(i), &b, 0),
+                (
+                    got.curve_derivatives(i).expect("derivatives"),
+                    reference.curve_derivatives(i).expect("derivatives"),
+                    &b_d,
+                    1,
+                ),
+            ];
+            for (values, exact, bounds, which) in pairs {
+                for (c, &bound) in bounds.iter().enumerate().take(d) {
+                    let k = j * d + c;
+                    let value: f64 = values[k].into();
+                    let err = (value - exact[k]).abs();
+                    assert!(
+                        err <= bound,
+                        "curve {i} (degree {}, dim {d}, rational {}) t={t} axis {c} {}: {value:e} vs {:e}, error {err:e} > bound {:e}",
+                        curve.degree(),
+                        curve.is_rational(),
+                        ["position", "derivative"][which],
+                        exact[k],
+                        bound
+                    );
+                    let ratio = if bound > 0.0 { err / bound } else { 0.0 };
+                    if which == 0 {
+                        worst.0 = worst.0.max(ratio);
+                    } else {
+                        worst.1 = worst.1.max(ratio);
+                    }
+                }
+            }
+        }
+    }
+    worst
+}
+
+fn f32_bounds(batch: &CurveBatch) -> impl Fn(usize, f64) -> (Vec<f64>, Vec<f64>) + '_ {
+    |i, t| {
+        let b = error_bounds(&batch.curve(i), t);
+        (b.position, b.derivative)
+    }
+}
+
+/// The fast f64 path's bound plus the reference's own error, which obeys a
+/// bound of the same form (de Casteljau rounds at most `3n` times).
+fn f64_bounds(batch: &CurveBatch) -> impl Fn(usize, f64) -> (Vec<f64>, Vec<f64>) + '_ {
+    |i, t| {
+        let b = error_bounds_in::<f64>(&batch.curve(i), t);
+        let twice = |v: Vec<f64>| v.into_iter().map(|x| 2.0 * x).collect();
+        (twice(b.position), twice(b.derivative))
+    }
+}
+
+fn with_derivatives() -> EvalOptions {
+    EvalOptions::new().with_derivatives(true)
+}
+
+#[test]
+fn f32_meets_the_kernel_bounds_on_random_curves_of_every_degree() {
+    for seed in 0..4 {
+        let batch = random_batch(100 + seed, 300, MAX_DEGREE, 70);
+        let got = fast::evaluate::<f32>(&batch, &with_derivatives()).expect("fast f32");
+        let worst = check(&batch, &got, f32_bounds(&batch));
+        eprintln!("seed {seed}: worst error / bound {worst:?}");
+    }
+}
+
+#[test]
+fn f32_meets_the_kernel_bounds_on_extreme_curves() {
+    for seed in 0..4 {
+        let batch = extreme_batch(200 + seed, 300, MAX_DEGREE, 40);
+        let got = fast::evaluate::<f32>(&batch, &with_derivatives()).expect("fast f32");
+        let worst = check(&batch, &got, f32_bounds(&batch));
+        eprintln!("seed {seed}: worst error / bound {worst:?}");
+    }
+}
+
+#[test]
+fn f64_is_within_its_bounds_of_the_reference() {
+    for seed in 0..4 {
+        for batch in [
+            random_batch(300 + seed, 300, MAX_DEGREE, 70),
+            extreme_batch(400 + seed, 300, MAX_DEGREE, 40),
+        ] {
+            let got = fast::evaluate::<f64>(&batch, &with_derivatives()).expect("fast f64");
+            let worst = check(&batch, &got, f64_bounds(&batch));
+            eprintln!("seed {seed}: worst error / bound {worst:?}");
+        }
+    }
+}
+
+/// The f32 bound is about `gamma_{3n+6}` of the curve's size, so an
+/// evaluation that is only f32-accurate fails the f64 check: the check can
+/// tell the two precisions apart.
+#[test]
+fn the_f64_check_rejects_f32_accuracy() {
+    let batch = random_batch(7, 50, 7, 64);
+    let f32_result = fast::evaluate::<f32>(&batch, &with_derivatives()).expect("f32");
+    let failed = std::panic::catch_unwind(|| check(&batch, &f32_result, f64_bounds(&batch)));
+    assert!(failed.is_err(), "f32 results passed the f64 bounds");
+}
+
+#[test]
+fn parallel_tasks_give_the_same_bits_as_one_curve_at_a_time() {
+    // Enough output for many tasks, with curves of mixed shape between.
+    let batch = random_batch(9, 6000, 12, 300);
+    for derivatives in [false, true] {
+        let options = EvalOptions::new().with_derivatives(derivatives);
+        let whole = fast::evaluate::<f32>(&batch, &options).expect("whole");
+        for i in (0..batch.len()).step_by(37) {
+            let curve = batch.curve(i);
+            let mut one = CurveBatch::new();
+            let sampling = match batch.explicit_params(i) {
+                Some(p) => Sampling::Params(p),
+                None => Sampling::Uniform(batch.samples(i) as u32),
+            };
+            one.push_flat(curve.dimension(), curve.coords(), curve.weights(), sampling)
+                .expect("curve");
+            let alone = fast::evaluate::<f32>(&one, &options).expect("alone");
+            assert_eq!(alone.positions(), whole.curve_positions(i), "curve {i}");
+            assert_eq!(alone.derivatives(), whole.curve_derivatives(i), "curve {i}");
+        }
+    }
+}
+
+#[test]
+fn evaluate_into_writes_the_same_values_and_checks_lengths() {
+    let batch = random_batch(11, 500, 9, 50);
+    let expected = fast::evaluate::<f64>(&batch, &with_derivatives()).expect("evaluate");
+    let n = batch.total_scalars();
+    let (mut p, mut d) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+    fast::evaluate_into(&batch, &mut p, Some(&mut d)).expect("into");
+    assert_eq!(p, expected.positions());
+    assert_eq!(Some(&d[..]), expected.derivatives());
+    let mut short = vec![0.0f32; n - 1];
+    match fast::evaluate_into(&batch, &mut short, None) {
+        Err(Error::InvalidOption { option, reason }) => {
+            assert_eq!(option, "positions");
+            assert!(reason.contains(&n.to_string()), "{reason}");
+        }
+        other => panic!("expected a length error, got {other:?}"),
+    }
+    let mut right = vec![0.0f32; n];
+    let mut long = vec![0.0f32; n + 1];
+    assert!(matches!(
+        fast::evaluate_into(&batch, &mut right, Some(&mut long)),
+        Err(Error::InvalidOption {
+            option: "derivatives",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn bad_input_gets_typed_errors_naming_the_curve() {
+    let mut batch = CurveBatch::new();
+    batch
+        .push_points(&[[0.0, 1.0], [2.0, 3.0]], None, Sampling::Uniform(4))
+        .expect("fine");
+    batch
+        .push_points(&[[0.0, 1.0], [4e38, 3.0]], None, Sampling::Uniform(4))
+        .expect("f64 holds it");
+    match fast::evaluate::<f32>(&batch, &EvalOptions::new()) {
+        Err(Error::InvalidCurve {
+            curve: 1,
+            problem: CurveError::OutOfF32Range { point: 1, value },
+        }) => assert_eq!(value, 4e38),
+        other => panic!("expected OutOfF32Range, got {other:?}"),
+    }
+    assert!(fast::evaluate::<f64>(&batch, &EvalOptions::new()).is_ok());
+
+    // Weights 2^41 apart: beyond f32's resolution, within f64's.
+    let mut weighted = CurveBatch::new();
+    weighted
+        .push_points(
+            &[[0.0], [1.0], [2.0]],
+            Some(&[1.0, 2f64.powi(41), 1.0]),
+            Sampling::Uniform(3),
+        )
+        .expect("valid weights");
+    assert!(matches!(
+        fast::evaluate::<f32>(&weighted, &EvalOptions::new()),
+        Err(Error::InvalidCurve {
+            curve: 0,
+            problem: CurveError::WeightRatioTooLarge { .. }
+        })
+    ));
+    assert!(fast::evaluate::<f64>(&weighted, &EvalOptions::new()).is_ok());
+
+    // A derivative beyond f32: 2 (P1 - P0) = 2 * 3e38 * 2.
+    let mut steep = CurveBatch::new();
+    steep
+        .push_points(&[[-3e38], [3e38]], None, Sampling::Uniform(2))
+        .expect("valid");
+    match fast::evaluate::<f32>(&steep, &with_derivatives()) {
+        Err(Error::InvalidCurve {
+            curve: 0,
+            problem:
+                CurveError::ResultOverflow {
+                    quantity: "derivative",
+                    output: "f32",
+                    ..
+                },
+        }) => {}
+        other => panic!("expected ResultOverflow, got {other:?}"),
+    }
+    let positions = fast::evaluate::<f32>(&steep, &EvalOptions::new()).expect("positions fit");
+    assert_eq!(positions.positions(), &[-3e38, 3e38]);
+}
+
+#[test]
+fn empty_batches_and_single_samples() {
+    let empty = CurveBatch::new();
+    let out = fast::evaluate::<f32>(&empty, &with_derivatives()).expect("empty");
+    assert!(out.positions().is_empty());
+    let mut batch = CurveBatch::new();
+    batch
+        .push_points(&[[5.0, 6.0]], None, Sampling::Uniform(1))
+        .expect("degree 0");
+    batch
+        .push_points(&[[1.0, 1.0], [3.0, 5.0]], None, Sampling::Uniform(1))
+        .expect("one sample");
+    let out = fast::evaluate::<f64>(&batch, &with_derivatives()).expect("evaluate");
+    assert_eq!(out.positions(), &[5.0, 6.0, 1.0, 1.0]);
+    assert_eq!(
+        out.derivatives().expect("derivatives"),
+        &[0.0, 0.0, 2.0, 4.0]
+    );
+}
