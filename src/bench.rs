@@ -1,7 +1,10 @@
 //! Side-by-side measurements of the backends on one batch, shared by
-//! `gputess bench` and `cargo bench`: the store-only floor, each kernel
-//! alone, the GPU end to end, the CPU reference, and the peak host memory
-//! of the end-to-end call.
+//! `gputess bench` and `cargo bench`: the GPU's store-only floor, each
+//! kernel alone, the GPU end to end, the CPU's write floor, the fast CPU
+//! backend (f32 and f64, fresh or reused output, derivatives, rational),
+//! a plain f64 de Casteljau as a peer, the CPU reference, and the peak host
+//! memory of the GPU end-to-end call. Each row has a stable id
+//! ([`Row::id`]) and [`Measurements::to_json`] prints them for scripts.
 //!
 //! Every variant runs once per round, interleaved, and the medians are
 //! compared, so that a noisy machine slows all of them alike.
@@ -68,7 +71,8 @@ pub struct Row {
     /// A stable identifier for scripts: `floor`, `gpu-kernel-de-casteljau`,
     /// `gpu-kernel-bernstein`, `gpu-end-to-end`, `cpu-write-floor`,
     /// `cpu-f32`, `cpu-f32-into`, `cpu-f64`, `cpu-f64-into`,
-    /// `cpu-f32-derivatives`, `cpu-f32-rational`, `cpu-reference`.
+    /// `cpu-f32-derivatives`, `cpu-f32-rational`, `cpu-plain-de-casteljau`,
+    /// `cpu-reference`.
     pub id: &'static str,
     /// What the row measures, for people.
     pub label: &'static str,
@@ -151,10 +155,20 @@ impl Measurements {
             "samples_per_curve": self.points / self.curves.max(1),
             "points": self.points,
             "rounds": self.rounds,
+            "huge_pages": huge_pages_requested(),
             "peak_host_bytes_gpu_end_to_end": self.peak_host_bytes,
             "rows": rows,
         })
     }
+}
+
+/// Whether glibc's allocator was asked for transparent huge pages (the
+/// `gputess` command line asks where the kernel offers them on request;
+/// a library user sets `GLIBC_TUNABLES=glibc.malloc.hugetlb=1`): fresh
+/// outputs then fault a 2 MiB page at a time instead of 4 KiB.
+#[must_use]
+pub fn huge_pages_requested() -> bool {
+    std::env::var("GLIBC_TUNABLES").is_ok_and(|t| t.contains("glibc.malloc.hugetlb=1"))
 }
 
 /// The same batch with random weights in `[0.5, 2]` on every curve (fixed
@@ -302,6 +316,15 @@ pub fn measure(
             f32_bytes,
             seconds(|| fast::evaluate::<f32>(&rational, &options).map(drop))?,
         );
+        record(
+            "cpu-plain-de-casteljau",
+            "plain f64 de Casteljau, any degree, 1 thread",
+            f32_bytes * 2,
+            seconds(|| {
+                plain_de_casteljau(batch, &mut buffer_f64);
+                Ok(())
+            })?,
+        );
         if round < cpu_rounds {
             record(
                 "cpu-reference",
@@ -335,6 +358,30 @@ pub fn measure(
             .collect(),
         peak_host_bytes,
     })
+}
+
+/// The textbook evaluation a user writes in a few lines, as a peer: de
+/// Casteljau's triangle in f64 for a degree known only at run time, one
+/// thread, into a reused buffer.
+fn plain_de_casteljau(batch: &CurveBatch, out: &mut [f64]) {
+    let mut work = Vec::new();
+    let mut k = 0;
+    for i in 0..batch.len() {
+        let curve = batch.curve(i);
+        let (n, d) = (curve.degree(), curve.dimension());
+        for j in 0..batch.samples(i) {
+            let t = batch.parameter(i, j);
+            work.clear();
+            work.extend_from_slice(curve.coords());
+            for level in (1..=n).rev() {
+                for p in 0..level * d {
+                    work[p] = (1.0 - t) * work[p] + t * work[p + d];
+                }
+            }
+            out[k..k + d].copy_from_slice(&work[..d]);
+            k += d;
+        }
+    }
 }
 
 /// Fills `buffer` from every thread, as fast as the memory takes writes:
@@ -393,13 +440,14 @@ impl fmt::Display for Measurements {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{} curves of degree {}, {} points, {:.1} MB of f32 positions, on {} and {} CPU threads; medians of {} interleaved rounds",
+            "{} curves of degree {}, {} points, {:.1} MB of f32 positions, on {} and {} CPU threads (huge pages {}); medians of {} interleaved rounds",
             self.curves,
             self.degree,
             self.points,
             self.output_bytes as f64 / 1e6,
             self.adapter.as_deref().unwrap_or("no GPU adapter"),
             self.threads,
+            if huge_pages_requested() { "requested" } else { "not requested" },
             self.rounds
         )?;
         let points = self.points as f64;

@@ -420,8 +420,11 @@ struct EvalArgs {
     #[arg(long, value_enum, default_value_t = MethodArg::DeCasteljau)]
     method: MethodArg,
     /// Where to evaluate.
-    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     backend: BackendArg,
+    /// Output precision: `f32` halves the bytes and is the GPU's own; `f64` is the CPU backends' default (the GPU refuses it, `auto` then picks the CPU).
+    #[arg(long, value_enum)]
+    precision: Option<PrecisionArg>,
     /// Also output first derivatives C'(t) (to `<name>.derivatives.npy` beside an NPY output).
     #[arg(long)]
     derivatives: bool,
@@ -441,7 +444,7 @@ struct ArclengthArgs {
     #[arg(long, default_value_t = gputess::curve::arclength::DEFAULT_ACCURACY)]
     accuracy: f64,
     /// Where to compute.
-    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     backend: BackendArg,
 }
 
@@ -453,7 +456,7 @@ struct FlattenArgs {
     #[arg(long)]
     tolerance: f64,
     /// Where to compute.
-    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     backend: BackendArg,
     /// Output: JSON, or an SVG drawing of the polylines when it ends in `.svg`; `-` (default) is standard output (JSON).
     #[arg(short, long, default_value = "-")]
@@ -503,7 +506,7 @@ struct TessellateArgs {
     #[arg(long, conflicts_with = "grid", value_parser = parse_tolerance)]
     tolerance: Option<f64>,
     /// Where to tessellate (the GPU kernels take degrees up to 16).
-    #[arg(long, value_enum, default_value_t = BackendArg::Gpu)]
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     backend: BackendArg,
     /// Output file: `.obj` (Wavefront OBJ, one object per patch), `.glb` (binary glTF, one mesh per patch) or `.json`; `-` (default) is OBJ on standard output.
     #[arg(short, long, default_value = "-", value_parser = parse_mesh_output)]
@@ -590,10 +593,60 @@ enum MethodArg {
     Bernstein,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum BackendArg {
+    /// `eval`: the GPU on a hardware adapter, else the fast CPU backend (`gputess info` says which and why); other commands: the GPU if an adapter opens, software ones included, else the CPU reference.
+    Auto,
+    /// The WGSL kernels, on whatever adapter wgpu finds.
     Gpu,
+    /// `eval`: the fast multi-threaded CPU backend (f64 unless `--precision f32`); other commands: the f64 reference.
     Cpu,
+    /// The plain single-threaded f64 reference, the specification the others are tested against.
+    CpuReference,
+}
+
+impl From<BackendArg> for gputess::Backend {
+    fn from(b: BackendArg) -> Self {
+        match b {
+            BackendArg::Auto => gputess::Backend::Auto,
+            BackendArg::Gpu => gputess::Backend::Gpu,
+            BackendArg::Cpu => gputess::Backend::Cpu,
+            BackendArg::CpuReference => gputess::Backend::CpuReference,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum PrecisionArg {
+    F32,
+    F64,
+}
+
+impl From<PrecisionArg> for gputess::Precision {
+    fn from(p: PrecisionArg) -> Self {
+        match p {
+            PrecisionArg::F32 => gputess::Precision::F32,
+            PrecisionArg::F64 => gputess::Precision::F64,
+        }
+    }
+}
+
+/// The engine a command other than `eval` runs on, `None` for the CPU
+/// reference: `auto` takes any adapter that opens.
+fn engine_for(backend: BackendArg) -> Result<Option<Engine>, Error> {
+    match backend {
+        BackendArg::Gpu => Engine::new().map(Some),
+        BackendArg::Cpu | BackendArg::CpuReference => Ok(None),
+        BackendArg::Auto => match Engine::new() {
+            Ok(engine) => Ok(Some(engine)),
+            Err(e) => {
+                eprintln!(
+                    "gputess: note: no GPU adapter, so this runs on the CPU reference (--backend gpu makes that an error): {e}"
+                );
+                Ok(None)
+            }
+        },
+    }
 }
 
 impl From<MethodArg> for Method {
@@ -632,20 +685,21 @@ fn io_error(path: &str, e: &std::io::Error) -> Error {
 fn run_arclength(args: &ArclengthArgs) -> Result<(), Error> {
     gputess::curve::arclength::check_accuracy(args.accuracy)?;
     let parsed = io::read_batch(&args.input, Some(2))?;
-    let pieces: Vec<f64> = match args.backend {
-        BackendArg::Gpu => Engine::new()?
+    let engine = engine_for(args.backend)?;
+    let pieces: Vec<f64> = match &engine {
+        Some(engine) => engine
             .arc_lengths(&parsed.batch)
             .map_err(|e| parsed.group_error(e))?
             .into_iter()
             .map(f64::from)
             .collect(),
-        BackendArg::Cpu => cpu::arc_lengths(&parsed.batch, args.accuracy)?,
+        None => cpu::arc_lengths(&parsed.batch, args.accuracy)?,
     };
     let lengths: Vec<f64> = parsed
         .groups
         .iter()
-        .map(|g| match (args.backend, g.exact_length) {
-            (BackendArg::Cpu, Some(exact)) => exact,
+        .map(|g| match (&engine, g.exact_length) {
+            (None, Some(exact)) => exact,
             _ => pieces[g.pieces.clone()].iter().sum(),
         })
         .collect();
@@ -658,15 +712,15 @@ fn run_flatten(args: &FlattenArgs) -> Result<(), Error> {
     gputess::curve::flatten::check_tolerance(args.tolerance)?;
     let parsed = io::read_batch(&args.input, Some(2))?;
     // Widened to f64 so both backends share one writer.
-    let (points, spans): (Vec<f64>, Vec<gputess::CurveSpan>) = match args.backend {
-        BackendArg::Gpu => {
-            let f = Engine::new()?
+    let (points, spans): (Vec<f64>, Vec<gputess::CurveSpan>) = match engine_for(args.backend)? {
+        Some(engine) => {
+            let f = engine
                 .flatten(&parsed.batch, args.tolerance, args.max_segments)
                 .map_err(|e| parsed.group_error(e))?;
             let spans = (0..f.len()).map(|i| f.span(i)).collect();
             (f.points().iter().map(|&x| f64::from(x)).collect(), spans)
         }
-        BackendArg::Cpu => {
+        None => {
             let f = cpu::flatten(&parsed.batch, args.tolerance, args.max_segments)
                 .map_err(|e| parsed.group_error(e))?;
             let spans = (0..f.len()).map(|i| f.span(i)).collect();
@@ -752,14 +806,14 @@ fn run_eval_with_curvature(
     args: &EvalArgs,
     parsed: &io::JsonBatch,
     options: &EvalOptions,
+    evaluator: &gputess::backend::Evaluator,
 ) -> Result<(), Error> {
     let batch = &parsed.batch;
     let widen = |v: &[f32]| -> Vec<f64> { v.iter().map(|&x| f64::from(x)).collect() };
     // Per piece: positions, derivatives, tangents, normals, curvatures.
     type Pieces = Vec<(Vec<f64>, Option<Vec<f64>>, Vec<f64>, Vec<f64>, Vec<f64>)>;
-    let pieces: Pieces = match args.backend {
-        BackendArg::Gpu => {
-            let engine = Engine::new()?;
+    let pieces: Pieces = match evaluator.engine() {
+        Some(engine) => {
             let result = engine
                 .evaluate(batch, options)
                 .map_err(|e| parsed.group_error(e))?;
@@ -778,7 +832,7 @@ fn run_eval_with_curvature(
                 })
                 .collect()
         }
-        BackendArg::Cpu => {
+        None => {
             let result = cpu::evaluate(batch, options).map_err(|e| parsed.group_error(e))?;
             let frames = cpu::differential(batch).map_err(|e| parsed.group_error(e))?;
             (0..batch.len())
@@ -860,24 +914,22 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
     let mut options = EvalOptions::new()
         .with_method(args.method.into())
         .with_derivatives(args.derivatives);
+    let evaluator =
+        gputess::backend::Evaluator::new(args.backend.into(), args.precision.map(Into::into))?;
     if args.curvature {
-        return run_eval_with_curvature(args, &parsed, &options);
+        return run_eval_with_curvature(args, &parsed, &options, &evaluator);
     }
     if let Some(cap) = args.max_output {
         options = options.with_max_output_bytes(cap);
     }
-    match args.backend {
-        BackendArg::Gpu => {
-            let engine = Engine::new()?;
-            write_result(
-                &parsed.regroup(engine.evaluate(batch, &options))?,
-                &args.output,
-            )
+    match evaluator.evaluate(batch, &options) {
+        Ok(gputess::backend::Output::F32(out)) => {
+            write_result(&parsed.regroup(Ok(out))?, &args.output)
         }
-        BackendArg::Cpu => write_result(
-            &parsed.regroup(cpu::evaluate(batch, &options))?,
-            &args.output,
-        ),
+        Ok(gputess::backend::Output::F64(out)) => {
+            write_result(&parsed.regroup(Ok(out))?, &args.output)
+        }
+        Err(e) => Err(parsed.group_error(e)),
     }
 }
 
@@ -958,8 +1010,8 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
         .max_output
         .unwrap_or_else(gputess::eval::default_max_output_bytes);
     let start = Instant::now();
-    let (vertices, triangles, seconds, on) = match args.backend {
-        BackendArg::Cpu => {
+    let (vertices, triangles, seconds, on) = match engine_for(args.backend)? {
+        None => {
             let rates = args
                 .tolerance
                 .map(|t| surface::adaptive_rates(&patches, t))
@@ -973,8 +1025,7 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
             let counts = (mesh.positions.len(), mesh.triangle_count());
             (counts.0, counts.1, seconds, "the CPU reference".to_string())
         }
-        BackendArg::Gpu => {
-            let engine = Engine::new()?;
+        Some(engine) => {
             let start = Instant::now();
             // The f32 error of the vertices counts against the tolerance.
             let rates = args
@@ -1085,6 +1136,12 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
 }
 
 fn info() -> Result<(), Error> {
+    let choice = gputess::backend::auto_choice(gputess::backend::probe_adapter().as_ref(), None);
+    println!("auto:     {} ({})", choice.backend, choice.reason);
+    println!(
+        "cpu:      {} threads for the fast CPU backend",
+        rayon::current_num_threads()
+    );
     let engine = Engine::new()?;
     let info = engine.adapter_info();
     let limits = engine.device().limits();

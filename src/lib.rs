@@ -37,6 +37,7 @@
 //! batches, validated once), [`cpu`] and [`gpu`] (the two backends),
 //! [`eval`] (their shared output), [`io`] (JSON and NPY).
 
+pub mod backend;
 pub mod batch;
 pub mod bench;
 pub mod cpu;
@@ -50,6 +51,7 @@ pub mod render;
 mod scale;
 pub mod surface;
 
+pub use backend::{evaluate, Backend, Precision};
 pub use batch::{CurveBatch, Sampling};
 pub use curve::TypedCurve;
 pub use curve::{BezierCurve, Method};

@@ -1427,3 +1427,95 @@ fn implicit_classify_reads_and_writes_npy() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.npy"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every backend of `eval` answers; the f64 ones agree to rounding, `cpu
+/// --precision f32` writes f32, and precisions a backend does not compute
+/// are refused. `info` says what `auto` picks and why.
+#[test]
+fn eval_backends_and_precisions() {
+    let reference = json_output(
+        &["eval", "-", "--backend", "cpu-reference", "--derivatives"],
+        Some(EXAMPLE),
+    );
+    for backend in ["auto", "cpu"] {
+        let json = json_output(
+            &["eval", "-", "--backend", backend, "--derivatives"],
+            Some(EXAMPLE),
+        );
+        for key in ["points", "derivatives"] {
+            for curve in 0..3 {
+                let got = points_of(&json, curve, key);
+                let expected = points_of(&reference, curve, key);
+                assert_eq!(got.len(), expected.len());
+                for (g, e) in got.iter().flatten().zip(expected.iter().flatten()) {
+                    // The example's coordinates are within 100 and degrees
+                    // within 4: gamma_{3n+6} in f64 times 1e3 covers both.
+                    assert!(
+                        (g - e).abs() <= 1e-12 * (1.0 + e.abs()),
+                        "{backend} {key}: {g} vs {e}"
+                    );
+                }
+            }
+        }
+    }
+    let dir = temp_dir("precision");
+    let output = dir.join("f32.npy");
+    let out = gputess(
+        &[
+            "eval",
+            "-",
+            "--backend",
+            "cpu",
+            "--precision",
+            "f32",
+            "--samples",
+            "5",
+            "-o",
+            output.to_str().unwrap(),
+        ],
+        Some(r#"{"curves": [{"points": [[0, 0], [1, 1]]}, {"points": [[1, 1], [2, 3]]}]}"#),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&output).unwrap();
+    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
+    assert!(
+        header.contains("'<f4'") && header.contains("(2, 5, 2)"),
+        "{header}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    refused(
+        &["eval", "-", "--backend", "gpu", "--precision", "f64"],
+        Some(EXAMPLE),
+        "the GPU kernels compute in f32",
+    );
+    refused(
+        &[
+            "eval",
+            "-",
+            "--backend",
+            "cpu-reference",
+            "--precision",
+            "f32",
+        ],
+        Some(EXAMPLE),
+        "the reference computes in f64",
+    );
+    let info = gputess(&["info"], None);
+    let text = String::from_utf8_lossy(&info.stdout);
+    let auto = text
+        .lines()
+        .find(|l| l.starts_with("auto:"))
+        .unwrap_or_default();
+    assert!(
+        auto.starts_with("auto:     cpu (") || auto.starts_with("auto:     gpu ("),
+        "{text}"
+    );
+    if text.contains("type:     Cpu") {
+        assert!(auto.contains("DeviceType::Cpu"), "{text}");
+    }
+}

@@ -258,3 +258,93 @@ fn empty_batches_and_single_samples() {
         &[0.0, 0.0, 2.0, 4.0]
     );
 }
+
+#[test]
+fn evaluators_run_the_backend_they_name() {
+    use gputess::backend::{Backend, Evaluator, Output, Precision};
+    let batch = random_batch(21, 200, 12, 40);
+    let options = with_derivatives();
+    let cpu = Evaluator::new(Backend::Cpu, None).expect("cpu");
+    assert_eq!(cpu.precision(), Precision::F64);
+    assert_eq!(
+        cpu.evaluate(&batch, &options).expect("evaluate"),
+        Output::F64(fast::evaluate::<f64>(&batch, &options).expect("fast"))
+    );
+    let cpu32 = Evaluator::new(Backend::Cpu, Some(Precision::F32)).expect("cpu f32");
+    assert_eq!(
+        cpu32.evaluate(&batch, &options).expect("evaluate"),
+        Output::F32(fast::evaluate::<f32>(&batch, &options).expect("fast"))
+    );
+    let reference = Evaluator::new(Backend::CpuReference, None).expect("reference");
+    assert_eq!(
+        reference.evaluate(&batch, &options).expect("evaluate"),
+        Output::F64(cpu::evaluate(&batch, &options).expect("reference"))
+    );
+    if let Some(engine) = common::engine() {
+        let gpu = Evaluator::from_engine(engine.clone());
+        assert_eq!(gpu.backend(), Backend::Gpu);
+        assert_eq!(
+            gpu.evaluate(&batch, &options).expect("evaluate"),
+            Output::F32(engine.evaluate(&batch, &options).expect("gpu"))
+        );
+    }
+}
+
+#[test]
+fn evaluators_refuse_precisions_their_backend_does_not_compute() {
+    use gputess::backend::{Backend, Evaluator, Precision};
+    for (backend, precision, says) in [
+        (
+            Backend::Gpu,
+            Precision::F64,
+            "the GPU kernels compute in f32",
+        ),
+        (
+            Backend::CpuReference,
+            Precision::F32,
+            "the reference computes in f64",
+        ),
+    ] {
+        match Evaluator::new(backend, Some(precision)) {
+            Err(Error::InvalidOption { option, reason }) => {
+                assert_eq!(option, "--precision");
+                assert!(reason.contains(says), "{reason}");
+            }
+            other => panic!("{backend} with {precision}: expected a refusal, got {other:?}"),
+        }
+    }
+}
+
+/// `auto` follows the adapter wgpu offers: on lavapipe (CI) the fast CPU
+/// backend in f64, on a hardware GPU the kernels in f32; f64 asked for
+/// always means the CPU.
+#[test]
+fn auto_follows_the_adapter() {
+    use gputess::backend::{auto_choice, probe_adapter, Backend, Evaluator, Output, Precision};
+    let adapter = probe_adapter();
+    let expected = auto_choice(adapter.as_ref(), None);
+    let auto = Evaluator::new(Backend::Auto, None).expect("auto");
+    assert_eq!(auto.backend(), expected.backend);
+    assert_eq!(auto.reason(), expected.reason);
+    let software = adapter
+        .as_ref()
+        .is_none_or(|a| a.device_type == wgpu::DeviceType::Cpu);
+    assert_eq!(
+        auto.backend() == Backend::Cpu,
+        software,
+        "{}",
+        auto.reason()
+    );
+    let f64_auto = Evaluator::new(Backend::Auto, Some(Precision::F64)).expect("auto f64");
+    assert_eq!(f64_auto.backend(), Backend::Cpu);
+    let mut batch = CurveBatch::new();
+    batch
+        .push_points(&[[1.0, 2.0], [3.0, 6.0]], None, Sampling::Uniform(3))
+        .expect("line");
+    let out = gputess::evaluate(&batch, &EvalOptions::new()).expect("default evaluate");
+    assert_eq!(out.positions_f64(), vec![1.0, 2.0, 2.0, 4.0, 3.0, 6.0]);
+    assert_eq!(
+        matches!(out, Output::F64(_)),
+        auto.backend() == Backend::Cpu
+    );
+}

@@ -66,6 +66,11 @@ pub trait FastScalar:
     const EXPONENT_RANGE: (i32, i32);
     /// The largest finite value, as f64.
     const MAX: f64;
+    /// The magnitudes of a polynomial curve's largest coordinate for which
+    /// it is evaluated unscaled: from `2^-24` (f32; `2^-53` in f64) above
+    /// which a product's underflow loses less than the bounds' absolute
+    /// term, to `2^100` (`2^1000`) below which no sum can overflow.
+    const UNSCALED: (f64, f64);
     /// The value, exactly, as f64.
     fn to_f64(self) -> f64;
 }
@@ -76,6 +81,7 @@ impl FastScalar for f32 {
     const MAX_WEIGHT_RATIO: f64 = crate::gpu::GPU_MAX_WEIGHT_RATIO;
     const EXPONENT_RANGE: (i32, i32) = (-126, 127);
     const MAX: f64 = f32::MAX as f64;
+    const UNSCALED: (f64, f64) = (5.960_464_477_539_063e-8, 1.267_650_600_228_229_4e30);
     fn to_f64(self) -> f64 {
         f64::from(self)
     }
@@ -87,6 +93,7 @@ impl FastScalar for f64 {
     const MAX_WEIGHT_RATIO: f64 = super::MAX_WEIGHT_RATIO;
     const EXPONENT_RANGE: (i32, i32) = (-1021, 1021);
     const MAX: f64 = f64::MAX;
+    const UNSCALED: (f64, f64) = (1.110_223_024_625_156_5e-16, 1.071_508_607_186_267_3e301);
     fn to_f64(self) -> f64 {
         self
     }
@@ -119,10 +126,11 @@ pub fn evaluate<S: FastScalar>(
     options: &EvalOptions,
 ) -> Result<Evaluated<S>, Error> {
     options.check_output_size::<S>(batch)?;
-    let mut positions = zeroed::<S>(batch.total_scalars());
+    let mut positions = zeroed::<S>(batch.total_scalars())?;
     let mut derivatives = options
         .derivatives
-        .then(|| zeroed::<S>(batch.total_scalars()));
+        .then(|| zeroed::<S>(batch.total_scalars()))
+        .transpose()?;
     let may_overflow = fill(batch, &mut positions, derivatives.as_deref_mut())?;
     let out = Evaluated::new(batch, positions, derivatives);
     if may_overflow {
@@ -179,13 +187,18 @@ pub fn evaluate_into<S: FastScalar>(
     Ok(())
 }
 
-/// A zero-filled output array. Zeroed memory comes straight from the
-/// operating system, so this costs nothing until the evaluation writes it.
+/// A zero-filled output array, or [`Error::TooLarge`] where the process
+/// cannot get the memory.
 ///
-/// The caller has checked the size against the output cap, so the
-/// allocation stays within the memory the process can get.
-fn zeroed<S: FastScalar>(scalars: usize) -> Vec<S> {
-    vec![S::default(); scalars]
+/// Zeroed memory comes straight from the operating system, untouched, so
+/// the evaluation's parallel writes are the first to touch it; an
+/// allocation that filled it here would fault every page on one thread.
+/// Rust's zeroed allocation aborts on failure instead of returning an
+/// error, so an ordinary fallible allocation of the same size probes the
+/// address space first (it maps and unmaps without touching a page).
+fn zeroed<S: FastScalar>(scalars: usize) -> Result<Vec<S>, Error> {
+    drop(super::allocate_output::<S>(scalars)?);
+    Ok(vec![S::default(); scalars])
 }
 
 /// Checks what the precision `S` limits for curve `i` (a coordinate `S`
@@ -291,11 +304,34 @@ fn fill<S: FastScalar>(
             let mut worker = Worker::<S>::default();
             let base = offset(curves.start);
             let mut may_overflow = false;
-            for i in curves {
-                let start = entries[i].output_scalar - base;
-                let end = offset(i + 1) - base;
-                let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
-                may_overflow |= worker.curve(batch, i, &mut p[start..end], d_curve)?;
+            let mut i = curves.start;
+            while i < curves.end {
+                let e = &entries[i];
+                let start = e.output_scalar - base;
+                if e.weight_offset.is_none() && e.param_offset.is_none() {
+                    // A run of polynomial curves of one shape, uniformly
+                    // sampled: one table, one dispatch, a tight loop.
+                    let same = |f: &crate::batch::CurveEntry| {
+                        f.weight_offset.is_none()
+                            && f.param_offset.is_none()
+                            && (f.degree, f.dimension, f.samples)
+                                == (e.degree, e.dimension, e.samples)
+                    };
+                    let run_end = i + entries[i..curves.end]
+                        .iter()
+                        .take_while(|f| same(f))
+                        .count();
+                    let end = offset(run_end) - base;
+                    let d_run = d.as_deref_mut().map(|d| &mut d[start..end]);
+                    may_overflow |=
+                        worker.polynomial_run(batch, i..run_end, &mut p[start..end], d_run)?;
+                    i = run_end;
+                } else {
+                    let end = offset(i + 1) - base;
+                    let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
+                    may_overflow |= worker.curve(batch, i, &mut p[start..end], d_curve)?;
+                    i += 1;
+                }
             }
             Ok(may_overflow)
         })
@@ -347,7 +383,7 @@ impl<S: FastScalar> Worker<S> {
                     table: &self.table,
                     coefficients: &self.coefficients,
                     weights: rational.then_some(&self.weights[..]),
-                    scale,
+                    scale: Some(scale),
                 };
                 match degree + 1 {
                     2 => work.run::<$d, $w, 2>(positions, derivatives),
@@ -366,6 +402,96 @@ impl<S: FastScalar> Worker<S> {
             2 => by_degree!(2, 16),
             3 => by_degree!(3, 24),
             _ => by_degree!(4, 32),
+        }
+        Ok(may_overflow)
+    }
+
+    /// Evaluates `curves`, consecutive polynomial curves of one degree,
+    /// dimension and uniform sample count, whose outputs fill `positions`
+    /// (and `derivatives`) in order.
+    fn polynomial_run(
+        &mut self,
+        batch: &CurveBatch,
+        curves: std::ops::Range<usize>,
+        positions: &mut [S],
+        derivatives: Option<&mut [S]>,
+    ) -> Result<bool, Error> {
+        let first = &batch.entries()[curves.start];
+        let (degree, dimension) = (first.degree as usize, first.dimension as usize);
+        self.table.build_uniform(
+            degree,
+            dimension,
+            first.samples as usize,
+            derivatives.is_some(),
+        );
+        macro_rules! by_degree {
+            ($d:literal, $w:literal) => {
+                match degree + 1 {
+                    2 => self.polynomial_curves::<$d, $w, 2>(batch, curves, positions, derivatives),
+                    3 => self.polynomial_curves::<$d, $w, 3>(batch, curves, positions, derivatives),
+                    4 => self.polynomial_curves::<$d, $w, 4>(batch, curves, positions, derivatives),
+                    5 => self.polynomial_curves::<$d, $w, 5>(batch, curves, positions, derivatives),
+                    6 => self.polynomial_curves::<$d, $w, 6>(batch, curves, positions, derivatives),
+                    7 => self.polynomial_curves::<$d, $w, 7>(batch, curves, positions, derivatives),
+                    8 => self.polynomial_curves::<$d, $w, 8>(batch, curves, positions, derivatives),
+                    _ => self.polynomial_curves::<$d, $w, 0>(batch, curves, positions, derivatives),
+                }
+            };
+        }
+        match dimension {
+            1 => by_degree!(1, 8),
+            2 => by_degree!(2, 16),
+            3 => by_degree!(3, 24),
+            _ => by_degree!(4, 32),
+        }
+    }
+
+    /// The loop of [`Worker::polynomial_run`] for one shape. A curve whose
+    /// largest coordinate lies in [`FastScalar::UNSCALED`] is evaluated as
+    /// it is: scaling by powers of two changes no rounding where nothing
+    /// overflows or leaves the normal range, and in that window the
+    /// products cannot overflow and what underflows stays below the
+    /// absolute terms of the bounds; any other curve is scaled first.
+    fn polynomial_curves<const D: usize, const W: usize, const POINTS: usize>(
+        &mut self,
+        batch: &CurveBatch,
+        curves: std::ops::Range<usize>,
+        positions: &mut [S],
+        mut derivatives: Option<&mut [S]>,
+    ) -> Result<bool, Error> {
+        let entries = batch.entries();
+        let coords = batch.raw_coords();
+        let first = &entries[curves.start];
+        let (points, per_curve) = (first.degree as usize + 1, first.samples as usize * D);
+        let growth = (8 * first.degree.max(1)) as f64;
+        let (low, high) = S::UNSCALED;
+        let mut may_overflow = false;
+        for (k, i) in curves.enumerate() {
+            let offset = entries[i].coord_offset;
+            let control = &coords[offset..offset + points * D];
+            let largest = control.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let scale = if (low..=high).contains(&largest) {
+                self.coefficients.clear();
+                self.coefficients
+                    .extend(control.iter().map(|&x| S::from_f64(x)));
+                None
+            } else {
+                let curve = batch.curve(i);
+                check_limits::<S>(i, &curve, largest)?;
+                Some(self.scale(&curve, largest))
+            };
+            may_overflow |= largest * growth >= S::MAX / 2.0;
+            let work = Work {
+                table: &self.table,
+                coefficients: &self.coefficients,
+                weights: None,
+                scale,
+            };
+            let out = &mut positions[k * per_curve..(k + 1) * per_curve];
+            let out_d = derivatives
+                .as_deref_mut()
+                .map(|d| &mut d[k * per_curve..(k + 1) * per_curve]);
+            work.run::<D, W, POINTS>(out, out_d);
         }
         Ok(may_overflow)
     }
@@ -531,7 +657,8 @@ struct Work<'a, S> {
     table: &'a BasisTable<S>,
     coefficients: &'a [S],
     weights: Option<&'a [S]>,
-    scale: S,
+    /// `2^a`, or `None` for an unscaled curve.
+    scale: Option<S>,
 }
 
 /// `acc[k] = sum_i block[i][k] * points[i][k % D]` over one block's `W`
@@ -545,11 +672,11 @@ fn accumulate<S: FastScalar, const D: usize, const W: usize, const POINTS: usize
 ) -> [S; W] {
     let points = if POINTS == 0 { points } else { POINTS };
     let mut acc = [S::default(); W];
-    for (basis, point) in block
-        .chunks_exact(W)
-        .zip(coordinates.chunks_exact(D))
-        .take(points)
-    {
+    for i in 0..points {
+        // Plain slices: LLVM vectorises this shape reliably (fixed-size
+        // chunk views measured 4x slower here).
+        let basis = &block[i * W..i * W + W];
+        let point = &coordinates[i * D..i * D + D];
         for k in 0..W {
             acc[k] = acc[k] + basis[k] * point[k % D];
         }
@@ -567,7 +694,11 @@ fn accumulate_weights<S: FastScalar, const D: usize, const W: usize, const POINT
 ) -> [S; W] {
     let points = if POINTS == 0 { points } else { POINTS };
     let mut acc = [S::default(); W];
-    for (basis, &weight) in block.chunks_exact(W).zip(weights).take(points) {
+    for i in 0..points {
+        // Plain slices: LLVM vectorises this shape reliably (fixed-size
+        // chunk views measured 4x slower here).
+        let basis = &block[i * W..i * W + W];
+        let weight = weights[i];
         for k in 0..W {
             acc[k] = acc[k] + basis[k] * weight;
         }
@@ -576,6 +707,39 @@ fn accumulate_weights<S: FastScalar, const D: usize, const W: usize, const POINT
 }
 
 impl<S: FastScalar> Work<'_, S> {
+    /// The common case on its own, so that nothing but the sums sits in
+    /// the loop: a polynomial curve's positions, full blocks first.
+    fn positions<const D: usize, const W: usize, const POINTS: usize>(&self, positions: &mut [S]) {
+        let table = self.table;
+        let points = table.degree + 1;
+        let block_len = points * W;
+        let scalars = table.samples * D;
+        let full = scalars / W;
+        let (head, tail) = positions[..scalars].split_at_mut(full * W);
+        for (out, block) in head
+            .chunks_exact_mut(W)
+            .zip(table.values.chunks_exact(block_len))
+        {
+            let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
+            if let Some(scale) = self.scale {
+                for x in &mut value {
+                    *x = *x * scale;
+                }
+            }
+            out.copy_from_slice(&value);
+        }
+        if !tail.is_empty() {
+            let block = &table.values[full * block_len..(full + 1) * block_len];
+            let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
+            if let Some(scale) = self.scale {
+                for x in &mut value {
+                    *x = *x * scale;
+                }
+            }
+            tail.copy_from_slice(&value[..tail.len()]);
+        }
+    }
+
     /// Evaluates the curve: `D` coordinates per sample, `W = LANES D`
     /// slots per block, `POINTS` control points (0: any).
     fn run<const D: usize, const W: usize, const POINTS: usize>(
@@ -586,6 +750,9 @@ impl<S: FastScalar> Work<'_, S> {
         let table = self.table;
         let points = table.degree + 1;
         let block_len = points * W;
+        if derivatives.is_none() && self.weights.is_none() {
+            return self.positions::<D, W, POINTS>(positions);
+        }
         for b in 0..table.samples.div_ceil(LANES) {
             let first = b * W;
             let count = W.min(table.samples * D - first);
@@ -612,8 +779,10 @@ impl<S: FastScalar> Work<'_, S> {
             }
             let scale = self.scale;
             let write = |out: &mut [S], mut lanes: [S; W]| {
-                for x in &mut lanes {
-                    *x = *x * scale;
+                if let Some(scale) = scale {
+                    for x in &mut lanes {
+                        *x = *x * scale;
+                    }
                 }
                 if count == W {
                     out[first..first + W].copy_from_slice(&lanes);

@@ -458,7 +458,7 @@ fn zero_copy_features(adapter: &wgpu::Adapter) -> wgpu::Features {
 }
 
 /// Vulkan first, then GL, unless `WGPU_BACKEND` names the backends.
-async fn request_adapter() -> Result<wgpu::Adapter, Error> {
+pub(crate) async fn request_adapter() -> Result<wgpu::Adapter, Error> {
     let from_env = wgpu::Backends::from_env();
     let attempts: Vec<wgpu::Backends> = match from_env {
         Some(backends) => vec![backends],

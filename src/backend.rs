@@ -1,0 +1,311 @@
+//! Choosing where a batch is evaluated: the GPU kernels, the fast CPU
+//! backend or the f64 reference, by hand or automatically.
+//!
+//! [`Backend::Auto`] takes the GPU when the adapter is real hardware, and
+//! the fast CPU backend when there is no adapter or the only one is a
+//! software rasteriser (wgpu reports [`wgpu::DeviceType::Cpu`], as for
+//! Mesa's lavapipe and llvmpipe): such an adapter runs the kernels on the
+//! same cores, behind a driver, and cannot beat code written for them
+//! (1M cubics x 64 samples on a 2-core machine: about 1.2 s through
+//! lavapipe, about 0.1 s on the fast CPU backend).
+
+use std::fmt;
+use std::sync::OnceLock;
+
+use crate::batch::CurveBatch;
+use crate::error::Error;
+use crate::eval::{EvalOptions, Evaluated};
+use crate::gpu::Engine;
+
+/// Where an evaluation runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Backend {
+    /// The GPU on a hardware adapter, else the fast CPU backend (module
+    /// docs).
+    #[default]
+    Auto,
+    /// The f32 WGSL kernels ([`crate::gpu::Engine`]), on whatever adapter
+    /// wgpu finds, software ones included.
+    Gpu,
+    /// The fast CPU backend ([`crate::cpu::fast`]): f64 by default, f32 on
+    /// request, on every core.
+    Cpu,
+    /// The plain f64 reference ([`crate::cpu::evaluate`]), one thread: the
+    /// specification the others are tested against.
+    CpuReference,
+}
+
+impl fmt::Display for Backend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Backend::Auto => "auto",
+            Backend::Gpu => "gpu",
+            Backend::Cpu => "cpu",
+            Backend::CpuReference => "cpu-reference",
+        })
+    }
+}
+
+/// The scalar type of an evaluation's output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Precision {
+    /// `f32`: what the GPU computes; on the CPU, half the bytes to write.
+    F32,
+    /// `f64`: the CPU backends' default.
+    F64,
+}
+
+impl fmt::Display for Precision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        })
+    }
+}
+
+/// An evaluation's result in the precision it was computed in.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Output {
+    /// From the GPU, or the fast CPU backend asked for f32.
+    F32(Evaluated<f32>),
+    /// From the CPU backends.
+    F64(Evaluated<f64>),
+}
+
+impl Output {
+    /// The precision of the values.
+    #[must_use]
+    pub fn precision(&self) -> Precision {
+        match self {
+            Output::F32(_) => Precision::F32,
+            Output::F64(_) => Precision::F64,
+        }
+    }
+
+    /// Every position, widened to f64 (a copy; match on the variants to
+    /// read the values in place).
+    #[must_use]
+    pub fn positions_f64(&self) -> Vec<f64> {
+        match self {
+            Output::F32(e) => e.positions().iter().map(|&x| f64::from(x)).collect(),
+            Output::F64(e) => e.positions().to_vec(),
+        }
+    }
+}
+
+/// What [`Backend::Auto`] resolves to on this machine, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    /// [`Backend::Gpu`] or [`Backend::Cpu`].
+    pub backend: Backend,
+    /// One sentence for people, naming the adapter.
+    pub reason: String,
+}
+
+/// The choice of [`Backend::Auto`] given the adapter wgpu offers (`None`:
+/// none) and the precision asked for (`None`: the backend's own).
+///
+/// ```
+/// use gputess::backend::{auto_choice, Backend, Precision};
+/// assert_eq!(auto_choice(None, None).backend, Backend::Cpu);
+/// let mut software = wgpu::AdapterInfo::new(wgpu::DeviceType::Cpu, wgpu::Backend::Vulkan);
+/// software.name = "llvmpipe".into();
+/// assert_eq!(auto_choice(Some(&software), None).backend, Backend::Cpu);
+/// let mut card = wgpu::AdapterInfo::new(wgpu::DeviceType::DiscreteGpu, wgpu::Backend::Vulkan);
+/// card.name = "NVIDIA H100".into();
+/// assert_eq!(auto_choice(Some(&card), None).backend, Backend::Gpu);
+/// assert_eq!(auto_choice(Some(&card), Some(Precision::F64)).backend, Backend::Cpu);
+/// ```
+#[must_use]
+pub fn auto_choice(adapter: Option<&wgpu::AdapterInfo>, precision: Option<Precision>) -> Choice {
+    let cpu = |reason: String| Choice {
+        backend: Backend::Cpu,
+        reason,
+    };
+    match adapter {
+        None => cpu("no GPU adapter was found, so the fast CPU backend runs".into()),
+        Some(_) if precision == Some(Precision::F64) => {
+            cpu("f64 output was asked for and the GPU kernels compute in f32".into())
+        }
+        Some(info) if info.device_type == wgpu::DeviceType::Cpu => cpu(format!(
+            "the only adapter, {} ({:?}), is a software rasteriser on the CPU \
+             (wgpu reports DeviceType::Cpu), and the fast CPU backend is faster on the same cores",
+            info.name, info.backend
+        )),
+        Some(info) => Choice {
+            backend: Backend::Gpu,
+            reason: format!(
+                "{} ({:?}) is a hardware adapter ({:?})",
+                info.name, info.backend, info.device_type
+            ),
+        },
+    }
+}
+
+/// The adapter [`crate::gpu::Engine::new`] would open, without opening a
+/// device on it; `None` when there is none.
+#[must_use]
+pub fn probe_adapter() -> Option<wgpu::AdapterInfo> {
+    pollster::block_on(crate::gpu::request_adapter())
+        .ok()
+        .map(|a| a.get_info())
+}
+
+/// A backend opened once for many evaluations: the GPU engine when the
+/// backend needs one, the choice [`Backend::Auto`] made, and the precision.
+///
+/// ```
+/// use gputess::backend::{Backend, Evaluator, Output, Precision};
+/// use gputess::{CurveBatch, EvalOptions, Sampling};
+/// let mut batch = CurveBatch::new();
+/// batch.push_points(&[[0.0, 0.0], [2.0, 4.0]], None, Sampling::Uniform(3))?;
+/// let evaluator = Evaluator::new(Backend::Cpu, Some(Precision::F32))?;
+/// match evaluator.evaluate(&batch, &EvalOptions::new())? {
+///     Output::F32(out) => assert_eq!(out.positions(), &[0.0, 0.0, 1.0, 2.0, 2.0, 4.0]),
+///     Output::F64(_) => unreachable!("f32 was asked for"),
+/// }
+/// # Ok::<(), gputess::Error>(())
+/// ```
+#[derive(Clone)]
+pub struct Evaluator {
+    backend: Backend,
+    precision: Precision,
+    reason: String,
+    engine: Option<Engine>,
+}
+
+impl fmt::Debug for Evaluator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Evaluator")
+            .field("backend", &self.backend)
+            .field("precision", &self.precision)
+            .field("reason", &self.reason)
+            .field("engine", &self.engine.as_ref().map(Engine::describe))
+            .finish()
+    }
+}
+
+impl Evaluator {
+    /// Resolves `backend` ([`Backend::Auto`] probes the adapter) and opens
+    /// the GPU engine if it is needed. `precision` `None` means the
+    /// backend's own: f32 on the GPU, f64 on the CPU backends.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for a precision the backend does not
+    /// compute (f64 on the GPU, f32 from the f64 reference);
+    /// [`Error::NoAdapter`] and [`Error::Device`] when [`Backend::Gpu`] (or
+    /// `Auto` on a hardware adapter) cannot open its device.
+    pub fn new(backend: Backend, precision: Option<Precision>) -> Result<Self, Error> {
+        let (backend, reason) = match backend {
+            Backend::Auto => {
+                let choice = auto_choice(probe_adapter().as_ref(), precision);
+                (choice.backend, choice.reason)
+            }
+            other => (other, format!("--backend {other} was asked for")),
+        };
+        let precision = match (backend, precision) {
+            (Backend::Gpu, Some(Precision::F64)) => {
+                return Err(Error::InvalidOption {
+                    option: "--precision",
+                    reason: "f64: the GPU kernels compute in f32; use --backend cpu for f64".into(),
+                })
+            }
+            (Backend::CpuReference, Some(Precision::F32)) => {
+                return Err(Error::InvalidOption {
+                    option: "--precision",
+                    reason: "f32: the reference computes in f64; use --backend cpu for f32".into(),
+                })
+            }
+            (Backend::Gpu, _) => Precision::F32,
+            (_, Some(p)) => p,
+            (_, None) => Precision::F64,
+        };
+        let engine = match backend {
+            Backend::Gpu => Some(Engine::new()?),
+            _ => None,
+        };
+        Ok(Evaluator {
+            backend,
+            precision,
+            reason,
+            engine,
+        })
+    }
+
+    /// Wraps an engine the caller already has: [`Backend::Gpu`], f32.
+    #[must_use]
+    pub fn from_engine(engine: Engine) -> Self {
+        Evaluator {
+            backend: Backend::Gpu,
+            precision: Precision::F32,
+            reason: format!("the engine on {} was given", engine.describe()),
+            engine: Some(engine),
+        }
+    }
+
+    /// The backend in use (never [`Backend::Auto`]).
+    #[must_use]
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    /// The precision of the outputs.
+    #[must_use]
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    /// Why this backend runs, for people.
+    #[must_use]
+    pub fn reason(&self) -> &str {
+        &self.reason
+    }
+
+    /// The GPU engine, when the backend is [`Backend::Gpu`].
+    #[must_use]
+    pub fn engine(&self) -> Option<&Engine> {
+        self.engine.as_ref()
+    }
+
+    /// Evaluates `batch` on this backend.
+    ///
+    /// # Errors
+    /// Whatever the backend's own entry point returns for the batch.
+    pub fn evaluate(&self, batch: &CurveBatch, options: &EvalOptions) -> Result<Output, Error> {
+        match (&self.engine, self.backend, self.precision) {
+            (Some(engine), _, _) => engine.evaluate(batch, options).map(Output::F32),
+            (None, Backend::CpuReference, _) => {
+                crate::cpu::evaluate(batch, options).map(Output::F64)
+            }
+            (None, _, Precision::F32) => {
+                crate::cpu::fast::evaluate(batch, options).map(Output::F32)
+            }
+            (None, _, Precision::F64) => {
+                crate::cpu::fast::evaluate(batch, options).map(Output::F64)
+            }
+        }
+    }
+}
+
+/// Evaluates `batch` with [`Backend::Auto`] and the backend's own
+/// precision, on an [`Evaluator`] opened at the first call and shared by
+/// every later one in the process.
+///
+/// ```
+/// let mut batch = gputess::CurveBatch::new();
+/// batch.push_points(&[[0.0], [1.0], [2.0]], None, gputess::Sampling::Uniform(3))?;
+/// let out = gputess::evaluate(&batch, &gputess::EvalOptions::new())?;
+/// assert_eq!(out.positions_f64(), vec![0.0, 1.0, 2.0]);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// As [`Evaluator::new`] (at the first call) and [`Evaluator::evaluate`].
+pub fn evaluate(batch: &CurveBatch, options: &EvalOptions) -> Result<Output, Error> {
+    static DEFAULT: OnceLock<Result<Evaluator, Error>> = OnceLock::new();
+    match DEFAULT.get_or_init(|| Evaluator::new(Backend::Auto, None)) {
+        Ok(evaluator) => evaluator.evaluate(batch, options),
+        Err(e) => Err(e.clone()),
+    }
+}
