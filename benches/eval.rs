@@ -52,10 +52,16 @@ fn bench(c: &mut Criterion) {
     let mut out32 = vec![0.0f32; batch.total_scalars()];
     let mut out64 = vec![0.0f64; batch.total_scalars()];
     group.bench_function("cpu_fast_f32_into", |b| {
-        b.iter(|| cpu::fast::evaluate_into(&batch, &mut out32, None).expect("evaluate"))
+        b.iter(|| {
+            cpu::fast::evaluate_into(&batch, Method::DeCasteljau, &mut out32, None)
+                .expect("evaluate")
+        })
     });
     group.bench_function("cpu_fast_f64_into", |b| {
-        b.iter(|| cpu::fast::evaluate_into(&batch, &mut out64, None).expect("evaluate"))
+        b.iter(|| {
+            cpu::fast::evaluate_into(&batch, Method::DeCasteljau, &mut out64, None)
+                .expect("evaluate")
+        })
     });
     group.bench_function("cpu_fast_f32", |b| {
         b.iter(|| cpu::fast::evaluate::<f32>(&batch, &options).expect("evaluate"))

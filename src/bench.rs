@@ -290,7 +290,7 @@ pub fn measure(
             "cpu-f32-into",
             "fast CPU, f32, into a reused buffer",
             f32_bytes,
-            seconds(|| fast::evaluate_into(batch, &mut buffer_f32, None))?,
+            seconds(|| fast::evaluate_into(batch, Method::DeCasteljau, &mut buffer_f32, None))?,
         );
         record(
             "cpu-f64",
@@ -302,7 +302,7 @@ pub fn measure(
             "cpu-f64-into",
             "fast CPU, f64, into a reused buffer",
             f32_bytes * 2,
-            seconds(|| fast::evaluate_into(batch, &mut buffer_f64, None))?,
+            seconds(|| fast::evaluate_into(batch, Method::DeCasteljau, &mut buffer_f64, None))?,
         );
         record(
             "cpu-f32-derivatives",

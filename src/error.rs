@@ -622,6 +622,16 @@ pub enum Error {
         /// The cap.
         cap: u64,
     },
+    /// The adapter's compiler does not keep the error-free
+    /// transformations of compensated evaluation exact (see
+    /// [`crate::gpu::Engine::compensated_arithmetic`]).
+    #[error("compensated evaluation is not available on {adapter}: its compiler does not keep TwoSum and TwoProduct exact ({detail}); use the CPU backend (--backend cpu), which does")]
+    CompensationUnavailable {
+        /// The adapter, as [`crate::gpu::Engine::describe`] puts it.
+        adapter: String,
+        /// What the self-test found.
+        detail: String,
+    },
     /// A command-line or API option has an unusable value.
     #[error("invalid {option}: {reason}")]
     InvalidOption {

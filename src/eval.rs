@@ -25,6 +25,9 @@ pub struct EvalOptions {
     /// A batch over the cap is refused with [`Error::OutputTooLarge`]
     /// naming the curve that crosses it, before anything is allocated.
     pub max_output_bytes: Option<u64>,
+    /// Set by the GPU's compensated self-test so that its own evaluation
+    /// does not wait for itself.
+    pub(crate) self_test: bool,
 }
 
 impl EvalOptions {
@@ -35,6 +38,7 @@ impl EvalOptions {
             method: Method::DeCasteljau,
             derivatives: false,
             max_output_bytes: None,
+            self_test: false,
         }
     }
 

@@ -6,11 +6,11 @@
 
 mod common;
 
-use common::{extreme_batch, random_batch};
+use common::{at_f32_parameters, extreme_batch, ill_conditioned_batch, random_batch};
 use gputess::cpu::{self, fast};
 use gputess::curve::MAX_DEGREE;
-use gputess::gpu::accuracy::{error_bounds, error_bounds_in};
-use gputess::{CurveBatch, CurveError, Error, EvalOptions, Evaluated, Sampling};
+use gputess::gpu::accuracy::{compensated_bounds, error_bounds, error_bounds_in};
+use gputess::{CurveBatch, CurveError, Error, EvalOptions, Evaluated, Method, Sampling};
 
 /// Largest |fast - reference| / bound over every component, positions and
 /// derivatives separately; fails on the first component over its bound.
@@ -160,11 +160,11 @@ fn evaluate_into_writes_the_same_values_and_checks_lengths() {
     let expected = fast::evaluate::<f64>(&batch, &with_derivatives()).expect("evaluate");
     let n = batch.total_scalars();
     let (mut p, mut d) = (vec![f64::NAN; n], vec![f64::NAN; n]);
-    fast::evaluate_into(&batch, &mut p, Some(&mut d)).expect("into");
+    fast::evaluate_into(&batch, Method::DeCasteljau, &mut p, Some(&mut d)).expect("into");
     assert_eq!(p, expected.positions());
     assert_eq!(Some(&d[..]), expected.derivatives());
     let mut short = vec![0.0f32; n - 1];
-    match fast::evaluate_into(&batch, &mut short, None) {
+    match fast::evaluate_into(&batch, Method::DeCasteljau, &mut short, None) {
         Err(Error::InvalidOption { option, reason }) => {
             assert_eq!(option, "positions");
             assert!(reason.contains(&n.to_string()), "{reason}");
@@ -174,7 +174,7 @@ fn evaluate_into_writes_the_same_values_and_checks_lengths() {
     let mut right = vec![0.0f32; n];
     let mut long = vec![0.0f32; n + 1];
     assert!(matches!(
-        fast::evaluate_into(&batch, &mut right, Some(&mut long)),
+        fast::evaluate_into(&batch, Method::DeCasteljau, &mut right, Some(&mut long)),
         Err(Error::InvalidOption {
             option: "derivatives",
             ..
@@ -346,5 +346,63 @@ fn auto_follows_the_adapter() {
     assert_eq!(
         matches!(out, Output::F64(_)),
         auto.backend() == Backend::Cpu
+    );
+}
+
+fn compensated() -> EvalOptions {
+    with_derivatives().with_method(Method::CompensatedDeCasteljau)
+}
+
+/// Errors of `got` against the reference, position by position.
+fn position_errors(batch: &CurveBatch, got: &Evaluated<f32>) -> Vec<f64> {
+    let reference = cpu::evaluate(batch, &EvalOptions::new()).expect("reference");
+    got.positions()
+        .iter()
+        .zip(reference.positions())
+        .map(|(&g, &r)| (f64::from(g) - r).abs())
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn compensated_f32_meets_its_bound_on_random_and_extreme_curves() {
+    for seed in 0..3 {
+        for batch in [
+            at_f32_parameters(&random_batch(500 + seed, 300, 32, 40)),
+            at_f32_parameters(&extreme_batch(600 + seed, 300, 32, 20)),
+        ] {
+            let got = fast::evaluate::<f32>(&batch, &compensated()).expect("compensated");
+            let worst = check(&batch, &got, |i, t| {
+                let b = compensated_bounds(&batch.curve(i), t);
+                (b.position, b.derivative)
+            });
+            eprintln!("seed {seed}: worst error / compensated bound {worst:?}");
+        }
+    }
+}
+
+/// Near multiple roots plain f32 loses almost everything; the compensated
+/// evaluation stays within its bound, orders of magnitude closer.
+#[test]
+fn compensated_f32_is_orders_of_magnitude_better_where_plain_f32_fails() {
+    let batch = ill_conditioned_batch(77, 400, 20, 32);
+    let got = fast::evaluate::<f32>(&batch, &compensated()).expect("compensated");
+    check(&batch, &got, |i, t| {
+        let b = compensated_bounds(&batch.curve(i), t);
+        (b.position, b.derivative)
+    });
+    let plain = fast::evaluate::<f32>(&batch, &EvalOptions::new()).expect("plain");
+    let (plain_error, compensated_error) = (
+        median(position_errors(&batch, &plain)),
+        median(position_errors(&batch, &got)),
+    );
+    eprintln!("median error: plain {plain_error:e}, compensated {compensated_error:e}");
+    assert!(
+        plain_error > 1e3 * compensated_error,
+        "plain {plain_error:e} vs compensated {compensated_error:e}"
     );
 }

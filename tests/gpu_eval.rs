@@ -13,6 +13,20 @@ use gputess::{cpu, CurveBatch, CurveError, Error, EvalOptions, Evaluated, Method
 /// by powers of two like the kernels, so extreme curves neither overflow
 /// nor underflow there) at the kernels' own f32 parameters.
 fn check_against_reference(batch: &CurveBatch, gpu: &Evaluated<f32>, method: Method) -> (f64, f64) {
+    check_within(batch, gpu, method, error_bounds)
+}
+
+/// Componentwise bounds of curve `i` of a batch at `t`: (positions,
+/// derivatives).
+type Bounds = fn(&CurveBatch, usize, f64) -> (Vec<f64>, Vec<f64>);
+
+/// [`check_against_reference`] with the bounds `bounds(batch, i, t)`.
+fn check_within(
+    batch: &CurveBatch,
+    gpu: &Evaluated<f32>,
+    method: Method,
+    bounds: Bounds,
+) -> (f64, f64) {
     let options = EvalOptions::new()
         .with_method(method)
         .with_derivatives(true);
@@ -31,7 +45,7 @@ fn check_against_reference(batch: &CurveBatch, gpu: &Evaluated<f32>, method: Met
         let derivatives = gpu.curve_derivatives(i);
         for j in 0..batch.samples(i) {
             let t = kernel_t(batch, i, j);
-            let (bound, bound_d) = error_bounds(batch, i, t);
+            let (bound, bound_d) = bounds(batch, i, t);
             for c in 0..d {
                 let k = j * d + c;
                 let got = gpu.curve_positions(i)[k];
@@ -396,4 +410,73 @@ fn device_errors_are_returned_not_lost() {
     }
     let gpu = engine.evaluate(&batch, &options).unwrap();
     check_against_reference(&batch, &gpu, Method::DeCasteljau);
+}
+
+fn compensated_bounds(batch: &CurveBatch, i: usize, t: f64) -> (Vec<f64>, Vec<f64>) {
+    let b = gputess::gpu::accuracy::compensated_bounds(&batch.curve(i), t);
+    (b.position, b.derivative)
+}
+
+/// On lavapipe and llvmpipe (CI) the self-test passes: TwoSum and
+/// TwoProduct stay exact behind the kernels' opaque operands. Where it
+/// fails, compensated evaluation is refused with the self-test's finding.
+#[test]
+fn compensated_kernels_meet_their_bound_where_the_self_test_passes() {
+    let Some(engine) = engine() else { return };
+    let options = EvalOptions::new()
+        .with_method(Method::CompensatedDeCasteljau)
+        .with_derivatives(true);
+    let batch = random_batch(0xc0c0, 5_000, GPU_MAX_DEGREE, 9);
+    if let Err(e) = engine.compensated_arithmetic() {
+        assert!(
+            !engine.adapter_info().name.contains("llvmpipe"),
+            "the self-test fails on llvmpipe, where it passed: {e}"
+        );
+        assert_eq!(engine.evaluate(&batch, &options), Err(e));
+        return;
+    }
+    let gpu = engine.evaluate(&batch, &options).expect("compensated");
+    let (worst, worst_d) = check_within(
+        &batch,
+        &gpu,
+        Method::CompensatedDeCasteljau,
+        compensated_bounds,
+    );
+    let extremes = extreme_batch(0xc0c1, 5_000, GPU_MAX_DEGREE, 7);
+    let gpu = engine
+        .evaluate(&extremes, &options)
+        .expect("compensated extremes");
+    check_within(
+        &extremes,
+        &gpu,
+        Method::CompensatedDeCasteljau,
+        compensated_bounds,
+    );
+    // Near multiple roots: plain de Casteljau against compensated.
+    let hard = common::ill_conditioned_batch(78, 400, GPU_MAX_DEGREE, 32);
+    let gpu = engine.evaluate(&hard, &options).expect("compensated");
+    check_within(
+        &hard,
+        &gpu,
+        Method::CompensatedDeCasteljau,
+        compensated_bounds,
+    );
+    let plain = engine.evaluate(&hard, &EvalOptions::new()).expect("plain");
+    let reference = cpu::evaluate(&hard, &EvalOptions::new()).expect("reference");
+    let median_error = |e: &Evaluated<f32>| {
+        let mut errors: Vec<f64> = e
+            .positions()
+            .iter()
+            .zip(reference.positions())
+            .map(|(&g, &r)| (f64::from(g) - r).abs())
+            .collect();
+        errors.sort_by(f64::total_cmp);
+        errors[errors.len() / 2]
+    };
+    let (plain_error, compensated_error) = (median_error(&plain), median_error(&gpu));
+    eprintln!(
+        "compensated on {}: worst error/bound {worst:.3} (derivatives {worst_d:.3}); near roots median error plain {plain_error:e}, compensated {compensated_error:e}",
+        engine.describe()
+    );
+    assert!(plain_error > 1e3 * compensated_error);
 }

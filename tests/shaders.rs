@@ -149,7 +149,7 @@ fn host_structs_match_the_wgsl_layouts() {
             low_end,
             medium_end,
             tile_count,
-            _padding0,
+            always_zero,
             low_workgroups_x,
             medium_workgroups_x,
             general_workgroups_x,

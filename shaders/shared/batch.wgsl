@@ -20,7 +20,8 @@ struct ChunkInfo {
     low_end: u32,
     medium_end: u32,
     tile_count: u32,
-    _padding0: u32,
+    // Always 0 (the compensated kernels hide values behind it).
+    always_zero: u32,
     // Workgroups along x of each tier's 2D dispatch.
     low_workgroups_x: u32,
     medium_workgroups_x: u32,

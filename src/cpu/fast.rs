@@ -31,7 +31,7 @@
 use rayon::prelude::*;
 
 use crate::batch::CurveBatch;
-use crate::curve::{binomial, BezierView, MAX_DEGREE};
+use crate::curve::{binomial, BezierView, Method, MAX_DEGREE};
 use crate::error::{CurveError, Error};
 use crate::eval::{EvalOptions, Evaluated, OutputScalar};
 use crate::gpu::accuracy::ErrorBounds;
@@ -71,6 +71,9 @@ pub trait FastScalar:
     /// which a product's underflow loses less than the bounds' absolute
     /// term, to `2^100` (`2^1000`) below which no sum can overflow.
     const UNSCALED: (f64, f64);
+    /// Dekker's splitting factor `2^ceil(p / 2) + 1` for a `p`-bit
+    /// significand: 4097 in f32, 134217729 in f64.
+    const SPLIT: f64;
     /// The value, exactly, as f64.
     fn to_f64(self) -> f64;
 }
@@ -82,6 +85,7 @@ impl FastScalar for f32 {
     const EXPONENT_RANGE: (i32, i32) = (-126, 127);
     const MAX: f64 = f32::MAX as f64;
     const UNSCALED: (f64, f64) = (5.960_464_477_539_063e-8, 1.267_650_600_228_229_4e30);
+    const SPLIT: f64 = 4097.0;
     fn to_f64(self) -> f64 {
         f64::from(self)
     }
@@ -94,6 +98,7 @@ impl FastScalar for f64 {
     const EXPONENT_RANGE: (i32, i32) = (-1021, 1021);
     const MAX: f64 = f64::MAX;
     const UNSCALED: (f64, f64) = (1.110_223_024_625_156_5e-16, 1.071_508_607_186_267_3e301);
+    const SPLIT: f64 = 134_217_729.0;
     fn to_f64(self) -> f64 {
         self
     }
@@ -131,7 +136,12 @@ pub fn evaluate<S: FastScalar>(
         .derivatives
         .then(|| zeroed::<S>(batch.total_scalars()))
         .transpose()?;
-    let may_overflow = fill(batch, &mut positions, derivatives.as_deref_mut())?;
+    let may_overflow = fill(
+        batch,
+        options.method,
+        &mut positions,
+        derivatives.as_deref_mut(),
+    )?;
     let out = Evaluated::new(batch, positions, derivatives);
     if may_overflow {
         out.check_finite(batch)
@@ -141,16 +151,17 @@ pub fn evaluate<S: FastScalar>(
 }
 
 /// [`evaluate`] into caller-owned arrays (reused from call to call, the
-/// fastest way to run many batches): `positions` (and `derivatives` when
-/// given) must hold exactly [`CurveBatch::total_scalars`] values, laid
-/// out as [`crate::Evaluated::positions`].
+/// fastest way to run many batches) with `method`: `positions` (and
+/// `derivatives` when given) must hold exactly
+/// [`CurveBatch::total_scalars`] values, laid out as
+/// [`crate::Evaluated::positions`].
 ///
 /// ```
-/// use gputess::{cpu::fast, CurveBatch, Sampling};
+/// use gputess::{cpu::fast, CurveBatch, Method, Sampling};
 /// let mut batch = CurveBatch::new();
 /// batch.push_points(&[[0.0], [4.0]], None, Sampling::Uniform(5))?;
 /// let mut out = vec![0.0f64; batch.total_scalars()];
-/// fast::evaluate_into(&batch, &mut out, None)?;
+/// fast::evaluate_into(&batch, Method::DeCasteljau, &mut out, None)?;
 /// assert_eq!(out, [0.0, 1.0, 2.0, 3.0, 4.0]);
 /// # Ok::<(), gputess::Error>(())
 /// ```
@@ -161,6 +172,7 @@ pub fn evaluate<S: FastScalar>(
 /// hold partial results).
 pub fn evaluate_into<S: FastScalar>(
     batch: &CurveBatch,
+    method: Method,
     positions: &mut [S],
     mut derivatives: Option<&mut [S]>,
 ) -> Result<(), Error> {
@@ -177,7 +189,7 @@ pub fn evaluate_into<S: FastScalar>(
             });
         }
     }
-    let may_overflow = fill(batch, positions, derivatives.as_deref_mut())?;
+    let may_overflow = fill(batch, method, positions, derivatives.as_deref_mut())?;
     if may_overflow {
         let spans = crate::eval::spans_of(batch);
         // The scan only reads; the arrays stay the caller's.
@@ -262,6 +274,7 @@ fn check_limits<S: FastScalar>(
 /// error of the first curve (in batch order) that `S` cannot take.
 fn fill<S: FastScalar>(
     batch: &CurveBatch,
+    method: Method,
     positions: &mut [S],
     derivatives: Option<&mut [S]>,
 ) -> Result<bool, Error> {
@@ -308,7 +321,13 @@ fn fill<S: FastScalar>(
             while i < curves.end {
                 let e = &entries[i];
                 let start = e.output_scalar - base;
-                if e.weight_offset.is_none() && e.param_offset.is_none() {
+                if method == Method::CompensatedDeCasteljau {
+                    let end = offset(i + 1) - base;
+                    let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
+                    may_overflow |=
+                        worker.compensated_curve(batch, i, &mut p[start..end], d_curve)?;
+                    i += 1;
+                } else if e.weight_offset.is_none() && e.param_offset.is_none() {
                     // A run of polynomial curves of one shape, uniformly
                     // sampled: one table, one dispatch, a tight loop.
                     let same = |f: &crate::batch::CurveEntry| {
@@ -492,6 +511,128 @@ impl<S: FastScalar> Worker<S> {
                 .as_deref_mut()
                 .map(|d| &mut d[k * per_curve..(k + 1) * per_curve]);
             work.run::<D, W, POINTS>(out, out_d);
+        }
+        Ok(may_overflow)
+    }
+
+    /// Evaluates curve `i` by compensated de Casteljau, [`LANES`] samples
+    /// at a time, in the operation order of `shaders/eval_compensated.wgsl`
+    /// (so that the GPU's self-test can compare bit for bit).
+    fn compensated_curve(
+        &mut self,
+        batch: &CurveBatch,
+        i: usize,
+        positions: &mut [S],
+        mut derivatives: Option<&mut [S]>,
+    ) -> Result<bool, Error> {
+        let curve = batch.curve(i);
+        let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let may_overflow = check_limits::<S>(i, &curve, largest)?;
+        let (n, d) = (curve.degree(), curve.dimension());
+        let rational = curve.is_rational();
+        let h = d + usize::from(rational);
+        // Homogeneous control points: w_i P_i (as TwoProduct's value, its
+        // error starting the error triangle, so that the products are
+        // exact) then w_i; or P_i.
+        let (lo, hi) = S::EXPONENT_RANGE;
+        let a = if largest > 0.0 {
+            binary_exponent(largest).clamp(lo, hi)
+        } else {
+            0
+        };
+        let factor = power_of_two(-a);
+        let scale = S::from_f64(power_of_two(a));
+        let weight_exponent = curve.weights().map_or(0, largest_exponent);
+        let mut control = Vec::with_capacity((n + 1) * h);
+        let mut control_error = Vec::with_capacity((n + 1) * h);
+        for k in 0..=n {
+            let weight = curve
+                .weights()
+                .map(|w| S::from_f64(scale_by_power_of_two(w[k], -weight_exponent)));
+            for &x in curve.point(k) {
+                let x = S::from_f64(x * factor);
+                let (value, error) = match weight {
+                    Some(w) => two_product(x, w),
+                    None => (x, S::default()),
+                };
+                control.push(value);
+                control_error.push(error);
+            }
+            if let Some(w) = weight {
+                control.push(w);
+                control_error.push(S::default());
+            }
+        }
+        let zero = [S::default(); LANES];
+        let mut b = vec![zero; (n + 1) * h];
+        let mut e = vec![zero; (n + 1) * h];
+        let mut slope = vec![zero; h];
+        let one = S::from_f64(1.0);
+        let degree = S::from_f64(n as f64);
+        let samples = batch.samples(i);
+        for first in (0..samples).step_by(LANES) {
+            let count = LANES.min(samples - first);
+            let mut t = zero;
+            for (lane, t) in t.iter_mut().enumerate().take(count) {
+                *t = S::from_f64(batch.parameter(i, first + lane));
+            }
+            let (mut s, mut rho) = (zero, zero);
+            for lane in 0..LANES {
+                (s[lane], rho[lane]) = two_sum(one, S::default() - t[lane]);
+            }
+            for (slot, &c) in b.iter_mut().zip(&control) {
+                *slot = [c; LANES];
+            }
+            for (slot, &c) in e.iter_mut().zip(&control_error) {
+                *slot = [c; LANES];
+            }
+            slope.fill(zero);
+            for level in 1..=n {
+                for k in 0..=n - level {
+                    if k == 0 && level == n {
+                        for c in 0..h {
+                            for lane in 0..LANES {
+                                slope[c][lane] = degree
+                                    * ((b[h + c][lane] + e[h + c][lane])
+                                        - (b[c][lane] + e[c][lane]));
+                            }
+                        }
+                    }
+                    for c in 0..h {
+                        let (here, next) = (k * h + c, (k + 1) * h + c);
+                        for lane in 0..LANES {
+                            let (p1, e1) = two_product(s[lane], b[here][lane]);
+                            let (p2, e2) = two_product(t[lane], b[next][lane]);
+                            let (sum, sigma) = two_sum(p1, p2);
+                            e[here][lane] = (((e1 + e2) + sigma) + rho[lane] * b[here][lane])
+                                + (s[lane] * e[here][lane] + t[lane] * e[next][lane]);
+                            b[here][lane] = sum;
+                        }
+                    }
+                }
+            }
+            for lane in 0..count {
+                let at = (first + lane) * d;
+                let value = |c: usize| b[c][lane] + e[c][lane];
+                if rational {
+                    let w = value(d);
+                    let w_d = slope[d][lane];
+                    for c in 0..d {
+                        let r = value(c) / w;
+                        positions[at + c] = r * scale;
+                        if let Some(out) = derivatives.as_deref_mut() {
+                            out[at + c] = (slope[c][lane] - r * w_d) / w * scale;
+                        }
+                    }
+                } else {
+                    for c in 0..d {
+                        positions[at + c] = value(c) * scale;
+                        if let Some(out) = derivatives.as_deref_mut() {
+                            out[at + c] = slope[c][lane] * scale;
+                        }
+                    }
+                }
+            }
         }
         Ok(may_overflow)
     }
@@ -804,4 +945,31 @@ impl<S: FastScalar> Work<'_, S> {
 #[must_use]
 pub fn error_bounds_f64(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
     crate::gpu::accuracy::error_bounds_in::<f64>(curve, t)
+}
+
+/// TwoSum (Knuth): `a + b = s + e` exactly, in any rounding-to-nearest
+/// arithmetic without contraction or reassociation (Rust's).
+#[inline(always)]
+fn two_sum<S: FastScalar>(a: S, b: S) -> (S, S) {
+    let s = a + b;
+    let z = s - a;
+    (s, (a - (s - z)) + (b - z))
+}
+
+/// Dekker's split: `a = high + low`, each with half the significand.
+#[inline(always)]
+fn split<S: FastScalar>(a: S) -> (S, S) {
+    let c = S::from_f64(S::SPLIT) * a;
+    let high = c - (c - a);
+    (high, a - high)
+}
+
+/// TwoProduct without fma (Dekker): `a b = p + e` exactly, barring
+/// underflow and overflow.
+#[inline(always)]
+fn two_product<S: FastScalar>(a: S, b: S) -> (S, S) {
+    let p = a * b;
+    let (ah, al) = split(a);
+    let (bh, bl) = split(b);
+    (p, al * bl - (((p - ah * bh) - al * bh) - ah * bl))
 }

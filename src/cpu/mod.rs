@@ -50,7 +50,9 @@ pub fn evaluate(batch: &CurveBatch, options: &EvalOptions) -> Result<Evaluated<f
         for j in 0..batch.samples(i) {
             let t = batch.parameter(i, j);
             let jet = match options.method {
-                Method::DeCasteljau => curve.jet_de_casteljau(t, order, &mut work),
+                Method::DeCasteljau | Method::CompensatedDeCasteljau => {
+                    curve.jet_de_casteljau(t, order, &mut work)
+                }
                 Method::Bernstein => curve.jet_bernstein(t, order),
             };
             let back = |x: &f64| scale_by_power_of_two(*x, exponent);

@@ -28,6 +28,14 @@ pub enum Method {
     DeCasteljau,
     /// The explicit sum `sum P_i C(n,i) t^i (1-t)^(n-i)`.
     Bernstein,
+    /// De Casteljau's algorithm with every rounding error tracked by
+    /// error-free transformations (TwoSum, TwoProduct) and added back at
+    /// the end (Graillat, Langlois and Louvet; Jiang et al. 2010): about
+    /// as accurate as de Casteljau in twice the working precision,
+    /// `|C(t) - result| <= u |C(t)| + 2 gamma_{3n}^2 sum |P_i| B_i(t)`.
+    /// The f64 reference, already beyond that accuracy, evaluates it as
+    /// [`Method::DeCasteljau`].
+    CompensatedDeCasteljau,
 }
 
 /// Position and first two derivatives at one parameter.
@@ -207,7 +215,7 @@ impl<'a> BezierView<'a> {
     #[must_use]
     pub fn eval_with(&self, method: Method, t: f64) -> Point {
         match method {
-            Method::DeCasteljau => self.eval_de_casteljau(t),
+            Method::DeCasteljau | Method::CompensatedDeCasteljau => self.eval_de_casteljau(t),
             Method::Bernstein => self.eval_bernstein(t),
         }
     }

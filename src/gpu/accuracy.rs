@@ -150,7 +150,43 @@ impl Units {
     }
 }
 
-fn lane(n: usize, t: f64, units: Units, value: &dyn Fn(usize) -> f64) -> Lane {
+/// How the lanes were evaluated.
+#[derive(Clone, Copy, PartialEq)]
+enum Evaluation {
+    /// Plain arithmetic, at most `3n + 6` roundings per path.
+    Plain,
+    /// Compensated de Casteljau.
+    Compensated,
+}
+
+fn lane(
+    n: usize,
+    t: f64,
+    units: Units,
+    evaluation: Evaluation,
+    value: &dyn Fn(usize) -> f64,
+) -> Lane {
+    let mut lane = plain_lane(n, t, units, value);
+    if evaluation == Evaluation::Compensated {
+        // Jiang et al. 2010: |C - result| <= u |C| + 2 gamma_{3n}^2 S; the
+        // derivative n ((b_1 + e_1) - (b_0 + e_0)) from level n - 1 adds
+        // (u + 2 gamma_{3n}^2) S_k for each compensated b_k + e_k, then a
+        // rounding for the difference and one for the product with n.
+        let g2 = 2.0 * units.gamma(3 * n).powi(2);
+        let flush = units.smallest_normal / SMALLEST_NORMAL;
+        let magnitude: f64 = (0..=n).map(|k| value(k).abs() * bernstein(k, n, t)).sum();
+        let legs: f64 = (0..n)
+            .map(|k| (value(k).abs() + value(k + 1).abs()) * bernstein(k, n - 1, t))
+            .sum();
+        lane.error = units.roundoff * lane.value.abs() + g2 * magnitude + flush_term(n) * flush;
+        lane.derivative_error = n as f64 * (units.roundoff + g2) * legs
+            + 2.0 * units.roundoff * lane.derivative.abs()
+            + flush_term_derivative(n) * flush;
+    }
+    lane
+}
+
+fn plain_lane(n: usize, t: f64, units: Units, value: &dyn Fn(usize) -> f64) -> Lane {
     let g = units.gamma(rounding_count(n));
     let b = |k: usize| bernstein(k, n, t);
     let b1 = |k: usize| if n == 0 { 0.0 } else { bernstein(k, n - 1, t) };
@@ -199,6 +235,34 @@ pub fn error_bounds_in<S: crate::cpu::fast::FastScalar>(
     curve: &BezierView<'_>,
     t: f64,
 ) -> ErrorBounds {
+    bounds_of::<S>(curve, t, Evaluation::Plain)
+}
+
+/// The bounds of [`crate::Method::CompensatedDeCasteljau`] in f32 (GPU
+/// kernels and the fast CPU backend alike), on the inputs the kernels see,
+/// at the f32 parameter `t`: per homogeneous lane
+/// `u |C(t)| + 2 gamma_{3n}^2 sum |P_i| B_i(t)` (Jiang et al. 2010) plus
+/// the absolute flush terms of [`error_bounds`]; derivatives
+/// `n (u + 2 gamma_{3n}^2) S_1 + 2u |C'|`; rational curves compose these as
+/// the module docs do for plain evaluation.
+///
+/// ```
+/// use gputess::{gpu::accuracy::{compensated_bounds, error_bounds}, BezierCurve};
+/// let cubic = BezierCurve::new(1, vec![1.0, -1.0, 1.0, -1.0]).unwrap();
+/// // Near a root the compensated bound is far below the plain one.
+/// let t = 0.5;
+/// assert!(compensated_bounds(&cubic.view(), t).position[0] < 1e-6 * error_bounds(&cubic.view(), t).position[0]);
+/// ```
+#[must_use]
+pub fn compensated_bounds(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
+    bounds_of::<f32>(curve, t, Evaluation::Compensated)
+}
+
+fn bounds_of<S: crate::cpu::fast::FastScalar>(
+    curve: &BezierView<'_>,
+    t: f64,
+    evaluation: Evaluation,
+) -> ErrorBounds {
     let n = curve.degree();
     let d = curve.dimension();
     let (lo, hi) = S::EXPONENT_RANGE;
@@ -217,15 +281,17 @@ pub fn error_bounds_in<S: crate::cpu::fast::FastScalar>(
         derivative: Vec::with_capacity(d),
     };
     let u = units.roundoff;
-    let w = curve.is_rational().then(|| lane(n, t, units, &weight));
+    let w = curve
+        .is_rational()
+        .then(|| lane(n, t, units, evaluation, &weight));
     for c in 0..d {
         let (e, e_d) = match &w {
             None => {
-                let p = lane(n, t, units, &|k| coordinate(k, c));
+                let p = lane(n, t, units, evaluation, &|k| coordinate(k, c));
                 (p.error, p.derivative_error)
             }
             Some(w) => {
-                let h = lane(n, t, units, &|k| weight(k) * coordinate(k, c));
+                let h = lane(n, t, units, evaluation, &|k| weight(k) * coordinate(k, c));
                 let r = h.value / w.value;
                 let r_d = (h.derivative - r * w.derivative) / w.value;
                 let e_r = (h.error + r.abs() * w.error) / w.value + 6.0 * u * r.abs();

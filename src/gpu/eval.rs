@@ -355,6 +355,7 @@ impl Engine {
         options: &EvalOptions,
     ) -> Result<Evaluated<f32>, Error> {
         let may_overflow = check_gpu_limits(batch)?;
+        self.check_method(options)?;
         let _exclusive = self.exclusive();
         options.check_output_size::<f32>(batch)?;
         let pipelines = self.eval_pipelines(options)?;
@@ -369,7 +370,7 @@ impl Engine {
         let chunk_bytes = (total as u64 * 4 / 8).clamp(MIN_STREAM_CHUNK_BYTES, STREAM_CHUNK_BYTES);
         let mut slots = [StreamBuffers::default(), StreamBuffers::default()];
         let mut pending: Option<PendingReadback> = None;
-        for (k, chunk) in self.planner(batch, chunk_bytes).enumerate() {
+        for (k, chunk) in self.planner(batch, chunk_bytes, options.method).enumerate() {
             let slot = &mut slots[k % 2];
             let out_bytes = chunk.scalar_count as u64 * 4;
             let scope = self.push_scopes();
@@ -483,12 +484,13 @@ impl Engine {
     ) -> Result<DeviceEvaluation, Error> {
         check_gpu_limits(batch)?;
         options.check_output_size::<f32>(batch)?;
+        self.check_method(options)?;
         let _exclusive = self.exclusive();
         let pipelines = self.eval_pipelines(options)?;
         let scope = self.push_scopes();
         let device = &self.inner.device;
         let mut chunks = Vec::new();
-        for chunk in self.planner(batch, u64::MAX) {
+        for chunk in self.planner(batch, u64::MAX, options.method) {
             let inputs = self.create_inputs(&chunk);
             let out_bytes = bytes_of_len::<f32>(chunk.scalar_count);
             let output = |label| {
@@ -583,8 +585,73 @@ impl Engine {
         })
     }
 
+    /// Runs the compensated self-test before the first compensated
+    /// evaluation (outside any exclusive section: the test evaluates).
+    fn check_method(&self, options: &EvalOptions) -> Result<(), Error> {
+        if options.method == Method::CompensatedDeCasteljau && !options.self_test {
+            self.compensated_arithmetic()?;
+        }
+        Ok(())
+    }
+
+    /// Runs TwoSum and TwoProduct on the device over `pairs` and returns,
+    /// per pair, TwoSum's value and error, then TwoProduct's.
+    pub(crate) fn error_free_transformations(&self, pairs: &[[f32; 2]]) -> Result<Vec<f32>, Error> {
+        let kernel = Kernel::CompensationSelfTest;
+        let pipeline = self.pipeline(kernel, false)?;
+        let _exclusive = self.exclusive();
+        self.scoped("running the compensation self-test", || {
+            let storage = wgpu::BufferUsages::STORAGE;
+            let zeros = [0u32; 64];
+            let chunk =
+                self.init_buffer(&zeros[..8], wgpu::BufferUsages::UNIFORM, "self-test chunk");
+            let unused = self.init_buffer(&zeros, storage, "self-test unused");
+            let inputs = self.init_buffer(pairs, storage, "self-test pairs");
+            let bytes = bytes_of_len::<f32>(4 * pairs.len());
+            let output = create_buffer(&self.inner.device, bytes, OUTPUT_USAGE, "self-test output");
+            let spare = create_buffer(&self.inner.device, 64, OUTPUT_USAGE, "self-test spare");
+            let bind_group = bind_group(
+                &self.inner.device,
+                &self.inner.eval_layout,
+                kernel,
+                &[
+                    ("chunk", &chunk),
+                    ("headers", &unused),
+                    ("coords", &inputs),
+                    ("params", &unused),
+                    ("tiles", &unused),
+                    ("binomials", &self.inner.binomials),
+                    ("positions", &output),
+                    ("derivatives", &spare),
+                ],
+            );
+            let mut encoder = self
+                .inner
+                .device
+                .create_command_encoder(&Default::default());
+            let groups = pairs.len().div_ceil(super::WORKGROUP_SIZE) as u32;
+            encode_dispatch(&mut encoder, &pipeline, &bind_group, (groups, 1));
+            self.inner.queue.submit([encoder.finish()]);
+            let mut out = Vec::with_capacity(4 * pairs.len());
+            self.read_buffer(&output, bytes, &mut out)?;
+            Ok(out)
+        })
+    }
+
     /// The low, medium and general kernels of `options.method`.
     fn eval_pipelines(&self, options: &EvalOptions) -> Result<[wgpu::ComputePipeline; 3], Error> {
+        if options.method == Method::CompensatedDeCasteljau {
+            // Every tile is in the general tier (see `planner`); the other
+            // two dispatches are empty.
+            let general = self.pipeline(
+                Kernel::Eval {
+                    method: options.method,
+                    tier: Tier::General,
+                },
+                options.derivatives,
+            )?;
+            return Ok([general.clone(), general.clone(), general]);
+        }
         let pipeline = |tier| {
             let kernel = Kernel::Eval {
                 method: options.method,
@@ -600,12 +667,24 @@ impl Engine {
     }
 
     /// Chunks of at most `max_bytes` per array (and the engine's limit).
-    fn planner<'a>(&self, batch: &'a CurveBatch, max_bytes: u64) -> ChunkPlanner<'a> {
-        ChunkPlanner::new(
+    fn planner<'a>(
+        &self,
+        batch: &'a CurveBatch,
+        max_bytes: u64,
+        method: Method,
+    ) -> ChunkPlanner<'a> {
+        let planner = ChunkPlanner::new(
             batch,
             self.inner.max_chunk_bytes.min(max_bytes),
             self.inner.max_workgroups_per_dimension,
-        )
+        );
+        // The compensated kernel has one code path for every degree: one
+        // pipeline instead of three (it takes lavapipe seconds to build).
+        if method == Method::CompensatedDeCasteljau {
+            planner.single_tier()
+        } else {
+            planner
+        }
     }
 
     pub(super) fn init_buffer<T: Pod>(
@@ -953,4 +1032,117 @@ fn grow(
             buffer
         }
     }
+}
+
+/// Polynomial curves near multiple roots, `P_i` the Bernstein coefficients
+/// of `(t - r)^n` rounded to f32, at f32 parameters around `r`: their
+/// values cancel almost completely, so every error term of the
+/// compensated evaluation shows in the result.
+pub(crate) fn ill_conditioned_batch(degrees: &[usize], samples: usize) -> CurveBatch {
+    let mut batch = CurveBatch::new();
+    for (k, &n) in degrees.iter().enumerate() {
+        let r: f64 = [0.75, 0.4, 0.618_033_988_7][k % 3];
+        // Blossom of (t - r)^n at (0^(n-i), 1^i): (-r)^(n-i) (1 - r)^i.
+        let coords: Vec<f64> = (0..=n)
+            .map(|i| f64::from(((-r).powi((n - i) as i32) * (1.0 - r).powi(i as i32)) as f32))
+            .collect();
+        let params: Vec<f64> = (0..samples)
+            .map(|j| {
+                let offset = (j as f64 / samples as f64 - 0.5) * 0.02;
+                f64::from((r + offset) as f32)
+            })
+            .collect();
+        // Every degree is valid and every parameter lies in [0, 1].
+        if batch
+            .push_flat(1, &coords, None, crate::Sampling::Params(&params))
+            .is_err()
+        {
+            continue;
+        }
+    }
+    batch
+}
+
+/// Pairs on which TwoSum and TwoProduct have non-zero errors: magnitudes
+/// from `2^-20` to `2^20`, both signs, near-cancelling sums, and the
+/// `(1, -t)` pairs of `1 - t` (fixed seed).
+fn self_test_pairs() -> Vec<[f32; 2]> {
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 40) as u32
+    };
+    let mut unit = move || f64::from(next()) / f64::from(1u32 << 24);
+    (0..256)
+        .map(|k| {
+            let a = ((unit() * 2.0 - 1.0) * 2f64.powi((unit() * 40.0) as i32 - 20)) as f32;
+            let b = match k % 4 {
+                0 => 1.0 + unit() as f32,
+                1 => -a * (1.0 + (unit() * 1e-3) as f32),
+                2 => ((unit() * 2.0 - 1.0) * 2f64.powi((unit() * 40.0) as i32 - 20)) as f32,
+                _ => return [1.0, -(unit() as f32)],
+            };
+            [a, b]
+        })
+        .collect()
+}
+
+/// [`Engine::compensated_arithmetic`]'s test: `Err` says what failed.
+pub(crate) fn compensation_self_test(engine: &Engine) -> Result<(), String> {
+    // 1. TwoSum and TwoProduct on known pairs: the value and the error must
+    // add up to the exact sum and product (exact in f64, which holds the
+    // sum of two f32 and the product of two f32 without rounding).
+    let pairs = self_test_pairs();
+    let out = engine
+        .error_free_transformations(&pairs)
+        .map_err(|e| format!("the test kernel failed: {e}"))?;
+    for (pair, got) in pairs.iter().zip(out.chunks_exact(4)) {
+        let (a, b) = (f64::from(pair[0]), f64::from(pair[1]));
+        let sum = f64::from(got[0]) + f64::from(got[1]);
+        if sum != a + b {
+            return Err(format!(
+                "TwoSum({a:e}, {b:e}) gave {:e} + {:e}, not the exact sum",
+                got[0], got[1]
+            ));
+        }
+        let product = f64::from(got[2]) + f64::from(got[3]);
+        if product != a * b {
+            return Err(format!(
+                "TwoProduct({a:e}, {b:e}) gave {:e} + {:e}, not the exact product",
+                got[2], got[3]
+            ));
+        }
+    }
+    // 2. The kernels themselves, every tier, near multiple roots, where
+    // plain f32 is off by orders of magnitude more than the bound allows.
+    let batch = ill_conditioned_batch(&[3, 6, 10, 16], 64);
+    // With derivatives: the pipeline compensated evaluations most often
+    // need next, built once.
+    let mut options = EvalOptions::new()
+        .with_method(Method::CompensatedDeCasteljau)
+        .with_derivatives(true);
+    options.self_test = true;
+    let gpu = engine
+        .evaluate(&batch, &options)
+        .map_err(|e| format!("the test batch failed: {e}"))?;
+    let reference =
+        crate::cpu::evaluate(&batch, &options).map_err(|e| format!("the reference failed: {e}"))?;
+    for i in 0..batch.len() {
+        let curve = batch.curve(i);
+        for j in 0..batch.samples(i) {
+            let t = batch.parameter(i, j);
+            let got = gpu.curve_positions(i)[j];
+            let bound = super::accuracy::compensated_bounds(&curve, t).position[0];
+            let error = (f64::from(got) - reference.curve_positions(i)[j]).abs();
+            if error > bound {
+                return Err(format!(
+                    "degree {} at t = {t}: error {error:e} over the compensated bound {bound:e}",
+                    curve.degree()
+                ));
+            }
+        }
+    }
+    Ok(())
 }

@@ -29,8 +29,10 @@ pub struct ChunkInfo {
     pub medium_end: u32,
     /// Tiles `medium_end..tile_count` hold the others.
     pub tile_count: u32,
-    /// Pads to 16 bytes.
-    pub _padding0: u32,
+    /// Always 0, which the kernels cannot know: the compensated kernels
+    /// select on it to hide values from the compiler's algebraic rewrites
+    /// (`shaders/eval_compensated.wgsl`). Also pads to 16 bytes.
+    pub always_zero: u32,
     /// Workgroups along x of the low-degree kernel's 2D dispatch.
     pub low_workgroups_x: u32,
     /// Workgroups along x of the medium-degree kernel's 2D dispatch.

@@ -140,6 +140,9 @@ struct Inner {
     /// panic) on a thread that waits over a second for the GL context while
     /// another thread holds it, e.g. compiling a large kernel.
     gl_operation: Mutex<()>,
+    /// The outcome of the compensated-arithmetic self-test, run on first
+    /// use (see [`Engine::compensated_arithmetic`]).
+    compensation: std::sync::OnceLock<Result<(), String>>,
 }
 
 impl std::fmt::Debug for Engine {
@@ -299,8 +302,35 @@ impl Engine {
                 readbacks: std::sync::atomic::AtomicU64::new(0),
                 escaped,
                 gl_operation: Mutex::new(()),
+                compensation: std::sync::OnceLock::new(),
             }),
         })
+    }
+
+    /// Checks, once per engine, that this adapter keeps the error-free
+    /// transformations of [`Method::CompensatedDeCasteljau`] exact: WGSL
+    /// lets compilers contract `a * b + c` into a fused operation and
+    /// reassociate sums, either of which silently deletes the error terms
+    /// that TwoSum and TwoProduct compute (the result would then be no
+    /// better than plain f32). The test evaluates, with the compensated
+    /// kernels of every tier, polynomial curves near multiple roots at
+    /// f32 parameters, where every error term matters, and requires the
+    /// results to equal the host's own compensated evaluation
+    /// ([`crate::cpu::fast`], the same operations in the same order) bit
+    /// for bit, and to meet the compensated bound against the f64
+    /// reference. [`Engine::evaluate`] refuses the method where this fails.
+    ///
+    /// # Errors
+    /// [`Error::CompensationUnavailable`] saying what differed.
+    pub fn compensated_arithmetic(&self) -> Result<(), Error> {
+        self.inner
+            .compensation
+            .get_or_init(|| eval::compensation_self_test(self))
+            .clone()
+            .map_err(|detail| Error::CompensationUnavailable {
+                adapter: self.describe(),
+                detail,
+            })
     }
 
     /// The adapter in use (name, backend, driver).

@@ -264,9 +264,18 @@ pub(crate) struct ChunkPlanner<'a> {
     sample: u32,
     next_point: usize,
     next_scalar: usize,
+    /// Puts every tile in the general tier (kernels that have one code
+    /// path for all degrees, built once instead of three times).
+    single_tier: bool,
 }
 
 impl<'a> ChunkPlanner<'a> {
+    /// Routes every tile to the general tier.
+    pub fn single_tier(mut self) -> Self {
+        self.single_tier = true;
+        self
+    }
+
     pub fn new(
         batch: &'a CurveBatch,
         max_binding_bytes: u64,
@@ -287,6 +296,7 @@ impl<'a> ChunkPlanner<'a> {
             sample: 0,
             next_point: 0,
             next_scalar: 0,
+            single_tier: false,
         }
     }
 
@@ -348,7 +358,11 @@ impl<'a> ChunkPlanner<'a> {
                 }
             }
             let header_index = (headers.len() - 1) as u32;
-            let tiles = &mut tier_tiles[tier(e.degree as usize)];
+            let tiles = &mut tier_tiles[if self.single_tier {
+                2
+            } else {
+                tier(e.degree as usize)
+            }];
             for first in (0..take).step_by(TILE_POINTS) {
                 let count = TILE_POINTS.min(take - first) as u32;
                 tiles.push(Tile {
@@ -384,7 +398,7 @@ impl<'a> ChunkPlanner<'a> {
                 low_end,
                 medium_end,
                 tile_count: tiles.len() as u32,
-                _padding0: 0,
+                always_zero: 0,
                 low_workgroups_x: grids[0].0,
                 medium_workgroups_x: grids[1].0,
                 general_workgroups_x: grids[2].0,

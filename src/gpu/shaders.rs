@@ -188,11 +188,14 @@ pub enum Kernel {
     },
     /// A per-curve job (`shaders/curves.wgsl`).
     Curves(CurveStage),
+    /// TwoSum and TwoProduct on known pairs (`shaders/eval_compensated.wgsl`),
+    /// the check of [`crate::gpu::Engine::compensated_arithmetic`].
+    CompensationSelfTest,
 }
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 16] = [
+    pub const ALL: [Kernel; 18] = [
         Kernel::Eval {
             method: Method::DeCasteljau,
             tier: Tier::Low,
@@ -215,6 +218,12 @@ impl Kernel {
         },
         Kernel::Eval {
             method: Method::Bernstein,
+            tier: Tier::General,
+        },
+        // One kernel for every degree (the host routes all tiles to the
+        // general tier).
+        Kernel::Eval {
+            method: Method::CompensatedDeCasteljau,
             tier: Tier::General,
         },
         Kernel::StoreFloor,
@@ -239,6 +248,7 @@ impl Kernel {
         Kernel::Curves(CurveStage::FlattenCount),
         Kernel::Curves(CurveStage::FlattenWrite),
         Kernel::Curves(CurveStage::Differential),
+        Kernel::CompensationSelfTest,
     ];
 
     /// The entry point's name in the composed module.
@@ -254,8 +264,10 @@ impl Kernel {
                 (Method::Bernstein, Tier::Low) => "eval_bernstein_low_degree",
                 (Method::Bernstein, Tier::Medium) => "eval_bernstein_medium_degree",
                 (Method::Bernstein, Tier::General) => "eval_bernstein",
+                (Method::CompensatedDeCasteljau, _) => "eval_compensated",
             },
             Kernel::StoreFloor => "store_floor",
+            Kernel::CompensationSelfTest => "compensation_self_test",
             Kernel::Tessellate { layout, stage } => match (layout, stage) {
                 (Uniform, Vertices) => "tessellate_vertices",
                 (Uniform, Indices) => "tessellate_indices",
@@ -327,6 +339,18 @@ impl Kernel {
                 (
                     "eval_bernstein.wgsl",
                     include_str!("../../shaders/eval_bernstein.wgsl"),
+                ),
+            ],
+            Kernel::Eval {
+                method: Method::CompensatedDeCasteljau,
+                ..
+            }
+            | Kernel::CompensationSelfTest => vec![
+                BATCH,
+                RATIONAL,
+                (
+                    "eval_compensated.wgsl",
+                    include_str!("../../shaders/eval_compensated.wgsl"),
                 ),
             ],
             Kernel::Tessellate { .. } => vec![(

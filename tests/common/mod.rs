@@ -232,3 +232,60 @@ pub fn extreme_batch(seed: u64, curves: usize, max_degree: usize, max_samples: u
     }
     batch
 }
+
+/// Curves near multiple roots: the Bernstein coefficients of
+/// `scale (t - r)^n` rounded to f32 (in 2D the second coordinate is a
+/// well-conditioned line), at `samples` f32 parameters within 0.01 of `r`.
+/// Plain evaluation there loses almost every digit; compensated keeps
+/// about twice f32's.
+pub fn ill_conditioned_batch(
+    seed: u64,
+    curves: usize,
+    max_degree: usize,
+    samples: usize,
+) -> CurveBatch {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut batch = CurveBatch::new();
+    for _ in 0..curves {
+        let n = rng.random_range(2..=max_degree);
+        let r = f32_exact(&mut rng, 0.3, 0.7);
+        let scale = 2f64.powi(rng.random_range(-10..10));
+        let dimension = rng.random_range(1..=2);
+        let mut coords = Vec::new();
+        for i in 0..=n {
+            let c = scale * (-r).powi((n - i) as i32) * (1.0 - r).powi(i as i32);
+            coords.push(f64::from(c as f32));
+            if dimension == 2 {
+                coords.push(f64::from((i as f64 / n as f64) as f32));
+            }
+        }
+        let params: Vec<f64> = (0..samples)
+            .map(|_| f64::from((r + rng.random_range(-0.01..0.01)) as f32))
+            .collect();
+        batch
+            .push_flat(dimension, &coords, None, Sampling::Params(&params))
+            .expect("valid curve");
+    }
+    batch
+}
+
+/// `batch` with every parameter rounded to f32 (what the fast CPU
+/// backend's f32 paths evaluate at), sampled explicitly.
+pub fn at_f32_parameters(batch: &CurveBatch) -> CurveBatch {
+    let mut rounded = CurveBatch::new();
+    for i in 0..batch.len() {
+        let curve = batch.curve(i);
+        let params: Vec<f64> = (0..batch.samples(i))
+            .map(|j| f64::from(batch.parameter(i, j) as f32))
+            .collect();
+        rounded
+            .push_flat(
+                curve.dimension(),
+                curve.coords(),
+                curve.weights(),
+                Sampling::Params(&params),
+            )
+            .expect("a valid batch stays valid");
+    }
+    rounded
+}

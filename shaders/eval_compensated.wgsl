@@ -1,0 +1,198 @@
+// Compensated de Casteljau (Graillat, Langlois and Louvet; Jiang et al.
+// 2010): every level's rounding errors are computed exactly by error-free
+// transformations and carried in a second triangle, which is added to the
+// result at the end. One invocation evaluates one tile of any degree (the
+// host routes every tile to the general tier): the control points and both
+// triangles sit in local arrays.
+//
+// The error-free transformations hold only if the compiler keeps every
+// operation as written: no contraction into fma, no reassociation. The
+// host checks that on each adapter before it uses these kernels
+// (`Engine::compensated_arithmetic`), by running them on a curve whose
+// result it knows bit for bit. The host mirror of this file is
+// `cpu::fast::compensated`: change both together.
+
+// Dekker's splitting factor for f32: 2^12 + 1.
+const SPLIT: f32 = 4097.0;
+
+// A value and the exact error of the operation that produced it.
+struct Exact {
+    value: vec4<f32>,
+    error: vec4<f32>,
+}
+
+// `x`, unchanged, but the compiler cannot see that: the host always
+// writes zero where the condition reads, which the compiler cannot know.
+// Algebraic rewrites that hold in real arithmetic, such as
+// (a + b) - a -> b or c - (c - a) -> a, delete exactly the rounding errors
+// these functions compute (Mesa's compiler applies them: the self-test
+// saw TwoSum's error come out 0); an opaque operand blocks them.
+fn opaque(x: vec4<f32>) -> vec4<f32> {
+    return select(x, vec4<f32>(0.0), chunk.always_zero != 0u);
+}
+
+// TwoSum (Knuth): a + b = value + error exactly.
+fn two_sum(a: vec4<f32>, b: vec4<f32>) -> Exact {
+    let s = opaque(a + b);
+    let z = opaque(s - a);
+    return Exact(s, (a - (s - z)) + (b - z));
+}
+
+// Dekker's split: a = high + low, each half of the significand.
+fn split(a: vec4<f32>) -> Exact {
+    let c = opaque(SPLIT * a);
+    let high = c - opaque(c - a);
+    return Exact(high, a - high);
+}
+
+// TwoProduct without fma (Dekker): a b = value + error exactly.
+fn two_product(a: vec4<f32>, b: vec4<f32>) -> Exact {
+    let p = opaque(a * b);
+    let x = split(a);
+    let y = split(b);
+    return Exact(p, x.error * y.error - (((p - x.value * y.value) - x.error * y.value) - x.value * y.error));
+}
+
+// The scalar forms, for the weight lane.
+fn opaque1(x: f32) -> f32 {
+    return select(x, 0.0, chunk.always_zero != 0u);
+}
+
+fn two_sum1(a: f32, b: f32) -> vec2<f32> {
+    let s = opaque1(a + b);
+    let z = opaque1(s - a);
+    return vec2<f32>(s, (a - (s - z)) + (b - z));
+}
+
+fn split1(a: f32) -> vec2<f32> {
+    let c = opaque1(SPLIT * a);
+    let high = c - opaque1(c - a);
+    return vec2<f32>(high, a - high);
+}
+
+fn two_product1(a: f32, b: f32) -> vec2<f32> {
+    let p = opaque1(a * b);
+    let x = split1(a);
+    let y = split1(b);
+    return vec2<f32>(p, x.y * y.y - (((p - x.x * y.x) - x.y * y.x) - x.x * y.y));
+}
+
+fn compensated_tile(index: u32) {
+    if (index == NO_TILE) {
+        return;
+    }
+    let w = tile_work(index);
+    let n = w.degree;
+    // Homogeneous control points (`point`, `weight`); w_i P_i comes from
+    // TwoProduct, whose error starts the error triangle, so that the
+    // products are exact.
+    var point: array<vec4<f32>, MAX_POINTS>;
+    var point_error: array<vec4<f32>, MAX_POINTS>;
+    var weight: array<f32, MAX_POINTS>;
+    for (var i = 0u; i <= n; i++) {
+        let base = w.coord_offset + i * (w.dimension + select(0u, 1u, w.rational));
+        var p = vec4<f32>(coords[base], 0.0, 0.0, 0.0);
+        if (w.dimension > 1u) { p.y = coords[base + 1u]; }
+        if (w.dimension > 2u) { p.z = coords[base + 2u]; }
+        if (w.dimension > 3u) { p.w = coords[base + 3u]; }
+        if (w.rational) {
+            let h = coords[base + w.dimension];
+            let product = two_product(p, vec4<f32>(h));
+            point[i] = product.value;
+            point_error[i] = product.error;
+            weight[i] = h;
+        } else {
+            point[i] = p;
+            point_error[i] = vec4<f32>(0.0);
+            weight[i] = 1.0;
+        }
+    }
+    // The triangles of values (b, bw) and of errors (e, ew).
+    var b: array<vec4<f32>, MAX_POINTS>;
+    var e: array<vec4<f32>, MAX_POINTS>;
+    var bw: array<f32, MAX_POINTS>;
+    var ew: array<f32, MAX_POINTS>;
+    for (var k = 0u; k < w.count; k++) {
+        let t1 = tile_parameter(w, k);
+        let t = vec4<f32>(t1);
+        // 1 - t = s + rho exactly.
+        let one_minus = two_sum1(1.0, -t1);
+        let s1 = one_minus.x;
+        let rho1 = one_minus.y;
+        let s = vec4<f32>(s1);
+        let rho = vec4<f32>(rho1);
+        for (var i = 0u; i <= n; i++) {
+            b[i] = point[i];
+            e[i] = point_error[i];
+            bw[i] = weight[i];
+            ew[i] = 0.0;
+        }
+        var slope = vec4<f32>(0.0);
+        var weight_slope = 0.0;
+        if (n >= 1u) {
+            // One flat loop over the triangle (llvmpipe's GL compiler got
+            // nested loops over such arrays wrong): level `level`
+            // replaces b_0 .. b_{n-level}.
+            var level = 1u;
+            var i = 0u;
+            loop {
+                if (i == 0u && level == n) {
+                    // Level n - 1 gives C'(t) = n ((b_1 + e_1) - (b_0 + e_0)).
+                    let degree = f32(n);
+                    slope = degree * ((b[1] + e[1]) - (b[0] + e[0]));
+                    weight_slope = degree * ((bw[1] + ew[1]) - (bw[0] + ew[0]));
+                }
+                let here = b[i];
+                let next = b[i + 1u];
+                let p1 = two_product(s, here);
+                let p2 = two_product(t, next);
+                let sum = two_sum(p1.value, p2.value);
+                e[i] = (((p1.error + p2.error) + sum.error) + rho * here) + (s * e[i] + t * e[i + 1u]);
+                b[i] = sum.value;
+                let here_w = bw[i];
+                let q1 = two_product1(s1, here_w);
+                let q2 = two_product1(t1, bw[i + 1u]);
+                let wsum = two_sum1(q1.x, q2.x);
+                ew[i] = (((q1.y + q2.y) + wsum.y) + rho1 * here_w) + (s1 * ew[i] + t1 * ew[i + 1u]);
+                bw[i] = wsum.x;
+                i++;
+                if (i + level > n) {
+                    if (level == n) {
+                        break;
+                    }
+                    level++;
+                    i = 0u;
+                }
+            }
+        }
+        write_jet(w, k, HomogeneousJet(b[0] + e[0], bw[0] + ew[0], slope, weight_slope));
+    }
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_compensated(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    compensated_tile(general_tile(workgroup, lane));
+}
+
+// The self-test of the transformations above (`Engine::compensated_arithmetic`):
+// pair i is (coords[2i], coords[2i + 1]); positions[4i .. 4i + 4] receive
+// TwoSum's value and error, then TwoProduct's. The host checks that each
+// value and error add up to the exact sum and product.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn compensation_self_test(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (2u * i + 1u >= arrayLength(&coords)) {
+        return;
+    }
+    let a = vec4<f32>(coords[2u * i]);
+    let b = vec4<f32>(coords[2u * i + 1u]);
+    let sum = two_sum(a, b);
+    let product = two_product(a, b);
+    positions[4u * i] = sum.value.x;
+    positions[4u * i + 1u] = sum.error.x;
+    positions[4u * i + 2u] = product.value.x;
+    positions[4u * i + 3u] = product.error.x;
+}
