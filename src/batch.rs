@@ -116,6 +116,24 @@ impl CurveBatch {
             })
     }
 
+    /// Removes every curve, keeping the allocations for the next batch.
+    ///
+    /// ```
+    /// let mut batch = gputess::CurveBatch::new();
+    /// batch.push_points(&[[0.0], [1.0]], None, gputess::Sampling::Uniform(4))?;
+    /// batch.clear();
+    /// assert_eq!((batch.len(), batch.total_scalars()), (0, 0));
+    /// # Ok::<(), gputess::Error>(())
+    /// ```
+    pub fn clear(&mut self) {
+        self.entries.clear();
+        self.coords.clear();
+        self.weights.clear();
+        self.params.clear();
+        self.total_points = 0;
+        self.total_scalars = 0;
+    }
+
     /// Adds a curve; returns its index.
     ///
     /// # Errors

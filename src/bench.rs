@@ -70,7 +70,8 @@ pub fn random_curves(curves: usize, degree: usize, samples: u32) -> Result<Curve
 pub struct Row {
     /// A stable identifier for scripts: `floor`, `gpu-kernel-de-casteljau`,
     /// `gpu-kernel-bernstein`, `gpu-end-to-end`, `cpu-write-floor`,
-    /// `cpu-f32`, `cpu-f32-into`, `cpu-f64`, `cpu-f64-into`,
+    /// `gpu-kernel-compensated` (where the self-test passes), `cpu-f32`,
+    /// `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
     /// `cpu-f32-derivatives`, `cpu-f32-rational`, `cpu-plain-de-casteljau`,
     /// `cpu-reference`.
     pub id: &'static str,
@@ -230,7 +231,18 @@ pub fn measure(
         engine.evaluate(&warm_up, &options)?;
         peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
         let floor = engine.store_floor(batch.total_points(), 2)?;
-        let kernels = [Method::DeCasteljau, Method::Bernstein]
+        // The compensated kernel only where the adapter's arithmetic is
+        // exact (the engine refuses it elsewhere).
+        let methods: &[Method] = if engine.compensated_arithmetic().is_ok() {
+            &[
+                Method::DeCasteljau,
+                Method::Bernstein,
+                Method::CompensatedDeCasteljau,
+            ]
+        } else {
+            &[Method::DeCasteljau, Method::Bernstein]
+        };
+        let kernels = methods
             .iter()
             .map(|&m| engine.upload(batch, &options.with_method(m)))
             .collect::<Result<Vec<_>, _>>()?;
@@ -261,6 +273,10 @@ pub fn measure(
             for (kernel, (id, label)) in kernels.iter().zip([
                 ("gpu-kernel-de-casteljau", "GPU kernel, de Casteljau"),
                 ("gpu-kernel-bernstein", "GPU kernel, Bernstein"),
+                (
+                    "gpu-kernel-compensated",
+                    "GPU kernel, compensated de Casteljau",
+                ),
             ]) {
                 record(id, label, f32_bytes, seconds(|| kernel.compute())?);
             }
@@ -291,6 +307,14 @@ pub fn measure(
             "fast CPU, f32, into a reused buffer",
             f32_bytes,
             seconds(|| fast::evaluate_into(batch, Method::DeCasteljau, &mut buffer_f32, None))?,
+        );
+        record(
+            "cpu-f32-compensated",
+            "fast CPU, f32 compensated, into a reused buffer",
+            f32_bytes,
+            seconds(|| {
+                fast::evaluate_into(batch, Method::CompensatedDeCasteljau, &mut buffer_f32, None)
+            })?,
         );
         record(
             "cpu-f64",

@@ -408,14 +408,20 @@ fn run_gallery(args: &GalleryArgs) -> Result<(), Error> {
 
 #[derive(Debug, clap::Args)]
 struct EvalArgs {
-    /// Input JSON file, or `-` for standard input.
+    /// Input: a JSON batch, `-` for JSON on standard input, or control points as an NPY array of shape (curves, points, dimension) (`*.npy`, `<f8` or `<f4`), streamed in chunks to an NPY output in bounded memory.
     input: PathBuf,
-    /// Output file: `.npy` for an array of shape (curves, samples, dimension), anything else for JSON; `-` (default) is standard output.
+    /// Output file: `.npy` for an array of shape (curves, samples, dimension), anything else for JSON; `-` (default) is standard output. NPY input writes NPY only (to `*.npy`, `-` or a device such as /dev/null).
     #[arg(short, long, default_value = "-")]
     output: PathBuf,
-    /// Uniform sample count for curves without their own `samples` or `params` (replaces the file's top-level `samples`).
+    /// Uniform sample count for curves without their own `samples` or `params` (replaces the file's top-level `samples`); required with NPY input.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     samples: Option<u32>,
+    /// NPY input only: weights of shape (curves, points), one per control point, for rational curves.
+    #[arg(long, value_name = "FILE.npy")]
+    weights: Option<PathBuf>,
+    /// NPY input only: curves per chunk (default: as many as make 16 MiB of output per array).
+    #[arg(long, value_name = "CURVES", value_parser = clap::value_parser!(u64).range(1..))]
+    chunk_curves: Option<u64>,
     /// Evaluation algorithm.
     #[arg(long, value_enum, default_value_t = MethodArg::DeCasteljau)]
     method: MethodArg,
@@ -431,7 +437,7 @@ struct EvalArgs {
     /// Also output the unit tangent, the normal (2D: the left normal; 3D, 4D: the principal normal) and the curvature (signed in 2D; `null` at a cusp) at every sample (JSON output only).
     #[arg(long)]
     curvature: bool,
-    /// Refuse batches whose output (positions and derivatives in memory) would exceed this many bytes; accepts K, M, G, T suffixes (powers of 1024). Default: half the memory available to the process.
+    /// Refuse batches whose output (positions and derivatives in memory) would exceed this many bytes; accepts K, M, G, T suffixes (powers of 1024). Default: half the memory available to the process. With NPY input, whose output is streamed, the cap applies to the bytes written (default: none).
     #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
     max_output: Option<u64>,
 }
@@ -591,6 +597,8 @@ struct BenchArgs {
 enum MethodArg {
     DeCasteljau,
     Bernstein,
+    /// De Casteljau with error-free transformations: about twice f32's precision (refused on an adapter whose self-test fails).
+    CompensatedDeCasteljau,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -654,6 +662,7 @@ impl From<MethodArg> for Method {
         match m {
             MethodArg::DeCasteljau => Method::DeCasteljau,
             MethodArg::Bernstein => Method::Bernstein,
+            MethodArg::CompensatedDeCasteljau => Method::CompensatedDeCasteljau,
         }
     }
 }
@@ -899,6 +908,19 @@ fn write_text(output: &Path, text: &str) -> Result<(), Error> {
 }
 
 fn run_eval(args: &EvalArgs) -> Result<(), Error> {
+    if is_npy(&args.input) {
+        return run_eval_npy(args);
+    }
+    if args.weights.is_some() || args.chunk_curves.is_some() {
+        return Err(Error::InvalidOption {
+            option: if args.weights.is_some() {
+                "--weights"
+            } else {
+                "--chunk-curves"
+            },
+            reason: "applies to NPY input only; a JSON batch gives weights per curve".into(),
+        });
+    }
     let parsed = io::read_batch(&args.input, args.samples)?;
     let batch = &parsed.batch;
     if is_npy(&args.output) {
@@ -931,6 +953,77 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
         }
         Err(e) => Err(parsed.group_error(e)),
     }
+}
+
+/// `eval` on NPY control points: streamed, chunk by chunk, to NPY.
+fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
+    let refuse = |option: &'static str, reason: &str| {
+        Err(Error::InvalidOption {
+            option,
+            reason: reason.into(),
+        })
+    };
+    let Some(samples) = args.samples else {
+        return refuse(
+            "--samples",
+            "is required with NPY input (the array holds control points only)",
+        );
+    };
+    if args.curvature {
+        return refuse(
+            "--curvature",
+            "is written as JSON; NPY input is streamed to NPY output",
+        );
+    }
+    let to_device = args.output == Path::new("-")
+        || std::fs::metadata(&args.output).is_ok_and(|m| !m.is_file() && !m.is_dir());
+    if !is_npy(&args.output) && !to_device {
+        return refuse(
+            "--output",
+            &format!(
+                "{}: NPY input is written as NPY; name an output ending in .npy (or -, or a device)",
+                args.output.display()
+            ),
+        );
+    }
+    if args.derivatives && !is_npy(&args.output) {
+        return refuse(
+            "--derivatives",
+            "go to NAME.derivatives.npy beside an output NAME.npy; name an output ending in .npy",
+        );
+    }
+    let evaluator =
+        gputess::backend::Evaluator::new(args.backend.into(), args.precision.map(Into::into))?;
+    let job = crate::eval_stream::StreamJob {
+        input: &args.input,
+        weights: args.weights.as_deref(),
+        output: &args.output,
+        samples,
+        method: args.method.into(),
+        derivatives: args.derivatives,
+        chunk_curves: args
+            .chunk_curves
+            .map(|n| usize::try_from(n).unwrap_or(usize::MAX)),
+        max_output: args.max_output,
+    };
+    let done = crate::eval_stream::run(&job, &evaluator)?;
+    let points = done.curves as f64 * done.samples as f64;
+    let peak = crate::eval_stream::peak_resident_bytes().map_or_else(String::new, |b| {
+        format!("; peak memory {:.0} MiB", b as f64 / 1048576.0)
+    });
+    eprintln!(
+        "{} curves x {} samples (dimension {}) in {} chunks, {:.3} s: {:.1} M points/s, {:.2} GB/s written{peak}; {} {}",
+        done.curves,
+        done.samples,
+        done.dimension,
+        done.chunks,
+        done.seconds,
+        points / done.seconds.max(1e-9) / 1e6,
+        done.bytes_written as f64 / done.seconds.max(1e-9) / 1e9,
+        evaluator.backend(),
+        evaluator.precision(),
+    );
+    Ok(())
 }
 
 /// Streams the result to `output` (JSON, or NPY by extension); with NPY
@@ -1159,6 +1252,12 @@ fn info() -> Result<(), Error> {
     );
     println!("chunk size used:     {} bytes", engine.max_chunk_bytes());
     println!("zero-copy readback:  {}", engine.zero_copy_readback());
+    match engine.compensated_arithmetic() {
+        Ok(()) => println!(
+            "compensated arithmetic: exact (TwoSum and TwoProduct self-test passed; --method compensated-de-casteljau available)"
+        ),
+        Err(e) => println!("compensated arithmetic: unavailable ({e})"),
+    }
     Ok(())
 }
 

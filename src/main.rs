@@ -1,6 +1,7 @@
 //! The `gputess` command line: thin argument handling over the library.
 
 mod cli;
+mod eval_stream;
 mod implicit_cli;
 
 use std::process::ExitCode;

@@ -2,6 +2,7 @@
 
 use std::io::Write;
 
+use super::npy_stream::{npy_header, NpyHeader};
 use super::Scalar;
 use crate::batch::CurveBatch;
 use crate::error::Error;
@@ -91,37 +92,12 @@ pub fn write_npy<S: Scalar>(
         (true, Some(d)) => d,
         _ => result.positions(),
     };
-    let dict = format!(
-        "{{'descr': '{}', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
+    out.write_all(&npy_header(
         S::NPY_DESCR,
-        result.len(),
-        samples,
-        dimension
-    );
-    // Magic (6) + version (2) + header length (2) + dict + padding + '\n'
-    // is a multiple of 64.
-    let unpadded = 10 + dict.len() + 1;
-    let header_len = unpadded.next_multiple_of(64) - 10;
-    let mut header = Vec::with_capacity(10 + header_len);
-    header.extend_from_slice(b"\x93NUMPY\x01\x00");
-    header.extend_from_slice(&(header_len as u16).to_le_bytes());
-    header.extend_from_slice(dict.as_bytes());
-    header.resize(10 + header_len - 1, b' ');
-    header.push(b'\n');
-    out.write_all(&header)?;
-    let mut block = Vec::with_capacity(BLOCK_VALUES * std::mem::size_of::<S>());
-    for values in data.chunks(BLOCK_VALUES) {
-        block.clear();
-        for &x in values {
-            block.extend_from_slice(x.to_le().as_ref());
-        }
-        out.write_all(&block)?;
-    }
-    Ok(())
+        &[result.len(), samples, dimension],
+    ))?;
+    S::write_le(data, out)
 }
-
-/// Values converted per write.
-const BLOCK_VALUES: usize = 8192;
 
 /// Reads points from an NPY array of shape `(n, d)` (C order, little-endian
 /// `f8` or `f4`), as rows of `d` coordinates, for the sign test. Anything
@@ -138,59 +114,8 @@ pub fn read_points_npy(bytes: &[u8], path: &str) -> Result<(Vec<f64>, usize), Er
         path: path.to_string(),
         message: format!("not a usable NPY array of points: {reason}"),
     };
-    if bytes.len() < 10 || !bytes.starts_with(b"\x93NUMPY") {
-        return Err(bad("not an NPY file (no \\x93NUMPY magic)".into()));
-    }
-    let (header_len, start) = match bytes[6] {
-        1 => (usize::from(u16::from_le_bytes([bytes[8], bytes[9]])), 10),
-        2 | 3 if bytes.len() >= 12 => (
-            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
-            12,
-        ),
-        v => return Err(bad(format!("NPY format version {v} is not supported"))),
-    };
-    let header = bytes
-        .get(start..start + header_len)
-        .and_then(|h| std::str::from_utf8(h).ok())
-        .ok_or_else(|| bad("truncated or non-text header".into()))?;
-    let field = |name: &str| {
-        let key = format!("'{name}':");
-        header
-            .find(&key)
-            .map(|k| header[k + key.len()..].trim_start())
-    };
-    let descr = field("descr").ok_or_else(|| bad("header has no 'descr'".into()))?;
-    let width = if descr.starts_with("'<f8'") {
-        8
-    } else if descr.starts_with("'<f4'") {
-        4
-    } else {
-        let shown = descr
-            .strip_prefix('\'')
-            .and_then(|d| d.split('\'').next())
-            .unwrap_or("?");
-        return Err(bad(format!(
-            "dtype '{shown}' is not little-endian f8 or f4 ('<f8', '<f4')"
-        )));
-    };
-    if field("fortran_order").is_some_and(|v| v.starts_with("True")) {
-        return Err(bad(
-            "Fortran-order arrays are not supported; save in C order".into(),
-        ));
-    }
-    let shape_text = field("shape").ok_or_else(|| bad("header has no 'shape'".into()))?;
-    let inner = shape_text
-        .strip_prefix('(')
-        .and_then(|rest| rest.split_once(')'))
-        .map(|(inner, _)| inner)
-        .ok_or_else(|| bad("malformed shape".into()))?;
-    let dims: Result<Vec<usize>, _> = inner
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(str::parse::<usize>)
-        .collect();
-    let dims = dims.map_err(|_| bad("malformed shape".into()))?;
+    let header = NpyHeader::parse(bytes, path)?;
+    let dims = &header.shape;
     let [rows, d] = dims[..] else {
         return Err(bad(format!(
             "shape {dims:?}: points need shape (n, 2) or (n, 3)"
@@ -199,10 +124,10 @@ pub fn read_points_npy(bytes: &[u8], path: &str) -> Result<(Vec<f64>, usize), Er
     if !(2..=3).contains(&d) {
         return Err(bad(format!("shape {dims:?}: points need 2 or 3 columns")));
     }
-    let data = &bytes[start + header_len..];
+    let data = &bytes[header.data_offset..];
     let expected = rows
         .checked_mul(d)
-        .and_then(|n| n.checked_mul(width))
+        .and_then(|n| n.checked_mul(header.width))
         .ok_or_else(|| bad("shape too large".into()))?;
     if data.len() != expected {
         return Err(bad(format!(
@@ -210,7 +135,7 @@ pub fn read_points_npy(bytes: &[u8], path: &str) -> Result<(Vec<f64>, usize), Er
             data.len()
         )));
     }
-    let values = if width == 8 {
+    let values = if header.width == 8 {
         data.chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
             .collect()
@@ -222,22 +147,9 @@ pub fn read_points_npy(bytes: &[u8], path: &str) -> Result<(Vec<f64>, usize), Er
     Ok((values, d))
 }
 
-fn npy_header(descr: &str, shape: &str) -> Vec<u8> {
-    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
-    // Magic (6) + version (2) + length (2) + header + '\n', padded to 64.
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    out.extend_from_slice(header.as_bytes());
-    out
-}
-
 /// An NPY array of shape `(n, 2)` of f8 (for tests and examples).
 pub fn points_npy(points: &[[f64; 2]]) -> Vec<u8> {
-    let mut out = npy_header("<f8", &format!("({}, 2)", points.len()));
+    let mut out = npy_header("<f8", &[points.len(), 2]);
     for p in points {
         out.extend_from_slice(&p[0].to_le_bytes());
         out.extend_from_slice(&p[1].to_le_bytes());
@@ -247,7 +159,7 @@ pub fn points_npy(points: &[[f64; 2]]) -> Vec<u8> {
 
 /// An NPY array of shape `(n,)` of unsigned bytes.
 pub fn bytes_npy(values: &[u8]) -> Vec<u8> {
-    let mut out = npy_header("|u1", &format!("({},)", values.len()));
+    let mut out = npy_header("|u1", &[values.len()]);
     out.extend_from_slice(values);
     out
 }

@@ -1,0 +1,295 @@
+//! Output files that appear whole or not at all.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::Error;
+
+/// Where an [`OutputFile`]'s bytes go.
+#[derive(Debug)]
+enum Sink {
+    /// `-`.
+    Stdout(std::io::Stdout),
+    /// A device or a pipe (`/dev/null`, a FIFO), written in place.
+    Device(std::fs::File),
+    /// A temporary file beside the target, renamed over it by
+    /// [`OutputFile::finish`].
+    Staged {
+        file: std::fs::File,
+        temporary: PathBuf,
+        target: PathBuf,
+    },
+}
+
+impl Write for Sink {
+    fn write(&mut self, bytes: &[u8]) -> std::io::Result<usize> {
+        match self {
+            Sink::Stdout(out) => out.write(bytes),
+            Sink::Device(file) | Sink::Staged { file, .. } => file.write(bytes),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            Sink::Stdout(out) => out.flush(),
+            Sink::Device(file) | Sink::Staged { file, .. } => file.flush(),
+        }
+    }
+}
+
+/// An output being written, buffered. `-` is standard output and a path
+/// that names something other than a regular file (a device such as
+/// `/dev/null`, a pipe) is written directly; anything else is written to a
+/// temporary file beside it (`.NAME.PID-K.partial`) that
+/// [`persist`] renames into place, so that a failure or an early drop
+/// leaves the user's file as it was. A symbolic link is followed: its
+/// target is replaced, not the link. An existing file keeps its
+/// permissions, and a read-only one is refused.
+///
+/// ```
+/// use gputess::io::{persist, OutputFile};
+/// use std::io::Write;
+/// let dir = std::env::temp_dir().join(format!("gputess-output-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let path = dir.join("a.txt");
+/// let mut out = OutputFile::create(&path)?;
+/// out.write_all(b"one").unwrap();
+/// assert!(!path.exists(), "nothing appears before persist");
+/// persist(vec![out.finish()?])?;
+/// assert_eq!(std::fs::read(&path).unwrap(), b"one");
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// # Ok::<(), gputess::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct OutputFile {
+    /// `None` only between [`OutputFile::finish`] taking it and the drop.
+    sink: Option<std::io::BufWriter<Sink>>,
+    shown: String,
+}
+
+/// An [`OutputFile`] written in full, waiting for [`persist`].
+#[derive(Debug)]
+pub struct Finished {
+    staged: Option<(PathBuf, PathBuf)>,
+}
+
+impl OutputFile {
+    /// Opens the output named `path`.
+    ///
+    /// # Errors
+    /// [`Error::Io`] naming the path when it is read-only or its temporary
+    /// file cannot be created.
+    pub fn create(path: &Path) -> Result<Self, Error> {
+        let shown = path.display().to_string();
+        let fail = |e: std::io::Error| Error::io(&shown, e);
+        let sink = if path == Path::new("-") {
+            Sink::Stdout(std::io::stdout())
+        } else {
+            let target = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+            let existing = std::fs::metadata(&target).ok();
+            match existing {
+                Some(m) if !m.is_file() && !m.is_dir() => Sink::Device(
+                    std::fs::OpenOptions::new()
+                        .write(true)
+                        .open(&target)
+                        .map_err(fail)?,
+                ),
+                _ => {
+                    let existing = existing.filter(std::fs::Metadata::is_file);
+                    if existing
+                        .as_ref()
+                        .is_some_and(|m| m.permissions().readonly())
+                    {
+                        return Err(fail(std::io::Error::new(
+                            std::io::ErrorKind::PermissionDenied,
+                            "the file is read-only; not replaced",
+                        )));
+                    }
+                    let (temporary, file) = create_temporary(&target).map_err(fail)?;
+                    if let Some(m) = &existing {
+                        if let Err(e) = file.set_permissions(m.permissions()) {
+                            let _ = std::fs::remove_file(&temporary);
+                            return Err(fail(e));
+                        }
+                    }
+                    Sink::Staged {
+                        file,
+                        temporary,
+                        target,
+                    }
+                }
+            }
+        };
+        Ok(OutputFile {
+            sink: Some(std::io::BufWriter::with_capacity(1 << 20, sink)),
+            shown,
+        })
+    }
+
+    /// The path as the user gave it, for messages.
+    #[must_use]
+    pub fn shown(&self) -> &str {
+        &self.shown
+    }
+
+    /// Flushes everything written (and syncs a staged file's data), ready
+    /// for [`persist`].
+    ///
+    /// # Errors
+    /// [`Error::Io`] naming the path; the temporary file is removed.
+    pub fn finish(mut self) -> Result<Finished, Error> {
+        let Some(sink) = self.sink.take() else {
+            return Ok(Finished { staged: None });
+        };
+        let shown = std::mem::take(&mut self.shown);
+        let sink = match sink.into_inner() {
+            Ok(sink) => sink,
+            Err(e) => {
+                let (error, writer) = e.into_parts();
+                if let (Sink::Staged { temporary, .. }, _) = writer.into_parts() {
+                    let _ = std::fs::remove_file(temporary);
+                }
+                return Err(Error::io(&shown, error));
+            }
+        };
+        match sink {
+            Sink::Stdout(_) | Sink::Device(_) => Ok(Finished { staged: None }),
+            Sink::Staged {
+                file,
+                temporary,
+                target,
+            } => {
+                let staged = Finished {
+                    staged: Some((temporary, target)),
+                };
+                // A failed sync drops `staged`, which removes the file.
+                file.sync_data().map_err(|e| Error::io(&shown, e))?;
+                Ok(staged)
+            }
+        }
+    }
+}
+
+impl Write for OutputFile {
+    fn write(&mut self, bytes: &[u8]) -> std::io::Result<usize> {
+        match &mut self.sink {
+            Some(sink) => sink.write(bytes),
+            None => Ok(0),
+        }
+    }
+
+    fn write_all(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        match &mut self.sink {
+            Some(sink) => sink.write_all(bytes),
+            None => Err(std::io::ErrorKind::WriteZero.into()),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match &mut self.sink {
+            Some(sink) => sink.flush(),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for OutputFile {
+    fn drop(&mut self) {
+        if let Some(sink) = self.sink.take() {
+            // Not finished: an error or an early return; nothing appears.
+            // `into_parts` drops the buffered bytes instead of flushing them.
+            if let (Sink::Staged { temporary, .. }, _) = sink.into_parts() {
+                let _ = std::fs::remove_file(temporary);
+            }
+        }
+    }
+}
+
+impl Drop for Finished {
+    fn drop(&mut self) {
+        if let Some((temporary, _)) = self.staged.take() {
+            let _ = std::fs::remove_file(temporary);
+        }
+    }
+}
+
+/// Renames every finished output into place: all of them or, when one
+/// rename fails, none (those already in place are removed again).
+///
+/// # Errors
+/// [`Error::Io`] naming the target that could not be replaced.
+pub fn persist(finished: Vec<Finished>) -> Result<(), Error> {
+    let mut finished = finished;
+    let mut placed: Vec<PathBuf> = Vec::with_capacity(finished.len());
+    for output in &mut finished {
+        let Some((temporary, target)) = output.staged.take() else {
+            continue;
+        };
+        if let Err(e) = std::fs::rename(&temporary, &target) {
+            let _ = std::fs::remove_file(&temporary);
+            for done in &placed {
+                let _ = std::fs::remove_file(done);
+            }
+            // The rest are removed as `finished` drops.
+            return Err(Error::io(target.display(), e));
+        }
+        placed.push(target);
+    }
+    Ok(())
+}
+
+/// Writes each `(path, contents)` as an [`OutputFile`], and persists them
+/// only when every one was written in full: all files or none.
+///
+/// ```
+/// use gputess::io::write_outputs;
+/// use std::io::Write;
+/// let dir = std::env::temp_dir().join(format!("gputess-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let (a, b) = (dir.join("a.txt"), dir.join("b.txt"));
+/// write_outputs(&mut [
+///     (a.as_path(), &mut |w: &mut dyn Write| w.write_all(b"one") as std::io::Result<()>),
+///     (b.as_path(), &mut |w: &mut dyn Write| w.write_all(b"two")),
+/// ])?;
+/// assert_eq!(std::fs::read(&b).unwrap(), b"two");
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// # Ok::<(), gputess::Error>(())
+/// ```
+///
+/// # Errors
+/// [`Error::Io`] naming the path that failed.
+pub fn write_outputs(outputs: &mut [(&Path, &mut WriteContents<'_>)]) -> Result<(), Error> {
+    let mut finished = Vec::with_capacity(outputs.len());
+    for (path, contents) in outputs.iter_mut() {
+        let mut out = OutputFile::create(path)?;
+        contents(&mut out).map_err(|e| Error::io(path.display(), e))?;
+        finished.push(out.finish()?);
+    }
+    persist(finished)
+}
+
+/// A new file beside `target`, named `.NAME.PID-K.partial` with the first
+/// `K` not taken, so that it never replaces a file of the user's nor
+/// another run's.
+fn create_temporary(target: &Path) -> std::io::Result<(PathBuf, std::fs::File)> {
+    let name = target
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
+    let mut k = 0;
+    loop {
+        let temporary =
+            target.with_file_name(format!(".{name}.{}-{k}.partial", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temporary)
+        {
+            Ok(file) => return Ok((temporary, file)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && k < 1000 => k += 1,
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// Writes one output's contents to the stream it is given.
+pub type WriteContents<'a> = dyn FnMut(&mut dyn Write) -> std::io::Result<()> + 'a;

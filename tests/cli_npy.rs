@@ -1,0 +1,396 @@
+//! `gputess eval` on NPY control points: streamed chunk by chunk, it gives
+//! the same bits as the same curves given as JSON, and refuses unusable
+//! files by name and curve, leaving nothing behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn gputess(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gputess"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("gputess runs")
+}
+
+fn succeeds(args: &[&str]) -> Output {
+    let out = gputess(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn refused(args: &[&str], message: &str) {
+    let out = gputess(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(message),
+        "{args:?}: expected '{message}' in '{stderr}'"
+    );
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gputess-npy-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// An NPY 1.0 file of `values` (`descr` bytes each) with `shape`, written
+/// by hand so that the test does not depend on the writer it checks.
+fn npy_bytes(descr: &str, shape: &[usize], data: &[u8], fortran: bool) -> Vec<u8> {
+    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+    let dims = if shape.len() == 1 {
+        format!("({},)", dims[0])
+    } else {
+        format!("({})", dims.join(", "))
+    };
+    let order = if fortran { "True" } else { "False" };
+    let mut dict = format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': {dims}, }}");
+    while (10 + dict.len() + 1) % 64 != 0 {
+        dict.push(' ');
+    }
+    dict.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend_from_slice(&(dict.len() as u16).to_le_bytes());
+    out.extend_from_slice(dict.as_bytes());
+    out.extend_from_slice(data);
+    out
+}
+
+fn f8_npy(shape: &[usize], values: &[f64]) -> Vec<u8> {
+    let data: Vec<u8> = values.iter().flat_map(|x| x.to_le_bytes()).collect();
+    npy_bytes("<f8", shape, &data, false)
+}
+
+/// Deterministic values in [-1, 1) (a fixed-seed LCG).
+fn random_values(count: usize, seed: u64) -> Vec<f64> {
+    let mut state = seed;
+    (0..count)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+        .collect()
+}
+
+/// The same curves as a JSON batch.
+fn json_batch(
+    curves: usize,
+    points: usize,
+    dim: usize,
+    coords: &[f64],
+    weights: Option<&[f64]>,
+) -> String {
+    let mut out = String::from("{\"curves\": [");
+    for c in 0..curves {
+        if c > 0 {
+            out.push(',');
+        }
+        let pts: Vec<String> = (0..points)
+            .map(|p| {
+                let start = (c * points + p) * dim;
+                let xs: Vec<String> = coords[start..start + dim]
+                    .iter()
+                    .map(|x| format!("{x:?}"))
+                    .collect();
+                format!("[{}]", xs.join(","))
+            })
+            .collect();
+        out.push_str(&format!("{{\"points\": [{}]", pts.join(",")));
+        if let Some(w) = weights {
+            let ws: Vec<String> = w[c * points..(c + 1) * points]
+                .iter()
+                .map(|x| format!("{x:?}"))
+                .collect();
+            out.push_str(&format!(", \"weights\": [{}]", ws.join(",")));
+        }
+        out.push('}');
+    }
+    out.push_str("]}");
+    out
+}
+
+fn s(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    names
+}
+
+/// Chunked NPY input gives exactly the bytes of the JSON path, for every
+/// backend and precision, plain and rational, with derivatives, with
+/// chunks that do not divide the batch.
+#[test]
+fn npy_input_gives_the_bits_of_json_input() {
+    let dir = temp_dir("same");
+    let (curves, points, dim) = (203, 5, 3);
+    let coords = random_values(curves * points * dim, 7);
+    let weights: Vec<f64> = random_values(curves * points, 8)
+        .iter()
+        .map(|w| 0.5 + w.abs() * 1.5)
+        .collect();
+    let input = dir.join("points.npy");
+    std::fs::write(&input, f8_npy(&[curves, points, dim], &coords)).unwrap();
+    let weights_npy = dir.join("weights.npy");
+    std::fs::write(&weights_npy, f8_npy(&[curves, points], &weights)).unwrap();
+    let gpu = std::env::var_os("GPUTESS_REQUIRE_GPU").is_some();
+    let mut runs = vec![
+        ("cpu", "f64", "de-casteljau"),
+        ("cpu", "f32", "bernstein"),
+        ("cpu", "f32", "compensated-de-casteljau"),
+        ("cpu-reference", "f64", "de-casteljau"),
+    ];
+    if gpu {
+        runs.push(("gpu", "f32", "de-casteljau"));
+        runs.push(("gpu", "f32", "bernstein"));
+    }
+    for rational in [false, true] {
+        let json = dir.join("points.json");
+        let w = rational.then_some(weights.as_slice());
+        std::fs::write(&json, json_batch(curves, points, dim, &coords, w)).unwrap();
+        for &(backend, precision, method) in &runs {
+            let from_json = dir.join("from_json.npy");
+            let from_npy = dir.join("from_npy.npy");
+            let common = [
+                "--samples",
+                "17",
+                "--backend",
+                backend,
+                "--precision",
+                precision,
+                "--method",
+                method,
+                "--derivatives",
+            ];
+            let mut args = vec!["eval", s(&json), "-o", s(&from_json)];
+            args.extend(common);
+            succeeds(&args);
+            let mut args = vec![
+                "eval",
+                s(&input),
+                "-o",
+                s(&from_npy),
+                "--chunk-curves",
+                "10",
+            ];
+            if rational {
+                args.extend(["--weights", s(&weights_npy)]);
+            }
+            args.extend(common);
+            let out = succeeds(&args);
+            let summary = String::from_utf8_lossy(&out.stderr);
+            assert!(
+                summary.contains("203 curves x 17 samples (dimension 3) in 21 chunks"),
+                "{summary}"
+            );
+            let case = format!("{backend} {precision} {method} rational {rational}");
+            assert_eq!(
+                std::fs::read(&from_json).unwrap(),
+                std::fs::read(&from_npy).unwrap(),
+                "{case}: positions"
+            );
+            assert_eq!(
+                std::fs::read(dir.join("from_json.derivatives.npy")).unwrap(),
+                std::fs::read(dir.join("from_npy.derivatives.npy")).unwrap(),
+                "{case}: derivatives"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `<f4` control points are widened exactly, and the output streams to
+/// standard output as one NPY array.
+#[test]
+fn f4_input_and_standard_output() {
+    let dir = temp_dir("f4");
+    let (curves, points, dim) = (40, 4, 2);
+    let coords: Vec<f64> = random_values(curves * points * dim, 3)
+        .iter()
+        .map(|&x| f64::from(x as f32))
+        .collect();
+    let f4: Vec<u8> = coords
+        .iter()
+        .flat_map(|&x| (x as f32).to_le_bytes())
+        .collect();
+    let narrow = dir.join("f4.npy");
+    std::fs::write(
+        &narrow,
+        npy_bytes("<f4", &[curves, points, dim], &f4, false),
+    )
+    .unwrap();
+    let wide = dir.join("f8.npy");
+    std::fs::write(&wide, f8_npy(&[curves, points, dim], &coords)).unwrap();
+    let args = |input: &Path| {
+        succeeds(&[
+            "eval",
+            s(input),
+            "--samples",
+            "9",
+            "--backend",
+            "cpu",
+            "-o",
+            "-",
+            "--chunk-curves",
+            "3",
+        ])
+        .stdout
+    };
+    let from_f4 = args(&narrow);
+    assert_eq!(from_f4, args(&wide));
+    assert!(from_f4.starts_with(b"\x93NUMPY"));
+    let header_len = u16::from_le_bytes([from_f4[8], from_f4[9]]) as usize;
+    assert_eq!(from_f4.len(), 10 + header_len + curves * 9 * dim * 8);
+    let header = std::str::from_utf8(&from_f4[10..10 + header_len]).unwrap();
+    assert!(header.contains("'shape': (40, 9, 2)"), "{header}");
+    // The endpoints are interpolated exactly: sample 0 is P0.
+    let first = f64::from_le_bytes(
+        from_f4[10 + header_len..18 + header_len]
+            .try_into()
+            .unwrap(),
+    );
+    assert_eq!(first, coords[0]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Unusable files and arguments are refused with the file or curve named,
+/// and leave nothing at the output paths.
+#[test]
+fn unusable_npy_input_is_refused_by_name_and_leaves_nothing() {
+    let dir = temp_dir("bad");
+    let good_coords = random_values(50 * 4 * 2, 11);
+    let write = |name: &str, bytes: Vec<u8>| {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        path
+    };
+    let good = write("good.npy", f8_npy(&[50, 4, 2], &good_coords));
+    let mut nan = good_coords.clone();
+    nan[(37 * 4 + 2) * 2 + 1] = f64::NAN;
+    let nan = write("nan.npy", f8_npy(&[50, 4, 2], &nan));
+    let mut weights = vec![1.0; 50 * 4];
+    weights[44 * 4 + 3] = -2.0;
+    let negative = write("negative_weight.npy", f8_npy(&[50, 4], &weights));
+    let wrong_weights = write("wrong_weights.npy", f8_npy(&[50, 3], &vec![1.0; 150]));
+    let rank2 = write("rank2.npy", f8_npy(&[50, 8], &good_coords));
+    let mut truncated_bytes = f8_npy(&[50, 4, 2], &good_coords);
+    truncated_bytes.truncate(truncated_bytes.len() - 8);
+    let truncated = write("truncated.npy", truncated_bytes);
+    let ints: Vec<u8> = (0..400i64).flat_map(|x| x.to_le_bytes()).collect();
+    let int = write("int.npy", npy_bytes("<i8", &[50, 4, 2], &ints, false));
+    let big_endian = write("big.npy", npy_bytes(">f8", &[50, 4, 2], &ints, false));
+    let fortran = write("fortran.npy", npy_bytes("<f8", &[50, 4, 2], &ints, true));
+    let not_npy = write("text.npy", b"curves, please".to_vec());
+    let degree = write("degree.npy", f8_npy(&[2, 70, 1], &vec![0.5; 140]));
+    let json = write(
+        "batch.json",
+        br#"{"curves": [{"points": [[0, 0], [1, 1]]}]}"#.to_vec(),
+    );
+    let out = dir.join("out.npy");
+    let before = files_in(&dir);
+    let eval = |input: &Path, extra: &[&str], message: &str| {
+        let mut args = vec![
+            "eval",
+            s(input),
+            "-o",
+            s(&out),
+            "--backend",
+            "cpu",
+            "--chunk-curves",
+            "8",
+        ];
+        args.extend(extra);
+        refused(&args, message);
+        assert_eq!(files_in(&dir), before, "{input:?} {extra:?} left a file");
+    };
+    let samples = ["--samples", "16"];
+    eval(&nan, &samples, "curve 37");
+    eval(
+        &good,
+        &["--samples", "16", "--weights", s(&negative)],
+        "curve 44",
+    );
+    eval(
+        &good,
+        &["--samples", "16", "--weights", s(&wrong_weights)],
+        "weights need shape (curves, points) = (50, 4)",
+    );
+    eval(
+        &rank2,
+        &samples,
+        "shape [50, 8]: control points need shape (curves, points, dimension)",
+    );
+    eval(
+        &truncated,
+        &samples,
+        "needs 3200 bytes of data, the file has 3192",
+    );
+    eval(&int, &samples, "dtype '<i8' is not little-endian f8 or f4");
+    eval(&big_endian, &samples, "dtype '>f8'");
+    eval(&fortran, &samples, "Fortran-order");
+    eval(&not_npy, &samples, "no \\x93NUMPY magic");
+    eval(&degree, &samples, "curve 0");
+    eval(&dir.join("missing.npy"), &samples, "missing.npy");
+    eval(&good, &[], "--samples");
+    eval(&good, &["--samples", "16", "--curvature"], "--curvature");
+    eval(
+        &good,
+        &["--samples", "16", "--max-output", "10K"],
+        "over the cap of 10240 bytes",
+    );
+    eval(&json, &["--weights", s(&negative)], "NPY input only");
+    refused(
+        &[
+            "eval",
+            s(&good),
+            "--samples",
+            "4",
+            "-o",
+            s(&dir.join("out.json")),
+        ],
+        "NPY input is written as NPY",
+    );
+    refused(
+        &[
+            "eval",
+            s(&good),
+            "--samples",
+            "4",
+            "-o",
+            "-",
+            "--derivatives",
+        ],
+        "--derivatives",
+    );
+    assert_eq!(files_in(&dir), before);
+    // A failed write (the derivatives' path is a directory) leaves neither file.
+    std::fs::create_dir(dir.join("out.derivatives.npy")).unwrap();
+    refused(
+        &[
+            "eval",
+            s(&good),
+            "--samples",
+            "4",
+            "-o",
+            s(&out),
+            "--derivatives",
+            "--backend",
+            "cpu",
+        ],
+        "out.derivatives.npy",
+    );
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
