@@ -77,95 +77,176 @@ fn two_product1(a: f32, b: f32) -> vec2<f32> {
     return vec2<f32>(p, x.y * y.y - (((p - x.x * y.x) - x.y * y.x) - x.x * y.y));
 }
 
+// TwoProduct with `a` already split (the factors s = 1 - t and t are
+// split once per sample, not once per product): the same operations on the
+// same values as `two_product(a, b)`.
+fn two_product_split(a: vec4<f32>, x: Exact, b: vec4<f32>) -> Exact {
+    let p = opaque(a * b);
+    let y = split(b);
+    return Exact(p, x.error * y.error - (((p - x.value * y.value) - x.error * y.value) - x.value * y.error));
+}
+
+// A point of the triangles: value and error, homogeneous (the weight lane
+// is carried only for rational curves).
+struct Compensated {
+    b: vec4<f32>,
+    e: vec4<f32>,
+    bw: f32,
+    ew: f32,
+}
+
+// The factors of one sample: s + rho = 1 - t exactly, with s and t split.
+struct StepFactors {
+    t: vec4<f32>,
+    s: vec4<f32>,
+    rho: vec4<f32>,
+    t_split: Exact,
+    s_split: Exact,
+    rational: bool,
+}
+
+fn step_factors(t1: f32, rational: bool) -> StepFactors {
+    let one_minus = two_sum1(1.0, -t1);
+    let t = vec4<f32>(t1);
+    let s = vec4<f32>(one_minus.x);
+    return StepFactors(t, s, vec4<f32>(one_minus.y), split(t), split(s), rational);
+}
+
+// One step of the compensated triangle, b <- s b_i + t b_{i+1}, and its
+// error, e <- pi_1 + pi_2 + sigma + rho b_i + (s e_i + t e_{i+1}): the
+// operations of the general tier's loop, in the same order.
+fn compensated_step(left: Compensated, right: Compensated, f: StepFactors) -> Compensated {
+    let p1 = two_product_split(f.s, f.s_split, left.b);
+    let p2 = two_product_split(f.t, f.t_split, right.b);
+    let sum = two_sum(p1.value, p2.value);
+    var out = Compensated(
+        sum.value,
+        (((p1.error + p2.error) + sum.error) + f.rho * left.b) + (f.s * left.e + f.t * right.e),
+        1.0,
+        0.0,
+    );
+    if (f.rational) {
+        let s1 = f.s.x;
+        let t1 = f.t.x;
+        let q1 = two_product1(s1, left.bw);
+        let q2 = two_product1(t1, right.bw);
+        let wsum = two_sum1(q1.x, q2.x);
+        out.bw = wsum.x;
+        out.ew = (((q1.y + q2.y) + wsum.y) + f.rho.x * left.bw) + (s1 * left.ew + t1 * right.ew);
+    }
+    return out;
+}
+
+// The last step from level n - 1 (b0, b1): the point, and the derivative
+// n ((b_1 + e_1) - (b_0 + e_0)).
+fn compensated_last(b0: Compensated, b1: Compensated, f: StepFactors, degree: f32) -> HomogeneousJet {
+    let slope = degree * ((b1.b + b1.e) - (b0.b + b0.e));
+    let weight_slope = degree * ((b1.bw + b1.ew) - (b0.bw + b0.ew));
+    let p = compensated_step(b0, b1, f);
+    return HomogeneousJet(p.b + p.e, p.bw + p.ew, slope, weight_slope);
+}
+
+// A control point: w_i P_i from TwoProduct (its error starts the error
+// triangle, so that the product is exact) and w_i; or P_i.
+fn load_compensated(w: TileWork, i: u32) -> Compensated {
+    let base = w.coord_offset + i * (w.dimension + select(0u, 1u, w.rational));
+    var p = vec4<f32>(coords[base], 0.0, 0.0, 0.0);
+    if (w.dimension > 1u) { p.y = coords[base + 1u]; }
+    if (w.dimension > 2u) { p.z = coords[base + 2u]; }
+    if (w.dimension > 3u) { p.w = coords[base + 3u]; }
+    if (w.rational) {
+        let h = coords[base + w.dimension];
+        let product = two_product(p, vec4<f32>(h));
+        return Compensated(product.value, product.error, h, 0.0);
+    }
+    return Compensated(p, vec4<f32>(0.0), 1.0, 0.0);
+}
+
+// Degrees 0 to LOW_DEGREE_MAX (3) with both triangles in registers, written
+// out; the general tier's arithmetic on the same values.
+fn compensated_low_degree(n: u32, c0: Compensated, c1: Compensated, c2: Compensated, c3: Compensated, f: StepFactors) -> HomogeneousJet {
+    switch n {
+        case 0u: {
+            return HomogeneousJet(c0.b + c0.e, c0.bw + c0.ew, vec4<f32>(0.0), 0.0);
+        }
+        case 1u: {
+            return compensated_last(c0, c1, f, 1.0);
+        }
+        case 2u: {
+            return compensated_last(compensated_step(c0, c1, f), compensated_step(c1, c2, f), f, 2.0);
+        }
+        default: {
+            let a0 = compensated_step(c0, c1, f);
+            let a1 = compensated_step(c1, c2, f);
+            let a2 = compensated_step(c2, c3, f);
+            return compensated_last(compensated_step(a0, a1, f), compensated_step(a1, a2, f), f, 3.0);
+        }
+    }
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_compensated_low_degree(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let index = low_degree_tile(workgroup, lane);
+    if (index == NO_TILE) {
+        return;
+    }
+    let w = tile_work(index);
+    let z = Compensated(vec4<f32>(0.0), vec4<f32>(0.0), 0.0, 0.0);
+    let c0 = load_compensated(w, 0u);
+    var c1 = z;
+    var c2 = z;
+    var c3 = z;
+    if (w.degree >= 1u) { c1 = load_compensated(w, 1u); }
+    if (w.degree >= 2u) { c2 = load_compensated(w, 2u); }
+    if (w.degree >= 3u) { c3 = load_compensated(w, 3u); }
+    for (var k = 0u; k < w.count; k++) {
+        let f = step_factors(tile_parameter(w, k), w.rational);
+        write_jet(w, k, compensated_low_degree(w.degree, c0, c1, c2, c3, f));
+    }
+}
+
+// Degrees above LOW_DEGREE_MAX: the control points and the triangles in
+// local arrays.
 fn compensated_tile(index: u32) {
     if (index == NO_TILE) {
         return;
     }
     let w = tile_work(index);
     let n = w.degree;
-    // Homogeneous control points (`point`, `weight`); w_i P_i comes from
-    // TwoProduct, whose error starts the error triangle, so that the
-    // products are exact.
-    var point: array<vec4<f32>, MAX_POINTS>;
-    var point_error: array<vec4<f32>, MAX_POINTS>;
-    var weight: array<f32, MAX_POINTS>;
+    var control: array<Compensated, MAX_POINTS>;
     for (var i = 0u; i <= n; i++) {
-        let base = w.coord_offset + i * (w.dimension + select(0u, 1u, w.rational));
-        var p = vec4<f32>(coords[base], 0.0, 0.0, 0.0);
-        if (w.dimension > 1u) { p.y = coords[base + 1u]; }
-        if (w.dimension > 2u) { p.z = coords[base + 2u]; }
-        if (w.dimension > 3u) { p.w = coords[base + 3u]; }
-        if (w.rational) {
-            let h = coords[base + w.dimension];
-            let product = two_product(p, vec4<f32>(h));
-            point[i] = product.value;
-            point_error[i] = product.error;
-            weight[i] = h;
-        } else {
-            point[i] = p;
-            point_error[i] = vec4<f32>(0.0);
-            weight[i] = 1.0;
-        }
+        control[i] = load_compensated(w, i);
     }
-    // The triangles of values (b, bw) and of errors (e, ew).
-    var b: array<vec4<f32>, MAX_POINTS>;
-    var e: array<vec4<f32>, MAX_POINTS>;
-    var bw: array<f32, MAX_POINTS>;
-    var ew: array<f32, MAX_POINTS>;
+    var b: array<Compensated, MAX_POINTS>;
     for (var k = 0u; k < w.count; k++) {
-        let t1 = tile_parameter(w, k);
-        let t = vec4<f32>(t1);
-        // 1 - t = s + rho exactly.
-        let one_minus = two_sum1(1.0, -t1);
-        let s1 = one_minus.x;
-        let rho1 = one_minus.y;
-        let s = vec4<f32>(s1);
-        let rho = vec4<f32>(rho1);
+        let f = step_factors(tile_parameter(w, k), w.rational);
         for (var i = 0u; i <= n; i++) {
-            b[i] = point[i];
-            e[i] = point_error[i];
-            bw[i] = weight[i];
-            ew[i] = 0.0;
+            b[i] = control[i];
         }
-        var slope = vec4<f32>(0.0);
-        var weight_slope = 0.0;
+        var jet = HomogeneousJet(b[0].b + b[0].e, b[0].bw + b[0].ew, vec4<f32>(0.0), 0.0);
         if (n >= 1u) {
-            // One flat loop over the triangle (llvmpipe's GL compiler got
-            // nested loops over such arrays wrong): level `level`
-            // replaces b_0 .. b_{n-level}.
+            // One flat loop over levels 1 .. n - 1 (llvmpipe's GL compiler
+            // got nested loops over such arrays wrong): level `level`
+            // replaces b_0 .. b_{n-level}; the last level gives the jet.
             var level = 1u;
             var i = 0u;
             loop {
-                if (i == 0u && level == n) {
-                    // Level n - 1 gives C'(t) = n ((b_1 + e_1) - (b_0 + e_0)).
-                    let degree = f32(n);
-                    slope = degree * ((b[1] + e[1]) - (b[0] + e[0]));
-                    weight_slope = degree * ((bw[1] + ew[1]) - (bw[0] + ew[0]));
+                if (level == n) {
+                    jet = compensated_last(b[0], b[1], f, f32(n));
+                    break;
                 }
-                let here = b[i];
-                let next = b[i + 1u];
-                let p1 = two_product(s, here);
-                let p2 = two_product(t, next);
-                let sum = two_sum(p1.value, p2.value);
-                e[i] = (((p1.error + p2.error) + sum.error) + rho * here) + (s * e[i] + t * e[i + 1u]);
-                b[i] = sum.value;
-                let here_w = bw[i];
-                let q1 = two_product1(s1, here_w);
-                let q2 = two_product1(t1, bw[i + 1u]);
-                let wsum = two_sum1(q1.x, q2.x);
-                ew[i] = (((q1.y + q2.y) + wsum.y) + rho1 * here_w) + (s1 * ew[i] + t1 * ew[i + 1u]);
-                bw[i] = wsum.x;
+                b[i] = compensated_step(b[i], b[i + 1u], f);
                 i++;
                 if (i + level > n) {
-                    if (level == n) {
-                        break;
-                    }
                     level++;
                     i = 0u;
                 }
             }
         }
-        write_jet(w, k, HomogeneousJet(b[0] + e[0], bw[0] + ew[0], slope, weight_slope));
+        write_jet(w, k, jet);
     }
 }
 

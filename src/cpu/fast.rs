@@ -600,14 +600,22 @@ impl<S: FastScalar> Worker<S> {
                     }
                     for c in 0..h {
                         let (here, next) = (k * h + c, (k + 1) * h + c);
+                        // Local copies: stores through the arrays would
+                        // keep the compiler from vectorising over lanes.
+                        let (b_here, b_next) = (b[here], b[next]);
+                        let (e_here, e_next) = (e[here], e[next]);
+                        let mut b_new = zero;
+                        let mut e_new = zero;
                         for lane in 0..LANES {
-                            let (p1, e1) = two_product(s[lane], b[here][lane]);
-                            let (p2, e2) = two_product(t[lane], b[next][lane]);
+                            let (p1, e1) = two_product(s[lane], b_here[lane]);
+                            let (p2, e2) = two_product(t[lane], b_next[lane]);
                             let (sum, sigma) = two_sum(p1, p2);
-                            e[here][lane] = (((e1 + e2) + sigma) + rho[lane] * b[here][lane])
-                                + (s[lane] * e[here][lane] + t[lane] * e[next][lane]);
-                            b[here][lane] = sum;
+                            e_new[lane] = (((e1 + e2) + sigma) + rho[lane] * b_here[lane])
+                                + (s[lane] * e_here[lane] + t[lane] * e_next[lane]);
+                            b_new[lane] = sum;
                         }
+                        b[here] = b_new;
+                        e[here] = e_new;
                     }
                 }
             }

@@ -640,18 +640,6 @@ impl Engine {
 
     /// The low, medium and general kernels of `options.method`.
     fn eval_pipelines(&self, options: &EvalOptions) -> Result<[wgpu::ComputePipeline; 3], Error> {
-        if options.method == Method::CompensatedDeCasteljau {
-            // Every tile is in the general tier (see `planner`); the other
-            // two dispatches are empty.
-            let general = self.pipeline(
-                Kernel::Eval {
-                    method: options.method,
-                    tier: Tier::General,
-                },
-                options.derivatives,
-            )?;
-            return Ok([general.clone(), general.clone(), general]);
-        }
         let pipeline = |tier| {
             let kernel = Kernel::Eval {
                 method: options.method,
@@ -659,6 +647,11 @@ impl Engine {
             };
             self.pipeline(kernel, options.derivatives)
         };
+        if options.method == Method::CompensatedDeCasteljau {
+            // No medium tier (see `planner`): its dispatch is empty.
+            let general = pipeline(Tier::General)?;
+            return Ok([pipeline(Tier::Low)?, general.clone(), general]);
+        }
         Ok([
             pipeline(Tier::Low)?,
             pipeline(Tier::Medium)?,
@@ -678,10 +671,11 @@ impl Engine {
             self.inner.max_chunk_bytes.min(max_bytes),
             self.inner.max_workgroups_per_dimension,
         );
-        // The compensated kernel has one code path for every degree: one
-        // pipeline instead of three (it takes lavapipe seconds to build).
+        // The compensated kernels have a low tier in registers and a
+        // general one: the general one takes lavapipe seconds to build, a
+        // medium tier would add as much again.
         if method == Method::CompensatedDeCasteljau {
-            planner.single_tier()
+            planner.without_medium_tier()
         } else {
             planner
         }

@@ -264,15 +264,15 @@ pub(crate) struct ChunkPlanner<'a> {
     sample: u32,
     next_point: usize,
     next_scalar: usize,
-    /// Puts every tile in the general tier (kernels that have one code
-    /// path for all degrees, built once instead of three times).
-    single_tier: bool,
+    /// Puts medium-degree tiles in the general tier (kernels with no
+    /// medium tier: one pipeline fewer to build).
+    no_medium_tier: bool,
 }
 
 impl<'a> ChunkPlanner<'a> {
-    /// Routes every tile to the general tier.
-    pub fn single_tier(mut self) -> Self {
-        self.single_tier = true;
+    /// Routes medium-degree tiles to the general tier.
+    pub fn without_medium_tier(mut self) -> Self {
+        self.no_medium_tier = true;
         self
     }
 
@@ -296,7 +296,7 @@ impl<'a> ChunkPlanner<'a> {
             sample: 0,
             next_point: 0,
             next_scalar: 0,
-            single_tier: false,
+            no_medium_tier: false,
         }
     }
 
@@ -358,11 +358,11 @@ impl<'a> ChunkPlanner<'a> {
                 }
             }
             let header_index = (headers.len() - 1) as u32;
-            let tiles = &mut tier_tiles[if self.single_tier {
-                2
-            } else {
-                tier(e.degree as usize)
-            }];
+            let tier = match tier(e.degree as usize) {
+                1 if self.no_medium_tier => 2,
+                other => other,
+            };
+            let tiles = &mut tier_tiles[tier];
             for first in (0..take).step_by(TILE_POINTS) {
                 let count = TILE_POINTS.min(take - first) as u32;
                 tiles.push(Tile {

@@ -195,7 +195,7 @@ pub enum Kernel {
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 18] = [
+    pub const ALL: [Kernel; 19] = [
         Kernel::Eval {
             method: Method::DeCasteljau,
             tier: Tier::Low,
@@ -220,8 +220,11 @@ impl Kernel {
             method: Method::Bernstein,
             tier: Tier::General,
         },
-        // One kernel for every degree (the host routes all tiles to the
-        // general tier).
+        // No medium tier: the host routes those tiles to the general one.
+        Kernel::Eval {
+            method: Method::CompensatedDeCasteljau,
+            tier: Tier::Low,
+        },
         Kernel::Eval {
             method: Method::CompensatedDeCasteljau,
             tier: Tier::General,
@@ -264,6 +267,7 @@ impl Kernel {
                 (Method::Bernstein, Tier::Low) => "eval_bernstein_low_degree",
                 (Method::Bernstein, Tier::Medium) => "eval_bernstein_medium_degree",
                 (Method::Bernstein, Tier::General) => "eval_bernstein",
+                (Method::CompensatedDeCasteljau, Tier::Low) => "eval_compensated_low_degree",
                 (Method::CompensatedDeCasteljau, _) => "eval_compensated",
             },
             Kernel::StoreFloor => "store_floor",
