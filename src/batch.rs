@@ -373,8 +373,15 @@ impl CurveBatch {
     }
 }
 
-/// `t_j = j / (n - 1)`, exactly 1 at the last sample, 0 when `n = 1`.
-pub(crate) fn uniform_parameter(j: usize, samples: usize) -> f64 {
+/// `t_j = j / (n - 1)`, exactly 1 at the last sample, 0 when `n = 1`: the
+/// parameters of [`Sampling::Uniform`] on the CPU backends.
+///
+/// ```
+/// use gputess::batch::uniform_parameter;
+/// assert_eq!([0, 1, 2].map(|j| uniform_parameter(j, 3)), [0.0, 0.5, 1.0]);
+/// ```
+#[must_use]
+pub fn uniform_parameter(j: usize, samples: usize) -> f64 {
     if samples <= 1 {
         0.0
     } else if j + 1 == samples {

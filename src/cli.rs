@@ -410,7 +410,7 @@ fn run_gallery(args: &GalleryArgs) -> Result<(), Error> {
 struct EvalArgs {
     /// Input: a JSON batch, `-` for JSON on standard input, or control points as an NPY array of shape (curves, points, dimension) (`*.npy`, `<f8` or `<f4`), streamed in chunks to an NPY output in bounded memory.
     input: PathBuf,
-    /// Output file: `.npy` for an array of shape (curves, samples, dimension), anything else for JSON; `-` (default) is standard output. NPY input writes NPY only (to `*.npy`, `-` or a device such as /dev/null).
+    /// Output file: `.npy` for an array of shape (curves, samples, dimension), anything else for JSON; `-` (default) is standard output. NPY input writes NPY only (to `*.npy`, `-` or a device such as /dev/null); a file appears only when complete, but a stream to `-` that fails part-way has already sent its first chunks.
     #[arg(short, long, default_value = "-")]
     output: PathBuf,
     /// Uniform sample count for curves without their own `samples` or `params` (replaces the file's top-level `samples`); required with NPY input.
@@ -422,7 +422,7 @@ struct EvalArgs {
     /// NPY input only: curves per chunk (default: as many as make 16 MiB of output per array).
     #[arg(long, value_name = "CURVES", value_parser = clap::value_parser!(u64).range(1..))]
     chunk_curves: Option<u64>,
-    /// Evaluation algorithm.
+    /// Evaluation algorithm. The GPU and the CPU reference run the one named; the fast CPU backend computes de Casteljau and Bernstein alike from Bernstein tables (within both methods' error bounds), and the f64 reference evaluates the compensated method as plain de Casteljau (f64 already exceeds its accuracy).
     #[arg(long, value_enum, default_value_t = MethodArg::DeCasteljau)]
     method: MethodArg,
     /// Where to evaluate.
@@ -654,6 +654,17 @@ fn engine_for(backend: BackendArg) -> Result<Option<Engine>, Error> {
                 Ok(None)
             }
         },
+    }
+}
+
+impl MethodArg {
+    /// The name on the command line.
+    fn name(self) -> &'static str {
+        match self {
+            MethodArg::DeCasteljau => "de-casteljau",
+            MethodArg::Bernstein => "bernstein",
+            MethodArg::CompensatedDeCasteljau => "compensated-de-casteljau",
+        }
     }
 }
 
@@ -908,17 +919,19 @@ fn write_text(output: &Path, text: &str) -> Result<(), Error> {
 }
 
 fn run_eval(args: &EvalArgs) -> Result<(), Error> {
-    if is_npy(&args.input) {
+    if is_npy(&args.input) || starts_with_npy_magic(&args.input) {
         return run_eval_npy(args);
     }
-    if args.weights.is_some() || args.chunk_curves.is_some() {
+    if args.weights.is_some() {
         return Err(Error::InvalidOption {
-            option: if args.weights.is_some() {
-                "--weights"
-            } else {
-                "--chunk-curves"
-            },
+            option: "--weights",
             reason: "applies to NPY input only; a JSON batch gives weights per curve".into(),
+        });
+    }
+    if args.chunk_curves.is_some() {
+        return Err(Error::InvalidOption {
+            option: "--chunk-curves",
+            reason: "applies to NPY input only; a JSON batch is evaluated whole".into(),
         });
     }
     let parsed = io::read_batch(&args.input, args.samples)?;
@@ -955,6 +968,18 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
     }
 }
 
+/// Whether `path` names a file that starts like an NPY array (whatever
+/// its name).
+fn starts_with_npy_magic(path: &Path) -> bool {
+    use std::io::Read;
+    let mut magic = [0u8; 6];
+    path != Path::new("-")
+        && std::fs::File::open(path)
+            .and_then(|mut f| f.read_exact(&mut magic))
+            .is_ok()
+        && &magic == b"\x93NUMPY"
+}
+
 /// `eval` on NPY control points: streamed, chunk by chunk, to NPY.
 fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
     let refuse = |option: &'static str, reason: &str| {
@@ -975,6 +1000,12 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
             "is written as JSON; NPY input is streamed to NPY output",
         );
     }
+    if args.derivatives && !is_npy(&args.output) {
+        return refuse(
+            "--derivatives",
+            "go to NAME.derivatives.npy beside an output NAME.npy; name an output ending in .npy",
+        );
+    }
     let to_device = args.output == Path::new("-")
         || std::fs::metadata(&args.output).is_ok_and(|m| !m.is_file() && !m.is_dir());
     if !is_npy(&args.output) && !to_device {
@@ -986,11 +1017,24 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
             ),
         );
     }
-    if args.derivatives && !is_npy(&args.output) {
-        return refuse(
-            "--derivatives",
-            "go to NAME.derivatives.npy beside an output NAME.npy; name an output ending in .npy",
-        );
+    // Writing over an input would destroy it: the files are read while
+    // the output is written.
+    let derivatives_path = crate::eval_stream::derivatives_path(&args.output);
+    let outputs = std::iter::once(args.output.as_path())
+        .chain(args.derivatives.then_some(derivatives_path.as_path()));
+    for output in outputs {
+        for input in std::iter::once(args.input.as_path()).chain(args.weights.as_deref()) {
+            if same_file(output, input) {
+                return refuse(
+                    "--output",
+                    &format!(
+                        "{} is the input {}; write the result elsewhere",
+                        output.display(),
+                        input.display()
+                    ),
+                );
+            }
+        }
     }
     let evaluator =
         gputess::backend::Evaluator::new(args.backend.into(), args.precision.map(Into::into))?;
@@ -1012,7 +1056,7 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
         format!("; peak memory {:.0} MiB", b as f64 / 1048576.0)
     });
     eprintln!(
-        "{} curves x {} samples (dimension {}) in {} chunks, {:.3} s: {:.1} M points/s, {:.2} GB/s written{peak}; {} {}",
+        "{} curves x {} samples (dimension {}) in {} chunks, {:.3} s: {:.1} M points/s, {:.2} GB/s written{peak}; {} {} {}",
         done.curves,
         done.samples,
         done.dimension,
@@ -1022,8 +1066,23 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
         done.bytes_written as f64 / done.seconds.max(1e-9) / 1e9,
         evaluator.backend(),
         evaluator.precision(),
+        args.method.name(),
     );
     Ok(())
+}
+
+/// Whether two paths name one file (links followed).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        #[cfg(unix)]
+        (Ok(a), Ok(b)) => {
+            use std::os::unix::fs::MetadataExt;
+            a.is_file() && a.dev() == b.dev() && a.ino() == b.ino()
+        }
+        #[cfg(not(unix))]
+        (Ok(_), Ok(_)) => std::fs::canonicalize(a).ok() == std::fs::canonicalize(b).ok(),
+        _ => false,
+    }
 }
 
 /// Streams the result to `output` (JSON, or NPY by extension); with NPY

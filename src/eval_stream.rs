@@ -8,7 +8,7 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 
-use gputess::backend::{Evaluator, Output, Precision};
+use gputess::backend::{Backend, Evaluator, Output, Precision};
 use gputess::io::{self, NpyCurves, NpyWriter, Scalar};
 use gputess::{CurveBatch, Error, EvalOptions, Evaluated, Method, Sampling};
 
@@ -56,7 +56,8 @@ pub fn derivatives_path(output: &Path) -> std::path::PathBuf {
 /// [`Error::InvalidOption`] for an output over `--max-output`. Nothing is
 /// left at the output paths after an error.
 pub fn run(job: &StreamJob<'_>, evaluator: &Evaluator) -> Result<Summary, Error> {
-    match evaluator.precision() {
+    STREAMING.store(true, std::sync::atomic::Ordering::Relaxed);
+    let result = match evaluator.precision() {
         Precision::F32 => stream::<f32>(job, evaluator, |out| match out {
             Output::F32(result) => Some(result),
             Output::F64(_) => None,
@@ -65,7 +66,14 @@ pub fn run(job: &StreamJob<'_>, evaluator: &Evaluator) -> Result<Summary, Error>
             Output::F64(result) => Some(result),
             Output::F32(_) => None,
         }),
+    };
+    STREAMING.store(false, std::sync::atomic::Ordering::Relaxed);
+    if interrupted() {
+        // Everything is cleaned up: leave with the status of an interrupt.
+        eprintln!("gputess: interrupted; no output was written");
+        std::process::exit(130);
     }
+    result
 }
 
 /// The positions file and, with derivatives, its sibling.
@@ -110,6 +118,26 @@ fn stream<S: Scalar + Send>(
             usize::try_from(CHUNK_ARRAY_BYTES / per_curve).unwrap_or(1)
         })
         .max(1);
+    // A curve whose own output is over the budget runs in pieces of
+    // samples, at explicit parameters equal to the backend's uniform ones
+    // (so that the bits do not depend on the split).
+    // (The fast CPU backend's basis table holds a value per sample and
+    // control point: count it too.)
+    let points = curves.shape().1 as u64;
+    let per_sample = (dimension.max(1) as u64 * scalar_bytes * (points + arrays)).max(1);
+    let sample_piece = (per_sample * samples as u64 > CHUNK_ARRAY_BYTES).then(|| {
+        usize::try_from(CHUNK_ARRAY_BYTES / per_sample)
+            .unwrap_or(usize::MAX)
+            .max(1)
+    });
+    let on_gpu = evaluator.backend() == Backend::Gpu;
+    let parameter = move |j: usize| {
+        if on_gpu {
+            f64::from(gputess::gpu::kernel_parameter(j as u32, job.samples))
+        } else {
+            gputess::batch::uniform_parameter(j, samples)
+        }
+    };
     let shape = [count, samples, dimension];
     let mut writers = Writers {
         positions: NpyWriter::<S>::create(job.output, &shape)?,
@@ -118,7 +146,7 @@ fn stream<S: Scalar + Send>(
             .then(|| NpyWriter::<S>::create(&derivatives_path(job.output), &shape))
             .transpose()?,
     };
-    let progress = progress_bar(count as u64, total_bytes);
+    let progress = progress_bar(count as u64 * samples as u64, total_bytes);
     let options = EvalOptions::new()
         .with_method(job.method)
         .with_derivatives(job.derivatives);
@@ -137,7 +165,7 @@ fn stream<S: Scalar + Send>(
                 if let Err(e) = written {
                     return (writers, Err(e));
                 }
-                progress.inc(result.len() as u64);
+                progress.inc((result.positions().len() / dimension.max(1)) as u64);
             }
             (writers, Ok(()))
         });
@@ -146,14 +174,51 @@ fn stream<S: Scalar + Send>(
         let (send_batch, receive_batch) =
             std::sync::mpsc::sync_channel::<Result<(usize, CurveBatch), Error>>(1);
         scope.spawn(move || {
+            let mut params = Vec::new();
             while curves.remaining() > 0 {
-                let mut batch = CurveBatch::new();
-                let read = curves
-                    .read_chunk(chunk_curves, Sampling::Uniform(job.samples), &mut batch)
-                    .map(|first| (first, batch));
-                let failed = read.is_err();
-                if send_batch.send(read).is_err() || failed {
+                if interrupted() {
+                    let _ = send_batch.send(Err(Error::Io {
+                        path: job.output.display().to_string(),
+                        message: "interrupted; nothing was written".into(),
+                    }));
                     break;
+                }
+                let mut batch = CurveBatch::new();
+                let Some(piece) = sample_piece else {
+                    let read = curves
+                        .read_chunk(chunk_curves, Sampling::Uniform(job.samples), &mut batch)
+                        .map(|first| (first, batch));
+                    let failed = read.is_err();
+                    if send_batch.send(read).is_err() || failed {
+                        break;
+                    }
+                    continue;
+                };
+                // One curve, validated once, then its samples in pieces.
+                let first = match curves.read_chunk(1, Sampling::Uniform(1), &mut batch) {
+                    Ok(first) => first,
+                    Err(e) => {
+                        let _ = send_batch.send(Err(e));
+                        break;
+                    }
+                };
+                let curve = batch.curve(0);
+                for start in (0..samples).step_by(piece) {
+                    params.clear();
+                    params.extend((start..samples.min(start + piece)).map(parameter));
+                    let mut part = CurveBatch::new();
+                    let pushed = part
+                        .push_flat(
+                            curve.dimension(),
+                            curve.coords(),
+                            curve.weights(),
+                            Sampling::Params(&params),
+                        )
+                        .map(|_| (first, part));
+                    let failed = pushed.is_err();
+                    if send_batch.send(pushed).is_err() || failed {
+                        return;
+                    }
                 }
             }
         });
@@ -220,19 +285,42 @@ fn in_file(error: Error, first: usize) -> Error {
 
 /// A bar on standard error when it is a terminal, hidden otherwise (a log
 /// file or a pipe gets only the summary line).
-fn progress_bar(curves: u64, total_bytes: u64) -> indicatif::ProgressBar {
+fn progress_bar(points: u64, total_bytes: u64) -> indicatif::ProgressBar {
     if !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
     }
-    let bar = indicatif::ProgressBar::new(curves);
+    let bar = indicatif::ProgressBar::new(points);
     let style = indicatif::ProgressStyle::with_template(
-        "{bar:40} {percent:>3}% {human_pos}/{human_len} curves, {msg} ({per_sec}, {eta} left)",
+        "{bar:40} {percent:>3}% {human_pos}/{human_len} points, {msg} ({per_sec}, {eta} left)",
     );
     if let Ok(style) = style {
         bar.set_style(style);
     }
     bar.set_message(format!("{:.2} GB out", total_bytes as f64 / 1e9));
     bar
+}
+
+/// Set by the interrupt handler while a stream runs: the reader stops at
+/// the next chunk and the temporary files are removed on the way out.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+/// Whether a stream is running (the handler then defers to it).
+static STREAMING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn interrupted() -> bool {
+    INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Installs the handler of Ctrl-C and SIGTERM: during a stream it asks the
+/// stream to stop (so that no partial file stays behind); otherwise it
+/// exits at once with the shell's status for an interrupt.
+pub fn handle_interrupts() {
+    let _ = ctrlc::set_handler(|| {
+        if STREAMING.load(std::sync::atomic::Ordering::Relaxed) {
+            INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
+        } else {
+            std::process::exit(130);
+        }
+    });
 }
 
 /// The process's peak resident memory (Linux's `VmHWM`), when known.

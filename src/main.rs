@@ -11,6 +11,7 @@ use clap::Parser;
 fn main() -> ExitCode {
     use_transparent_huge_pages();
     quiet_headless_vulkan();
+    eval_stream::handle_interrupts();
     let args = cli::Args::parse();
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,

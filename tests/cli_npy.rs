@@ -50,7 +50,7 @@ fn npy_bytes(descr: &str, shape: &[usize], data: &[u8], fortran: bool) -> Vec<u8
     };
     let order = if fortran { "True" } else { "False" };
     let mut dict = format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': {dims}, }}");
-    while (10 + dict.len() + 1) % 64 != 0 {
+    while !(10 + dict.len() + 1).is_multiple_of(64) {
         dict.push(' ');
     }
     dict.push('\n');
@@ -341,7 +341,7 @@ fn unusable_npy_input_is_refused_by_name_and_leaves_nothing() {
     eval(&big_endian, &samples, "dtype '>f8'");
     eval(&fortran, &samples, "Fortran-order");
     eval(&not_npy, &samples, "no \\x93NUMPY magic");
-    eval(&degree, &samples, "curve 0");
+    eval(&degree, &samples, "degree 69, over the limit of 64");
     eval(&dir.join("missing.npy"), &samples, "missing.npy");
     eval(&good, &[], "--samples");
     eval(&good, &["--samples", "16", "--curvature"], "--curvature");
@@ -392,5 +392,258 @@ fn unusable_npy_input_is_refused_by_name_and_leaves_nothing() {
         "out.derivatives.npy",
     );
     assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A curve whose samples alone are over the chunk budget runs in pieces
+/// of samples, with the bits of the unsplit evaluation.
+#[test]
+fn curves_with_millions_of_samples_run_in_pieces_with_the_same_bits() {
+    let dir = temp_dir("pieces");
+    let coords = random_values(2 * 4 * 2, 21);
+    let input = dir.join("two.npy");
+    std::fs::write(&input, f8_npy(&[2, 4, 2], &coords)).unwrap();
+    let json = dir.join("two.json");
+    std::fs::write(&json, json_batch(2, 4, 2, &coords, None)).unwrap();
+    let mut runs = vec![("cpu", "f64", "300000"), ("cpu", "f32", "600000")];
+    if std::env::var_os("GPUTESS_REQUIRE_GPU").is_some() {
+        runs.push(("gpu", "f32", "450000"));
+    }
+    for (backend, precision, samples) in runs {
+        let (a, b) = (dir.join("a.npy"), dir.join("b.npy"));
+        let common = [
+            "--samples",
+            samples,
+            "--backend",
+            backend,
+            "--precision",
+            precision,
+            "--derivatives",
+        ];
+        let mut args = vec!["eval", s(&json), "-o", s(&a)];
+        args.extend(common);
+        succeeds(&args);
+        let mut args = vec!["eval", s(&input), "-o", s(&b)];
+        args.extend(common);
+        let out = succeeds(&args);
+        let summary = String::from_utf8_lossy(&out.stderr);
+        let chunks: usize = summary
+            .split(" chunks")
+            .next()
+            .and_then(|head| head.rsplit(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(0);
+        assert!(chunks > 2, "{backend} {precision}: not split: {summary}");
+        assert!(
+            std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+            "{backend} {precision}: positions"
+        );
+        assert!(
+            std::fs::read(dir.join("a.derivatives.npy")).unwrap()
+                == std::fs::read(dir.join("b.derivatives.npy")).unwrap(),
+            "{backend} {precision}: derivatives"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Outputs never overwrite the inputs, a directory in the way of one output
+/// leaves the user's other file alone, and the header is read as numpy
+/// writes and reads it.
+#[test]
+fn inputs_and_existing_files_are_safe_and_headers_follow_numpy() {
+    let dir = temp_dir("safe");
+    let coords = random_values(5 * 4 * 2, 31);
+    let data: Vec<u8> = coords.iter().flat_map(|x| x.to_le_bytes()).collect();
+    let input = dir.join("in.npy");
+    std::fs::write(&input, f8_npy(&[5, 4, 2], &coords)).unwrap();
+    let original = std::fs::read(&input).unwrap();
+    let weights = dir.join("w.npy");
+    std::fs::write(&weights, f8_npy(&[5, 4], &[1.0; 20])).unwrap();
+    let base = ["--samples", "4", "--backend", "cpu"];
+    let with = |extra: &[&str]| {
+        let mut args = vec!["eval", s(&input)];
+        args.extend(base);
+        args.extend(extra);
+        args.into_iter().map(str::to_string).collect::<Vec<_>>()
+    };
+    let run = |args: &[String], message: &str| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        refused(&args, message);
+    };
+    run(&with(&["-o", s(&input)]), "is the input");
+    run(
+        &with(&["-o", s(&weights), "--weights", s(&weights)]),
+        "is the input",
+    );
+    std::os::unix::fs::symlink(&input, dir.join("link.npy")).unwrap();
+    run(&with(&["-o", s(&dir.join("link.npy"))]), "is the input");
+    assert_eq!(std::fs::read(&input).unwrap(), original);
+    // The positions file exists; the derivatives' path is a directory.
+    let out = dir.join("out.npy");
+    std::fs::write(&out, b"keep me").unwrap();
+    std::fs::create_dir(dir.join("out.derivatives.npy")).unwrap();
+    run(&with(&["-o", s(&out), "--derivatives"]), "is a directory");
+    assert_eq!(std::fs::read(&out).unwrap(), b"keep me");
+    // Header forms numpy accepts are read; forms it refuses are refused.
+    let expected = {
+        succeeds(&[
+            "eval",
+            s(&input),
+            "--samples",
+            "4",
+            "--backend",
+            "cpu",
+            "-o",
+            s(&out),
+        ]);
+        std::fs::read(&out).unwrap()
+    };
+    let with_header = |dict: &str, data: &[u8]| {
+        let mut dict = dict.to_string();
+        while !(10 + dict.len() + 1).is_multiple_of(64) {
+            dict.push(' ');
+        }
+        dict.push('\n');
+        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+        bytes.extend_from_slice(&(dict.len() as u16).to_le_bytes());
+        bytes.extend_from_slice(dict.as_bytes());
+        bytes.extend_from_slice(data);
+        let path = dir.join("header.dat");
+        std::fs::write(&path, bytes).unwrap();
+        path
+    };
+    for good in [
+        r#"{"descr": "<f8", "fortran_order": False, "shape": (5, 4, 2)}"#,
+        "{ 'descr' : '=f8' , 'fortran_order' : False , 'shape' : ( 5 , 4 , 2 ) , }",
+        "{'shape': (5, 4, 2), 'fortran_order': False, 'descr': 'f8'}",
+    ] {
+        let path = with_header(good, &data);
+        // Found to be NPY by its content, whatever the name.
+        let got = succeeds(&[
+            "eval",
+            s(&path),
+            "--samples",
+            "4",
+            "--backend",
+            "cpu",
+            "-o",
+            "-",
+        ])
+        .stdout;
+        assert_eq!(got, expected, "{good}");
+    }
+    for (bad, message) in [
+        (
+            "{'descr': '<f8', 'shape': (5, 4, 2)}",
+            "needs the keys 'descr', 'fortran_order' and 'shape'",
+        ),
+        (
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (5, 4, 2), 'shape': (2, 4, 2)}",
+            "appears twice",
+        ),
+        (
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (5, 4, 2), 'extra': 'x'}",
+            "unexpected key 'extra'",
+        ),
+        (
+            "{'descr': '<f8', 'fortran_order': 1, 'shape': (5, 4, 2)}",
+            "malformed value",
+        ),
+        (
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (5, 4, 2)} junk",
+            "after the header's closing brace",
+        ),
+        (
+            "{'descr': [('x', '<f8'), ('y', '<f8')], 'fortran_order': False, 'shape': (5, 4)}",
+            "structured dtype",
+        ),
+        (
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (5, 0, 2)}",
+            "at least one control point",
+        ),
+        (
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (0, 4, 5)}",
+            "dimension 5",
+        ),
+        (
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (1, 66, 1)}",
+            "degree 65, over the limit of 64",
+        ),
+    ] {
+        let bytes = if bad.contains("(5, 0, 2)") || bad.contains("(0, 4, 5)") {
+            Vec::new()
+        } else if bad.contains("(1, 66, 1)") {
+            vec![0; 66 * 8]
+        } else if bad.contains("(5, 4)") {
+            vec![0; 5 * 4 * 16]
+        } else {
+            data.clone()
+        };
+        let path = with_header(bad, &bytes);
+        refused(
+            &[
+                "eval",
+                s(&path),
+                "--samples",
+                "4",
+                "--backend",
+                "cpu",
+                "-o",
+                "-",
+            ],
+            message,
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Ctrl-C (SIGINT) during a stream stops it, exits 130 and leaves no
+/// temporary file.
+#[test]
+fn an_interrupted_stream_leaves_nothing() {
+    let dir = temp_dir("interrupt");
+    let input = dir.join("many.npy");
+    let curves = 20_000;
+    std::fs::write(
+        &input,
+        f8_npy(&[curves, 4, 2], &random_values(curves * 8, 41)),
+    )
+    .unwrap();
+    let out = dir.join("out.npy");
+    let child = Command::new(env!("CARGO_BIN_EXE_gputess"))
+        .args([
+            "eval",
+            s(&input),
+            "--samples",
+            "5000",
+            "--backend",
+            "cpu",
+            "--chunk-curves",
+            "50",
+            "-o",
+            s(&out),
+        ])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the temporary file exists, then interrupt.
+    let started = std::time::Instant::now();
+    while files_in(&dir).len() < 2 && started.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let pid = child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let finished = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&finished.stderr);
+    assert_eq!(finished.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert_eq!(files_in(&dir), ["many.npy"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }

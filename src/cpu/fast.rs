@@ -389,10 +389,11 @@ impl<S: FastScalar> Worker<S> {
         match batch.explicit_params(i) {
             Some(params) => self
                 .table
-                .build(degree, dimension, params, with_derivatives),
-            None => self
-                .table
-                .build_uniform(degree, dimension, batch.samples(i), with_derivatives),
+                .build(degree, dimension, params, with_derivatives)?,
+            None => {
+                self.table
+                    .build_uniform(degree, dimension, batch.samples(i), with_derivatives)?
+            }
         }
         let scale = self.scale(&curve, largest);
         let rational = curve.is_rational();
@@ -442,7 +443,7 @@ impl<S: FastScalar> Worker<S> {
             dimension,
             first.samples as usize,
             derivatives.is_some(),
-        );
+        )?;
         macro_rules! by_degree {
             ($d:literal, $w:literal) => {
                 match degree + 1 {
@@ -707,20 +708,29 @@ impl<S: FastScalar> BasisTable<S> {
         dimension: usize,
         samples: usize,
         derivatives: bool,
-    ) {
+    ) -> Result<(), Error> {
         let key = (degree, dimension, samples, derivatives);
         if self.uniform_key == Some(key) {
-            return;
+            return Ok(());
         }
+        // Forgotten first: a failed fill leaves no valid table.
+        self.uniform_key = None;
         self.fill_with(degree, dimension, samples, derivatives, |j| {
             crate::batch::uniform_parameter(j, samples)
-        });
+        })?;
         self.uniform_key = Some(key);
+        Ok(())
     }
 
-    fn build(&mut self, degree: usize, dimension: usize, params: &[f64], derivatives: bool) {
-        self.fill_with(degree, dimension, params.len(), derivatives, |j| params[j]);
+    fn build(
+        &mut self,
+        degree: usize,
+        dimension: usize,
+        params: &[f64],
+        derivatives: bool,
+    ) -> Result<(), Error> {
         self.uniform_key = None;
+        self.fill_with(degree, dimension, params.len(), derivatives, |j| params[j])
     }
 
     fn fill_with(
@@ -730,16 +740,28 @@ impl<S: FastScalar> BasisTable<S> {
         samples: usize,
         derivatives: bool,
         parameter: impl Fn(usize) -> f64,
-    ) {
+    ) -> Result<(), Error> {
         let points = degree + 1;
         let slots = LANES * dimension;
         let len = samples.div_ceil(LANES) * points * slots;
         self.degree = degree;
         self.samples = samples;
         self.values.clear();
-        self.values.resize(len, S::default());
         self.derivatives.clear();
+        // A curve with millions of samples needs a table as large as its
+        // output: an error, not an abort, where the memory is not there.
+        let reserve = |table: &mut Vec<S>| {
+            table.try_reserve_exact(len).map_err(|_| {
+                Error::TooLarge(format!(
+                    "a basis table of {samples} samples of degree {degree} ({} bytes) does not fit in memory",
+                    len as u128 * std::mem::size_of::<S>() as u128
+                ))
+            })
+        };
+        reserve(&mut self.values)?;
+        self.values.resize(len, S::default());
         if derivatives {
+            reserve(&mut self.derivatives)?;
             self.derivatives.resize(len, S::default());
         }
         for j in 0..samples {
@@ -774,6 +796,7 @@ impl<S: FastScalar> BasisTable<S> {
                 }
             }
         }
+        Ok(())
     }
 }
 

@@ -54,45 +54,56 @@ impl NpyHeader {
             .get(start..start + header_len)
             .and_then(|h| std::str::from_utf8(h).ok())
             .ok_or_else(|| bad("truncated or non-text header".into()))?;
-        let field = |name: &str| {
-            let key = format!("'{name}':");
-            header
-                .find(&key)
-                .map(|k| header[k + key.len()..].trim_start())
+        let fields = parse_header_dict(header).map_err(bad)?;
+        let mut descr = None;
+        let mut fortran_order = None;
+        let mut shape = None;
+        for (key, value) in fields {
+            let slot = match (key.as_str(), value) {
+                ("descr", HeaderValue::Text(text)) => descr.replace(text).is_some(),
+                ("fortran_order", HeaderValue::Bool(order)) => {
+                    fortran_order.replace(order).is_some()
+                }
+                ("shape", HeaderValue::Shape(dims)) => shape.replace(dims).is_some(),
+                ("descr", HeaderValue::Other(text)) => {
+                    return Err(bad(format!(
+                        "dtype {text} is a structured dtype; control points need a plain float array of shape (curves, points, dimension), little-endian f8 or f4"
+                    )))
+                }
+                ("descr" | "fortran_order" | "shape", _) => {
+                    return Err(bad(format!("'{key}' has a value of the wrong type")))
+                }
+                (other, _) => return Err(bad(format!("unexpected key '{other}' in the header"))),
+            };
+            if slot {
+                return Err(bad(format!("key '{key}' appears twice in the header")));
+            }
+        }
+        let (Some(descr), Some(fortran_order), Some(shape)) = (descr, fortran_order, shape) else {
+            return Err(bad(
+                "the header needs the keys 'descr', 'fortran_order' and 'shape'".into(),
+            ));
         };
-        let descr = field("descr").ok_or_else(|| bad("header has no 'descr'".into()))?;
-        let width = if descr.starts_with("'<f8'") {
-            8
-        } else if descr.starts_with("'<f4'") {
-            4
-        } else {
-            let shown_descr = descr
-                .strip_prefix('\'')
-                .and_then(|d| d.split('\'').next())
-                .unwrap_or("?");
-            return Err(bad(format!(
-                "dtype '{shown_descr}' is not little-endian f8 or f4 ('<f8', '<f4'); convert with array.astype('<f8')"
-            )));
+        // '=' and no prefix mean the writer's native order, little-endian
+        // on every machine this runs on when `cfg!(target_endian)` says so.
+        let native = cfg!(target_endian = "little");
+        let width = match descr.as_str() {
+            "<f8" => 8,
+            "<f4" => 4,
+            "=f8" | "f8" if native => 8,
+            "=f4" | "f4" if native => 4,
+            other => {
+                return Err(bad(format!(
+                    "dtype '{other}' is not little-endian f8 or f4 ('<f8', '<f4'); convert with array.astype('<f8')"
+                )))
+            }
         };
-        if field("fortran_order").is_some_and(|v| v.starts_with("True")) {
+        if fortran_order {
             return Err(bad(
                 "Fortran-order arrays are not supported; save in C order (numpy.ascontiguousarray)"
                     .into(),
             ));
         }
-        let shape_text = field("shape").ok_or_else(|| bad("header has no 'shape'".into()))?;
-        let inner = shape_text
-            .strip_prefix('(')
-            .and_then(|rest| rest.split_once(')'))
-            .map(|(inner, _)| inner)
-            .ok_or_else(|| bad("malformed shape".into()))?;
-        let shape: Result<Vec<usize>, _> = inner
-            .split(',')
-            .map(str::trim)
-            .filter(|s| !s.is_empty())
-            .map(str::parse::<usize>)
-            .collect();
-        let shape = shape.map_err(|_| bad("malformed shape".into()))?;
         Ok(NpyHeader {
             width,
             shape,
@@ -107,6 +118,100 @@ impl NpyHeader {
             n.checked_mul(u64::try_from(d).ok()?)
         })
     }
+}
+
+/// A value of the header dictionary.
+#[derive(Debug)]
+enum HeaderValue {
+    Text(String),
+    Bool(bool),
+    Shape(Vec<usize>),
+    /// Anything else numpy's `descr` may hold (a list, for structured
+    /// dtypes), kept as written for the message.
+    Other(String),
+}
+
+/// Parses the Python literal dictionary of an NPY header: string keys in
+/// either quote, string, boolean and tuple-of-integer values, spaces
+/// anywhere between tokens, an optional trailing comma, and nothing but
+/// spaces after the closing brace.
+fn parse_header_dict(text: &str) -> Result<Vec<(String, HeaderValue)>, String> {
+    let mut rest = text.trim_start();
+    rest = rest
+        .strip_prefix('{')
+        .ok_or("the header is not a dictionary")?;
+    let mut fields = Vec::new();
+    loop {
+        rest = rest.trim_start();
+        if let Some(after) = rest.strip_prefix('}') {
+            if !after.trim().is_empty() {
+                return Err("text after the header's closing brace".into());
+            }
+            return Ok(fields);
+        }
+        let (key, after) = quoted(rest).ok_or("malformed key in the header")?;
+        rest = after
+            .trim_start()
+            .strip_prefix(':')
+            .ok_or("malformed header: no ':' after a key")?
+            .trim_start();
+        let (value, after) = header_value(rest)?;
+        fields.push((key, value));
+        rest = after.trim_start();
+        if let Some(after) = rest.strip_prefix(',') {
+            rest = after;
+        } else if !rest.starts_with('}') {
+            return Err("malformed header: no ',' between entries".into());
+        }
+    }
+}
+
+/// A string in single or double quotes (no escapes: NPY headers use none)
+/// and the text after it.
+fn quoted(text: &str) -> Option<(String, &str)> {
+    let quote = text.chars().next().filter(|c| *c == '\'' || *c == '"')?;
+    let body = &text[1..];
+    let end = body.find(quote)?;
+    Some((body[..end].to_string(), &body[end + 1..]))
+}
+
+fn header_value(text: &str) -> Result<(HeaderValue, &str), String> {
+    if let Some((string, rest)) = quoted(text) {
+        return Ok((HeaderValue::Text(string), rest));
+    }
+    for (word, value) in [("True", true), ("False", false)] {
+        if let Some(rest) = text.strip_prefix(word) {
+            return Ok((HeaderValue::Bool(value), rest));
+        }
+    }
+    if let Some(inner) = text.strip_prefix('(') {
+        let end = inner.find(')').ok_or("malformed shape")?;
+        let dims: Result<Vec<usize>, _> = inner[..end]
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(str::parse::<usize>)
+            .collect();
+        let dims = dims.map_err(|_| "malformed shape".to_string())?;
+        return Ok((HeaderValue::Shape(dims), &inner[end + 1..]));
+    }
+    if text.starts_with('[') {
+        // A structured dtype's field list: bracketed, possibly nested.
+        let mut depth = 0usize;
+        for (k, c) in text.char_indices() {
+            match c {
+                '[' => depth += 1,
+                ']' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        return Ok((HeaderValue::Other(text[..=k].to_string()), &text[k + 1..]));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    Err("malformed value in the header".into())
 }
 
 fn not_usable(shown: &str, reason: String) -> Error {
@@ -298,6 +403,28 @@ impl NpyCurves {
                 format!("shape {shape:?}: control points need shape (curves, points, dimension)"),
             ));
         };
+        let shape_problem = if points_per_curve == 0 {
+            Some("curves need at least one control point".to_string())
+        } else if points_per_curve > crate::curve::MAX_DEGREE + 1 {
+            Some(format!(
+                "{points_per_curve} points per curve is degree {}, over the limit of {}",
+                points_per_curve - 1,
+                crate::curve::MAX_DEGREE
+            ))
+        } else if !(1..=crate::curve::MAX_DIMENSION).contains(&dimension) {
+            Some(format!(
+                "control points of dimension {dimension}; 1 to {} are supported",
+                crate::curve::MAX_DIMENSION
+            ))
+        } else {
+            None
+        };
+        if let Some(problem) = shape_problem {
+            return Err(not_usable(
+                &points_stream.shown,
+                format!("shape {shape:?}: {problem}"),
+            ));
+        }
         let weights = match weights {
             None => None,
             Some(path) => {

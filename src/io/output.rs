@@ -88,7 +88,15 @@ impl OutputFile {
             let target = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
             let existing = std::fs::metadata(&target).ok();
             match existing {
-                Some(m) if !m.is_file() && !m.is_dir() => Sink::Device(
+                // Refused now: found only at the rename, after a sibling
+                // output had replaced the user's file.
+                Some(m) if m.is_dir() => {
+                    return Err(fail(std::io::Error::new(
+                        std::io::ErrorKind::IsADirectory,
+                        "is a directory",
+                    )))
+                }
+                Some(m) if !m.is_file() => Sink::Device(
                     std::fs::OpenOptions::new()
                         .write(true)
                         .open(&target)
