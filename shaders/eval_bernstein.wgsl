@@ -36,7 +36,25 @@ fn eval_bernstein_medium_degree(
     }
 }
 
-// Any degree up to MAX_DEGREE: q and e sit in local arrays, formed once per
+// Curves of degree MEDIUM_DEGREE_MAX + 1 to HIGH_DEGREE_MAX: sixteen
+// registers (gpu::registers).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_bernstein_high_degree(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let index = high_degree_tile(workgroup, lane);
+    if (index == NO_TILE) {
+        return;
+    }
+    let w = tile_work(index);
+    let coefficients = bernstein_high_coefficients(w.degree, load_high_degree(w));
+    for (var k = 0u; k < w.count; k++) {
+        write_jet(w, k, bernstein_high_degree(w.degree, coefficients, tile_parameter(w, k)));
+    }
+}
+
+// Any degree above HIGH_DEGREE_MAX: q and e sit in local arrays, formed once per
 // tile; each point nests over them in order.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn eval_bernstein(

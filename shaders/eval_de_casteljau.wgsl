@@ -36,7 +36,25 @@ fn eval_de_casteljau_medium_degree(
     }
 }
 
-// Degrees above MEDIUM_DEGREE_MAX (up to MAX_DEGREE; the host routes
+// Curves of degree MEDIUM_DEGREE_MAX + 1 to HIGH_DEGREE_MAX: sixteen
+// registers, the triangle written out per degree (gpu::registers).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_de_casteljau_high_degree(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let index = high_degree_tile(workgroup, lane);
+    if (index == NO_TILE) {
+        return;
+    }
+    let w = tile_work(index);
+    let control = load_high_degree(w);
+    for (var k = 0u; k < w.count; k++) {
+        write_jet(w, k, de_casteljau_high_degree(w.degree, control, tile_parameter(w, k)));
+    }
+}
+
+// Degrees above HIGH_DEGREE_MAX (up to MAX_DEGREE; the host routes
 // nothing lower here): the control points sit in a local array.
 // The first level reads them and writes the working array; the later levels
 // run in place, carrying b_{i+1} in a register so each step loads one point.

@@ -148,12 +148,16 @@ fn host_structs_match_the_wgsl_layouts() {
         [
             low_end,
             medium_end,
+            high_end,
             tile_count,
             always_zero,
             low_workgroups_x,
             medium_workgroups_x,
+            high_workgroups_x,
             general_workgroups_x,
-            _padding1
+            _padding0,
+            _padding1,
+            _padding2
         ]
     );
     assert_layout!(&module, "Tile", Tile, [first_point, curve_and_count]);

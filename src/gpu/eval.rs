@@ -4,11 +4,13 @@
 
 use std::sync::mpsc;
 
-use bytemuck::Pod;
+use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::layout::FloorInfo;
-use super::pack::{check_gpu_limits, workgroup_grid, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE};
+use super::pack::{
+    check_gpu_limits, workgroup_grid, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE, TIERS,
+};
 use super::shaders::{BindingKind, Kernel, Tier};
 use super::Engine;
 use crate::batch::{uniform_parameter, CurveBatch};
@@ -139,7 +141,7 @@ pub struct DeviceChunk {
     /// Derivatives in the same layout, when requested.
     pub derivatives: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
-    grids: [(u32, u32); 3],
+    grids: [(u32, u32); TIERS],
 }
 
 /// Results of a batch that stay on the device: one [`DeviceChunk`] per
@@ -150,7 +152,7 @@ pub struct DeviceChunk {
 #[derive(Debug)]
 pub struct DeviceEvaluation {
     engine: Engine,
-    pipelines: [wgpu::ComputePipeline; 3],
+    pipelines: [wgpu::ComputePipeline; TIERS],
     spans: Vec<CurveSpan>,
     /// Where each curve's explicit parameters start in `params` (for the
     /// messages of [`DeviceEvaluation::read_back`]).
@@ -264,9 +266,9 @@ impl StoreFloor {
 /// Each tier's kernel over its range of the chunk's tiles.
 fn encode_chunk(
     encoder: &mut wgpu::CommandEncoder,
-    pipelines: &[wgpu::ComputePipeline; 3],
+    pipelines: &[wgpu::ComputePipeline; TIERS],
     bind_group: &wgpu::BindGroup,
-    grids: [(u32, u32); 3],
+    grids: [(u32, u32); TIERS],
 ) {
     for (pipeline, grid) in pipelines.iter().zip(grids) {
         encode_dispatch(encoder, pipeline, bind_group, grid);
@@ -603,8 +605,11 @@ impl Engine {
         self.scoped("running the compensation self-test", || {
             let storage = wgpu::BufferUsages::STORAGE;
             let zeros = [0u32; 64];
-            let chunk =
-                self.init_buffer(&zeros[..8], wgpu::BufferUsages::UNIFORM, "self-test chunk");
+            let chunk = self.init_buffer(
+                &[super::layout::ChunkInfo::zeroed()],
+                wgpu::BufferUsages::UNIFORM,
+                "self-test chunk",
+            );
             let unused = self.init_buffer(&zeros, storage, "self-test unused");
             let inputs = self.init_buffer(pairs, storage, "self-test pairs");
             let bytes = bytes_of_len::<f32>(4 * pairs.len());
@@ -638,8 +643,11 @@ impl Engine {
         })
     }
 
-    /// The low, medium and general kernels of `options.method`.
-    fn eval_pipelines(&self, options: &EvalOptions) -> Result<[wgpu::ComputePipeline; 3], Error> {
+    /// The low, medium, high and general kernels of `options.method`.
+    fn eval_pipelines(
+        &self,
+        options: &EvalOptions,
+    ) -> Result<[wgpu::ComputePipeline; TIERS], Error> {
         let pipeline = |tier| {
             let kernel = Kernel::Eval {
                 method: options.method,
@@ -648,13 +656,20 @@ impl Engine {
             self.pipeline(kernel, options.derivatives)
         };
         if options.method == Method::CompensatedDeCasteljau {
-            // No medium tier (see `planner`): its dispatch is empty.
+            // No medium or high tier (see `planner`): their dispatches are
+            // empty.
             let general = pipeline(Tier::General)?;
-            return Ok([pipeline(Tier::Low)?, general.clone(), general]);
+            return Ok([
+                pipeline(Tier::Low)?,
+                general.clone(),
+                general.clone(),
+                general,
+            ]);
         }
         Ok([
             pipeline(Tier::Low)?,
             pipeline(Tier::Medium)?,
+            pipeline(Tier::High)?,
             pipeline(Tier::General)?,
         ])
     }
@@ -739,7 +754,7 @@ impl Engine {
             let inputs = ChunkInputs {
                 info: create_buffer(
                     device,
-                    MIN_BUFFER_BYTES,
+                    std::mem::size_of::<super::layout::ChunkInfo>() as u64,
                     wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                     "chunk info",
                 ),

@@ -27,7 +27,9 @@ pub struct ChunkInfo {
     pub low_end: u32,
     /// Tiles `low_end..medium_end` hold curves of degree <= [`crate::gpu::MEDIUM_DEGREE_MAX`].
     pub medium_end: u32,
-    /// Tiles `medium_end..tile_count` hold the others.
+    /// Tiles `medium_end..high_end` hold curves of degree <= [`crate::gpu::HIGH_DEGREE_MAX`].
+    pub high_end: u32,
+    /// Tiles `high_end..tile_count` hold the others.
     pub tile_count: u32,
     /// Always 0, which the kernels cannot know: the compensated kernels
     /// select on it to hide values from the compiler's algebraic rewrites
@@ -37,10 +39,16 @@ pub struct ChunkInfo {
     pub low_workgroups_x: u32,
     /// Workgroups along x of the medium-degree kernel's 2D dispatch.
     pub medium_workgroups_x: u32,
+    /// Workgroups along x of the high-degree kernel's 2D dispatch.
+    pub high_workgroups_x: u32,
     /// Workgroups along x of the general kernel's 2D dispatch.
     pub general_workgroups_x: u32,
-    /// Pads to 32 bytes.
+    /// Pads to 48 bytes.
+    pub _padding0: u32,
+    /// Pads to 48 bytes.
     pub _padding1: u32,
+    /// Pads to 48 bytes.
+    pub _padding2: u32,
 }
 
 /// Mirrors `Tile` in `shaders/shared/batch.wgsl`: up to

@@ -7,7 +7,7 @@
 //! A batch goes to the device in chunks that fit one storage binding; a
 //! chunk's samples are cut into tiles of up to [`TILE_POINTS`] samples of
 //! one curve, one tile per invocation, and the tiles of each degree tier
-//! (0-3, 4-7, 8-32) run their own kernel (see [`shaders::Kernel`]). Each
+//! (0-3, 4-7, 8-15, 16-32) run their own kernel (see [`shaders::Kernel`]). Each
 //! curve is scaled by powers of two on the way in ([`KernelScaling`]), so
 //! any coordinate up to the largest f32 works. The f32 results obey the
 //! bounds derived in [`accuracy`]: componentwise
@@ -20,6 +20,7 @@ mod eval;
 mod implicit;
 pub mod layout;
 mod pack;
+mod registers;
 pub mod shaders;
 mod surface;
 
@@ -35,8 +36,8 @@ pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use implicit::{implicit_kernel_source, IMPLICIT_WGSL};
 pub use pack::{
     kernel_parameter, to_kernel_f32, uniform_step, KernelScaling, GPU_MAX_DEGREE,
-    GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS,
-    WORKGROUP_SIZE,
+    GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, HIGH_DEGREE_MAX, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX,
+    TILE_POINTS, WORKGROUP_SIZE,
 };
 pub(crate) use surface::VERTEX_FLOATS;
 pub use surface::{DeviceMesh, MeshChunk, PATCH_MAX_DEGREE, PATCH_MAX_WEIGHT_RATIO};
