@@ -1,16 +1,18 @@
 // Compensated de Casteljau (Graillat, Langlois and Louvet; Jiang et al.
 // 2010): every level's rounding errors are computed exactly by error-free
 // transformations and carried in a second triangle, which is added to the
-// result at the end. One invocation evaluates one tile of any degree (the
-// host routes every tile to the general tier): the control points and both
-// triangles sit in local arrays.
+// result at the end. One invocation evaluates one tile: degrees 0-3 in
+// registers (the low tier), higher degrees with the control points and
+// both triangles in local arrays (the general tier; the host routes the
+// medium and high degrees there).
 //
 // The error-free transformations hold only if the compiler keeps every
 // operation as written: no contraction into fma, no reassociation. The
 // host checks that on each adapter before it uses these kernels
-// (`Engine::compensated_arithmetic`), by running them on a curve whose
-// result it knows bit for bit. The host mirror of this file is
-// `cpu::fast::compensated`: change both together.
+// (`Engine::compensated_arithmetic`): the transformations on known pairs
+// must be exact, and ill-conditioned curves must meet the compensated
+// bound. The host mirror of this file is `cpu::fast` (compensated_curve):
+// change both together.
 
 // Dekker's splitting factor for f32: 2^12 + 1.
 const SPLIT: f32 = 4097.0;

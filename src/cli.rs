@@ -968,12 +968,13 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
     }
 }
 
-/// Whether `path` names a file that starts like an NPY array (whatever
-/// its name).
+/// Whether `path` names a regular file that starts like an NPY array
+/// (whatever its name). Pipes and devices are not read here: the bytes
+/// would be gone for the real reader.
 fn starts_with_npy_magic(path: &Path) -> bool {
     use std::io::Read;
     let mut magic = [0u8; 6];
-    path != Path::new("-")
+    std::fs::metadata(path).is_ok_and(|m| m.is_file())
         && std::fs::File::open(path)
             .and_then(|mut f| f.read_exact(&mut magic))
             .is_ok()

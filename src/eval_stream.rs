@@ -1,8 +1,9 @@
 //! `gputess eval` on NPY input: control points read, evaluated and written
 //! a chunk of curves at a time, so that memory stays bounded however large
 //! the output (a 40 GB result needs the same few tens of megabytes as a
-//! small one). Reading and evaluating run on one thread, writing on
-//! another, with at most one evaluated chunk waiting between them.
+//! small one). Reading and validating run on one thread, evaluating on
+//! another and writing on a third, with at most one chunk waiting between
+//! each two.
 
 use std::io::IsTerminal;
 use std::path::Path;
@@ -68,7 +69,7 @@ pub fn run(job: &StreamJob<'_>, evaluator: &Evaluator) -> Result<Summary, Error>
         }),
     };
     STREAMING.store(false, std::sync::atomic::Ordering::Relaxed);
-    if interrupted() {
+    if interrupted() && result.is_err() {
         // Everything is cleaned up: leave with the status of an interrupt.
         eprintln!("gputess: interrupted; no output was written");
         std::process::exit(130);
@@ -177,10 +178,7 @@ fn stream<S: Scalar + Send>(
             let mut params = Vec::new();
             while curves.remaining() > 0 {
                 if interrupted() {
-                    let _ = send_batch.send(Err(Error::Io {
-                        path: job.output.display().to_string(),
-                        message: "interrupted; nothing was written".into(),
-                    }));
+                    let _ = send_batch.send(Err(stopped(job)));
                     break;
                 }
                 let mut batch = CurveBatch::new();
@@ -204,6 +202,10 @@ fn stream<S: Scalar + Send>(
                 };
                 let curve = batch.curve(0);
                 for start in (0..samples).step_by(piece) {
+                    if interrupted() {
+                        let _ = send_batch.send(Err(stopped(job)));
+                        return;
+                    }
                     params.clear();
                     params.extend((start..samples.min(start + piece)).map(parameter));
                     let mut part = CurveBatch::new();
@@ -251,6 +253,11 @@ fn stream<S: Scalar + Send>(
     });
     progress.finish_and_clear();
     let writers = outcome?;
+    // An interrupt after the last chunk was read still keeps the files
+    // from appearing.
+    if interrupted() {
+        return Err(stopped(job));
+    }
     // Finished in order, persisted together: both files or neither.
     let mut finished = vec![writers.positions.finish()?];
     if let Some(derivatives) = writers.derivatives {
@@ -265,6 +272,14 @@ fn stream<S: Scalar + Send>(
         bytes_written: total_bytes,
         seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+/// The error of a stream stopped by an interrupt.
+fn stopped(job: &StreamJob<'_>) -> Error {
+    Error::Io {
+        path: job.output.display().to_string(),
+        message: "interrupted; nothing was written".into(),
+    }
 }
 
 /// An error about a chunk's batch restated with the file's curve index.

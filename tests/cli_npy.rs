@@ -647,3 +647,28 @@ fn an_interrupted_stream_leaves_nothing() {
     assert_eq!(files_in(&dir), ["many.npy"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A JSON batch from a pipe is read whole: the NPY sniffing reads only
+/// regular files.
+#[test]
+fn json_from_a_named_pipe_is_not_sniffed_away() {
+    let dir = temp_dir("fifo");
+    let fifo = dir.join("batch.json");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let writer_path = fifo.clone();
+    let writer = std::thread::spawn(move || {
+        std::fs::write(
+            &writer_path,
+            br#"{"samples": 3, "curves": [{"points": [[0, 0], [2, 4]]}]}"#,
+        )
+    });
+    let out = succeeds(&["eval", s(&fifo), "--backend", "cpu"]);
+    writer.join().unwrap().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("[1.0, 2.0]"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

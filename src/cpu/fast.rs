@@ -518,7 +518,7 @@ impl<S: FastScalar> Worker<S> {
 
     /// Evaluates curve `i` by compensated de Casteljau, [`LANES`] samples
     /// at a time, in the operation order of `shaders/eval_compensated.wgsl`
-    /// (so that the GPU's self-test can compare bit for bit).
+    /// (so that both backends compute the same error terms).
     fn compensated_curve(
         &mut self,
         batch: &CurveBatch,

@@ -315,11 +315,10 @@ impl Engine {
     /// that TwoSum and TwoProduct compute (the result would then be no
     /// better than plain f32). The test evaluates, with the compensated
     /// kernels of every tier, polynomial curves near multiple roots at
-    /// f32 parameters, where every error term matters, and requires the
-    /// results to equal the host's own compensated evaluation
-    /// ([`crate::cpu::fast`], the same operations in the same order) bit
-    /// for bit, and to meet the compensated bound against the f64
-    /// reference. [`Engine::evaluate`] refuses the method where this fails.
+    /// f32 parameters, where every error term matters (plain f32 misses
+    /// the bound there by orders of magnitude), and requires the results
+    /// to meet the compensated bound against the f64 reference.
+    /// [`Engine::evaluate`] refuses the method where this fails.
     ///
     /// # Errors
     /// [`Error::CompensationUnavailable`] saying what differed.

@@ -10,9 +10,9 @@
 //! Inside a chunk, every curve's samples are cut into [`Tile`]s of at most
 //! [`TILE_POINTS`] consecutive samples; one kernel invocation evaluates one
 //! tile, so it loads the curve's header and control points once for up to
-//! 32 points. Tiles are grouped by degree into three tiers (degree <=
-//! [`LOW_DEGREE_MAX`], <= [`MEDIUM_DEGREE_MAX`], the rest), each dispatched
-//! to its own kernel.
+//! 32 points. Tiles are grouped by degree into four tiers (degree <=
+//! [`LOW_DEGREE_MAX`], <= [`MEDIUM_DEGREE_MAX`], <= [`HIGH_DEGREE_MAX`],
+//! the rest), each dispatched to its own kernel.
 
 use super::layout::{
     ChunkInfo, CurveHeader, Tile, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL, TILE_COUNT_SHIFT,

@@ -315,11 +315,21 @@ impl ValueStream {
 
     /// Reads the next `count` values, as f64, into `out` (replaced).
     fn read(&mut self, count: usize, out: &mut Vec<f64>) -> Result<(), Error> {
-        self.raw.resize(count * self.width, 0);
+        let too_large = || {
+            Error::TooLarge(format!(
+                "a chunk of {count} values of {} does not fit in memory; choose a smaller --chunk-curves",
+                self.shown
+            ))
+        };
+        let bytes = count.checked_mul(self.width).ok_or_else(too_large)?;
+        self.raw.clear();
+        self.raw.try_reserve_exact(bytes).map_err(|_| too_large())?;
+        out.clear();
+        out.try_reserve_exact(count).map_err(|_| too_large())?;
+        self.raw.resize(bytes, 0);
         self.reader
             .read_exact(&mut self.raw)
             .map_err(|e| Error::io(&self.shown, e))?;
-        out.clear();
         if self.width == 8 {
             out.extend(
                 self.raw

@@ -222,28 +222,75 @@ impl Drop for Finished {
 }
 
 /// Renames every finished output into place: all of them or, when one
-/// rename fails, none (those already in place are removed again).
+/// rename fails, none. With several outputs, each existing file is first
+/// moved aside (`.NAME.PID-K.backup` beside it) and put back if a later
+/// rename fails, so that a failure leaves the user's files as they were.
 ///
 /// # Errors
 /// [`Error::Io`] naming the target that could not be replaced.
 pub fn persist(finished: Vec<Finished>) -> Result<(), Error> {
     let mut finished = finished;
-    let mut placed: Vec<PathBuf> = Vec::with_capacity(finished.len());
+    let several = finished.iter().filter(|f| f.staged.is_some()).count() > 1;
+    // (target, its backup if it existed) of every output in place.
+    let mut placed: Vec<(PathBuf, Option<PathBuf>)> = Vec::with_capacity(finished.len());
+    let undo = |placed: &[(PathBuf, Option<PathBuf>)]| {
+        for (target, backup) in placed.iter().rev() {
+            match backup {
+                Some(backup) => {
+                    let _ = std::fs::rename(backup, target);
+                }
+                None => {
+                    let _ = std::fs::remove_file(target);
+                }
+            }
+        }
+    };
     for output in &mut finished {
         let Some((temporary, target)) = output.staged.take() else {
             continue;
         };
+        let mut backup = None;
+        if several && std::fs::metadata(&target).is_ok_and(|m| m.is_file()) {
+            let aside = backup_path(&target);
+            if let Err(e) = std::fs::rename(&target, &aside) {
+                let _ = std::fs::remove_file(&temporary);
+                undo(&placed);
+                return Err(Error::io(target.display(), e));
+            }
+            backup = Some(aside);
+        }
         if let Err(e) = std::fs::rename(&temporary, &target) {
             let _ = std::fs::remove_file(&temporary);
-            for done in &placed {
-                let _ = std::fs::remove_file(done);
+            if let Some(aside) = &backup {
+                let _ = std::fs::rename(aside, &target);
             }
+            undo(&placed);
             // The rest are removed as `finished` drops.
             return Err(Error::io(target.display(), e));
         }
-        placed.push(target);
+        placed.push((target, backup));
+    }
+    for (_, backup) in placed {
+        if let Some(backup) = backup {
+            let _ = std::fs::remove_file(backup);
+        }
     }
     Ok(())
+}
+
+/// A free name beside `target` for the file it replaces.
+fn backup_path(target: &Path) -> PathBuf {
+    let name = target
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
+    let mut k = 0u32;
+    loop {
+        let path = target.with_file_name(format!(".{name}.{}-{k}.backup", std::process::id()));
+        if std::fs::symlink_metadata(&path).is_err() || k > 1000 {
+            return path;
+        }
+        k += 1;
+    }
 }
 
 /// Writes each `(path, contents)` as an [`OutputFile`], and persists them
@@ -301,3 +348,56 @@ fn create_temporary(target: &Path) -> std::io::Result<(PathBuf, std::fs::File)> 
 
 /// Writes one output's contents to the stream it is given.
 pub type WriteContents<'a> = dyn FnMut(&mut dyn Write) -> std::io::Result<()> + 'a;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// When the second rename fails, the first output's old file is put
+    /// back and no temporary or backup file remains.
+    #[test]
+    fn a_failed_rename_puts_the_old_files_back() {
+        let dir = std::env::temp_dir().join(format!("gputess-persist-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (a, b) = (dir.join("a.npy"), dir.join("b.npy"));
+        std::fs::write(&a, b"old a").unwrap();
+        let mut first = OutputFile::create(&a).unwrap();
+        first.write_all(b"new a").unwrap();
+        let mut second = OutputFile::create(&b).unwrap();
+        second.write_all(b"new b").unwrap();
+        let finished = vec![first.finish().unwrap(), second.finish().unwrap()];
+        // A non-empty directory appears where the second output goes.
+        std::fs::create_dir(&b).unwrap();
+        std::fs::write(b.join("inside"), b"x").unwrap();
+        let error = persist(finished).unwrap_err().to_string();
+        assert!(error.contains("b.npy"), "{error}");
+        assert_eq!(std::fs::read(&a).unwrap(), b"old a");
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["a.npy", "b.npy"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn several_outputs_replace_existing_files_together() {
+        let dir = std::env::temp_dir().join(format!("gputess-persist-ok-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (a, b) = (dir.join("a.txt"), dir.join("b.txt"));
+        std::fs::write(&a, b"old a").unwrap();
+        std::fs::write(&b, b"old b").unwrap();
+        let mut outputs = Vec::new();
+        for (path, text) in [(&a, b"new a"), (&b, b"new b")] {
+            let mut out = OutputFile::create(path).unwrap();
+            out.write_all(text).unwrap();
+            outputs.push(out.finish().unwrap());
+        }
+        persist(outputs).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"new a");
+        assert_eq!(std::fs::read(&b).unwrap(), b"new b");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
