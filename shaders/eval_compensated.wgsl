@@ -151,13 +151,9 @@ fn compensated_last(b0: Compensated, b1: Compensated, f: StepFactors, degree: f3
 // A control point: w_i P_i from TwoProduct (its error starts the error
 // triangle, so that the product is exact) and w_i; or P_i.
 fn load_compensated(w: TileWork, i: u32) -> Compensated {
-    let base = w.coord_offset + i * (w.dimension + select(0u, 1u, w.rational));
-    var p = vec4<f32>(coords[base], 0.0, 0.0, 0.0);
-    if (w.dimension > 1u) { p.y = coords[base + 1u]; }
-    if (w.dimension > 2u) { p.z = coords[base + 2u]; }
-    if (w.dimension > 3u) { p.w = coords[base + 3u]; }
+    let p = load_point(w, i);
     if (w.rational) {
-        let h = coords[base + w.dimension];
+        let h = load_weight(w, i);
         let product = two_product(p, vec4<f32>(h));
         return Compensated(product.value, product.error, h, 0.0);
     }
@@ -211,44 +207,85 @@ fn eval_compensated_low_degree(
 }
 
 // Degrees above LOW_DEGREE_MAX: the control points and the triangles in
-// local arrays.
+// local arrays, one array per kind of value (an array of `Compensated`
+// structs measured 30-45% slower on lavapipe at degrees 7 to 15).
 fn compensated_tile(index: u32) {
     if (index == NO_TILE) {
         return;
     }
     let w = tile_work(index);
     let n = w.degree;
-    var control: array<Compensated, MAX_POINTS>;
+    // Homogeneous control points (`point`, `weight`); w_i P_i comes from
+    // TwoProduct, whose error starts the error triangle, so that the
+    // products are exact.
+    var point: array<vec4<f32>, MAX_POINTS>;
+    var point_error: array<vec4<f32>, MAX_POINTS>;
+    var weight: array<f32, MAX_POINTS>;
     for (var i = 0u; i <= n; i++) {
-        control[i] = load_compensated(w, i);
+        let c = load_compensated(w, i);
+        point[i] = c.b;
+        point_error[i] = c.e;
+        weight[i] = c.bw;
     }
-    var b: array<Compensated, MAX_POINTS>;
+    // The triangles of values (b, bw) and of errors (e, ew).
+    var b: array<vec4<f32>, MAX_POINTS>;
+    var e: array<vec4<f32>, MAX_POINTS>;
+    var bw: array<f32, MAX_POINTS>;
+    var ew: array<f32, MAX_POINTS>;
     for (var k = 0u; k < w.count; k++) {
-        let f = step_factors(tile_parameter(w, k), w.rational);
+        let t1 = tile_parameter(w, k);
+        let t = vec4<f32>(t1);
+        // 1 - t = s + rho exactly.
+        let one_minus = two_sum1(1.0, -t1);
+        let s1 = one_minus.x;
+        let rho1 = one_minus.y;
+        let s = vec4<f32>(s1);
+        let rho = vec4<f32>(rho1);
         for (var i = 0u; i <= n; i++) {
-            b[i] = control[i];
+            b[i] = point[i];
+            e[i] = point_error[i];
+            bw[i] = weight[i];
+            ew[i] = 0.0;
         }
-        var jet = HomogeneousJet(b[0].b + b[0].e, b[0].bw + b[0].ew, vec4<f32>(0.0), 0.0);
+        var slope = vec4<f32>(0.0);
+        var weight_slope = 0.0;
         if (n >= 1u) {
-            // One flat loop over levels 1 .. n - 1 (llvmpipe's GL compiler
-            // got nested loops over such arrays wrong): level `level`
-            // replaces b_0 .. b_{n-level}; the last level gives the jet.
+            // One flat loop over the triangle (llvmpipe's GL compiler got
+            // nested loops over such arrays wrong): level `level`
+            // replaces b_0 .. b_{n-level}.
             var level = 1u;
             var i = 0u;
             loop {
-                if (level == n) {
-                    jet = compensated_last(b[0], b[1], f, f32(n));
-                    break;
+                if (i == 0u && level == n) {
+                    // Level n - 1 gives C'(t) = n ((b_1 + e_1) - (b_0 + e_0)).
+                    let degree = f32(n);
+                    slope = degree * ((b[1] + e[1]) - (b[0] + e[0]));
+                    weight_slope = degree * ((bw[1] + ew[1]) - (bw[0] + ew[0]));
                 }
-                b[i] = compensated_step(b[i], b[i + 1u], f);
+                let here = b[i];
+                let next = b[i + 1u];
+                let p1 = two_product(s, here);
+                let p2 = two_product(t, next);
+                let sum = two_sum(p1.value, p2.value);
+                e[i] = (((p1.error + p2.error) + sum.error) + rho * here) + (s * e[i] + t * e[i + 1u]);
+                b[i] = sum.value;
+                let here_w = bw[i];
+                let q1 = two_product1(s1, here_w);
+                let q2 = two_product1(t1, bw[i + 1u]);
+                let wsum = two_sum1(q1.x, q2.x);
+                ew[i] = (((q1.y + q2.y) + wsum.y) + rho1 * here_w) + (s1 * ew[i] + t1 * ew[i + 1u]);
+                bw[i] = wsum.x;
                 i++;
                 if (i + level > n) {
+                    if (level == n) {
+                        break;
+                    }
                     level++;
                     i = 0u;
                 }
             }
         }
-        write_jet(w, k, jet);
+        write_jet(w, k, HomogeneousJet(b[0] + e[0], bw[0] + ew[0], slope, weight_slope));
     }
 }
 

@@ -49,7 +49,16 @@ fn npy_bytes(descr: &str, shape: &[usize], data: &[u8], fortran: bool) -> Vec<u8
         format!("({})", dims.join(", "))
     };
     let order = if fortran { "True" } else { "False" };
-    let mut dict = format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': {dims}, }}");
+    npy_with_dict(
+        &format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': {dims}, }}"),
+        data,
+    )
+}
+
+/// An NPY 1.0 file of the header dictionary `dict` as written, padded,
+/// then `data`.
+fn npy_with_dict(dict: &str, data: &[u8]) -> Vec<u8> {
+    let mut dict = dict.to_string();
     while !(10 + dict.len() + 1).is_multiple_of(64) {
         dict.push(' ');
     }
@@ -500,17 +509,8 @@ fn inputs_and_existing_files_are_safe_and_headers_follow_numpy() {
         std::fs::read(&out).unwrap()
     };
     let with_header = |dict: &str, data: &[u8]| {
-        let mut dict = dict.to_string();
-        while !(10 + dict.len() + 1).is_multiple_of(64) {
-            dict.push(' ');
-        }
-        dict.push('\n');
-        let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-        bytes.extend_from_slice(&(dict.len() as u16).to_le_bytes());
-        bytes.extend_from_slice(dict.as_bytes());
-        bytes.extend_from_slice(data);
         let path = dir.join("header.dat");
-        std::fs::write(&path, bytes).unwrap();
+        std::fs::write(&path, npy_with_dict(dict, data)).unwrap();
         path
     };
     for good in [

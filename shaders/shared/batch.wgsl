@@ -169,15 +169,31 @@ struct Homogeneous {
     weight: f32,
 }
 
-// Control point i of the tile's curve, zero-padded to four coordinates.
-fn load_homogeneous(w: TileWork, i: u32) -> Homogeneous {
-    let base = w.coord_offset + i * (w.dimension + select(0u, 1u, w.rational));
+// Where control point i of the tile's curve starts in `coords`.
+fn point_base(w: TileWork, i: u32) -> u32 {
+    return w.coord_offset + i * (w.dimension + select(0u, 1u, w.rational));
+}
+
+// The coordinates of control point i, zero-padded to four.
+fn load_point(w: TileWork, i: u32) -> vec4<f32> {
+    let base = point_base(w, i);
     var p = vec4<f32>(coords[base], 0.0, 0.0, 0.0);
     if (w.dimension > 1u) { p.y = coords[base + 1u]; }
     if (w.dimension > 2u) { p.z = coords[base + 2u]; }
     if (w.dimension > 3u) { p.w = coords[base + 3u]; }
+    return p;
+}
+
+// The weight of control point i of a rational curve.
+fn load_weight(w: TileWork, i: u32) -> f32 {
+    return coords[point_base(w, i) + w.dimension];
+}
+
+// Control point i as a homogeneous point (w_i P_i, w_i), or (P_i, 1).
+fn load_homogeneous(w: TileWork, i: u32) -> Homogeneous {
+    let p = load_point(w, i);
     if (w.rational) {
-        let weight = coords[base + w.dimension];
+        let weight = load_weight(w, i);
         return Homogeneous(p * weight, weight);
     }
     return Homogeneous(p, 1.0);

@@ -88,3 +88,31 @@ macro_rules! impl_scalar {
 
 impl_scalar!(f32, "<f4");
 impl_scalar!(f64, "<f8");
+
+/// Copies of `good` with one to three random mutations each (a byte
+/// flipped, a header character inserted, the file cut), from a fixed
+/// seed: the fuzz-style inputs of the readers' tests.
+#[cfg(test)]
+pub(crate) fn mutated_copies(good: &[u8], seed: u64, count: usize) -> Vec<Vec<u8>> {
+    let mut state = seed;
+    let mut next = move |n: usize| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 33) as usize % n.max(1)
+    };
+    (0..count)
+        .map(|_| {
+            let mut bytes = good.to_vec();
+            for _ in 0..1 + next(3) {
+                let at = next(bytes.len() + 1);
+                match next(3) {
+                    0 if at < bytes.len() => bytes[at] = next(256) as u8,
+                    1 => bytes.insert(at, b"(,)'<4f2"[next(8)]),
+                    _ => bytes.truncate(at),
+                }
+            }
+            bytes
+        })
+        .collect()
+}

@@ -235,23 +235,7 @@ mod tests {
     fn mutated_point_files_are_read_or_refused() {
         let good = points_npy(&[[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]);
         assert_eq!(read_points_npy(&good, "p.npy").unwrap().0.len(), 6);
-        let mut state = 99u64;
-        let mut next = move |n: usize| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 33) as usize % n.max(1)
-        };
-        for _ in 0..20_000 {
-            let mut bytes = good.clone();
-            for _ in 0..1 + next(3) {
-                let at = next(bytes.len() + 1);
-                match next(3) {
-                    0 if at < bytes.len() => bytes[at] = next(256) as u8,
-                    1 => bytes.insert(at, b"(,)'<4f2"[next(8)]),
-                    _ => bytes.truncate(at),
-                }
-            }
+        for bytes in crate::io::mutated_copies(&good, 99, 20_000) {
             match read_points_npy(&bytes, "p.npy") {
                 Ok((values, d)) => assert!((2..=3).contains(&d) && values.len() % d == 0),
                 Err(e) => assert!(e.to_string().starts_with("p.npy: "), "{e}"),

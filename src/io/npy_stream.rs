@@ -662,24 +662,8 @@ mod tests {
             .collect();
         let mut good = npy_header("<f8", &[4, 3, 2]);
         good.extend_from_slice(&values);
-        let mut state = 5u64;
-        let mut next = move |n: usize| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 33) as usize % n.max(1)
-        };
         let mut batch = CurveBatch::new();
-        for _ in 0..3000 {
-            let mut bytes = good.clone();
-            for _ in 0..1 + next(3) {
-                let at = next(bytes.len() + 1);
-                match next(3) {
-                    0 if at < bytes.len() => bytes[at] = next(256) as u8,
-                    1 => bytes.insert(at, b"(,)'<4f2"[next(8)]),
-                    _ => bytes.truncate(at),
-                }
-            }
+        for bytes in crate::io::mutated_copies(&good, 5, 3000) {
             std::fs::write(&path, &bytes).unwrap();
             match NpyCurves::open(&path, None) {
                 Ok(mut curves) => {

@@ -140,22 +140,24 @@ pub fn kernel_t(batch: &CurveBatch, i: usize, j: usize) -> f64 {
 /// kernels use (uniform ones are rounded to f32 there), so that
 /// `cpu::evaluate` gives the reference at exactly those parameters.
 pub fn at_kernel_parameters(batch: &CurveBatch) -> CurveBatch {
-    let mut exact = CurveBatch::new();
+    with_parameters(batch, |i, j| kernel_t(batch, i, j))
+}
+
+/// `batch`'s curves at the explicit parameters `t(i, j)`, one per sample.
+fn with_parameters(batch: &CurveBatch, t: impl Fn(usize, usize) -> f64) -> CurveBatch {
+    let mut out = CurveBatch::new();
     for i in 0..batch.len() {
         let curve = batch.curve(i);
-        let params: Vec<f64> = (0..batch.samples(i))
-            .map(|j| kernel_t(batch, i, j))
-            .collect();
-        exact
-            .push_flat(
-                curve.dimension(),
-                curve.coords(),
-                curve.weights(),
-                Sampling::Params(&params),
-            )
-            .expect("a valid batch stays valid");
+        let params: Vec<f64> = (0..batch.samples(i)).map(|j| t(i, j)).collect();
+        out.push_flat(
+            curve.dimension(),
+            curve.coords(),
+            curve.weights(),
+            Sampling::Params(&params),
+        )
+        .expect("a valid batch stays valid");
     }
-    exact
+    out
 }
 
 /// The bounds of `gputess::gpu::accuracy` (derived in its docs) for
@@ -272,20 +274,5 @@ pub fn ill_conditioned_batch(
 /// `batch` with every parameter rounded to f32 (what the fast CPU
 /// backend's f32 paths evaluate at), sampled explicitly.
 pub fn at_f32_parameters(batch: &CurveBatch) -> CurveBatch {
-    let mut rounded = CurveBatch::new();
-    for i in 0..batch.len() {
-        let curve = batch.curve(i);
-        let params: Vec<f64> = (0..batch.samples(i))
-            .map(|j| f64::from(batch.parameter(i, j) as f32))
-            .collect();
-        rounded
-            .push_flat(
-                curve.dimension(),
-                curve.coords(),
-                curve.weights(),
-                Sampling::Params(&params),
-            )
-            .expect("a valid batch stays valid");
-    }
-    rounded
+    with_parameters(batch, |i, j| f64::from(batch.parameter(i, j) as f32))
 }
