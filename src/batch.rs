@@ -116,6 +116,15 @@ impl CurveBatch {
             })
     }
 
+    /// The bytes this batch holds allocated (its arrays' capacities), for
+    /// callers that keep batches for reuse and want to bound what they keep.
+    #[must_use]
+    pub fn allocated_bytes(&self) -> usize {
+        self.entries.capacity() * std::mem::size_of::<CurveEntry>()
+            + (self.coords.capacity() + self.weights.capacity() + self.params.capacity())
+                * std::mem::size_of::<f64>()
+    }
+
     /// Removes every curve, keeping the allocations for the next batch.
     ///
     /// ```
@@ -132,6 +141,185 @@ impl CurveBatch {
         self.params.clear();
         self.total_points = 0;
         self.total_scalars = 0;
+    }
+
+    /// A batch of `curves` curves of `points` control points each, given
+    /// as one flat array (`dimension` scalars per point, curve after
+    /// curve), all sampled by `sampling`: the same batch as pushing every
+    /// curve with [`CurveBatch::push_flat`], validated on every core, and
+    /// with explicit parameters stored once for all curves rather than once
+    /// per curve.
+    ///
+    /// ```
+    /// use gputess::{CurveBatch, Sampling};
+    /// // Two quadratics in 2D.
+    /// let coords = [0.0, 0.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0, 1.0, -2.0, 2.0, 0.0];
+    /// let batch = CurveBatch::from_uniform(2, 3, 2, &coords, None, Sampling::Uniform(5))?;
+    /// assert_eq!((batch.len(), batch.total_scalars()), (2, 2 * 5 * 2));
+    /// let bad = [0.0, 0.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0, f64::NAN, -2.0, 2.0, 0.0];
+    /// let err = CurveBatch::from_uniform(2, 3, 2, &bad, None, Sampling::Uniform(5)).unwrap_err();
+    /// assert!(err.to_string().starts_with("curve 1: "));
+    /// # Ok::<(), gputess::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] when `coords` or `weights` do not hold
+    /// `curves * points * dimension` and `curves * points` values;
+    /// [`Error::InvalidCurve`] naming the first invalid curve, as
+    /// [`CurveBatch::push_flat`] would; [`Error::TooLarge`] when the output
+    /// size overflows or the memory is not there.
+    pub fn from_uniform(
+        curves: usize,
+        points: usize,
+        dimension: usize,
+        coords: &[f64],
+        weights: Option<&[f64]>,
+        sampling: Sampling<'_>,
+    ) -> Result<CurveBatch, Error> {
+        let mut batch = CurveBatch::new();
+        batch.set_uniform(curves, points, dimension, coords, weights, sampling)?;
+        Ok(batch)
+    }
+
+    /// [`CurveBatch::from_uniform`] into this batch, replacing its curves
+    /// and reusing its allocations: a caller that builds batch after batch
+    /// writes into memory it already has instead of faulting in new pages.
+    /// On error the batch is left empty.
+    ///
+    /// # Errors
+    /// As [`CurveBatch::from_uniform`].
+    pub fn set_uniform(
+        &mut self,
+        curves: usize,
+        points: usize,
+        dimension: usize,
+        coords: &[f64],
+        weights: Option<&[f64]>,
+        sampling: Sampling<'_>,
+    ) -> Result<(), Error> {
+        self.clear();
+        let result = self.fill_uniform(curves, points, dimension, coords, weights, sampling);
+        if result.is_err() {
+            self.clear();
+        }
+        result
+    }
+
+    fn fill_uniform(
+        &mut self,
+        curves: usize,
+        points: usize,
+        dimension: usize,
+        coords: &[f64],
+        weights: Option<&[f64]>,
+        sampling: Sampling<'_>,
+    ) -> Result<(), Error> {
+        use rayon::prelude::*;
+        let per_curve = points.saturating_mul(dimension);
+        let sizes =
+            |what: &'static str, found: usize, per: usize, unit: &str| Error::InvalidOption {
+                option: what,
+                reason: format!(
+                    "{found} values for {curves} curves of {points} points: {per} {unit} per curve"
+                ),
+            };
+        if curves.checked_mul(per_curve) != Some(coords.len()) {
+            return Err(sizes("points", coords.len(), per_curve, "coordinates"));
+        }
+        if let Some(w) = weights {
+            if curves.checked_mul(points) != Some(w.len()) {
+                return Err(sizes("weights", w.len(), points, "weights"));
+            }
+        }
+        if curves == 0 {
+            return Ok(());
+        }
+        if let Sampling::ArcLength(_) = sampling {
+            // Each curve gets its own parameters: the general path.
+            self.try_reserve(curves, coords.len())?;
+            for k in 0..curves {
+                self.push_flat(
+                    dimension,
+                    &coords[k * per_curve..(k + 1) * per_curve],
+                    weights.map(|w| &w[k * points..(k + 1) * points]),
+                    sampling,
+                )?;
+            }
+            return Ok(());
+        }
+        let curve_of = |k: usize| {
+            (
+                &coords[k * per_curve..(k + 1) * per_curve],
+                weights.map(|w| &w[k * points..(k + 1) * points]),
+            )
+        };
+        let checked = |k: usize| {
+            let (c, w) = curve_of(k);
+            validate(dimension, c, w)
+        };
+        // Curve 0 first: a problem of shape or sampling is every curve's,
+        // and is reported for the first.
+        let degree = checked(0).map_err(|problem| Error::curve(0, problem))?;
+        let samples = check_sampling(sampling).map_err(|problem| Error::curve(0, problem))?;
+        if let Some(k) = (1..curves)
+            .into_par_iter()
+            .position_first(|k| checked(k).is_err())
+        {
+            let k = k + 1;
+            if let Err(problem) = checked(k) {
+                return Err(Error::curve(k, problem));
+            }
+        }
+        let per_output = (samples as usize).checked_mul(dimension);
+        let total_points = curves.checked_mul(samples as usize);
+        let (Some(per_output), Some(total_points)) = (per_output, total_points) else {
+            return Err(Error::TooLarge(format!(
+                "{curves} curves of {samples} samples overflow this host's address space"
+            )));
+        };
+        let Some(total_scalars) = total_points.checked_mul(dimension) else {
+            return Err(Error::TooLarge(format!(
+                "{curves} curves of {samples} samples in {dimension}D overflow this host's address space"
+            )));
+        };
+        let memory = |e: std::collections::TryReserveError| {
+            Error::TooLarge(format!(
+                "{curves} curves do not fit in this host's memory: {e}"
+            ))
+        };
+        let batch = self;
+        batch
+            .coords
+            .try_reserve_exact(coords.len())
+            .map_err(memory)?;
+        batch.coords.extend_from_slice(coords);
+        if let Some(w) = weights {
+            batch.weights.try_reserve_exact(w.len()).map_err(memory)?;
+            batch.weights.extend_from_slice(w);
+        }
+        let param_offset = match sampling {
+            Sampling::Params(p) => {
+                batch.params.extend_from_slice(p);
+                Some(0)
+            }
+            _ => None,
+        };
+        batch.entries.try_reserve_exact(curves).map_err(memory)?;
+        batch
+            .entries
+            .par_extend((0..curves).into_par_iter().map(|k| CurveEntry {
+                coord_offset: k * per_curve,
+                weight_offset: weights.map(|_| k * points),
+                degree: degree as u32,
+                dimension: dimension as u8,
+                samples,
+                param_offset,
+                output_point: k * samples as usize,
+                output_scalar: k * per_output,
+            }));
+        batch.total_points = total_points;
+        batch.total_scalars = total_scalars;
+        Ok(())
     }
 
     /// Adds a curve; returns its index.
@@ -478,5 +666,127 @@ mod tests {
         assert_eq!(uniform_parameter(0, 7), 0.0);
         assert_eq!(uniform_parameter(6, 7), 1.0);
         assert_eq!(uniform_parameter(3, 7), 0.5);
+    }
+
+    /// The batch of pushing every curve of a flat uniform array one by one.
+    fn pushed(
+        points: usize,
+        dimension: usize,
+        coords: &[f64],
+        weights: Option<&[f64]>,
+        sampling: Sampling<'_>,
+    ) -> Result<CurveBatch, Error> {
+        let mut batch = CurveBatch::new();
+        let per_curve = points * dimension;
+        for k in 0..coords.len() / per_curve.max(1) {
+            batch.push_flat(
+                dimension,
+                &coords[k * per_curve..(k + 1) * per_curve],
+                weights.map(|w| &w[k * points..(k + 1) * points]),
+                sampling,
+            )?;
+        }
+        Ok(batch)
+    }
+
+    #[test]
+    fn from_uniform_is_the_batch_of_pushing_every_curve() {
+        let (curves, points, dimension) = (1000, 4, 3);
+        let coords: Vec<f64> = (0..curves * points * dimension)
+            .map(|k| (k as f64 * 0.37).sin())
+            .collect();
+        let weights: Vec<f64> = (0..curves * points).map(|k| 1.0 + (k % 5) as f64).collect();
+        for w in [None, Some(&weights[..])] {
+            for sampling in [Sampling::Uniform(7), Sampling::ArcLength(5)] {
+                let fast =
+                    CurveBatch::from_uniform(curves, points, dimension, &coords, w, sampling)
+                        .unwrap();
+                assert_eq!(
+                    fast,
+                    pushed(points, dimension, &coords, w, sampling).unwrap()
+                );
+            }
+            // Shared parameters are stored once; every curve reads them.
+            let params = [0.0, 0.25, 1.0];
+            let fast = CurveBatch::from_uniform(
+                curves,
+                points,
+                dimension,
+                &coords,
+                w,
+                Sampling::Params(&params),
+            )
+            .unwrap();
+            let slow = pushed(points, dimension, &coords, w, Sampling::Params(&params)).unwrap();
+            assert_eq!(fast.params.len(), 3);
+            assert_eq!(
+                (fast.len(), fast.total_scalars()),
+                (slow.len(), slow.total_scalars())
+            );
+            for i in 0..curves {
+                assert_eq!(fast.explicit_params(i), slow.explicit_params(i));
+                assert_eq!(fast.curve(i).coords(), slow.curve(i).coords());
+                assert_eq!(fast.curve(i).weights(), slow.curve(i).weights());
+            }
+        }
+    }
+
+    #[test]
+    fn from_uniform_names_the_first_bad_curve_as_pushing_would() {
+        let (curves, points, dimension) = (5000, 3, 2);
+        let coords = vec![0.5; curves * points * dimension];
+        let weights = vec![1.0; curves * points];
+        let mut cases: Vec<(Vec<f64>, Vec<f64>, Sampling<'static>)> = Vec::new();
+        let mut nan = coords.clone();
+        nan[4321 * points * dimension + 3] = f64::NAN;
+        nan[4400 * points * dimension] = f64::INFINITY;
+        cases.push((nan, weights.clone(), Sampling::Uniform(4)));
+        let mut negative = weights.clone();
+        negative[2999 * points + 1] = -1.0;
+        cases.push((coords.clone(), negative, Sampling::Uniform(4)));
+        cases.push((coords.clone(), weights.clone(), Sampling::Uniform(0)));
+        cases.push((
+            coords.clone(),
+            weights.clone(),
+            Sampling::Params(&[0.5, 2.0]),
+        ));
+        for (c, w, sampling) in cases {
+            let fast = CurveBatch::from_uniform(curves, points, dimension, &c, Some(&w), sampling);
+            let slow = pushed(points, dimension, &c, Some(&w), sampling);
+            assert_eq!(fast.unwrap_err().to_string(), slow.unwrap_err().to_string());
+        }
+        // Shapes: no points, a dimension out of range, sizes that disagree.
+        let none = CurveBatch::from_uniform(3, 0, 2, &[], None, Sampling::Uniform(2));
+        assert!(matches!(
+            none,
+            Err(Error::InvalidCurve {
+                curve: 0,
+                problem: CurveError::NoPoints
+            })
+        ));
+        let wide = CurveBatch::from_uniform(1, 1, 5, &[0.0; 5], None, Sampling::Uniform(2));
+        assert!(matches!(wide, Err(Error::InvalidCurve { curve: 0, .. })));
+        let short = CurveBatch::from_uniform(2, 2, 2, &[0.0; 7], None, Sampling::Uniform(2));
+        assert!(matches!(
+            short,
+            Err(Error::InvalidOption {
+                option: "points",
+                ..
+            })
+        ));
+        let light =
+            CurveBatch::from_uniform(2, 2, 2, &[0.0; 8], Some(&[1.0; 3]), Sampling::Uniform(2));
+        assert!(matches!(
+            light,
+            Err(Error::InvalidOption {
+                option: "weights",
+                ..
+            })
+        ));
+        assert!(
+            CurveBatch::from_uniform(0, 4, 2, &[], None, Sampling::Uniform(2))
+                .unwrap()
+                .is_empty()
+        );
     }
 }

@@ -71,7 +71,7 @@ pub struct Row {
     /// A stable identifier for scripts: `floor`, `gpu-kernel-de-casteljau`,
     /// `gpu-kernel-bernstein`, `gpu-end-to-end`, `cpu-write-floor`,
     /// `gpu-kernel-compensated` (where the self-test passes), `cpu-f32`,
-    /// `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
+    /// `cpu-f32-from-array`, `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
     /// `cpu-f32-derivatives`, `cpu-f32-rational`, `cpu-plain-de-casteljau`,
     /// `cpu-reference`.
     pub id: &'static str,
@@ -257,6 +257,19 @@ pub fn measure(
     buffer_f32.resize(scalars, 0.0);
     let mut buffer_f64 = crate::cpu::allocate_output::<f64>(scalars)?;
     buffer_f64.resize(scalars, 0.0);
+    // The batch's coordinates as one flat array, for the row that builds
+    // the batch too (as a caller holding an array, such as the Python
+    // binding, must).
+    let uniform = (!batch.is_empty()).then(|| {
+        let points = batch.curve(0).degree() + 1;
+        let dimension = batch.curve(0).dimension();
+        (
+            batch.raw_coords().to_vec(),
+            points,
+            dimension,
+            batch.samples(0) as u32,
+        )
+    });
     let mut times: Vec<(&'static str, &'static str, u64, Vec<f64>)> = Vec::new();
     let mut record = |id, label, bytes, t: f64| match times.iter_mut().find(|r| r.0 == id) {
         Some(row) => row.3.push(t),
@@ -302,6 +315,24 @@ pub fn measure(
             f32_bytes,
             seconds(|| fast::evaluate::<f32>(batch, &options).map(drop))?,
         );
+        if let Some((coords, points, dimension, samples)) = &uniform {
+            record(
+                "cpu-f32-from-array",
+                "fast CPU, f32, batch built from a flat array, new output",
+                f32_bytes,
+                seconds(|| {
+                    let built = CurveBatch::from_uniform(
+                        batch.len(),
+                        *points,
+                        *dimension,
+                        coords,
+                        None,
+                        Sampling::Uniform(*samples),
+                    )?;
+                    fast::evaluate::<f32>(&built, &options).map(drop)
+                })?,
+            );
+        }
         record(
             "cpu-f32-into",
             "fast CPU, f32, into a reused buffer",

@@ -1,0 +1,210 @@
+"""Hostile input: every refusal is a ValueError (or DeviceError) whose
+message says what was expected and, for a bad value, which curve or patch
+holds it; what can be converted exactly is converted; nothing crashes."""
+
+import numpy as np
+import pytest
+
+import gputess
+
+CUBIC = np.array([[0.0, 0.0], [1.0, 2.0], [3.0, 3.0], [4.0, 0.0]])
+
+
+@pytest.fixture(scope="module")
+def engine(cpu):
+    return cpu
+
+
+def batch(curves=5):
+    return np.stack([CUBIC + k for k in range(curves)])
+
+
+@pytest.mark.parametrize(
+    "points, message",
+    [
+        (np.zeros((4, 2)), r"shape \(curves, points, dimension\); got shape \(4, 2\)"),
+        (np.zeros((2, 4, 2, 1)), r"shape \(curves, points, dimension\); got shape \(2, 4, 2, 1\)"),
+        (3.0, r"got shape \(\)"),
+        ("abc", "array of numbers .* got str"),
+        ({"points": 1}, "got dict"),
+        (None, "got NoneType"),
+        (np.zeros((2, 4, 2), dtype=complex), "complex"),
+        (np.zeros((2, 4, 2), dtype=bool), "booleans"),
+        (np.array([[["a", "b"]]]), "strings"),
+        (np.zeros((2, 4, 5)), "dimension 1 to 4; got dimension 5"),
+        (np.zeros((2, 4, 0)), "dimension 1 to 4; got dimension 0"),
+        (np.zeros((2, 0, 2)), "curve 0"),
+        (np.zeros((1, gputess.MAX_DEGREE + 2, 2)), f"curve 0: .*{gputess.MAX_DEGREE}"),
+    ],
+)
+def test_malformed_points_are_refused(engine, points, message):
+    with pytest.raises(ValueError, match=message):
+        engine.evaluate(points)
+
+
+def test_objects_that_are_not_arrays(engine):
+    with pytest.raises(ValueError, match="array of"):
+        engine.evaluate(object())
+    with pytest.raises(ValueError, match="array of numbers"):
+        engine.evaluate([[[0, 0], [1]]])  # a ragged list whose curve is not a 2-D array
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_coordinates_name_the_curve(engine, bad):
+    points = batch()
+    points[3, 2, 1] = bad
+    with pytest.raises(ValueError, match=r"curve 3: .*(NaN|nan|inf|finite)"):
+        engine.evaluate(points)
+
+
+def test_non_finite_coordinates_on_the_gpu(gpu):
+    points = batch()
+    points[2, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="curve 2"):
+        gpu.evaluate(points)
+
+
+def test_safe_dtypes_convert_and_give_the_same_result(engine):
+    expected = engine.evaluate(batch(), samples=9)
+    for dtype in (np.int32, np.int64, np.uint16, np.float32, np.float16):
+        got = engine.evaluate(batch().astype(dtype), samples=9)
+        assert np.array_equal(got, engine.evaluate(batch().astype(dtype).astype(float), samples=9))
+    assert np.array_equal(engine.evaluate(batch().tolist(), samples=9).positions.reshape(expected.shape), expected)
+
+
+def test_non_contiguous_arrays_are_handled(engine):
+    points = batch(6)
+    expected = engine.evaluate(points[::2], samples=7)
+    assert np.array_equal(engine.evaluate(points[::2], samples=7), expected)
+    fortran = np.asfortranarray(points)
+    assert np.array_equal(engine.evaluate(fortran, samples=7), engine.evaluate(points, samples=7))
+    reversed_axes = np.ascontiguousarray(points.transpose(2, 1, 0)).transpose(2, 1, 0)
+    assert not reversed_axes.flags.c_contiguous
+    assert np.array_equal(engine.evaluate(reversed_axes, samples=7), engine.evaluate(points, samples=7))
+
+
+def test_empty_batches(engine):
+    out = engine.evaluate(np.zeros((0, 4, 2)), samples=5)
+    assert out.shape == (0, 5, 2)
+    ragged = engine.evaluate([], samples=5)
+    assert ragged.positions.shape[0] == 0 and list(ragged.offsets) == [0]
+
+
+@pytest.mark.parametrize(
+    "weights, message",
+    [
+        (np.ones((5, 3)), r"weights must have shape \(curves, points\) = \(5, 4\)"),
+        (np.ones(4), r"got shape \(4,\)"),
+        ("heavy", "weights must be an array"),
+    ],
+)
+def test_weights_of_the_wrong_shape(engine, weights, message):
+    with pytest.raises(ValueError, match=message):
+        engine.evaluate(batch(), weights)
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, np.nan, np.inf])
+def test_bad_weights_name_the_curve(engine, value):
+    weights = np.ones((5, 4))
+    weights[4, 1] = value
+    with pytest.raises(ValueError, match="curve 4"):
+        engine.evaluate(batch(), weights)
+
+
+@pytest.mark.parametrize("samples", [0, -1, 2.5, "64", True, 2**32])
+def test_bad_sample_counts(engine, samples):
+    with pytest.raises(ValueError, match="samples"):
+        engine.evaluate(batch(), samples=samples)
+
+
+def test_bad_parameters(engine):
+    with pytest.raises(ValueError, match="curve 0: .*1.5"):
+        engine.evaluate(batch(), params=[0.0, 1.5])
+    with pytest.raises(ValueError, match="curve 0: .*(NaN|nan)"):
+        engine.evaluate(batch(), params=[np.nan])
+    with pytest.raises(ValueError, match="not both"):
+        engine.evaluate(batch(), samples=3, params=[0.5])
+    with pytest.raises(ValueError, match=r"need 5 rows"):
+        engine.evaluate(batch(), params=np.zeros((4, 3)))
+
+
+def test_ragged_batches_check_each_curve(engine):
+    with pytest.raises(ValueError, match="curve 1: dimension 3 differs"):
+        engine.evaluate([CUBIC, np.zeros((3, 3))])
+    with pytest.raises(ValueError, match=r"curve 1 must have shape \(points, dimension\)"):
+        engine.evaluate([CUBIC, np.zeros(3)])
+    with pytest.raises(ValueError, match="list of 2"):
+        engine.evaluate([CUBIC, CUBIC], weights=np.ones(4))
+    with pytest.raises(ValueError, match=r"weights of curve 1 must have shape \(3,\)"):
+        engine.evaluate([CUBIC, CUBIC[:3]], weights=[np.ones(4), np.ones(4)])
+    bad = CUBIC.copy()
+    bad[1, 1] = np.inf
+    with pytest.raises(ValueError, match="curve 2"):
+        engine.evaluate([CUBIC, CUBIC, bad])
+
+
+def test_bad_names(engine):
+    with pytest.raises(ValueError, match="backend 'quantum'"):
+        gputess.Engine("quantum")
+    with pytest.raises(ValueError, match="precision"):
+        gputess.Engine("cpu", precision="f16")
+    with pytest.raises(ValueError, match="method 'horner'"):
+        engine.evaluate(batch(), method="horner")
+    with pytest.raises(ValueError, match="precision.*f64"):
+        gputess.Engine("gpu", precision="f64")
+
+
+def test_output_cap(engine):
+    with pytest.raises(ValueError, match=r"curve 1: .*max_output_bytes="):
+        engine.evaluate(batch(), samples=64, max_output_bytes=64 * 2 * 8 + 1)
+
+
+def test_gpu_limits_name_the_curve(gpu):
+    too_high = np.zeros((3, gputess.GPU_MAX_DEGREE + 2, 2))
+    with pytest.raises(ValueError, match=r"curve 0: .*degree"):
+        gpu.evaluate(too_high)
+    huge = batch()
+    huge[1] *= 1e300
+    with pytest.raises(ValueError, match="curve 1"):
+        gpu.evaluate(huge)
+
+
+def test_bad_patches(engine):
+    with pytest.raises(ValueError, match=r"shape \(patches, degree_u \+ 1, degree_v \+ 1, 3\)"):
+        engine.tessellate(np.zeros((2, 4, 4)))
+    with pytest.raises(ValueError, match="3D control points"):
+        engine.tessellate(np.zeros((1, 4, 4, 2)))
+    patches = np.zeros((3, 2, 2, 3))
+    patches[2, 1, 0, 2] = np.nan
+    with pytest.raises(ValueError, match="patch 2"):
+        engine.tessellate(patches, grid=4)
+    weights = np.ones((3, 2, 2))
+    weights[1, 0, 1] = -1.0
+    with pytest.raises(ValueError, match="patch 1"):
+        engine.tessellate(np.zeros((3, 2, 2, 3)), weights, grid=2)
+    with pytest.raises(ValueError, match="grid"):
+        engine.tessellate(np.zeros((1, 2, 2, 3)), grid=0)
+    with pytest.raises(ValueError, match="not both"):
+        engine.tessellate(np.zeros((1, 2, 2, 3)), grid=2, tolerance=0.1)
+    with pytest.raises(ValueError, match="tolerance"):
+        engine.tessellate(np.zeros((1, 2, 2, 3)), tolerance=-1.0)
+
+
+def test_bad_implicit_and_render_arguments(engine):
+    with pytest.raises(ValueError, match="column"):
+        engine.implicit("x^2 + * y", (-1, -1, 1, 1))
+    with pytest.raises(ValueError, match="bounds"):
+        engine.implicit("x - y", (1, 1))
+    with pytest.raises(ValueError, match="expression must be a string"):
+        engine.implicit(42, (-1, -1, 1, 1))
+    with pytest.raises(ValueError, match="width"):
+        engine.render(width=0)
+    with pytest.raises(OSError, match="no-such-scene.json"):
+        engine.render("/nonexistent/no-such-scene.json", width=8, height=8)
+
+
+def test_bad_flatten_and_arclength_arguments(engine):
+    with pytest.raises(ValueError, match="tolerance"):
+        engine.flatten(batch(), tolerance=0.0)
+    with pytest.raises(ValueError, match="accuracy"):
+        engine.arclength(batch(), accuracy=2.0)
