@@ -42,7 +42,7 @@ def run(
     out_dir: str | os.PathLike = "dask-shards",
     scheduler: str | None = None,
     backend: str = "auto",
-    precision: str = "f32",
+    precision: str | None = None,
     seed: int = 2026,
 ) -> dict:
     """Evaluates, writes the shards, checks them; returns the timings and
@@ -53,6 +53,9 @@ def run(
     import gputess
     import gputess.dask
 
+    # What each engine is opened with: the reference computes in f64 only;
+    # the others default to f32, as gputess.dask.evaluate does.
+    engine_precision = None if backend == "cpu-reference" else (precision or "f32")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if scheduler is None:
@@ -74,7 +77,7 @@ def run(
         result = gputess.dask.evaluate(points, samples=samples, backend=backend, precision=precision)
         # Open every worker's engine first, so the timing below is the
         # evaluation and the writing, not the device start.
-        client.run(lambda: gputess.default_engine(backend, precision) and None)
+        client.run(lambda: gputess.default_engine(backend, engine_precision) and None)
         start = time.perf_counter()
         da.to_npy_stack(str(out), result, axis=0)
         seconds = time.perf_counter() - start
@@ -83,7 +86,7 @@ def run(
         if cluster is not None:
             cluster.close()
 
-    engine = gputess.default_engine(backend, precision)
+    engine = gputess.default_engine(backend, engine_precision)
     equal = True
     for k in range(points.numblocks[0]):
         block = points.blocks[k].compute(scheduler="synchronous")

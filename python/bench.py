@@ -125,6 +125,12 @@ def main() -> int:
             row["rust_bench_id"] = rust_id
             row["rust_median_ms"] = rust[rust_id]
             row["binding_overhead"] = row["median_ms"] / rust[rust_id] - 1
+    # The Rust row that also builds the batch from a flat array, as the
+    # binding must on every call.
+    row = next((r for r in rows if r["id"] == "gputess-cpu-f32"), None)
+    if row and "cpu-f32-from-array" in rust:
+        row["rust_from_array_ms"] = rust["cpu-f32-from-array"]
+        row["overhead_vs_from_array"] = row["median_ms"] / rust["cpu-f32-from-array"] - 1
 
     sys.path.insert(0, str(ROOT / "examples"))
     import dask_scale_out  # noqa: E402
@@ -146,6 +152,8 @@ def main() -> int:
         extra = ""
         if "binding_overhead" in r:
             extra = f"  (Rust bench {r['rust_bench_id']}: {r['rust_median_ms']:.1f} ms; binding overhead {100 * r['binding_overhead']:+.1f}%)"
+            if "rust_from_array_ms" in r:
+                extra += f"; cpu-f32-from-array {r['rust_from_array_ms']:.1f} ms ({100 * r['overhead_vs_from_array']:+.1f}%)"
         if r["id"] == "geomdl":
             extra = f"  ({1e6 / r['points_per_s']:.2f} us per point, from {args.geomdl_curves} curves)"
         if r["id"].startswith("dask"):

@@ -118,6 +118,10 @@ def _float_array(value: Any, name: str, expected: str) -> np.ndarray:
     complex numbers, strings and objects are refused."""
     if isinstance(value, (str, bytes, dict, set)) or value is None:
         raise ValueError(f"{name} must be an array of numbers of {expected}; got {type(value).__name__}")
+    if isinstance(value, np.ma.MaskedArray):
+        if np.ma.is_masked(value):
+            raise ValueError(f"{name} has masked entries; fill them (array.filled(...)) or drop those curves")
+        value = value.data
     try:
         array = np.asarray(value)
     except (ValueError, TypeError) as e:
@@ -175,8 +179,7 @@ def _curves(points: Any, weights: Any) -> _Curves:
     array = _float_array(points, "points", f"shape {_POINTS_SHAPE}")
     _check_rank(array, 3, "points", _POINTS_SHAPE)
     curves, per_curve, dimension = array.shape
-    if curves > 0:
-        _check_dimension(dimension, "points", _POINTS_SHAPE)
+    _check_dimension(dimension, "points", _POINTS_SHAPE)
     w = None
     if weights is not None:
         w = _float_array(weights, "weights", f"shape (curves, points) = ({curves}, {per_curve})")
@@ -235,7 +238,7 @@ def _sampling(curves: _Curves, samples: Any, params: Any) -> Tuple[Dict[str, Any
         return {"samples": n}, np.full(count, n, dtype=np.int64)
     if samples is not None:
         raise ValueError("give samples or params, not both")
-    if curves.ragged and isinstance(params, (list, tuple)):
+    if curves.ragged and isinstance(params, (list, tuple)) and not all(np.ndim(p) == 0 for p in params):
         if len(params) != count:
             raise ValueError(f"params must be one array or a list of {count} arrays, one per curve; got {len(params)}")
         lists = [_float_array(p, f"params of curve {k}", "shape (samples,)") for k, p in enumerate(params)]
@@ -256,6 +259,37 @@ def _sampling(curves: _Curves, samples: Any, params: Any) -> Tuple[Dict[str, Any
         "params must have shape (samples,) (the same for every curve), (curves, samples) for a uniform "
         f"batch, or be a list of one-dimensional arrays for a ragged one; got shape {p.shape}"
     )
+
+
+def _integer(value: Any, name: str, low: int, high: int) -> int:
+    """An integer argument in [low, high] (numpy integers included;
+    booleans, floats and strings refused)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer from {low} to {high}; got {value!r}")
+    if not low <= int(value) <= high:
+        raise ValueError(f"{name} must be from {low} to {high}; got {int(value)}")
+    return int(value)
+
+
+def _optional_integer(value: Any, name: str, low: int, high: int) -> Optional[int]:
+    return None if value is None else _integer(value, name, low, high)
+
+
+def _real(value: Any, name: str) -> float:
+    """A real-number argument (its range is the engine's to check)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number; got {value!r}")
+    return float(value)
+
+
+def _flag(value: Any, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False; got {value!r}")
+    return bool(value)
+
+
+U32_MAX = 2**32 - 1
+U64_MAX = 2**64 - 1
 
 
 def _method(method: str) -> str:
@@ -315,8 +349,9 @@ class Engine:
     GPU, f64 on the CPU), ``"f32"`` or ``"f64"``.
 
     Tessellation, arc length, flattening and implicit curves run on the
-    GPU when the engine has one, else on the f64 reference; rendering
-    always needs a GPU adapter (Mesa's lavapipe will do).
+    GPU when the engine has one (f32 results), else on the f64 reference
+    (f64 results, whatever ``precision`` says); rendering always needs a
+    GPU adapter (Mesa's lavapipe will do).
 
     >>> engine = Engine(backend="cpu", precision="f32")
     >>> engine.info()["backend"]
@@ -324,9 +359,9 @@ class Engine:
     """
 
     def __init__(self, backend: str = "auto", precision: Optional[str] = None) -> None:
-        if backend not in BACKENDS:
+        if not isinstance(backend, str) or backend not in BACKENDS:
             raise ValueError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
-        if precision not in (None, "f32", "f64"):
+        if precision is not None and (not isinstance(precision, str) or precision not in ("f32", "f64")):
             raise ValueError(f"precision {precision!r}: expected None, 'f32' or 'f64'")
         self._native = _native.Engine(backend, precision)
 
@@ -370,7 +405,10 @@ class Engine:
         Returns, for a uniform batch, an array of shape (curves, samples,
         dimension), or ``(positions, derivatives)`` when ``derivatives``;
         for a ragged one, a :class:`Ragged`. The dtype is the engine's
-        precision. The arrays own the memory the engine wrote into.
+        precision. The arrays are the buffers the engine wrote into,
+        handed over without a copy (their ``base`` is the small object
+        that owns that memory, so ``flags.owndata`` is False); each is
+        writeable and shares memory with no other array.
         """
         curves = _curves(points, weights)
         sampling, counts = _sampling(curves, samples, params)
@@ -379,8 +417,8 @@ class Engine:
             curves.dimension,
             weights=curves.weights,
             method=_method(method),
-            derivatives=bool(derivatives),
-            max_output_bytes=max_output_bytes,
+            derivatives=_flag(derivatives, "derivatives"),
+            max_output_bytes=_optional_integer(max_output_bytes, "max_output_bytes", 0, U64_MAX),
             **curves.layout,
             **sampling,
         )
@@ -425,8 +463,8 @@ class Engine:
             degree_v,
             weights=w,
             grid=native_grid,
-            tolerance=None if tolerance is None else float(tolerance),
-            max_output_bytes=max_output_bytes,
+            tolerance=None if tolerance is None else _real(tolerance, "tolerance"),
+            max_output_bytes=_optional_integer(max_output_bytes, "max_output_bytes", 0, U64_MAX),
         )
         return Mesh(
             positions.reshape(-1, 3),
@@ -444,7 +482,11 @@ class Engine:
         f32 by fixed-order Gauss-Legendre pieces."""
         curves = _curves(points, weights)
         return self._native.arclength(
-            curves.coords, curves.dimension, weights=curves.weights, accuracy=float(accuracy), **curves.layout
+            curves.coords,
+            curves.dimension,
+            weights=curves.weights,
+            accuracy=_real(accuracy, "accuracy"),
+            **curves.layout,
         )
 
     def flatten(
@@ -458,8 +500,8 @@ class Engine:
             curves.coords,
             curves.dimension,
             weights=curves.weights,
-            tolerance=float(tolerance),
-            max_segments=max_segments,
+            tolerance=_real(tolerance, "tolerance"),
+            max_segments=_optional_integer(max_segments, "max_segments", 0, U64_MAX),
             **curves.layout,
         )
         return Polylines(vertices.reshape(-1, curves.dimension), params, _offsets(counts))
@@ -479,13 +521,15 @@ class Engine:
         f32 on the GPU."""
         if not isinstance(expression, str):
             raise ValueError(f"expression must be a string such as 'x^2 + y^2 - 1'; got {type(expression).__name__}")
-        try:
-            box = tuple(float(b) for b in bounds)
-        except (TypeError, ValueError):
-            raise ValueError(f"bounds must be four numbers (xmin, ymin, xmax, ymax); got {bounds!r}") from None
-        if len(box) != 4:
-            raise ValueError(f"bounds must be four numbers (xmin, ymin, xmax, ymax); got {len(box)}")
-        lines, _skipped = self._native.implicit(expression, box, int(resolution), max_crossings)
+        if isinstance(bounds, (str, bytes)) or np.ndim(bounds) != 1 or len(bounds) != 4:
+            raise ValueError(f"bounds must be four numbers (xmin, ymin, xmax, ymax); got {bounds!r}")
+        box = tuple(_real(b, "bounds") for b in bounds)
+        lines, _skipped = self._native.implicit(
+            expression,
+            box,
+            _integer(resolution, "resolution", 1, U32_MAX),
+            _optional_integer(max_crossings, "max_crossings", 0, U64_MAX),
+        )
         return [Contour(points.reshape(-1, 2), closed) for points, closed in lines]
 
     def render(
@@ -506,10 +550,9 @@ class Engine:
             text = scene
         elif scene is not None:
             file = os.fspath(scene)
-        for name, side in (("width", width), ("height", height)):
-            if isinstance(side, bool) or not isinstance(side, (int, np.integer)) or side < 1:
-                raise ValueError(f"{name} must be a positive integer; got {side!r}")
-        pixels = self._native.render(text, file, int(width), int(height))
+        width = _integer(width, "width", 1, U32_MAX)
+        height = _integer(height, "height", 1, U32_MAX)
+        pixels = self._native.render(text, file, width, height)
         image = pixels.reshape(int(height), int(width), 4)
         if path is None:
             return image
@@ -524,15 +567,12 @@ def _samples_of(sampling: Dict[str, Any]) -> int:
 
 
 def _grid(grid: Any) -> Tuple[int, int]:
-    if isinstance(grid, (int, np.integer)) and not isinstance(grid, bool):
-        pair = (int(grid), int(grid))
-    elif isinstance(grid, (tuple, list)) and len(grid) == 2:
-        pair = (int(grid[0]), int(grid[1]))
-    else:
+    if isinstance(grid, (tuple, list)) and len(grid) == 2:
+        return (_integer(grid[0], "grid", 1, U32_MAX), _integer(grid[1], "grid", 1, U32_MAX))
+    if isinstance(grid, (tuple, list)):
         raise ValueError(f"grid must be a segment count k or a pair (ku, kv); got {grid!r}")
-    if min(pair) < 1 or max(pair) > 2**32 - 1:
-        raise ValueError(f"grid counts must be from 1 to {2**32 - 1}; got {pair}")
-    return pair
+    k = _integer(grid, "grid (a segment count k or a pair (ku, kv))", 1, U32_MAX)
+    return (k, k)
 
 
 def _write_png(image: np.ndarray, path: str) -> None:
@@ -631,7 +671,10 @@ def error_bounds(points: Any, params: Any, weights: Any = None, *, kind: str = "
 
 
 def kernel_parameters(samples: int) -> np.ndarray:
-    """The f32 parameters at which the GPU kernels and the CPU backend in
-    f32 evaluate ``samples`` uniform samples (``j / (samples - 1)`` rounded
-    the kernels' way); the f64 backends use ``j / (samples - 1)``."""
+    """The f32 parameters at which the GPU kernels evaluate ``samples``
+    uniform samples: ``j * fl32(1 / (samples - 1))`` rounded to f32, the
+    last one exactly 1. The CPU backend in f32 evaluates at
+    ``fl32(j / (samples - 1))`` and the f64 backends at ``j / (samples -
+    1)``; pass explicit ``params`` to compare backends at one set of
+    parameters."""
     return _native.kernel_parameters(_sample_count(samples))

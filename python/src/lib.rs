@@ -334,6 +334,19 @@ impl Engine {
     fn new(py: Python<'_>, backend: &str, precision: Option<&str>) -> PyResult<Self> {
         let backend = parse_backend(backend)?;
         let precision = parse_precision(precision)?;
+        match (backend, precision) {
+            (Backend::Gpu, Some(Precision::F64)) => {
+                return Err(PyValueError::new_err(
+                    "precision \"f64\": the GPU kernels compute in f32; Engine(backend=\"cpu\") computes in f64",
+                ))
+            }
+            (Backend::CpuReference, Some(Precision::F32)) => {
+                return Err(PyValueError::new_err(
+                    "precision \"f32\": the reference computes in f64; Engine(backend=\"cpu\", precision=\"f32\") computes in f32",
+                ))
+            }
+            _ => {}
+        }
         let evaluator = py
             .detach(|| Evaluator::new(backend, precision))
             .map_err(py_error)?;
@@ -669,7 +682,15 @@ impl Engine {
                         ))
                     }
                 };
-                let engine = self.render_engine()?;
+                let engine = self.render_engine().map_err(|e| match e {
+                    // Rendering has no CPU fallback to suggest.
+                    Error::NoAdapter { requested, .. } => Error::Device(format!(
+                        "rendering needs a GPU adapter and none was found ({requested}); install \
+                         Mesa's software Vulkan driver (lavapipe): `apt-get install \
+                         mesa-vulkan-drivers libvulkan1`, and set WGPU_BACKEND=vulkan (or gl)"
+                    )),
+                    other => other,
+                })?;
                 let renderer = gputess::render::Renderer::new(engine)?;
                 let frame =
                     renderer.render(&scene, &gputess::render::RenderOptions::new(width, height))?;
@@ -814,7 +835,14 @@ fn error_bounds(
                 weights,
                 SamplingSpec::Shared(params),
             )?;
+            let values = curves
+                .checked_mul(params.len())
+                .and_then(|n| n.checked_mul(dimension))
+                .unwrap_or(usize::MAX);
             let (mut p, mut d) = (Vec::new(), Vec::new());
+            p.try_reserve_exact(values)
+                .and_then(|()| d.try_reserve_exact(values))
+                .map_err(|e| Error::TooLarge(format!("{values} bounds: {e}")))?;
             for i in 0..batch.len() {
                 for &t in params {
                     let b = bound(&batch.curve(i), t);
@@ -832,11 +860,12 @@ fn error_bounds(
 /// f32) evaluate `samples` uniform samples: `j * fl32(1 / (samples - 1))`
 /// rounded to f32, the last one exactly 1.
 #[pyfunction]
-fn kernel_parameters(py: Python<'_>, samples: u32) -> Py<PyAny> {
-    let t: Vec<f32> = (0..samples)
-        .map(|j| gputess::gpu::kernel_parameter(j, samples))
-        .collect();
-    owned(py, t)
+fn kernel_parameters(py: Python<'_>, samples: u32) -> PyResult<Py<PyAny>> {
+    let mut t: Vec<f32> = Vec::new();
+    t.try_reserve_exact(samples as usize)
+        .map_err(|e| PyMemoryError::new_err(format!("{samples} parameters: {e}")))?;
+    t.extend((0..samples).map(|j| gputess::gpu::kernel_parameter(j, samples)));
+    Ok(owned(py, t))
 }
 
 /// The extension module.

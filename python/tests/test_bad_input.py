@@ -208,3 +208,76 @@ def test_bad_flatten_and_arclength_arguments(engine):
         engine.flatten(batch(), tolerance=0.0)
     with pytest.raises(ValueError, match="accuracy"):
         engine.arclength(batch(), accuracy=2.0)
+
+
+def test_masked_arrays(engine):
+    points = np.ma.masked_array(batch(), mask=False)
+    assert np.array_equal(engine.evaluate(points, samples=3), engine.evaluate(batch(), samples=3))
+    points[1, 2, 0] = np.ma.masked
+    with pytest.raises(ValueError, match="points has masked entries"):
+        engine.evaluate(points)
+
+
+def test_dimension_is_checked_on_empty_batches_too(engine):
+    with pytest.raises(ValueError, match="got dimension 7"):
+        engine.evaluate(np.zeros((0, 4, 7)))
+
+
+def test_a_list_of_numbers_as_params_of_a_ragged_batch_is_shared(engine):
+    out = engine.evaluate([CUBIC, CUBIC[:3]], params=[0.0, 0.5, 1.0])
+    assert out.offsets.tolist() == [0, 3, 6]
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda e: e.tessellate(np.zeros((1, 2, 2, 3)), grid=(1.5, 2)), "grid must be an integer"),
+        (lambda e: e.tessellate(np.zeros((1, 2, 2, 3)), grid=("3", "4")), "grid must be an integer"),
+        (lambda e: e.tessellate(np.zeros((1, 2, 2, 3)), grid=2, max_output_bytes=-1), "max_output_bytes must be from 0"),
+        (lambda e: e.implicit("x - y", "0011"), "bounds must be four numbers"),
+        (lambda e: e.implicit("x - y", (0, 0, 1, 1), resolution=1.7), "resolution must be an integer"),
+        (lambda e: e.implicit("x - y", (0, 0, 1, 1), resolution=-1), "resolution must be from 1"),
+        (lambda e: e.implicit("x - y", (0, 0, 1, 1), max_crossings=-1), "max_crossings must be from 0"),
+        (lambda e: e.render(width=2**32), "width must be from 1"),
+        (lambda e: e.arclength(batch(), accuracy=None), "accuracy must be a number"),
+        (lambda e: e.flatten(batch(), max_segments=1.5), "max_segments must be an integer"),
+        (lambda e: e.evaluate(batch(), derivatives="no"), "derivatives must be True or False"),
+    ],
+)
+def test_scalar_arguments_are_checked(engine, call, message):
+    with pytest.raises(ValueError, match=message):
+        call(engine)
+
+
+def test_precision_messages_speak_python():
+    with pytest.raises(ValueError, match=r'Engine\(backend="cpu"\) computes in f64'):
+        gputess.Engine("gpu", precision="f64")
+    with pytest.raises(ValueError, match=r'Engine\(backend="cpu", precision="f32"\)'):
+        gputess.Engine("cpu-reference", precision="f32")
+
+
+def test_allocations_past_the_memory_raise_memory_error(tmp_path):
+    """Under an address-space limit of 4 GiB, requests for more memory
+    than that raise MemoryError (or the engine's own size error) instead
+    of aborting the interpreter."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "limited.py"
+    script.write_text(
+        "import resource, numpy as np, gputess\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))\n"
+        "e = gputess.Engine('cpu')\n"
+        "calls = [lambda: gputess.kernel_parameters(2**32 - 1),\n"
+        "         lambda: gputess.error_bounds(np.zeros((4000, 4, 4)), np.linspace(0, 1, 100000)),\n"
+        "         lambda: e.evaluate(np.zeros((1, 4, 4)), samples=2**32 - 1, max_output_bytes=2**62)]\n"
+        "for k, call in enumerate(calls):\n"
+        "    try:\n"
+        "        call()\n"
+        "        print(k, 'returned')\n"
+        "    except (MemoryError, ValueError) as err:\n"
+        "        print(k, type(err).__name__)\n"
+    )
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split("\n")[:3] == ["0 MemoryError", "1 MemoryError", "2 MemoryError"], out.stdout

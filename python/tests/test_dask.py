@@ -50,3 +50,27 @@ def test_bad_input_is_refused_before_the_graph_runs():
         gputess.dask.evaluate(da.zeros((10, 4, 2)), samples=4, weights=np.ones((10, 3)))
     with pytest.raises(ValueError, match="samples"):
         gputess.dask.evaluate(da.zeros((10, 4, 2)), samples=0)
+
+
+def test_the_reference_backend_and_default_precision():
+    points = np.random.default_rng(61).uniform(-1, 1, size=(300, 4, 2))
+    lazy = gputess.dask.evaluate(da.from_array(points, chunks=(70, 4, 2)), samples=5, backend="cpu-reference")
+    got = lazy.compute(scheduler="threads")
+    assert lazy.dtype == got.dtype == np.float64
+    assert np.array_equal(got, gputess.Engine("cpu-reference").evaluate(points, samples=5))
+    default = gputess.dask.evaluate(da.from_array(points, chunks=(70, 4, 2)), samples=5, backend="cpu")
+    assert default.dtype == default.compute(scheduler="threads").dtype == np.float32
+    with pytest.raises(ValueError, match="reference computes in f64"):
+        gputess.dask.evaluate(da.zeros((10, 4, 2)), backend="cpu-reference", precision="f32")
+    with pytest.raises(ValueError, match="GPU kernels compute in f32"):
+        gputess.dask.evaluate(da.zeros((10, 4, 2)), backend="gpu", precision="f64")
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_errors_name_the_curve_in_the_whole_array(weighted):
+    points = np.random.default_rng(62).uniform(-1, 1, size=(1000, 4, 2))
+    points[567, 0, 0] = np.nan
+    weights = np.ones((1000, 4)) if weighted else None
+    lazy = gputess.dask.evaluate(da.from_array(points, chunks=(100, 4, 2)), samples=4, weights=weights, backend="cpu")
+    with pytest.raises(ValueError, match="^curve 567: point 0 coordinate 0 is not finite"):
+        lazy.compute(scheduler="threads")

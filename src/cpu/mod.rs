@@ -127,6 +127,16 @@ pub fn flatten(
         })?;
         total += curve_params.len() as u64 - 1;
         let line = polyline_at(batch.curve(i), curve_params);
+        // A fine tolerance can ask for more vertices than the host holds:
+        // refuse it rather than abort.
+        let grown = points
+            .try_reserve(line.points.len())
+            .and_then(|()| params.try_reserve(line.params.len()));
+        if grown.is_err() {
+            return Err(Error::TooLarge(format!(
+                "curve {i}: flattening to {tolerance:e} needs {total} or more segments, more than this host's memory holds"
+            )));
+        }
         spans.push(crate::eval::CurveSpan {
             offset: points.len(),
             samples: line.len(),

@@ -73,7 +73,7 @@ pub(crate) fn validate(
         return Err(CurveError::DegreeTooHigh {
             degree,
             max: MAX_DEGREE,
-            evaluator: "the CPU reference",
+            evaluator: "the CPU backends",
         });
     }
     if let Some((index, &value)) = coords.iter().enumerate().find(|(_, v)| !v.is_finite()) {
