@@ -552,12 +552,9 @@ class Engine:
             file = os.fspath(scene)
         width = _integer(width, "width", 1, U32_MAX)
         height = _integer(height, "height", 1, U32_MAX)
-        pixels = self._native.render(text, file, width, height)
-        image = pixels.reshape(int(height), int(width), 4)
-        if path is None:
-            return image
-        _write_png(image, os.fspath(path))
-        return None
+        png = None if path is None else os.fspath(path)
+        pixels = self._native.render(text, file, width, height, png)
+        return None if pixels is None else pixels.reshape(height, width, 4)
 
 
 def _samples_of(sampling: Dict[str, Any]) -> int:
@@ -573,25 +570,6 @@ def _grid(grid: Any) -> Tuple[int, int]:
         raise ValueError(f"grid must be a segment count k or a pair (ku, kv); got {grid!r}")
     k = _integer(grid, "grid (a segment count k or a pair (ku, kv))", 1, U32_MAX)
     return (k, k)
-
-
-def _write_png(image: np.ndarray, path: str) -> None:
-    """Writes RGBA8 pixels as a PNG (zlib, no filter): small and enough
-    for a picture, without an imaging dependency."""
-    import struct
-    import zlib
-
-    height, width, _ = image.shape
-    rows = np.zeros((height, 1 + 4 * width), dtype=np.uint8)
-    rows[:, 1:] = image.reshape(height, -1)
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-
-    header = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)
-    body = chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows.tobytes(), 6)) + chunk(b"IEND", b"")
-    with open(path, "wb") as f:
-        f.write(b"\x89PNG\r\n\x1a\n" + body)
 
 
 # --------------------------------------------------------------------------

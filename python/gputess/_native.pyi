@@ -81,7 +81,8 @@ class Engine:
         scene_path: Optional[str] = None,
         width: int = 800,
         height: int = 600,
-    ) -> npt.NDArray[np.uint8]: ...
+        png_path: Optional[str] = None,
+    ) -> Optional[npt.NDArray[np.uint8]]: ...
 
 def error_bounds(
     coords: Flat,

@@ -167,6 +167,9 @@ impl Layout<'_> {
     }
 }
 
+/// The sampling of per-curve jobs (arc length, flattening), which ignore it.
+const ONE_SAMPLE: SamplingSpec<'static> = SamplingSpec::Uniform(1);
+
 /// Where each curve is evaluated.
 #[derive(Clone, Copy)]
 enum SamplingSpec<'a> {
@@ -180,17 +183,51 @@ enum SamplingSpec<'a> {
     },
 }
 
+/// Curves as the Python side hands them over: flat coordinates, their
+/// layout and optional weights.
+#[derive(Clone, Copy)]
+struct FlatCurves<'a> {
+    coords: &'a [f64],
+    dimension: usize,
+    layout: Layout<'a>,
+    weights: Option<&'a [f64]>,
+}
+
+impl<'a> FlatCurves<'a> {
+    /// The views of the arrays, or `ValueError` for a non-contiguous one
+    /// or a layout given both ways (or neither).
+    fn new(
+        coords: &'a PyReadonlyArray1<'_, f64>,
+        dimension: usize,
+        curves: Option<usize>,
+        points_per_curve: Option<usize>,
+        counts: &'a Option<PyReadonlyArray1<'_, u64>>,
+        weights: &'a Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<Self> {
+        let counts = optional_slice(counts, "counts")?;
+        Ok(FlatCurves {
+            coords: slice(coords, "coords")?,
+            dimension,
+            layout: layout_of(curves, points_per_curve, counts)?,
+            weights: optional_slice(weights, "weights")?,
+        })
+    }
+}
+
 /// Builds a batch from flat arrays, checking that the arrays hold what the
 /// layout says before any curve is read (each curve is then validated by
 /// [`CurveBatch::push_flat`], whose errors name it).
 fn build_batch(
     batch: &mut CurveBatch,
-    coords: &[f64],
-    dimension: usize,
-    layout: Layout<'_>,
-    weights: Option<&[f64]>,
+    curves: FlatCurves<'_>,
     sampling: SamplingSpec<'_>,
 ) -> Result<(), Error> {
+    let FlatCurves {
+        coords,
+        dimension,
+        layout,
+        weights,
+    } = curves;
     let points = layout
         .total_points()
         .ok_or_else(|| invalid("points", "the layout's point count overflows".into()))?;
@@ -294,15 +331,17 @@ struct Engine {
 const MAX_SPARE_BATCH_BYTES: usize = 512 << 20;
 
 impl Engine {
-    /// Runs `f` on a batch built from flat arrays, reusing a spare batch.
+    /// Runs `f` on the batch of `curves` sampled by `sampling`, built in
+    /// a spare batch when there is one.
     fn with_batch<T>(
         &self,
-        build: impl FnOnce(&mut CurveBatch) -> Result<(), Error>,
+        curves: FlatCurves<'_>,
+        sampling: SamplingSpec<'_>,
         f: impl FnOnce(&CurveBatch) -> Result<T, Error>,
     ) -> Result<T, Error> {
         let spare = self.spare_batches.lock().ok().and_then(|mut s| s.pop());
         let mut batch = spare.unwrap_or_default();
-        let result = build(&mut batch).and_then(|()| f(&batch));
+        let result = build_batch(&mut batch, curves, sampling).and_then(|()| f(&batch));
         if batch.allocated_bytes() <= MAX_SPARE_BATCH_BYTES {
             batch.clear();
             if let Ok(mut spares) = self.spare_batches.lock() {
@@ -404,12 +443,16 @@ impl Engine {
         derivatives: bool,
         max_output_bytes: Option<u64>,
     ) -> PyResult<(Py<PyAny>, Option<Py<PyAny>>)> {
-        let coords = slice(&coords, "coords")?;
-        let counts = optional_slice(&counts, "counts")?;
-        let weights = optional_slice(&weights, "weights")?;
+        let flat = FlatCurves::new(
+            &coords,
+            dimension,
+            curves,
+            points_per_curve,
+            &counts,
+            &weights,
+        )?;
         let params = optional_slice(&params, "params")?;
         let param_counts = optional_slice(&param_counts, "param_counts")?;
-        let layout = layout_of(curves, points_per_curve, counts)?;
         let sampling =
             match (samples, params, param_counts) {
                 (Some(n), None, None) => SamplingSpec::Uniform(n),
@@ -430,10 +473,9 @@ impl Engine {
         }
         let output = py
             .detach(|| {
-                self.with_batch(
-                    |batch| build_batch(batch, coords, dimension, layout, weights, sampling),
-                    |batch| self.evaluator.evaluate(batch, &options),
-                )
+                self.with_batch(flat, sampling, |batch| {
+                    self.evaluator.evaluate(batch, &options)
+                })
             })
             .map_err(py_error)?;
         Ok(match output {
@@ -463,10 +505,14 @@ impl Engine {
         weights: Option<PyReadonlyArray1<'_, f64>>,
         accuracy: f64,
     ) -> PyResult<Py<PyAny>> {
-        let coords = slice(&coords, "coords")?;
-        let counts = optional_slice(&counts, "counts")?;
-        let weights = optional_slice(&weights, "weights")?;
-        let layout = layout_of(curves, points_per_curve, counts)?;
+        let flat = FlatCurves::new(
+            &coords,
+            dimension,
+            curves,
+            points_per_curve,
+            &counts,
+            &weights,
+        )?;
         enum Lengths {
             F32(Vec<f32>),
             F64(Vec<f64>),
@@ -474,14 +520,10 @@ impl Engine {
         let lengths = py
             .detach(|| {
                 gputess::curve::arclength::check_accuracy(accuracy)?;
-                let one = SamplingSpec::Uniform(1);
-                self.with_batch(
-                    |batch| build_batch(batch, coords, dimension, layout, weights, one),
-                    |batch| match self.gpu() {
-                        Some(engine) => engine.arc_lengths(batch).map(Lengths::F32),
-                        None => cpu::arc_lengths(batch, accuracy).map(Lengths::F64),
-                    },
-                )
+                self.with_batch(flat, ONE_SAMPLE, |batch| match self.gpu() {
+                    Some(engine) => engine.arc_lengths(batch).map(Lengths::F32),
+                    None => cpu::arc_lengths(batch, accuracy).map(Lengths::F64),
+                })
             })
             .map_err(py_error)?;
         Ok(match lengths {
@@ -506,10 +548,14 @@ impl Engine {
         tolerance: f64,
         max_segments: Option<u64>,
     ) -> PyResult<(Py<PyAny>, Py<PyAny>, Py<PyAny>)> {
-        let coords = slice(&coords, "coords")?;
-        let counts = optional_slice(&counts, "counts")?;
-        let weights = optional_slice(&weights, "weights")?;
-        let layout = layout_of(curves, points_per_curve, counts)?;
+        let flat = FlatCurves::new(
+            &coords,
+            dimension,
+            curves,
+            points_per_curve,
+            &counts,
+            &weights,
+        )?;
         let cap = max_segments.unwrap_or(gputess::curve::flatten::DEFAULT_MAX_SEGMENTS);
         enum Flat {
             F32(gputess::curve::flatten::Flattened<f32>),
@@ -518,14 +564,10 @@ impl Engine {
         let flat = py
             .detach(|| {
                 gputess::curve::flatten::check_tolerance(tolerance)?;
-                let one = SamplingSpec::Uniform(1);
-                self.with_batch(
-                    |batch| build_batch(batch, coords, dimension, layout, weights, one),
-                    |batch| match self.gpu() {
-                        Some(engine) => engine.flatten(batch, tolerance, cap).map(Flat::F32),
-                        None => cpu::flatten(batch, tolerance, cap).map(Flat::F64),
-                    },
-                )
+                self.with_batch(flat, ONE_SAMPLE, |batch| match self.gpu() {
+                    Some(engine) => engine.flatten(batch, tolerance, cap).map(Flat::F32),
+                    None => cpu::flatten(batch, tolerance, cap).map(Flat::F64),
+                })
             })
             .map_err(py_error)?;
         fn parts<S: Element + Copy>(
@@ -659,8 +701,9 @@ impl Engine {
     }
 
     /// Renders a scene (JSON text, a JSON file, or `None` for the teapot)
-    /// to RGBA8 pixels, rows top to bottom; returns the flat bytes.
-    #[pyo3(signature = (scene_json = None, scene_path = None, width = 800, height = 600))]
+    /// to RGBA8 pixels, rows top to bottom; returns the flat bytes, or
+    /// writes a PNG to `png_path` (whole or not at all) and returns `None`.
+    #[pyo3(signature = (scene_json = None, scene_path = None, width = 800, height = 600, png_path = None))]
     fn render(
         &self,
         py: Python<'_>,
@@ -668,8 +711,9 @@ impl Engine {
         scene_path: Option<&str>,
         width: u32,
         height: u32,
-    ) -> PyResult<Py<PyAny>> {
-        let pixels = py
+        png_path: Option<&str>,
+    ) -> PyResult<Option<Py<PyAny>>> {
+        let image = py
             .detach(|| {
                 let scene = match (scene_json, scene_path) {
                     (Some(text), None) => gputess::render::parse_scene(text, Path::new("."))?,
@@ -694,10 +738,13 @@ impl Engine {
                 let renderer = gputess::render::Renderer::new(engine)?;
                 let frame =
                     renderer.render(&scene, &gputess::render::RenderOptions::new(width, height))?;
-                Ok(frame.image.pixels)
+                match png_path {
+                    Some(path) => frame.image.save_png(Path::new(path)).map(|()| None),
+                    None => Ok(Some(frame.image.pixels)),
+                }
             })
             .map_err(py_error)?;
-        Ok(owned(py, pixels))
+        Ok(image.map(|pixels| owned(py, pixels)))
     }
 }
 
@@ -820,20 +867,15 @@ fn error_bounds(
             )))
         }
     };
-    let layout = Layout::Uniform {
-        curves,
-        points: points_per_curve,
-    };
     let (positions, derivatives) = py
         .detach(|| {
-            let mut batch = CurveBatch::new();
-            build_batch(
-                &mut batch,
-                coords,
+            let batch = CurveBatch::from_uniform(
+                curves,
+                points_per_curve,
                 dimension,
-                layout,
+                coords,
                 weights,
-                SamplingSpec::Shared(params),
+                Sampling::Params(params),
             )?;
             let values = curves
                 .checked_mul(params.len())
