@@ -54,6 +54,24 @@ fn eval_bernstein_high_degree(
     }
 }
 
+// The general tier's tiles in thirty-three registers (gpu::registers),
+// run only by pipelines specialised to one degree (FIXED_SHAPE).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_bernstein_wide_degree(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let index = general_tile(workgroup, lane);
+    if (index == NO_TILE) {
+        return;
+    }
+    let w = tile_work(index);
+    let coefficients = bernstein_wide_coefficients(w.degree, load_wide_degree(w));
+    for (var k = 0u; k < w.count; k++) {
+        write_jet(w, k, bernstein_wide_degree(w.degree, coefficients, tile_parameter(w, k)));
+    }
+}
+
 // Any degree above HIGH_DEGREE_MAX: q and e sit in local arrays, formed once per
 // tile; each point nests over them in order.
 @compute @workgroup_size(WORKGROUP_SIZE)

@@ -54,6 +54,25 @@ fn eval_de_casteljau_high_degree(
     }
 }
 
+// The general tier's tiles in thirty-three registers (gpu::registers),
+// run only by pipelines specialised to one degree (FIXED_SHAPE), where the
+// compiler keeps just that degree's triangle.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn eval_de_casteljau_wide_degree(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let index = general_tile(workgroup, lane);
+    if (index == NO_TILE) {
+        return;
+    }
+    let w = tile_work(index);
+    let control = load_wide_degree(w);
+    for (var k = 0u; k < w.count; k++) {
+        write_jet(w, k, de_casteljau_wide_degree(w.degree, control, tile_parameter(w, k)));
+    }
+}
+
 // Degrees above HIGH_DEGREE_MAX (up to MAX_DEGREE; the host routes
 // nothing lower here): the control points sit in a local array.
 // The first level reads them and writes the working array; the later levels

@@ -1,6 +1,8 @@
 // The floor for output-bound kernels: writes as many bytes as an
-// evaluation of `point_count` points of `dimension` scalars, computing
-// nothing. Evaluation kernels are measured against it.
+// evaluation of `point_count` points of `dimension` scalars, in the
+// evaluation kernels' pattern (each invocation a tile of TILE_POINTS
+// consecutive points), computing nothing. Evaluation kernels are measured
+// against it.
 
 // Mirrored by `gpu::layout::FloorInfo`.
 struct FloorInfo {
@@ -10,6 +12,10 @@ struct FloorInfo {
     _padding: u32,
 }
 
+// Set per pipeline, as the specialised evaluation kernels have theirs: the
+// scalars per point (`info.dimension` is the same).
+override FLOOR_DIMENSION: u32 = 2u;
+
 @group(0) @binding(0) var<uniform> info: FloorInfo;
 @group(0) @binding(1) var<storage, read_write> output: array<f32>;
 
@@ -18,14 +24,19 @@ fn store_floor(
     @builtin(workgroup_id) workgroup_id: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let point = (workgroup_id.y * info.workgroups_x + workgroup_id.x) * WORKGROUP_SIZE + lane;
-    if (point >= info.point_count) {
+    let tile = (workgroup_id.y * info.workgroups_x + workgroup_id.x) * WORKGROUP_SIZE + lane;
+    let first = tile * TILE_POINTS;
+    if (first >= info.point_count) {
         return;
     }
-    let base = point * info.dimension;
-    let value = f32(point);
-    output[base] = value;
-    if (info.dimension > 1u) { output[base + 1u] = value; }
-    if (info.dimension > 2u) { output[base + 2u] = value; }
-    if (info.dimension > 3u) { output[base + 3u] = value; }
+    let count = min(TILE_POINTS, info.point_count - first);
+    for (var k = 0u; k < count; k++) {
+        let point = first + k;
+        let base = point * FLOOR_DIMENSION;
+        let value = f32(point);
+        output[base] = value;
+        if (FLOOR_DIMENSION > 1u) { output[base + 1u] = value; }
+        if (FLOOR_DIMENSION > 2u) { output[base + 2u] = value; }
+        if (FLOOR_DIMENSION > 3u) { output[base + 3u] = value; }
+    }
 }

@@ -13,7 +13,7 @@ use crate::error::{CurveError, Error};
 /// let options = EvalOptions::new().with_method(Method::Bernstein).with_derivatives(true);
 /// assert!(options.derivatives);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub struct EvalOptions {
     /// The evaluation algorithm.
@@ -25,9 +25,23 @@ pub struct EvalOptions {
     /// A batch over the cap is refused with [`Error::OutputTooLarge`]
     /// naming the curve that crosses it, before anything is allocated.
     pub max_output_bytes: Option<u64>,
+    /// Whether the GPU may run pipelines specialised to one curve shape
+    /// for the large uniform parts of a batch (see
+    /// [`crate::gpu::SPECIALISED_MIN_WORK`]); on by default. Off, every
+    /// curve runs the kernels that take any shape, which builds fewer
+    /// pipelines; the results obey the same error bounds either way. The
+    /// CPU backends ignore it.
+    pub specialised_kernels: bool,
     /// Set by the GPU's compensated self-test so that its own evaluation
     /// does not wait for itself.
     pub(crate) self_test: bool,
+}
+
+impl Default for EvalOptions {
+    /// [`EvalOptions::new`].
+    fn default() -> Self {
+        EvalOptions::new()
+    }
 }
 
 impl EvalOptions {
@@ -38,6 +52,7 @@ impl EvalOptions {
             method: Method::DeCasteljau,
             derivatives: false,
             max_output_bytes: None,
+            specialised_kernels: true,
             self_test: false,
         }
     }
@@ -89,6 +104,13 @@ impl EvalOptions {
     #[must_use]
     pub const fn with_derivatives(mut self, derivatives: bool) -> Self {
         self.derivatives = derivatives;
+        self
+    }
+
+    /// Sets [`EvalOptions::specialised_kernels`].
+    #[must_use]
+    pub const fn with_specialised_kernels(mut self, specialised: bool) -> Self {
+        self.specialised_kernels = specialised;
         self
     }
 }

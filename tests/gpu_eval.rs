@@ -480,3 +480,109 @@ fn compensated_kernels_meet_their_bound_where_the_self_test_passes() {
     );
     assert!(plain_error > 1e3 * compensated_error);
 }
+
+/// Large parts of one curve shape run pipelines specialised to it (the
+/// shape's degree, dimension and flags as constants; the general tier's
+/// wide kernels in registers): every tier, both methods and derivatives,
+/// against the reference within the same bounds, and against the kernels
+/// that take any shape.
+#[test]
+fn pipelines_specialised_to_one_shape_match_the_reference() {
+    let Some(shared) = engine() else { return };
+    // An engine of its own, so that its pipeline count is this test's.
+    let engine = &Engine::from_device(
+        shared.adapter_info().clone(),
+        shared.device().clone(),
+        shared.queue().clone(),
+        &EngineOptions::new(),
+    )
+    .expect("engine");
+    let samples = 64;
+    // (degree, dimension, rational, explicit parameters): each tier, the
+    // ends of the wide tier, and every flag.
+    let shapes = [
+        (3, 2, false, false),
+        (3, 4, true, true),
+        (6, 3, false, true),
+        (11, 2, true, false),
+        (16, 1, false, false),
+        (23, 3, true, true),
+        (GPU_MAX_DEGREE, 2, false, false),
+        (GPU_MAX_DEGREE, 4, true, false),
+    ];
+    for (k, &(degree, dimension, rational, explicit)) in shapes.iter().enumerate() {
+        let shape = (degree, dimension, rational, explicit);
+        let curves = gputess::gpu::specialised_min_points(degree).div_ceil(samples);
+        let batch = one_shape_batch(0x5a9e + k as u64, curves, samples, shape);
+        for method in [Method::DeCasteljau, Method::Bernstein] {
+            let options = EvalOptions::new()
+                .with_method(method)
+                .with_derivatives(true);
+            let generic = engine
+                .evaluate(&batch, &options.with_specialised_kernels(false))
+                .expect("generic");
+            let built = engine.pipelines_built().expect("pipeline count");
+            let specialised = engine.evaluate(&batch, &options).expect("specialised");
+            // One tier of one shape: one pipeline more.
+            assert_eq!(engine.pipelines_built().expect("pipeline count"), built + 1);
+            let (worst, worst_d) = check_against_reference(&batch, &specialised, method);
+            check_against_reference(&batch, &generic, method);
+            let same = specialised
+                .positions()
+                .iter()
+                .zip(generic.positions())
+                .filter(|(a, b)| a.to_bits() == b.to_bits())
+                .count();
+            println!(
+                "degree {degree}, {dimension}D, rational {rational}, explicit {explicit}, {method:?}: worst error/bound {worst:.3} (derivatives {worst_d:.3}); {same} of {} positions bit-identical to the generic kernels",
+                specialised.positions().len()
+            );
+            // Specialising only folds branches and drops unused values, so
+            // a compiler that does no more than that (Mesa's software
+            // rasterisers) gives the generic kernels' bits; others may
+            // contract the arithmetic differently, within the bounds.
+            if engine.adapter_info().device_type == wgpu::DeviceType::Cpu {
+                assert_eq!(specialised, generic, "specialised vs generic bits");
+            }
+        }
+    }
+}
+
+/// `curves` random curves of one shape `(degree, dimension, rational,
+/// explicit parameters)` with `samples` uniform samples, or as many random
+/// explicit parameters.
+fn one_shape_batch(
+    seed: u64,
+    curves: usize,
+    samples: usize,
+    (degree, dimension, rational, explicit): (usize, usize, bool, bool),
+) -> CurveBatch {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let mut batch = CurveBatch::new();
+    for _ in 0..curves {
+        let coords: Vec<f64> = (0..(degree + 1) * dimension)
+            .map(|_| f64::from(rng.random_range(-1.0f32..1.0)))
+            .collect();
+        let weights: Vec<f64> = (0..=degree)
+            .map(|_| f64::from(rng.random_range(0.25f32..4.0)))
+            .collect();
+        let params: Vec<f64> = (0..samples)
+            .map(|_| f64::from(rng.random_range(0.0f32..=1.0)))
+            .collect();
+        let sampling = if explicit {
+            Sampling::Params(&params)
+        } else {
+            Sampling::Uniform(samples as u32)
+        };
+        batch
+            .push_flat(
+                dimension,
+                &coords,
+                rational.then_some(&weights[..]),
+                sampling,
+            )
+            .expect("generated curves are valid");
+    }
+    batch
+}

@@ -141,6 +141,8 @@ pub struct DeviceChunk {
     /// Derivatives in the same layout, when requested.
     pub derivatives: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
+    /// Each tier's kernel (specialised to the chunk's shapes).
+    pipelines: [wgpu::ComputePipeline; TIERS],
     grids: [(u32, u32); TIERS],
 }
 
@@ -152,7 +154,6 @@ pub struct DeviceChunk {
 #[derive(Debug)]
 pub struct DeviceEvaluation {
     engine: Engine,
-    pipelines: [wgpu::ComputePipeline; TIERS],
     spans: Vec<CurveSpan>,
     /// Where each curve's explicit parameters start in `params` (for the
     /// messages of [`DeviceEvaluation::read_back`]).
@@ -188,7 +189,7 @@ impl DeviceEvaluation {
             for chunk in &self.chunks {
                 encode_chunk(
                     &mut encoder,
-                    &self.pipelines,
+                    &chunk.pipelines,
                     &chunk.bind_group,
                     chunk.grids,
                 );
@@ -360,7 +361,6 @@ impl Engine {
         self.check_method(options)?;
         let _exclusive = self.exclusive();
         options.check_output_size::<f32>(batch)?;
-        let pipelines = self.eval_pipelines(options)?;
         let total = batch.total_scalars();
         let mut positions = allocate_output(total)?;
         let mut derivatives = options
@@ -375,6 +375,8 @@ impl Engine {
         for (k, chunk) in self.planner(batch, chunk_bytes, options.method).enumerate() {
             let slot = &mut slots[k % 2];
             let out_bytes = chunk.scalar_count as u64 * 4;
+            // Built outside the error scopes, which must be popped in order.
+            let pipelines = self.eval_pipelines(options, &chunk.shapes)?;
             let scope = self.push_scopes();
             let device = &self.inner.device;
             let inputs = self.stream_inputs(slot, &chunk);
@@ -488,11 +490,18 @@ impl Engine {
         options.check_output_size::<f32>(batch)?;
         self.check_method(options)?;
         let _exclusive = self.exclusive();
-        let pipelines = self.eval_pipelines(options)?;
         let scope = self.push_scopes();
         let device = &self.inner.device;
         let mut chunks = Vec::new();
         for chunk in self.planner(batch, u64::MAX, options.method) {
+            let pipelines = match self.eval_pipelines(options, &chunk.shapes) {
+                Ok(pipelines) => pipelines,
+                Err(e) => {
+                    // The scopes must be popped, in order, before leaving.
+                    self.pop_scopes(scope, "uploading a batch")?;
+                    return Err(e);
+                }
+            };
             let inputs = self.create_inputs(&chunk);
             let out_bytes = bytes_of_len::<f32>(chunk.scalar_count);
             let output = |label| {
@@ -522,13 +531,13 @@ impl Engine {
                 positions,
                 derivatives,
                 bind_group,
+                pipelines,
                 grids: chunk.grids,
             });
         }
         self.pop_scopes(scope, "uploading a batch")?;
         Ok(DeviceEvaluation {
             engine: self.clone(),
-            pipelines,
             spans: spans_of(batch),
             param_offsets: batch.entries().iter().map(|e| e.param_offset).collect(),
             params: batch.raw_params().to_vec(),
@@ -544,10 +553,11 @@ impl Engine {
     /// [`Error::Device`] if the buffers cannot be created.
     pub fn store_floor(&self, points: usize, dimension: usize) -> Result<StoreFloor, Error> {
         let _exclusive = self.exclusive();
-        let pipeline = self.pipeline(Kernel::StoreFloor, false)?;
+        let dimension = dimension.clamp(1, 4);
+        let pipeline =
+            self.specialised_pipeline(Kernel::StoreFloor, false, Some(dimension as u32))?;
         let scope = self.push_scopes();
         let device = &self.inner.device;
-        let dimension = dimension.clamp(1, 4);
         let per_chunk = (self.inner.max_chunk_bytes as usize / (4 * dimension)).max(1);
         let mut dispatches = Vec::new();
         let mut buffers = Vec::new();
@@ -560,7 +570,8 @@ impl Engine {
                 OUTPUT_USAGE,
                 "floor",
             );
-            let (x, y) = workgroup_grid(count, self.inner.max_workgroups_per_dimension);
+            let tiles = count.div_ceil(super::TILE_POINTS);
+            let (x, y) = workgroup_grid(tiles, self.inner.max_workgroups_per_dimension);
             let info = FloorInfo {
                 point_count: count as u32,
                 workgroups_x: x,
@@ -643,28 +654,47 @@ impl Engine {
         })
     }
 
-    /// The low, medium, high and general kernels of `options.method`.
+    /// The low, medium, high and general kernels of `options.method` for
+    /// a chunk whose tiers have the curve `shapes` (see
+    /// [`PackedChunk::shapes`]): a tier of one shape runs a pipeline
+    /// specialised to it, unless `options` rule that out. The compensated
+    /// kernels are never specialised: their error terms rely on the
+    /// compiler seeing no more constants than the self-test saw.
     fn eval_pipelines(
         &self,
         options: &EvalOptions,
+        shapes: &[Option<u32>; TIERS],
     ) -> Result<[wgpu::ComputePipeline; TIERS], Error> {
-        let pipeline = |tier| {
+        let pipeline = |tier: Tier| {
+            let shape = if options.specialised_kernels {
+                shapes[tier.index()]
+            } else {
+                None
+            };
+            // The general tier, specialised, keeps its control points in
+            // registers (the wide kernels; see `gpu::registers`).
+            let tier = match tier {
+                Tier::General if shape.is_some() => Tier::Wide,
+                other => other,
+            };
             let kernel = Kernel::Eval {
                 method: options.method,
                 tier,
             };
-            self.pipeline(kernel, options.derivatives)
+            self.specialised_pipeline(kernel, options.derivatives, shape)
         };
         if options.method == Method::CompensatedDeCasteljau {
             // No medium or high tier (see `planner`): their dispatches are
             // empty.
-            let general = pipeline(Tier::General)?;
-            return Ok([
-                pipeline(Tier::Low)?,
-                general.clone(),
-                general.clone(),
-                general,
-            ]);
+            let build = |tier| {
+                let kernel = Kernel::Eval {
+                    method: options.method,
+                    tier,
+                };
+                self.pipeline(kernel, options.derivatives)
+            };
+            let general = build(Tier::General)?;
+            return Ok([build(Tier::Low)?, general.clone(), general.clone(), general]);
         }
         Ok([
             pipeline(Tier::Low)?,

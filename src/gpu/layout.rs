@@ -13,6 +13,10 @@ pub const FLAG_RATIONAL: u32 = 1;
 /// Flag bit in [`CurveHeader::shape`]: parameters come from the `params` array.
 pub const FLAG_EXPLICIT_PARAMS: u32 = 2;
 
+/// The `FIXED_SHAPE` of a pipeline that takes curves of any shape (one
+/// specialised to a shape has that [`CurveHeader::shape`] instead).
+pub const NO_FIXED_SHAPE: u32 = u32::MAX;
+
 /// Bit of [`PatchHeader::shape`] where the reversed-edge flags start (bit
 /// `SHAPE_REVERSED_SHIFT + e` for edge `e`).
 pub const SHAPE_REVERSED_SHIFT: u32 = 16;

@@ -35,9 +35,9 @@ pub use curves::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTO
 pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use implicit::{implicit_kernel_source, IMPLICIT_WGSL};
 pub use pack::{
-    kernel_parameter, to_kernel_f32, uniform_step, KernelScaling, GPU_MAX_DEGREE,
-    GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, HIGH_DEGREE_MAX, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX,
-    TILE_POINTS, WORKGROUP_SIZE,
+    kernel_parameter, specialised_min_points, to_kernel_f32, uniform_step, KernelScaling,
+    GPU_MAX_DEGREE, GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, HIGH_DEGREE_MAX, LOW_DEGREE_MAX,
+    MEDIUM_DEGREE_MAX, SPECIALISED_MIN_WORK, TILE_POINTS, WORKGROUP_SIZE,
 };
 pub(crate) use surface::VERTEX_FLOATS;
 pub use surface::{DeviceMesh, MeshChunk, PATCH_MAX_DEGREE, PATCH_MAX_WEIGHT_RATIO};
@@ -125,8 +125,9 @@ struct Inner {
     /// Implicit-curve kernels, built on first use per expression: (the
     /// kernel's whole source, entry point).
     implicit_pipelines: Mutex<HashMap<(String, implicit::ImplicitStage), wgpu::ComputePipeline>>,
-    /// Built on first use, then reused: (kernel, writes derivatives).
-    pipelines: Mutex<HashMap<(Kernel, bool), wgpu::ComputePipeline>>,
+    /// Built on first use, then reused: (kernel, writes derivatives, the
+    /// curve shape it is specialised to).
+    pipelines: Mutex<HashMap<PipelineKey, wgpu::ComputePipeline>>,
     /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
     binomials: wgpu::Buffer,
     max_chunk_bytes: u64,
@@ -145,6 +146,11 @@ struct Inner {
     /// use (see [`Engine::compensated_arithmetic`]).
     compensation: std::sync::OnceLock<Result<(), String>>,
 }
+
+/// What a cached pipeline is built for: the kernel, whether it writes
+/// derivatives, and the curve shape (or floor dimension) it is specialised
+/// to.
+type PipelineKey = (Kernel, bool, Option<u32>);
 
 impl std::fmt::Debug for Engine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -395,14 +401,43 @@ impl Engine {
         })
     }
 
+    /// How many compute pipelines this engine has built so far: one per
+    /// kernel, derivative setting and curve shape it was specialised to
+    /// (see [`crate::EvalOptions::specialised_kernels`]); each is built on
+    /// first use and kept. Engines made by [`Engine::from_device`] keep
+    /// their own.
+    ///
+    /// # Errors
+    /// [`Error::Device`] if a panic poisoned the cache.
+    pub fn pipelines_built(&self) -> Result<usize, Error> {
+        self.inner
+            .pipelines
+            .lock()
+            .map(|cache| cache.len())
+            .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))
+    }
+
     /// The pipeline for `kernel`, built once per engine.
     fn pipeline(&self, kernel: Kernel, derivatives: bool) -> Result<wgpu::ComputePipeline, Error> {
+        self.specialised_pipeline(kernel, derivatives, None)
+    }
+
+    /// The pipeline for `kernel`, specialised to curves of one `shape`
+    /// (`CurveHeader::shape`) when given, or for the store floor to that
+    /// dimension: built once per engine and shape.
+    fn specialised_pipeline(
+        &self,
+        kernel: Kernel,
+        derivatives: bool,
+        shape: Option<u32>,
+    ) -> Result<wgpu::ComputePipeline, Error> {
+        let key = (kernel, derivatives, shape);
         let mut cache = self
             .inner
             .pipelines
             .lock()
             .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))?;
-        if let Some(p) = cache.get(&(kernel, derivatives)) {
+        if let Some(p) = cache.get(&key) {
             return Ok(p.clone());
         }
         let device = &self.inner.device;
@@ -418,11 +453,20 @@ impl Engine {
             k if k.is_tessellation() => &self.inner.tessellation_pipeline_layout,
             _ => &self.inner.eval_pipeline_layout,
         };
-        let constants: &[(&str, f64)] = match kernel {
-            k if k.has_derivatives_override() => {
-                &[("WITH_DERIVATIVES", if derivatives { 1.0 } else { 0.0 })]
-            }
-            _ => &[],
+        let eval_constants = [
+            ("WITH_DERIVATIVES", if derivatives { 1.0 } else { 0.0 }),
+            (
+                "FIXED_SHAPE",
+                f64::from(shape.unwrap_or(layout::NO_FIXED_SHAPE)),
+            ),
+        ];
+        let floor_constants = [("FLOOR_DIMENSION", f64::from(shape.unwrap_or(2)))];
+        let constants: &[(&str, f64)] = if kernel.has_derivatives_override() {
+            &eval_constants
+        } else if kernel == Kernel::StoreFloor {
+            &floor_constants
+        } else {
+            &[]
         };
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(kernel.entry_point()),
@@ -441,7 +485,7 @@ impl Engine {
                 kernel.entry_point()
             )));
         }
-        cache.insert((kernel, derivatives), pipeline.clone());
+        cache.insert(key, pipeline.clone());
         Ok(pipeline)
     }
 }

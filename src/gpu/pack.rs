@@ -12,12 +12,16 @@
 //! tile, so it loads the curve's header and control points once for up to
 //! 32 points. Tiles are grouped by degree into four tiers (degree <=
 //! [`LOW_DEGREE_MAX`], <= [`MEDIUM_DEGREE_MAX`], <= [`HIGH_DEGREE_MAX`],
-//! the rest), each dispatched to its own kernel.
+//! the rest), each dispatched to its own kernel. A tier whose curves in
+//! the whole batch all have one shape (degree, dimension, weights or not,
+//! sampling) and enough points ([`specialised_min_points`]) records that
+//! shape in every chunk, so that the tier runs a pipeline specialised to
+//! it.
 
 use super::layout::{
     ChunkInfo, CurveHeader, Tile, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL, TILE_COUNT_SHIFT,
 };
-use crate::batch::CurveBatch;
+use crate::batch::{CurveBatch, CurveEntry};
 use crate::curve::BezierView;
 use crate::error::{CurveError, Error};
 use crate::scale::{largest_exponent, power_of_two, scale_by_power_of_two};
@@ -47,13 +51,42 @@ pub const WORKGROUP_SIZE: usize = 64;
 /// loaded once per tile of up to this many consecutive samples.
 pub const TILE_POINTS: usize = 32;
 
+/// A tier runs a pipeline specialised to its curves' shape when all the
+/// batch's curves in it share one and their work, points x (degree + 1)^2, reaches
+/// this: about where one call saves what building one more pipeline costs
+/// on a software rasteriser (measured on lavapipe: 13 ms for a cubic
+/// kernel against 5.6 ns saved per point, 160 ms for degree 32 against
+/// 2.5 us; the saving grows about as the triangle, with the square of the
+/// degree). See [`specialised_min_points`]. A specialised pipeline has the
+/// degree, dimension and flags as constants, so the compiler keeps only
+/// the arithmetic that shape uses: a 2D polynomial curve blends two
+/// coordinates, not four and a weight, and a curve of degree 10 runs its
+/// own triangle, not that of its tier's top degree.
+pub const SPECIALISED_MIN_WORK: u64 = 1 << 25;
+
+/// The fewest points of curves of one shape of `degree` in a batch's
+/// tier that run a pipeline specialised to that shape
+/// (`SPECIALISED_MIN_WORK / (degree + 1)^2`, rounded up).
+///
+/// ```
+/// use gputess::gpu::specialised_min_points;
+/// assert_eq!(specialised_min_points(3), 2_097_152);
+/// assert!(specialised_min_points(32) < 40_000);
+/// ```
+#[must_use]
+pub fn specialised_min_points(degree: usize) -> usize {
+    let cost = ((degree + 1) * (degree + 1)) as u64;
+    SPECIALISED_MIN_WORK.div_ceil(cost) as usize
+}
+
 /// Curves up to this degree run the kernels that keep their control points
 /// in four registers, written out.
 pub const LOW_DEGREE_MAX: usize = 3;
 
 /// Curves above [`LOW_DEGREE_MAX`] and up to this degree run kernels with
-/// eight registers; higher degrees run the general kernels, whose local
-/// arrays software rasterisers keep in memory.
+/// eight registers; higher degrees run the high tier's (sixteen registers)
+/// up to [`HIGH_DEGREE_MAX`], then the general kernels, whose local arrays
+/// software rasterisers keep in memory.
 pub const MEDIUM_DEGREE_MAX: usize = 7;
 
 /// Curves above [`MEDIUM_DEGREE_MAX`] and up to this degree run kernels
@@ -251,6 +284,10 @@ pub(crate) struct PackedChunk {
     pub tiles: Vec<Tile>,
     /// Workgroup grids of the low, medium, high and general dispatch.
     pub grids: [(u32, u32); TIERS],
+    /// Per tier with tiles here, the [`CurveHeader::shape`] shared by all
+    /// the batch's curves in that tier when they have at least
+    /// [`specialised_min_points`] points.
+    pub shapes: [Option<u32>; TIERS],
     pub point_count: usize,
     /// Where this chunk's output starts in the whole result.
     pub first_point: usize,
@@ -275,6 +312,10 @@ pub(crate) struct ChunkPlanner<'a> {
     /// Puts medium- and high-degree tiles in the general tier (kernels
     /// with no such tiers: fewer pipelines to build).
     no_medium_tier: bool,
+    /// Per tier, the shape of all the batch's curves in it, where they
+    /// have enough points to run a specialised pipeline (found before the
+    /// first chunk).
+    batch_shapes: Option<[Option<u32>; TIERS]>,
 }
 
 impl<'a> ChunkPlanner<'a> {
@@ -305,7 +346,38 @@ impl<'a> ChunkPlanner<'a> {
             next_point: 0,
             next_scalar: 0,
             no_medium_tier: false,
+            batch_shapes: None,
         }
+    }
+
+    /// The tier whose kernel evaluates curve `e`.
+    fn tier_of(&self, e: &CurveEntry) -> usize {
+        match tier(e.degree as usize) {
+            1 | 2 if self.no_medium_tier => 3,
+            other => other,
+        }
+    }
+
+    /// Per tier, the shape shared by all the batch's curves in it, where
+    /// they have at least [`specialised_min_points`] points: every chunk's
+    /// part of such a tier runs the pipeline specialised to it, however the
+    /// batch is chunked.
+    fn find_batch_shapes(&self) -> [Option<u32>; TIERS] {
+        let mut shapes = [TierShape::Empty; TIERS];
+        let mut points = [0u64; TIERS];
+        for e in self.batch.entries() {
+            let tier = self.tier_of(e);
+            shapes[tier] = shapes[tier].with(entry_shape(e));
+            points[tier] += u64::from(e.samples);
+        }
+        std::array::from_fn(|t| match shapes[t] {
+            TierShape::One(shape)
+                if points[t] >= specialised_min_points((shape & 0xff) as usize) as u64 =>
+            {
+                Some(shape)
+            }
+            _ => None,
+        })
     }
 
     fn pack_next(&mut self) -> PackedChunk {
@@ -334,18 +406,11 @@ impl<'a> ChunkPlanner<'a> {
             if take == 0 || coords.len() + e.points() * stride > self.max_scalars {
                 break;
             }
-            let mut flags = 0;
-            if rational {
-                flags |= FLAG_RATIONAL;
-            }
-            if e.param_offset.is_some() {
-                flags |= FLAG_EXPLICIT_PARAMS;
-            }
             let scaling = KernelScaling::of(&batch.curve(self.curve));
             let coordinate_factor = scaling.coordinate_factor();
             headers.push(CurveHeader {
                 coord_offset: coords.len() as u32,
-                shape: CurveHeader::shape(e.degree, dimension as u32, flags),
+                shape: entry_shape(e),
                 output_point: points as u32,
                 output_scalar: scalars as u32,
                 sample_base: self.sample,
@@ -366,10 +431,7 @@ impl<'a> ChunkPlanner<'a> {
                 }
             }
             let header_index = (headers.len() - 1) as u32;
-            let tier = match tier(e.degree as usize) {
-                1 | 2 if self.no_medium_tier => 3,
-                other => other,
-            };
+            let tier = self.tier_of(e);
             let tiles = &mut tier_tiles[tier];
             for first in (0..take).step_by(TILE_POINTS) {
                 let count = TILE_POINTS.min(take - first) as u32;
@@ -402,6 +464,8 @@ impl<'a> ChunkPlanner<'a> {
         let medium_end = low_end + tier_tiles[1].len() as u32;
         let high_end = medium_end + tier_tiles[2].len() as u32;
         let tiles = tier_tiles.concat();
+        let batch_shapes = self.batch_shapes.unwrap_or([None; TIERS]);
+        let shapes = std::array::from_fn(|t| batch_shapes[t].filter(|_| !tier_tiles[t].is_empty()));
         let chunk = PackedChunk {
             info: ChunkInfo {
                 low_end,
@@ -422,6 +486,7 @@ impl<'a> ChunkPlanner<'a> {
             params,
             tiles,
             grids,
+            shapes,
             point_count: points,
             first_point: self.next_point,
             first_scalar: self.next_scalar,
@@ -433,10 +498,43 @@ impl<'a> ChunkPlanner<'a> {
     }
 }
 
+/// The [`CurveHeader::shape`] of curve `e`: degree, dimension and flags.
+fn entry_shape(e: &CurveEntry) -> u32 {
+    let mut flags = 0;
+    if e.weight_offset.is_some() {
+        flags |= FLAG_RATIONAL;
+    }
+    if e.param_offset.is_some() {
+        flags |= FLAG_EXPLICIT_PARAMS;
+    }
+    CurveHeader::shape(e.degree, u32::from(e.dimension), flags)
+}
+
+/// The curve shapes a tier has seen so far.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TierShape {
+    Empty,
+    One(u32),
+    Mixed,
+}
+
+impl TierShape {
+    fn with(self, shape: u32) -> TierShape {
+        match self {
+            TierShape::Empty => TierShape::One(shape),
+            TierShape::One(s) if s == shape => self,
+            _ => TierShape::Mixed,
+        }
+    }
+}
+
 impl Iterator for ChunkPlanner<'_> {
     type Item = PackedChunk;
 
     fn next(&mut self) -> Option<PackedChunk> {
+        if self.batch_shapes.is_none() {
+            self.batch_shapes = Some(self.find_batch_shapes());
+        }
         (self.curve < self.batch.len()).then(|| self.pack_next())
     }
 }
@@ -480,6 +578,54 @@ mod tests {
                 .unwrap();
         }
         batch
+    }
+
+    /// A tier records its curves' shape only when all share one and they
+    /// have `specialised_min_points` points.
+    #[test]
+    fn tiers_of_one_shape_record_it_once_they_are_large() {
+        let curve = |degree: usize, dimension: usize| -> Vec<f64> {
+            (0..(degree + 1) * dimension).map(|k| k as f64).collect()
+        };
+        let samples = 64u32;
+        let enough = |degree| specialised_min_points(degree).div_ceil(samples as usize);
+        let mut batch = CurveBatch::new();
+        // Low tier: cubics in 2D, enough of them; medium: one shape, too
+        // few points; general: two shapes.
+        for _ in 0..enough(3) {
+            let c = curve(3, 2);
+            batch
+                .push_flat(2, &c, None, Sampling::Uniform(samples))
+                .unwrap();
+        }
+        for _ in 0..enough(5) - 1 {
+            let c = curve(5, 3);
+            batch
+                .push_flat(3, &c, None, Sampling::Uniform(samples))
+                .unwrap();
+        }
+        for dimension in [1, 2] {
+            for _ in 0..enough(20) {
+                let c = curve(20, dimension);
+                batch
+                    .push_flat(dimension, &c, None, Sampling::Uniform(samples))
+                    .unwrap();
+            }
+        }
+        let chunks: Vec<_> = ChunkPlanner::new(&batch, 1 << 30, 1 << 16).collect();
+        assert_eq!(chunks.len(), 1);
+        assert_eq!(
+            chunks[0].shapes,
+            [Some(CurveHeader::shape(3, 2, 0)), None, None, None]
+        );
+        // However small the chunks, the decision is the batch's: a chunk
+        // with low-degree tiles runs them specialised.
+        let chunks: Vec<_> = ChunkPlanner::new(&batch, 1 << 18, 1 << 16).collect();
+        assert!(chunks.len() > 10, "{} chunks", chunks.len());
+        for chunk in chunks {
+            let low = (chunk.info.low_end > 0).then_some(CurveHeader::shape(3, 2, 0));
+            assert_eq!(chunk.shapes, [low, None, None, None]);
+        }
     }
 
     /// Every sample appears exactly once, in order, in tiles of one curve,

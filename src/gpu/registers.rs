@@ -1,60 +1,107 @@
-//! The high-degree tier's WGSL, generated: control points of degrees
-//! `MEDIUM_DEGREE_MAX + 1 ..= HIGH_DEGREE_MAX` in registers, with de
-//! Casteljau's triangle written out for each degree and the Bernstein sum
-//! nested over the registers. Written by hand this is hundreds of lines of
+//! The register tiers' WGSL, generated: control points in registers, with
+//! de Casteljau's triangle written out and the Bernstein sum nested over
+//! the registers. Written by hand this is hundreds of lines of
 //! repetition; generated, it is a loop per shape. Every index is a
 //! constant, so that compilers keep the values in registers: software
 //! rasterisers keep dynamically indexed arrays in memory, which is what
 //! the general tier pays at high degree.
 //!
+//! Two tiers are generated: [`HIGH`] (degrees `MEDIUM_DEGREE_MAX + 1 ..=
+//! HIGH_DEGREE_MAX`), which every chunk may use, and [`WIDE`] (degrees
+//! above it up to `GPU_MAX_DEGREE`), which runs only in pipelines
+//! specialised to one curve shape: there the degree is a pipeline
+//! constant, so the compiler keeps just the curve's own triangle, where a
+//! run-time degree would run the top degree's triangle for every curve.
+//!
 //! Each degree performs the operations of the general tier on the same
 //! values in the same order, so the rounding counts, and the error bounds
 //! of [`super::accuracy`], are those of every other tier.
 //!
-//! De Casteljau runs one straight-line triangle of the top degree for
-//! every degree of the tier (a curve takes its own level), a fifth of the
-//! code of one triangle per degree, which keeps the kernel quick to build.
+//! De Casteljau runs one straight-line triangle of the tier's top degree
+//! for every degree of the tier (a curve takes its own level): for
+//! [`HIGH`], a fifth of the code of one triangle per degree, which keeps
+//! the kernel quick to build; for [`WIDE`], the constant degree of a
+//! specialised pipeline leaves the compiler just the curve's own triangle.
 
 use std::fmt::Write;
 
-use super::pack::{HIGH_DEGREE_MAX, MEDIUM_DEGREE_MAX};
+use super::pack::{GPU_MAX_DEGREE, HIGH_DEGREE_MAX, MEDIUM_DEGREE_MAX};
 use crate::curve::Method;
 
-/// Registers of the high tier: one per control point of its top degree.
-const REGISTERS: usize = HIGH_DEGREE_MAX + 1;
-/// The lowest degree of the tier.
-const FIRST: usize = MEDIUM_DEGREE_MAX + 1;
+/// A tier of control points in registers: the names its generated WGSL
+/// uses and the degrees it takes.
+#[derive(Debug, Clone, Copy)]
+pub struct RegisterTier {
+    /// `high` names `load_high_degree`, `de_casteljau_high_degree`, ...
+    name: &'static str,
+    /// `High` names `HighDegreeControl`, `HighDegreeBernstein`.
+    type_name: &'static str,
+    /// The lowest degree of the tier.
+    first: usize,
+    /// The highest: one register per control point of this degree.
+    top: usize,
+}
 
-/// The WGSL of the high tier for `method`: `HighDegreeControl`,
+/// Degrees `MEDIUM_DEGREE_MAX + 1 ..= HIGH_DEGREE_MAX`: sixteen registers.
+pub const HIGH: RegisterTier = RegisterTier {
+    name: "high",
+    type_name: "High",
+    first: MEDIUM_DEGREE_MAX + 1,
+    top: HIGH_DEGREE_MAX,
+};
+
+/// Degrees `HIGH_DEGREE_MAX + 1 ..= GPU_MAX_DEGREE`, for pipelines
+/// specialised to one degree (see the module docs).
+pub const WIDE: RegisterTier = RegisterTier {
+    name: "wide",
+    type_name: "Wide",
+    first: HIGH_DEGREE_MAX + 1,
+    top: GPU_MAX_DEGREE,
+};
+
+impl RegisterTier {
+    fn registers(&self) -> usize {
+        self.top + 1
+    }
+}
+
+/// The WGSL of `tier` for `method`, e.g. for [`HIGH`]: `HighDegreeControl`,
 /// `load_high_degree`, then `de_casteljau_high_degree` (de Casteljau) or
 /// `bernstein_high_coefficients` and `bernstein_high_degree` (Bernstein).
 #[must_use]
-pub fn high_tier_source(method: Method) -> String {
+pub fn tier_source(tier: &RegisterTier, method: Method) -> String {
     let mut out = String::new();
     // `write!` to a String cannot fail.
-    let _ = write_source(&mut out, method);
+    let _ = write_source(&mut out, tier, method);
     out
 }
 
-fn write_source(out: &mut String, method: Method) -> std::fmt::Result {
+fn write_source(out: &mut String, tier: &RegisterTier, method: Method) -> std::fmt::Result {
+    let RegisterTier {
+        name,
+        type_name,
+        first,
+        top,
+    } = *tier;
+    let registers = tier.registers();
     writeln!(
         out,
-        "// Degrees {FIRST} to {HIGH_DEGREE_MAX}: {REGISTERS} registers; the unused ones are zero."
+        "// Degrees {first} to {top}: {registers} registers; the unused ones are zero."
     )?;
-    writeln!(out, "struct HighDegreeControl {{")?;
-    for i in 0..REGISTERS {
+    writeln!(out, "struct {type_name}DegreeControl {{")?;
+    for i in 0..registers {
         writeln!(out, "    p{i}: Homogeneous,")?;
     }
     writeln!(out, "}}\n")?;
     writeln!(
         out,
-        "fn load_high_degree(w: TileWork) -> HighDegreeControl {{"
+        "fn load_{name}_degree(w: TileWork) -> {type_name}DegreeControl {{"
     )?;
     writeln!(out, "    let z = Homogeneous(vec4<f32>(0.0), 0.0);")?;
-    let zeros = vec!["z"; REGISTERS].join(", ");
-    writeln!(out, "    var c = HighDegreeControl({zeros});")?;
-    for i in 0..REGISTERS {
-        if i <= FIRST {
+    let zeros = vec!["z"; registers].join(", ");
+    writeln!(out, "    var c = {type_name}DegreeControl({zeros});")?;
+    for i in 0..registers {
+        if i <= first {
             writeln!(out, "    c.p{i} = load_homogeneous(w, {i}u);")?;
         } else {
             writeln!(
@@ -65,9 +112,9 @@ fn write_source(out: &mut String, method: Method) -> std::fmt::Result {
     }
     writeln!(out, "    return c;\n}}\n")?;
     if method == Method::Bernstein {
-        write_bernstein(out, &zeros)
+        write_bernstein(out, tier, &zeros)
     } else {
-        write_de_casteljau(out)
+        write_de_casteljau(out, tier)
     }
 }
 
@@ -77,11 +124,16 @@ fn write_source(out: &mut String, method: Method) -> std::fmt::Result {
 /// of level `L` depend only on P_0 .. P_{L+1}, through the very operations
 /// of its own triangle, so the result is the degree-`n` evaluation bit for
 /// bit. One straight-line body serves every degree, with no branch on it.
-fn write_de_casteljau(out: &mut String) -> std::fmt::Result {
-    let top = HIGH_DEGREE_MAX;
+fn write_de_casteljau(out: &mut String, tier: &RegisterTier) -> std::fmt::Result {
+    let RegisterTier {
+        name,
+        type_name,
+        first,
+        top,
+    } = *tier;
     writeln!(
         out,
-        "fn de_casteljau_high_degree(n: u32, c: HighDegreeControl, t: f32) -> HomogeneousJet {{"
+        "fn de_casteljau_{name}_degree(n: u32, c: {type_name}DegreeControl, t: f32) -> HomogeneousJet {{"
     )?;
     writeln!(out, "    let u = 1.0 - t;")?;
     let mut previous: Vec<String> = (0..=top).map(|i| format!("c.p{i}")).collect();
@@ -104,7 +156,7 @@ fn write_de_casteljau(out: &mut String) -> std::fmt::Result {
             )?;
             current.push(name);
         }
-        if level + 1 >= FIRST {
+        if level + 1 >= first {
             writeln!(
                 out,
                 "    if (n == {}u) {{ last0 = {}; last1 = {}; }}",
@@ -123,21 +175,28 @@ fn write_de_casteljau(out: &mut String) -> std::fmt::Result {
 
 /// `q_i = C(n, i) P_i` and `e_j = C(n-1, j) (P_{j+1} - P_j)`, formed once
 /// per tile, then nested per point, as the general tier does.
-fn write_bernstein(out: &mut String, zeros: &str) -> std::fmt::Result {
+fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::fmt::Result {
+    let RegisterTier {
+        name,
+        type_name,
+        first,
+        top,
+    } = *tier;
+    let registers = tier.registers();
     writeln!(
         out,
-        "struct HighDegreeBernstein {{\n    q: HighDegreeControl,\n    e: HighDegreeControl,\n}}\n"
+        "struct {type_name}DegreeBernstein {{\n    q: {type_name}DegreeControl,\n    e: {type_name}DegreeControl,\n}}\n"
     )?;
     writeln!(
         out,
-        "fn bernstein_high_coefficients(n: u32, c: HighDegreeControl) -> HighDegreeBernstein {{"
+        "fn bernstein_{name}_coefficients(n: u32, c: {type_name}DegreeControl) -> {type_name}DegreeBernstein {{"
     )?;
     writeln!(out, "    let z = Homogeneous(vec4<f32>(0.0), 0.0);")?;
-    let rest = vec!["z"; REGISTERS - 1].join(", ");
-    writeln!(out, "    var q = HighDegreeControl(c.p0, {rest});")?;
-    writeln!(out, "    var e = HighDegreeControl({zeros});")?;
+    let rest = vec!["z"; registers - 1].join(", ");
+    writeln!(out, "    var q = {type_name}DegreeControl(c.p0, {rest});")?;
+    writeln!(out, "    var e = {type_name}DegreeControl({zeros});")?;
     writeln!(out, "    e.p0 = difference(c.p1, c.p0);")?;
-    for i in 1..REGISTERS {
+    for i in 1..registers {
         let mut line = format!("q.p{i} = scale(c.p{i}, binomial(n, {i}u));");
         if i >= 2 {
             let j = i - 1;
@@ -145,27 +204,27 @@ fn write_bernstein(out: &mut String, zeros: &str) -> std::fmt::Result {
                 " e.p{j} = scale(difference(c.p{i}, c.p{j}), binomial(n - 1u, {j}u));"
             ));
         }
-        if i <= FIRST {
+        if i <= first {
             writeln!(out, "    {line}")?;
         } else {
             writeln!(out, "    if (n >= {i}u) {{ {line} }}")?;
         }
     }
-    writeln!(out, "    return HighDegreeBernstein(q, e);\n}}\n")?;
-    // m is n (positions) or n - 1 (derivatives): at least FIRST - 1.
+    writeln!(out, "    return {type_name}DegreeBernstein(q, e);\n}}\n")?;
+    // m is n (positions) or n - 1 (derivatives): at least first - 1.
     writeln!(
         out,
-        "// h_i = h_{{i-1}} (1 - t) + r_i t^i over registers r_0 .. r_m, {} <= m <= {HIGH_DEGREE_MAX}.",
-        FIRST - 1
+        "// h_i = h_{{i-1}} (1 - t) + r_i t^i over registers r_0 .. r_m, {} <= m <= {top}.",
+        first - 1
     )?;
     writeln!(
         out,
-        "fn nest_high_degree(m: u32, r: HighDegreeControl, t: f32, u: f32) -> Homogeneous {{"
+        "fn nest_{name}_degree(m: u32, r: {type_name}DegreeControl, t: f32, u: f32) -> Homogeneous {{"
     )?;
     writeln!(out, "    var h = r.p0;\n    var t_power = 1.0;")?;
-    for i in 1..REGISTERS {
+    for i in 1..registers {
         let step = format!("t_power *= t; h = nest(h, u, r.p{i}, t_power);");
-        if i < FIRST {
+        if i < first {
             writeln!(out, "    {step}")?;
         } else {
             writeln!(out, "    if (m >= {i}u) {{ {step} }}")?;
@@ -174,17 +233,17 @@ fn write_bernstein(out: &mut String, zeros: &str) -> std::fmt::Result {
     writeln!(out, "    return h;\n}}\n")?;
     writeln!(
         out,
-        "fn bernstein_high_degree(n: u32, b: HighDegreeBernstein, t: f32) -> HomogeneousJet {{"
+        "fn bernstein_{name}_degree(n: u32, b: {type_name}DegreeBernstein, t: f32) -> HomogeneousJet {{"
     )?;
     writeln!(out, "    let u = 1.0 - t;")?;
-    writeln!(out, "    let position = nest_high_degree(n, b.q, t, u);")?;
+    writeln!(out, "    let position = nest_{name}_degree(n, b.q, t, u);")?;
     writeln!(
         out,
         "    var derivative = Homogeneous(vec4<f32>(0.0), 0.0);"
     )?;
     writeln!(
         out,
-        "    if (WITH_DERIVATIVES) {{\n        derivative = scale(nest_high_degree(n - 1u, b.e, t, u), f32(n));\n    }}"
+        "    if (WITH_DERIVATIVES) {{\n        derivative = scale(nest_{name}_degree(n - 1u, b.e, t, u), f32(n));\n    }}"
     )?;
     writeln!(out, "    return jet_of(position, derivative);\n}}")
 }
