@@ -199,28 +199,6 @@ fn rational_copy(batch: &CurveBatch) -> Result<CurveBatch, Error> {
     Ok(rational)
 }
 
-/// The first curves of `batch` (polynomial, uniformly sampled) holding at
-/// least `points` points, or all of them.
-fn prefix(batch: &CurveBatch, points: usize) -> Result<CurveBatch, Error> {
-    let mut part = CurveBatch::new();
-    let mut taken = 0;
-    for i in 0..batch.len() {
-        if taken >= points {
-            break;
-        }
-        let curve = batch.curve(i);
-        let samples = batch.samples(i);
-        part.push_flat(
-            curve.dimension(),
-            curve.coords(),
-            None,
-            Sampling::Uniform(samples as u32),
-        )?;
-        taken += samples;
-    }
-    Ok(part)
-}
-
 /// Times every variant `rounds` times, interleaved (the CPU reference only
 /// in the first `cpu_rounds` rounds, as it is much slower), and returns the
 /// medians: the GPU rows when `engine` is given, the fast CPU backend's
@@ -244,33 +222,32 @@ pub fn measure(
     // Memory first, while the allocator holds nothing freed by earlier
     // rounds that the call could reuse unseen; a tiny batch (one low-degree
     // and one general curve) compiles the generic pipelines beforehand, and
-    // the batch's first part (one chunk's tiers, of the batch's shapes) the
-    // specialised ones, so that their memory is not counted.
+    // one call on the batch whatever specialised ones it uses, so that
+    // their memory is not counted.
     let mut gpu = None;
     let mut peak_host_bytes = None;
     if let Some(engine) = engine {
         let mut warm_up = random_curves(1, 1, 2)?;
         warm_up.push_flat(1, &[0.0; 6], None, Sampling::Uniform(2))?;
         engine.evaluate(&warm_up, &options)?;
-        let degree = batch.entries().first().map_or(0, |e| e.degree as usize);
-        let warm_points = crate::gpu::specialised_min_points(degree) * 2;
-        engine.evaluate(&prefix(batch, warm_points)?, &options)?;
+        engine.evaluate(batch, &options)?;
         peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
         let floor = engine.store_floor(batch.total_points(), 2)?;
-        // The specialised kernels (the default), those that take any
-        // curve shape, and the compensated kernel only where the adapter's
-        // arithmetic is exact (the engine refuses it elsewhere).
+        // The specialised kernels (whatever the batch's size), those that
+        // take any curve shape, and the compensated kernel only where the
+        // adapter's arithmetic is exact (the engine refuses it elsewhere).
         let generic = options.with_specialised_kernels(false);
+        let specialised = options.with_specialise_from_work(0);
         let mut variants = vec![
             (
                 "gpu-kernel-de-casteljau",
                 "GPU kernel, de Casteljau",
-                options,
+                specialised,
             ),
             (
                 "gpu-kernel-bernstein",
                 "GPU kernel, Bernstein",
-                options.with_method(Method::Bernstein),
+                specialised.with_method(Method::Bernstein),
             ),
             (
                 "gpu-kernel-de-casteljau-generic",

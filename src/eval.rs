@@ -25,13 +25,15 @@ pub struct EvalOptions {
     /// A batch over the cap is refused with [`Error::OutputTooLarge`]
     /// naming the curve that crosses it, before anything is allocated.
     pub max_output_bytes: Option<u64>,
-    /// Whether the GPU may run pipelines specialised to one curve shape
-    /// for the large uniform parts of a batch (see
-    /// [`crate::gpu::SPECIALISED_MIN_WORK`]); on by default. Off, every
-    /// curve runs the kernels that take any shape, which builds fewer
-    /// pipelines; the results obey the same error bounds either way. The
-    /// CPU backends ignore it.
-    pub specialised_kernels: bool,
+    /// The work ([`crate::gpu::specialisation_work`]) from which the
+    /// curves of one shape in a degree tier of a batch run a GPU pipeline
+    /// specialised to that shape: [`crate::gpu::SPECIALISED_MIN_WORK`] by
+    /// default, about where one call repays building the pipeline; 0
+    /// specialises every tier of one shape (worth it for an engine that
+    /// evaluates batches of that shape again and again), `u64::MAX` none.
+    /// The results obey the same error bounds either way. The CPU backends
+    /// ignore it.
+    pub specialise_from_work: u64,
     /// Set by the GPU's compensated self-test so that its own evaluation
     /// does not wait for itself.
     pub(crate) self_test: bool,
@@ -52,7 +54,7 @@ impl EvalOptions {
             method: Method::DeCasteljau,
             derivatives: false,
             max_output_bytes: None,
-            specialised_kernels: true,
+            specialise_from_work: crate::gpu::SPECIALISED_MIN_WORK,
             self_test: false,
         }
     }
@@ -107,10 +109,22 @@ impl EvalOptions {
         self
     }
 
-    /// Sets [`EvalOptions::specialised_kernels`].
+    /// Specialised GPU pipelines from the default work on (`true`), or
+    /// never (`false`): see [`EvalOptions::specialise_from_work`].
     #[must_use]
     pub const fn with_specialised_kernels(mut self, specialised: bool) -> Self {
-        self.specialised_kernels = specialised;
+        self.specialise_from_work = if specialised {
+            crate::gpu::SPECIALISED_MIN_WORK
+        } else {
+            u64::MAX
+        };
+        self
+    }
+
+    /// Sets [`EvalOptions::specialise_from_work`].
+    #[must_use]
+    pub const fn with_specialise_from_work(mut self, work: u64) -> Self {
+        self.specialise_from_work = work;
         self
     }
 }

@@ -148,9 +148,20 @@ fn stream<S: Scalar + Send>(
             .transpose()?,
     };
     let progress = progress_bar(count as u64 * samples as u64, total_bytes);
-    let options = EvalOptions::new()
+    let mut options = EvalOptions::new()
         .with_method(job.method)
         .with_derivatives(job.derivatives);
+    // Every chunk is a batch of the same shape: when the whole input is
+    // worth a specialised pipeline, every chunk runs it, however small.
+    let degree = curves.shape().1.saturating_sub(1);
+    let whole_work = gputess::gpu::specialisation_work(
+        job.method,
+        degree,
+        (count as u64).saturating_mul(samples as u64),
+    );
+    if whole_work >= options.specialise_from_work {
+        options = options.with_specialise_from_work(0);
+    }
     let mut chunks = 0;
     let outcome = std::thread::scope(|scope| {
         let (send, receive) = std::sync::mpsc::sync_channel::<Evaluated<S>>(1);

@@ -481,11 +481,11 @@ fn compensated_kernels_meet_their_bound_where_the_self_test_passes() {
     assert!(plain_error > 1e3 * compensated_error);
 }
 
-/// Large parts of one curve shape run pipelines specialised to it (the
-/// shape's degree, dimension and flags as constants; the general tier's
-/// wide kernels in registers): every tier, both methods and derivatives,
-/// against the reference within the same bounds, and against the kernels
-/// that take any shape.
+/// Tiers of one curve shape run pipelines specialised to it (the shape's
+/// degree, dimension and flags as constants; the general tier's wide
+/// kernels in registers): every tier, both methods, derivatives, weights
+/// and explicit parameters, against the reference within the same bounds,
+/// and against the kernels that take any shape.
 #[test]
 fn pipelines_specialised_to_one_shape_match_the_reference() {
     let Some(shared) = engine() else { return };
@@ -497,27 +497,31 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
         &EngineOptions::new(),
     )
     .expect("engine");
-    let samples = 64;
     // (degree, dimension, rational, explicit parameters): each tier, the
-    // ends of the wide tier, and every flag.
+    // ends of every tier, and every flag.
     let shapes = [
+        (0, 1, true, false),
+        (0, 4, false, true),
+        (1, 2, true, true),
+        (2, 3, false, false),
         (3, 2, false, false),
         (3, 4, true, true),
-        (6, 3, false, true),
+        (5, 1, true, false),
+        (7, 3, false, true),
+        (8, 2, true, false),
         (11, 2, true, false),
+        (15, 4, false, true),
         (16, 1, false, false),
         (23, 3, true, true),
         (GPU_MAX_DEGREE, 2, false, false),
         (GPU_MAX_DEGREE, 4, true, false),
     ];
-    for (k, &(degree, dimension, rational, explicit)) in shapes.iter().enumerate() {
-        let shape = (degree, dimension, rational, explicit);
-        let curves = gputess::gpu::specialised_min_points(degree).div_ceil(samples);
-        let batch = one_shape_batch(0x5a9e + k as u64, curves, samples, shape);
+    // Every tier of one shape, however small.
+    let always = EvalOptions::new().with_specialise_from_work(0);
+    for (k, &shape) in shapes.iter().enumerate() {
+        let batch = one_shape_batch(0x5a9e + k as u64, 48, 70, shape);
         for method in [Method::DeCasteljau, Method::Bernstein] {
-            let options = EvalOptions::new()
-                .with_method(method)
-                .with_derivatives(true);
+            let options = always.with_method(method).with_derivatives(true);
             let generic = engine
                 .evaluate(&batch, &options.with_specialised_kernels(false))
                 .expect("generic");
@@ -527,25 +531,41 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
             assert_eq!(engine.pipelines_built().expect("pipeline count"), built + 1);
             let (worst, worst_d) = check_against_reference(&batch, &specialised, method);
             check_against_reference(&batch, &generic, method);
-            let same = specialised
-                .positions()
-                .iter()
-                .zip(generic.positions())
-                .filter(|(a, b)| a.to_bits() == b.to_bits())
-                .count();
+            let bits = |e: &Evaluated<f32>| -> Vec<u32> {
+                let derivatives = e.derivatives().unwrap_or_default();
+                e.positions()
+                    .iter()
+                    .chain(derivatives)
+                    .map(|x| x.to_bits())
+                    .collect()
+            };
+            let (a, b) = (bits(&specialised), bits(&generic));
+            let same = a.iter().zip(&b).filter(|(x, y)| x == y).count();
             println!(
-                "degree {degree}, {dimension}D, rational {rational}, explicit {explicit}, {method:?}: worst error/bound {worst:.3} (derivatives {worst_d:.3}); {same} of {} positions bit-identical to the generic kernels",
-                specialised.positions().len()
+                "{shape:?}, {method:?}: worst error/bound {worst:.3} (derivatives {worst_d:.3}); {same} of {} values bit-identical to the generic kernels",
+                a.len()
             );
             // Specialising only folds branches and drops unused values, so
             // a compiler that does no more than that (Mesa's software
-            // rasterisers) gives the generic kernels' bits; others may
-            // contract the arithmetic differently, within the bounds.
+            // rasterisers) gives the generic kernels' bits, signs of zero
+            // included; others may contract the arithmetic differently,
+            // within the bounds.
             if engine.adapter_info().device_type == wgpu::DeviceType::Cpu {
-                assert_eq!(specialised, generic, "specialised vs generic bits");
+                assert_eq!(
+                    same,
+                    a.len(),
+                    "{shape:?} {method:?}: specialised vs generic bits"
+                );
             }
         }
     }
+    // The default threshold: a small batch runs the generic kernels (built
+    // above).
+    let batch = one_shape_batch(1, 48, 70, (3, 2, false, false));
+    let built = engine.pipelines_built().expect("pipeline count");
+    let options = EvalOptions::new().with_derivatives(true);
+    engine.evaluate(&batch, &options).expect("evaluation");
+    assert_eq!(engine.pipelines_built().expect("pipeline count"), built);
 }
 
 /// `curves` random curves of one shape `(degree, dimension, rational,

@@ -26,6 +26,12 @@ fn write_jet(w: TileWork, k: u32, h: HomogeneousJet) {
     let jet = project_jet(w.rational, h);
     store_position(w, k, jet.position * w.output_scale);
     if (WITH_DERIVATIVES) {
-        store_derivative(w, k, jet.derivative * w.output_scale);
+        // A constant curve's derivative is +0 exactly: with the degree a
+        // pipeline constant, compilers may fold (0 - R 0) / W to -0.
+        var derivative = jet.derivative * w.output_scale;
+        if (w.degree == 0u) {
+            derivative = vec4<f32>(0.0);
+        }
+        store_derivative(w, k, derivative);
     }
 }

@@ -372,7 +372,7 @@ impl Engine {
         let chunk_bytes = (total as u64 * 4 / 8).clamp(MIN_STREAM_CHUNK_BYTES, STREAM_CHUNK_BYTES);
         let mut slots = [StreamBuffers::default(), StreamBuffers::default()];
         let mut pending: Option<PendingReadback> = None;
-        for (k, chunk) in self.planner(batch, chunk_bytes, options.method).enumerate() {
+        for (k, chunk) in self.planner(batch, chunk_bytes, options).enumerate() {
             let slot = &mut slots[k % 2];
             let out_bytes = chunk.scalar_count as u64 * 4;
             // Built outside the error scopes, which must be popped in order.
@@ -493,7 +493,7 @@ impl Engine {
         let scope = self.push_scopes();
         let device = &self.inner.device;
         let mut chunks = Vec::new();
-        for chunk in self.planner(batch, u64::MAX, options.method) {
+        for chunk in self.planner(batch, u64::MAX, options) {
             let pipelines = match self.eval_pipelines(options, &chunk.shapes) {
                 Ok(pipelines) => pipelines,
                 Err(e) => {
@@ -666,11 +666,7 @@ impl Engine {
         shapes: &[Option<u32>; TIERS],
     ) -> Result<[wgpu::ComputePipeline; TIERS], Error> {
         let pipeline = |tier: Tier| {
-            let shape = if options.specialised_kernels {
-                shapes[tier.index()]
-            } else {
-                None
-            };
+            let shape = shapes[tier.index()];
             // The general tier, specialised, keeps its control points in
             // registers (the wide kernels; see `gpu::registers`).
             let tier = match tier {
@@ -709,13 +705,15 @@ impl Engine {
         &self,
         batch: &'a CurveBatch,
         max_bytes: u64,
-        method: Method,
+        options: &EvalOptions,
     ) -> ChunkPlanner<'a> {
+        let method = options.method;
         let planner = ChunkPlanner::new(
             batch,
             self.inner.max_chunk_bytes.min(max_bytes),
             self.inner.max_workgroups_per_dimension,
-        );
+        )
+        .specialising(method, options.specialise_from_work);
         // The compensated kernels have a low tier in registers and a
         // general one: the general one takes lavapipe seconds to build, a
         // medium tier would add as much again.

@@ -35,7 +35,7 @@ pub use curves::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTO
 pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use implicit::{implicit_kernel_source, IMPLICIT_WGSL};
 pub use pack::{
-    kernel_parameter, specialised_min_points, to_kernel_f32, uniform_step, KernelScaling,
+    kernel_parameter, specialisation_work, to_kernel_f32, uniform_step, KernelScaling,
     GPU_MAX_DEGREE, GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, HIGH_DEGREE_MAX, LOW_DEGREE_MAX,
     MEDIUM_DEGREE_MAX, SPECIALISED_MIN_WORK, TILE_POINTS, WORKGROUP_SIZE,
 };
@@ -403,7 +403,7 @@ impl Engine {
 
     /// How many compute pipelines this engine has built so far: one per
     /// kernel, derivative setting and curve shape it was specialised to
-    /// (see [`crate::EvalOptions::specialised_kernels`]); each is built on
+    /// (see [`crate::EvalOptions::specialise_from_work`]); each is built on
     /// first use and kept. Engines made by [`Engine::from_device`] keep
     /// their own.
     ///

@@ -14,15 +14,14 @@
 //! [`LOW_DEGREE_MAX`], <= [`MEDIUM_DEGREE_MAX`], <= [`HIGH_DEGREE_MAX`],
 //! the rest), each dispatched to its own kernel. A tier whose curves in
 //! the whole batch all have one shape (degree, dimension, weights or not,
-//! sampling) and enough points ([`specialised_min_points`]) records that
-//! shape in every chunk, so that the tier runs a pipeline specialised to
-//! it.
+//! sampling) and enough work ([`specialisation_work`]) records that shape
+//! in every chunk, so that the tier runs a pipeline specialised to it.
 
 use super::layout::{
     ChunkInfo, CurveHeader, Tile, FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL, TILE_COUNT_SHIFT,
 };
 use crate::batch::{CurveBatch, CurveEntry};
-use crate::curve::BezierView;
+use crate::curve::{BezierView, Method};
 use crate::error::{CurveError, Error};
 use crate::scale::{largest_exponent, power_of_two, scale_by_power_of_two};
 
@@ -51,32 +50,40 @@ pub const WORKGROUP_SIZE: usize = 64;
 /// loaded once per tile of up to this many consecutive samples.
 pub const TILE_POINTS: usize = 32;
 
-/// A tier runs a pipeline specialised to its curves' shape when all the
-/// batch's curves in it share one and their work, points x (degree + 1)^2, reaches
-/// this: about where one call saves what building one more pipeline costs
-/// on a software rasteriser (measured on lavapipe: 13 ms for a cubic
-/// kernel against 5.6 ns saved per point, 160 ms for degree 32 against
-/// 2.5 us; the saving grows about as the triangle, with the square of the
-/// degree). See [`specialised_min_points`]. A specialised pipeline has the
-/// degree, dimension and flags as constants, so the compiler keeps only
-/// the arithmetic that shape uses: a 2D polynomial curve blends two
+/// The default [`crate::EvalOptions::specialise_from_work`]: a tier runs
+/// a pipeline specialised to its curves' shape when all the batch's curves
+/// in it share one and their [`specialisation_work`] reaches this. That is
+/// about where one call saves what building one more pipeline costs on a
+/// software rasteriser with a cold shader cache (measured on lavapipe: 94
+/// ms for a cubic de Casteljau kernel against 5.6 ns saved per point, 740
+/// ms at degree 32 against 3.1 us). A specialised pipeline has the degree,
+/// dimension and flags as constants, so the compiler keeps only the
+/// arithmetic that shape uses: a 2D polynomial curve blends two
 /// coordinates, not four and a weight, and a curve of degree 10 runs its
 /// own triangle, not that of its tier's top degree.
-pub const SPECIALISED_MIN_WORK: u64 = 1 << 25;
+pub const SPECIALISED_MIN_WORK: u64 = 1 << 28;
 
-/// The fewest points of curves of one shape of `degree` in a batch's
-/// tier that run a pipeline specialised to that shape
-/// (`SPECIALISED_MIN_WORK / (degree + 1)^2`, rounded up).
+/// What specialising saves, in units of about 0.35 ns per point on
+/// lavapipe: `points x (degree + 1)^2` for de Casteljau (its triangle),
+/// `points x 4 (degree + 1)` for Bernstein (its sum); 0 for the
+/// compensated method, which is never specialised.
 ///
 /// ```
-/// use gputess::gpu::specialised_min_points;
-/// assert_eq!(specialised_min_points(3), 2_097_152);
-/// assert!(specialised_min_points(32) < 40_000);
+/// use gputess::gpu::{specialisation_work, SPECIALISED_MIN_WORK};
+/// use gputess::Method;
+/// // 1M cubics x 64 samples: specialised by default.
+/// assert!(specialisation_work(Method::DeCasteljau, 3, 64_000_000) >= SPECIALISED_MIN_WORK);
+/// assert_eq!(specialisation_work(Method::Bernstein, 3, 100), 1_600);
 /// ```
 #[must_use]
-pub fn specialised_min_points(degree: usize) -> usize {
-    let cost = ((degree + 1) * (degree + 1)) as u64;
-    SPECIALISED_MIN_WORK.div_ceil(cost) as usize
+pub fn specialisation_work(method: Method, degree: usize, points: u64) -> u64 {
+    let degree = degree as u64;
+    let per_point = match method {
+        Method::DeCasteljau => (degree + 1) * (degree + 1),
+        Method::Bernstein => 4 * (degree + 1),
+        Method::CompensatedDeCasteljau => 0,
+    };
+    points.saturating_mul(per_point)
 }
 
 /// Curves up to this degree run the kernels that keep their control points
@@ -285,8 +292,8 @@ pub(crate) struct PackedChunk {
     /// Workgroup grids of the low, medium, high and general dispatch.
     pub grids: [(u32, u32); TIERS],
     /// Per tier with tiles here, the [`CurveHeader::shape`] shared by all
-    /// the batch's curves in that tier when they have at least
-    /// [`specialised_min_points`] points.
+    /// the batch's curves in that tier when their [`specialisation_work`]
+    /// reaches the planner's threshold.
     pub shapes: [Option<u32>; TIERS],
     pub point_count: usize,
     /// Where this chunk's output starts in the whole result.
@@ -316,6 +323,9 @@ pub(crate) struct ChunkPlanner<'a> {
     /// have enough points to run a specialised pipeline (found before the
     /// first chunk).
     batch_shapes: Option<[Option<u32>; TIERS]>,
+    /// The method and work from which a tier is specialised (none by
+    /// default; see [`ChunkPlanner::specialising`]).
+    specialise: Option<(Method, u64)>,
 }
 
 impl<'a> ChunkPlanner<'a> {
@@ -347,7 +357,15 @@ impl<'a> ChunkPlanner<'a> {
             next_scalar: 0,
             no_medium_tier: false,
             batch_shapes: None,
+            specialise: None,
         }
+    }
+
+    /// Records the shapes of tiers whose [`specialisation_work`] for
+    /// `method` reaches `min_work`.
+    pub fn specialising(mut self, method: Method, min_work: u64) -> Self {
+        self.specialise = Some((method, min_work));
+        self
     }
 
     /// The tier whose kernel evaluates curve `e`.
@@ -359,10 +377,15 @@ impl<'a> ChunkPlanner<'a> {
     }
 
     /// Per tier, the shape shared by all the batch's curves in it, where
-    /// they have at least [`specialised_min_points`] points: every chunk's
-    /// part of such a tier runs the pipeline specialised to it, however the
-    /// batch is chunked.
+    /// their work reaches the threshold: every chunk's part of such a tier
+    /// runs the pipeline specialised to it, however the batch is chunked.
     fn find_batch_shapes(&self) -> [Option<u32>; TIERS] {
+        let Some((method, min_work)) = self.specialise else {
+            return [None; TIERS];
+        };
+        if method == Method::CompensatedDeCasteljau || min_work == u64::MAX {
+            return [None; TIERS];
+        }
         let mut shapes = [TierShape::Empty; TIERS];
         let mut points = [0u64; TIERS];
         for e in self.batch.entries() {
@@ -372,7 +395,7 @@ impl<'a> ChunkPlanner<'a> {
         }
         std::array::from_fn(|t| match shapes[t] {
             TierShape::One(shape)
-                if points[t] >= specialised_min_points((shape & 0xff) as usize) as u64 =>
+                if specialisation_work(method, (shape & 0xff) as usize, points[t]) >= min_work =>
             {
                 Some(shape)
             }
@@ -580,15 +603,19 @@ mod tests {
         batch
     }
 
-    /// A tier records its curves' shape only when all share one and they
-    /// have `specialised_min_points` points.
+    /// A tier records its curves' shape only when all share one and their
+    /// work reaches the threshold.
     #[test]
     fn tiers_of_one_shape_record_it_once_they_are_large() {
         let curve = |degree: usize, dimension: usize| -> Vec<f64> {
             (0..(degree + 1) * dimension).map(|k| k as f64).collect()
         };
         let samples = 64u32;
-        let enough = |degree| specialised_min_points(degree).div_ceil(samples as usize);
+        let min_work: u64 = 1 << 22;
+        let enough = |degree: usize| {
+            let per_curve = specialisation_work(Method::DeCasteljau, degree, u64::from(samples));
+            min_work.div_ceil(per_curve) as usize
+        };
         let mut batch = CurveBatch::new();
         // Low tier: cubics in 2D, enough of them; medium: one shape, too
         // few points; general: two shapes.
@@ -612,7 +639,10 @@ mod tests {
                     .unwrap();
             }
         }
-        let chunks: Vec<_> = ChunkPlanner::new(&batch, 1 << 30, 1 << 16).collect();
+        let planner = |bytes| {
+            ChunkPlanner::new(&batch, bytes, 1 << 16).specialising(Method::DeCasteljau, min_work)
+        };
+        let chunks: Vec<_> = planner(1 << 30).collect();
         assert_eq!(chunks.len(), 1);
         assert_eq!(
             chunks[0].shapes,
@@ -620,11 +650,22 @@ mod tests {
         );
         // However small the chunks, the decision is the batch's: a chunk
         // with low-degree tiles runs them specialised.
-        let chunks: Vec<_> = ChunkPlanner::new(&batch, 1 << 18, 1 << 16).collect();
+        let chunks: Vec<_> = planner(1 << 18).collect();
         assert!(chunks.len() > 10, "{} chunks", chunks.len());
         for chunk in chunks {
             let low = (chunk.info.low_end > 0).then_some(CurveHeader::shape(3, 2, 0));
             assert_eq!(chunk.shapes, [low, None, None, None]);
+        }
+        // Never for the compensated method, nor with an unreachable threshold.
+        for planner in [
+            ChunkPlanner::new(&batch, 1 << 30, 1 << 16)
+                .specialising(Method::CompensatedDeCasteljau, 0),
+            ChunkPlanner::new(&batch, 1 << 30, 1 << 16).specialising(Method::Bernstein, u64::MAX),
+            ChunkPlanner::new(&batch, 1 << 30, 1 << 16),
+        ] {
+            for chunk in planner {
+                assert_eq!(chunk.shapes, [None; TIERS]);
+            }
         }
     }
 
