@@ -79,6 +79,9 @@ pub struct Row {
     pub label: &'static str,
     /// Median wall time of one run, in seconds.
     pub median: f64,
+    /// Median device time of one run, in seconds, from timestamp queries
+    /// (the GPU kernel and floor rows, where the device has them).
+    pub device_median: Option<f64>,
     /// Output bytes one run writes.
     pub bytes: u64,
 }
@@ -141,6 +144,7 @@ impl Measurements {
                     "id": r.id,
                     "label": r.label,
                     "median_ms": r.median * 1e3,
+                    "device_median_ms": r.device_median.map(|d| d * 1e3),
                     "points_per_s": self.points as f64 / r.median,
                     "bytes_per_s": r.bytes as f64 / r.median,
                     "ratio_to_floor": floor.map(|f| r.median / f),
@@ -295,27 +299,46 @@ pub fn measure(
             batch.samples(0) as u32,
         )
     });
+    // Per row: wall times, and device times where measured.
     let mut times: Vec<(&'static str, &'static str, u64, Vec<f64>)> = Vec::new();
+    let mut device_times: Vec<(&'static str, Vec<f64>)> = Vec::new();
     let mut record = |id, label, bytes, t: f64| match times.iter_mut().find(|r| r.0 == id) {
         Some(row) => row.3.push(t),
         None => times.push((id, label, bytes, vec![t])),
     };
+    let mut record_device = |id, t: Option<f64>| {
+        let Some(t) = t else { return };
+        match device_times.iter_mut().find(|r| r.0 == id) {
+            Some(row) => row.1.push(t),
+            None => device_times.push((id, vec![t])),
+        }
+    };
     for round in 0..rounds {
         if let Some((engine, floor, kernels)) = &gpu {
+            let (wall, device) = timed(|| floor.compute_timed())?;
             record(
                 "floor",
                 "GPU store-only floor (same bytes)",
                 f32_bytes,
-                seconds(|| floor.compute())?,
+                wall,
             );
+            record_device("floor", device);
             for (id, label, kernel) in kernels {
-                record(id, label, f32_bytes, seconds(|| kernel.compute())?);
+                let (wall, device) = timed(|| kernel.compute_timed())?;
+                record(id, label, f32_bytes, wall);
+                record_device(id, device);
             }
             record(
                 "gpu-end-to-end",
                 "GPU end to end (de Casteljau)",
                 f32_bytes,
                 seconds(|| engine.evaluate(batch, &options).map(drop))?,
+            );
+            record(
+                "gpu-end-to-end-into",
+                "GPU end to end (de Casteljau), into a reused buffer",
+                f32_bytes,
+                seconds(|| engine.evaluate_into(batch, &options, &mut buffer_f32, None))?,
             );
         }
         record(
@@ -426,6 +449,10 @@ pub fn measure(
                 id,
                 label,
                 median: median(t),
+                device_median: device_times
+                    .iter()
+                    .find(|d| d.0 == id)
+                    .map(|d| median(d.1.clone())),
                 bytes,
             })
             .collect(),
@@ -471,6 +498,13 @@ fn seconds(f: impl FnOnce() -> Result<(), Error>) -> Result<f64, Error> {
     let start = Instant::now();
     f()?;
     Ok(start.elapsed().as_secs_f64())
+}
+
+/// Wall seconds of `f`, and the device seconds it reports.
+fn timed(f: impl FnOnce() -> Result<Option<f64>, Error>) -> Result<(f64, Option<f64>), Error> {
+    let start = Instant::now();
+    let device = f()?;
+    Ok((start.elapsed().as_secs_f64(), device))
 }
 
 fn median(mut times: Vec<f64>) -> f64 {
@@ -535,8 +569,11 @@ impl fmt::Display for Measurements {
                 points / row.median / 1e6,
                 row.bytes as f64 / row.median / 1e9,
             )?;
-            match floor {
-                Some(floor) => writeln!(f, " {:6.2}x floor", row.median / floor)?,
+            if let Some(floor) = floor {
+                write!(f, " {:6.2}x floor", row.median / floor)?;
+            }
+            match row.device_median {
+                Some(device) => writeln!(f, "  (device {:.1} ms)", device * 1e3)?,
                 None => writeln!(f)?,
             }
         }

@@ -1312,6 +1312,14 @@ fn info() -> Result<(), Error> {
     );
     println!("chunk size used:     {} bytes", engine.max_chunk_bytes());
     println!("zero-copy readback:  {}", engine.zero_copy_readback());
+    println!(
+        "timestamp queries:   {}",
+        if engine.has_timestamp_queries() {
+            "yes (gputess bench reports device time)"
+        } else {
+            "no"
+        }
+    );
     match engine.compensated_arithmetic() {
         Ok(()) => println!(
             "compensated arithmetic: exact (TwoSum and TwoProduct self-test passed; --method compensated-de-casteljau available)"

@@ -203,6 +203,156 @@ fn tiny_chunks_and_2d_dispatches_give_identical_results() {
     assert_eq!(resident.read_back().unwrap(), whole);
 }
 
+/// `evaluate_into` writes every chunk at its place in the caller's arrays
+/// (which may hold anything before): the same bits as `evaluate`, with
+/// and without derivatives, through many small chunks and through staging
+/// copies, and on curves near f32's range (whose finiteness check clamps).
+#[test]
+fn results_written_into_caller_arrays_equal_new_ones() {
+    let Some(engine) = engine() else { return };
+    let batch = random_batch(11, 700, 12, 200);
+    let with_derivatives = EvalOptions::new().with_derivatives(true);
+    let whole = engine.evaluate(&batch, &with_derivatives).unwrap();
+    let total = batch.total_scalars();
+    for options in [
+        EngineOptions::new().with_max_chunk_bytes(Some(4096)),
+        EngineOptions::new().with_zero_copy_readback(false),
+    ] {
+        let other = Engine::from_device(
+            engine.adapter_info().clone(),
+            engine.device().clone(),
+            engine.queue().clone(),
+            &options,
+        )
+        .expect("engine");
+        let mut positions = vec![f32::NAN; total];
+        let mut derivatives = vec![f32::NAN; total];
+        other
+            .evaluate_into(
+                &batch,
+                &EvalOptions::new(),
+                &mut positions,
+                Some(&mut derivatives),
+            )
+            .unwrap();
+        assert_eq!(positions, whole.positions());
+        assert_eq!(Some(&derivatives[..]), whole.derivatives());
+        // Without derivatives, whatever the options say.
+        positions.fill(-7.0);
+        other
+            .evaluate_into(&batch, &with_derivatives, &mut positions, None)
+            .unwrap();
+        assert_eq!(positions, whole.positions());
+    }
+    // With a curve within a factor 8n of f32's range, which takes the path
+    // that checks (and clamps) results for overflow.
+    let mut extreme = extreme_batch(5, 300, 12, 40);
+    extreme
+        .push_flat(2, &[3e37, -1.0, -3e37, 2.0], None, Sampling::Uniform(9))
+        .unwrap();
+    let expected = engine.evaluate(&extreme, &with_derivatives).unwrap();
+    let mut positions = vec![0.0; extreme.total_scalars()];
+    let mut derivatives = vec![0.0; extreme.total_scalars()];
+    engine
+        .evaluate_into(
+            &extreme,
+            &EvalOptions::new(),
+            &mut positions,
+            Some(&mut derivatives),
+        )
+        .unwrap();
+    assert_eq!(positions, expected.positions());
+    assert_eq!(Some(&derivatives[..]), expected.derivatives());
+    // A derivative past f32 is refused as `evaluate` refuses it.
+    let mut overflowing = CurveBatch::new();
+    overflowing
+        .push_flat(1, &[3e38, -3e38], None, Sampling::Uniform(3))
+        .unwrap();
+    let refused = engine
+        .evaluate(&overflowing, &with_derivatives)
+        .unwrap_err();
+    assert!(
+        matches!(refused, Error::InvalidCurve { curve: 0, .. }),
+        "{refused:?}"
+    );
+    let mut two = [0.0; 3];
+    let mut three = [0.0; 3];
+    assert_eq!(
+        engine.evaluate_into(
+            &overflowing,
+            &EvalOptions::new(),
+            &mut two,
+            Some(&mut three)
+        ),
+        Err(refused)
+    );
+    // Arrays of the wrong length are refused, naming the array.
+    let mut short = vec![0.0; total - 1];
+    let mut right = vec![0.0; total];
+    for (p, d, named) in [
+        (&mut short[..], None, "positions"),
+        (
+            &mut right[..],
+            Some(&mut vec![0.0; total + 1][..]),
+            "derivatives",
+        ),
+    ] {
+        match engine.evaluate_into(&batch, &EvalOptions::new(), p, d) {
+            Err(Error::InvalidOption { option, .. }) => assert_eq!(option, named),
+            other => panic!("{other:?}"),
+        }
+    }
+}
+
+/// Device time comes from timestamp queries where the device has them:
+/// positive, and within the wall time around the call; the bench reports
+/// it for the GPU kernel rows only.
+#[test]
+fn device_time_comes_from_timestamp_queries() {
+    let Some(engine) = engine() else { return };
+    let batch = random_batch(13, 2000, 9, 64);
+    let uploaded = engine.upload(&batch, &EvalOptions::new()).unwrap();
+    let floor = engine.store_floor(batch.total_points(), 2).unwrap();
+    let empty = engine
+        .upload(&CurveBatch::new(), &EvalOptions::new())
+        .unwrap();
+    for _ in 0..3 {
+        let start = std::time::Instant::now();
+        let device = uploaded.compute_timed().unwrap();
+        let wall = start.elapsed().as_secs_f64();
+        let floor_device = floor.compute_timed().unwrap();
+        if engine.has_timestamp_queries() {
+            for d in [device, floor_device] {
+                let d = d.expect("device time with timestamp queries");
+                assert!(d > 0.0 && d.is_finite(), "{d}");
+            }
+            let d = device.unwrap_or_default();
+            assert!(d <= wall, "device {d} s, wall {wall} s");
+            assert_eq!(empty.compute_timed().unwrap(), Some(0.0));
+        } else {
+            assert_eq!((device, floor_device), (None, None));
+        }
+    }
+    let small = gputess::bench::random_curves(500, 3, 16).unwrap();
+    let measured = gputess::bench::measure(Some(engine), &small, 1, 0).unwrap();
+    for row in &measured.rows {
+        let timed = row.id == "floor" || row.id.starts_with("gpu-kernel");
+        assert_eq!(
+            row.device_median.is_some(),
+            timed && engine.has_timestamp_queries(),
+            "{}",
+            row.id
+        );
+    }
+    let json = measured.to_json();
+    let floor_row = &json["rows"][0];
+    assert_eq!(floor_row["id"], "floor");
+    assert_eq!(
+        floor_row["device_median_ms"].is_number(),
+        engine.has_timestamp_queries()
+    );
+}
+
 /// 18.2 million 2D points (146 MB of positions) exceed one 128 MiB storage
 /// binding (lavapipe's limit and wgpu's default; the engine is capped there
 /// so that devices with larger bindings chunk too); one curve alone has 9

@@ -176,19 +176,7 @@ pub fn evaluate_into<S: FastScalar>(
     positions: &mut [S],
     mut derivatives: Option<&mut [S]>,
 ) -> Result<(), Error> {
-    let expected = batch.total_scalars();
-    let lengths = std::iter::once(("positions", positions.len()))
-        .chain(derivatives.as_deref().map(|d| ("derivatives", d.len())));
-    for (option, len) in lengths {
-        if len != expected {
-            return Err(Error::InvalidOption {
-                option,
-                reason: format!(
-                    "the array holds {len} values; this batch has {expected} output scalars"
-                ),
-            });
-        }
-    }
+    super::check_output_lengths(batch, positions, derivatives.as_deref())?;
     let may_overflow = fill(batch, method, positions, derivatives.as_deref_mut())?;
     if may_overflow {
         let spans = crate::eval::spans_of(batch);

@@ -258,6 +258,29 @@ impl ScaledCurve {
     }
 }
 
+/// Refuses caller arrays for an `..._into` evaluation whose length is not
+/// the batch's [`CurveBatch::total_scalars`], naming the array.
+pub(crate) fn check_output_lengths<S>(
+    batch: &CurveBatch,
+    positions: &[S],
+    derivatives: Option<&[S]>,
+) -> Result<(), Error> {
+    let expected = batch.total_scalars();
+    let lengths = std::iter::once(("positions", positions.len()))
+        .chain(derivatives.map(|d| ("derivatives", d.len())));
+    for (option, len) in lengths {
+        if len != expected {
+            return Err(Error::InvalidOption {
+                option,
+                reason: format!(
+                    "the array holds {len} values; this batch has {expected} output scalars"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// An empty vector with room for `scalars` values, or an error naming the
 /// size when the host cannot provide it.
 pub(crate) fn allocate_output<S>(scalars: usize) -> Result<Vec<S>, Error> {

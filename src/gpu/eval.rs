@@ -182,21 +182,35 @@ impl DeviceEvaluation {
     /// # Errors
     /// [`Error::Device`] if the device fails.
     pub fn compute(&self) -> Result<(), Error> {
-        let engine = &self.engine;
-        let _exclusive = engine.exclusive();
-        engine.scoped("running the kernels", || {
-            let mut encoder = engine.device().create_command_encoder(&Default::default());
-            for chunk in &self.chunks {
-                encode_chunk(
-                    &mut encoder,
-                    &chunk.pipelines,
-                    &chunk.bind_group,
-                    chunk.grids,
-                );
-            }
-            engine.queue().submit([encoder.finish()]);
-            engine.wait()
-        })
+        self.run(false).map(drop)
+    }
+
+    /// [`DeviceEvaluation::compute`], returning the device's own time
+    /// for it in seconds, from timestamps at the start of the first
+    /// compute pass and the end of the last, where the device has
+    /// timestamp queries ([`Engine::has_timestamp_queries`]); `None`
+    /// elsewhere.
+    ///
+    /// # Errors
+    /// As [`DeviceEvaluation::compute`].
+    pub fn compute_timed(&self) -> Result<Option<f64>, Error> {
+        self.run(true)
+    }
+
+    fn run(&self, timed: bool) -> Result<Option<f64>, Error> {
+        let passes: Vec<Pass<'_>> = self
+            .chunks
+            .iter()
+            .flat_map(|chunk| {
+                chunk
+                    .pipelines
+                    .iter()
+                    .zip(chunk.grids)
+                    .map(|(pipeline, grid)| (pipeline, &chunk.bind_group, grid))
+            })
+            .collect();
+        self.engine
+            .run_passes("running the kernels", &passes, timed)
     }
 
     /// Copies the results to the host.
@@ -249,20 +263,34 @@ impl StoreFloor {
     /// # Errors
     /// [`Error::Device`] if the device fails.
     pub fn compute(&self) -> Result<(), Error> {
-        let _exclusive = self.engine.exclusive();
-        self.engine.scoped("running the store floor", || {
-            let mut encoder = self
-                .engine
-                .device()
-                .create_command_encoder(&Default::default());
-            for (bind_group, workgroups) in &self.dispatches {
-                encode_dispatch(&mut encoder, &self.pipeline, bind_group, *workgroups);
-            }
-            self.engine.queue().submit([encoder.finish()]);
-            self.engine.wait()
-        })
+        self.run(false).map(drop)
+    }
+
+    /// [`StoreFloor::compute`], returning the device's time for it as
+    /// [`DeviceEvaluation::compute_timed`] does.
+    ///
+    /// # Errors
+    /// As [`StoreFloor::compute`].
+    pub fn compute_timed(&self) -> Result<Option<f64>, Error> {
+        self.run(true)
+    }
+
+    fn run(&self, timed: bool) -> Result<Option<f64>, Error> {
+        let passes: Vec<Pass<'_>> = self
+            .dispatches
+            .iter()
+            .map(|(bind_group, grid)| (&self.pipeline, bind_group, *grid))
+            .collect();
+        self.engine
+            .run_passes("running the store floor", &passes, timed)
     }
 }
+
+/// One compute pass: a pipeline over a grid of workgroups.
+type Pass<'a> = (&'a wgpu::ComputePipeline, &'a wgpu::BindGroup, (u32, u32));
+
+/// Ticks of one timestamp query, in the 8 bytes a query resolves to.
+const TIMESTAMP_BYTES: u64 = 8;
 
 /// Each tier's kernel over its range of the chunk's tiles.
 fn encode_chunk(
@@ -280,14 +308,25 @@ pub(super) fn encode_dispatch(
     encoder: &mut wgpu::CommandEncoder,
     pipeline: &wgpu::ComputePipeline,
     bind_group: &wgpu::BindGroup,
+    grid: (u32, u32),
+) {
+    encode_timed_dispatch(encoder, pipeline, bind_group, grid, None);
+}
+
+/// [`encode_dispatch`], writing `timestamps` at the pass's start or end.
+fn encode_timed_dispatch(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::ComputePipeline,
+    bind_group: &wgpu::BindGroup,
     (x, y): (u32, u32),
+    timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
 ) {
     if x == 0 || y == 0 {
         return;
     }
     let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
         label: Some("gputess"),
-        timestamp_writes: None,
+        timestamp_writes: timestamps,
     });
     pass.set_pipeline(pipeline);
     pass.set_bind_group(0, bind_group, &[]);
@@ -319,8 +358,37 @@ struct StreamBuffers {
 struct PendingReadback {
     staging: wgpu::Buffer,
     staging_derivatives: Option<wgpu::Buffer>,
+    /// Where the chunk's results start in the whole output.
+    first_scalar: usize,
     bytes: u64,
     submission: wgpu::SubmissionIndex,
+}
+
+/// Where streamed evaluation puts each chunk's results: appended to new
+/// vectors, or copied into the caller's arrays at the chunk's place.
+enum StreamOutput<'o> {
+    Append(Vec<f32>, Option<Vec<f32>>),
+    Into(&'o mut [f32], Option<&'o mut [f32]>),
+}
+
+impl StreamOutput<'_> {
+    /// Puts `values`, output scalars from `first_scalar` on, of the
+    /// positions (`array` 0) or the derivatives (1).
+    fn put(&mut self, array: usize, first_scalar: usize, values: &[f32]) {
+        match (self, array) {
+            (StreamOutput::Append(positions, _), 0) => positions.extend_from_slice(values),
+            (StreamOutput::Append(_, Some(derivatives)), _) => {
+                derivatives.extend_from_slice(values);
+            }
+            (StreamOutput::Into(positions, _), 0) => {
+                positions[first_scalar..first_scalar + values.len()].copy_from_slice(values);
+            }
+            (StreamOutput::Into(_, Some(derivatives)), _) => {
+                derivatives[first_scalar..first_scalar + values.len()].copy_from_slice(values);
+            }
+            (_, _) => {}
+        }
+    }
 }
 
 impl Engine {
@@ -359,21 +427,98 @@ impl Engine {
     ) -> Result<Evaluated<f32>, Error> {
         let may_overflow = check_gpu_limits(batch)?;
         self.check_method(options)?;
-        let _exclusive = self.exclusive();
         options.check_output_size::<f32>(batch)?;
         let total = batch.total_scalars();
-        let mut positions = allocate_output(total)?;
-        let mut derivatives = options
-            .derivatives
-            .then(|| allocate_output(total))
-            .transpose()?;
+        let mut output = StreamOutput::Append(
+            allocate_output(total)?,
+            options
+                .derivatives
+                .then(|| allocate_output(total))
+                .transpose()?,
+        );
+        self.stream(batch, options, &mut output)?;
+        let StreamOutput::Append(positions, derivatives) = output else {
+            unreachable!("the output was built as appended vectors")
+        };
+        let result = Evaluated::new(batch, positions, derivatives);
+        if may_overflow {
+            result.check_finite(batch)
+        } else {
+            Ok(result)
+        }
+    }
+
+    /// [`Engine::evaluate`] into the caller's arrays, laid out as
+    /// [`Evaluated::positions`] and [`Evaluated::derivatives`]: arrays
+    /// reused from call to call spare the host the fresh pages of a new
+    /// result (on a software rasteriser, about a fifth of a large call).
+    /// Pass `derivatives` to get them; `options.derivatives` is ignored.
+    ///
+    /// ```no_run
+    /// use gputess::{gpu::Engine, CurveBatch, EvalOptions, Sampling};
+    /// let engine = Engine::new()?;
+    /// let mut batch = CurveBatch::new();
+    /// batch.push_points(&[[0.0, 0.0], [1.0, 2.0], [4.0, 0.0]], None, Sampling::Uniform(16))?;
+    /// let mut positions = vec![0.0f32; batch.total_scalars()];
+    /// engine.evaluate_into(&batch, &EvalOptions::new(), &mut positions, None)?;
+    /// assert_eq!(positions[30..32], [4.0, 0.0]);
+    /// # Ok::<(), gputess::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`Engine::evaluate`], and [`Error::InvalidOption`] when an
+    /// array's length is not [`CurveBatch::total_scalars`]. After an error
+    /// the arrays hold partial results.
+    pub fn evaluate_into(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+        positions: &mut [f32],
+        derivatives: Option<&mut [f32]>,
+    ) -> Result<(), Error> {
+        crate::cpu::check_output_lengths(batch, positions, derivatives.as_deref())?;
+        let options = options.with_derivatives(derivatives.is_some());
+        let may_overflow = check_gpu_limits(batch)?;
+        self.check_method(&options)?;
+        if may_overflow {
+            // Rare (coordinates within a factor 8n of f32's range): the
+            // finiteness check clamps in place, on the vectors it owns.
+            let (p, d) = self.evaluate(batch, &options)?.into_parts();
+            positions.copy_from_slice(&p);
+            if let (Some(target), Some(d)) = (derivatives, d) {
+                target.copy_from_slice(&d);
+            }
+            return Ok(());
+        }
+        self.stream(
+            batch,
+            &options,
+            &mut StreamOutput::Into(positions, derivatives),
+        )
+    }
+
+    /// Streams `batch` through the device chunk by chunk into `output`.
+    fn stream(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+        output: &mut StreamOutput<'_>,
+    ) -> Result<(), Error> {
+        let _exclusive = self.exclusive();
+        let total = batch.total_scalars();
         // Two sets of buffers: the host reads chunk k back while the device
         // evaluates chunk k + 1.
         let chunk_bytes = (total as u64 * 4 / 8).clamp(MIN_STREAM_CHUNK_BYTES, STREAM_CHUNK_BYTES);
         let mut slots = [StreamBuffers::default(), StreamBuffers::default()];
         let mut pending: Option<PendingReadback> = None;
-        for (k, chunk) in self.planner(batch, chunk_bytes, options).enumerate() {
+        let mut planner = self.planner(batch, chunk_bytes, options);
+        // One packing scratch for every chunk: its arrays are copied to
+        // the device as soon as they are packed.
+        let mut chunk = PackedChunk::empty();
+        let mut k = 0;
+        while planner.pack_into(&mut chunk) {
             let slot = &mut slots[k % 2];
+            k += 1;
             let out_bytes = chunk.scalar_count as u64 * 4;
             // Built outside the error scopes, which must be popped in order.
             let pipelines = self.eval_pipelines(options, &chunk.shapes)?;
@@ -439,26 +584,22 @@ impl Engine {
             let this = PendingReadback {
                 staging,
                 staging_derivatives,
+                first_scalar: chunk.first_scalar,
                 bytes: out_bytes,
                 submission,
             };
             if let Some(previous) = pending.replace(this) {
                 self.scoped("reading a chunk back", || {
-                    self.finish_readback(previous, &mut positions, derivatives.as_mut())
+                    self.finish_readback(previous, output)
                 })?;
             }
         }
         if let Some(last) = pending {
             self.scoped("reading the last chunk back", || {
-                self.finish_readback(last, &mut positions, derivatives.as_mut())
+                self.finish_readback(last, output)
             })?;
         }
-        let result = Evaluated::new(batch, positions, derivatives);
-        if may_overflow {
-            result.check_finite(batch)
-        } else {
-            Ok(result)
-        }
+        Ok(())
     }
 
     /// Evaluates `batch` and keeps the results on the device, one output
@@ -837,18 +978,23 @@ impl Engine {
         )
     }
 
-    /// Waits for `pending.submission` and appends its staging buffers to the outputs.
+    /// Waits for `pending.submission` and puts its staging buffers into `output`.
     fn finish_readback(
         &self,
         pending: PendingReadback,
-        positions: &mut Vec<f32>,
-        derivatives: Option<&mut Vec<f32>>,
+        output: &mut StreamOutput<'_>,
     ) -> Result<(), Error> {
-        let mut reads = vec![(&pending.staging, positions)];
-        if let (Some(staging), Some(out)) = (&pending.staging_derivatives, derivatives) {
-            reads.push((staging, out));
-        }
-        self.map_and_append(reads, pending.bytes, Some(pending.submission))
+        let buffers: Vec<&wgpu::Buffer> = std::iter::once(&pending.staging)
+            .chain(pending.staging_derivatives.as_ref())
+            .collect();
+        self.with_mapped(
+            &buffers,
+            pending.bytes,
+            Some(pending.submission),
+            |k, bytes| {
+                output.put(k, pending.first_scalar, bytemuck::cast_slice(bytes));
+            },
+        )
     }
 
     /// Reads the first `bytes` of a `COPY_SRC` buffer onto the end of `out`.
@@ -919,20 +1065,36 @@ impl Engine {
     /// completed and appends them to their output.
     fn map_and_append<T: Pod>(
         &self,
-        reads: Vec<(&wgpu::Buffer, &mut Vec<T>)>,
+        mut reads: Vec<(&wgpu::Buffer, &mut Vec<T>)>,
         bytes: u64,
         after: Option<wgpu::SubmissionIndex>,
+    ) -> Result<(), Error> {
+        let buffers: Vec<&wgpu::Buffer> = reads.iter().map(|(b, _)| *b).collect();
+        self.with_mapped(&buffers, bytes, after, |k, view| {
+            reads[k].1.extend_from_slice(bytemuck::cast_slice(view));
+        })
+    }
+
+    /// Maps the first `bytes` of each of `buffers` once `after` has
+    /// completed, hands buffer `k`'s bytes to `use_bytes(k, bytes)`, and
+    /// unmaps it.
+    fn with_mapped(
+        &self,
+        buffers: &[&wgpu::Buffer],
+        bytes: u64,
+        after: Option<wgpu::SubmissionIndex>,
+        mut use_bytes: impl FnMut(usize, &[u8]),
     ) -> Result<(), Error> {
         if bytes == 0 {
             return Ok(());
         }
         self.inner
             .readbacks
-            .fetch_add(reads.len() as u64, std::sync::atomic::Ordering::Relaxed);
+            .fetch_add(buffers.len() as u64, std::sync::atomic::Ordering::Relaxed);
         let (sender, receiver) = mpsc::channel();
-        for (staging, _) in &reads {
+        for buffer in buffers {
             let sender = sender.clone();
-            staging
+            buffer
                 .slice(..bytes)
                 .map_async(wgpu::MapMode::Read, move |result| {
                     // The receiver waits below; a failed send only means it gave up.
@@ -946,23 +1108,102 @@ impl Engine {
                 timeout: None,
             })
             .map_err(|e| Error::Device(format!("waiting for the GPU: {e}")))?;
-        for _ in &reads {
+        for _ in buffers {
             receiver
                 .recv()
                 .map_err(|_| Error::Device("buffer mapping was cancelled".into()))?
                 .map_err(|e| Error::Device(format!("mapping a readback buffer: {e}")))?;
         }
-        for (staging, out) in reads {
+        for (k, buffer) in buffers.iter().enumerate() {
             {
-                let view = staging
+                let view = buffer
                     .slice(..bytes)
                     .get_mapped_range()
                     .map_err(|e| Error::Device(format!("reading a mapped buffer: {e}")))?;
-                out.extend_from_slice(bytemuck::cast_slice(&view));
+                use_bytes(k, &view);
             }
-            staging.unmap();
+            buffer.unmap();
         }
         Ok(())
+    }
+
+    /// Runs `passes` (those with an empty grid skipped) in one submission
+    /// and waits; when `timed`, returns the device seconds from the start
+    /// of the first pass to the end of the last where the device has
+    /// timestamp queries (reading them back is one readback).
+    fn run_passes(
+        &self,
+        label: &str,
+        passes: &[Pass<'_>],
+        timed: bool,
+    ) -> Result<Option<f64>, Error> {
+        let timed = timed && self.has_timestamp_queries();
+        let _exclusive = self.exclusive();
+        self.scoped(label, || {
+            let device = self.device();
+            let passes: Vec<&Pass<'_>> = passes
+                .iter()
+                .filter(|(_, _, (x, y))| *x > 0 && *y > 0)
+                .collect();
+            if passes.is_empty() {
+                return Ok(timed.then_some(0.0));
+            }
+            let queries = timed.then(|| {
+                device.create_query_set(&wgpu::QuerySetDescriptor {
+                    label: Some("pass timestamps"),
+                    ty: wgpu::QueryType::Timestamp,
+                    count: 2,
+                })
+            });
+            let mut encoder = device.create_command_encoder(&Default::default());
+            let last = passes.len().saturating_sub(1);
+            for (k, (pipeline, bind_group, grid)) in passes.iter().enumerate() {
+                // Only the first and last passes write (wgpu refuses
+                // timestamp writes that write nothing).
+                let timestamps =
+                    queries
+                        .as_ref()
+                        .filter(|_| k == 0 || k == last)
+                        .map(|query_set| wgpu::ComputePassTimestampWrites {
+                            query_set,
+                            beginning_of_pass_write_index: (k == 0).then_some(0),
+                            end_of_pass_write_index: (k == last).then_some(1),
+                        });
+                encode_timed_dispatch(&mut encoder, pipeline, bind_group, *grid, timestamps);
+            }
+            let resolved = queries.map(|query_set| {
+                let buffer = create_buffer(
+                    device,
+                    2 * TIMESTAMP_BYTES,
+                    wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+                    "resolved timestamps",
+                );
+                encoder.resolve_query_set(&query_set, 0..2, &buffer, 0);
+                buffer
+            });
+            self.queue().submit([encoder.finish()]);
+            self.wait()?;
+            let Some(buffer) = resolved else {
+                return Ok(None);
+            };
+            // As u32 halves: a mapping need not be aligned for u64.
+            let mut words: Vec<u32> = Vec::new();
+            self.read_buffer(&buffer, 2 * TIMESTAMP_BYTES, &mut words)?;
+            let tick = |k: usize| u64::from(words[2 * k]) | u64::from(words[2 * k + 1]) << 32;
+            let nanoseconds_per_tick = f64::from(self.queue().get_timestamp_period());
+            Ok(Some(
+                tick(1).saturating_sub(tick(0)) as f64 * nanoseconds_per_tick * 1e-9,
+            ))
+        })
+    }
+
+    /// Whether the device writes timestamp queries, so that
+    /// [`DeviceEvaluation::compute_timed`] can measure device time.
+    #[must_use]
+    pub fn has_timestamp_queries(&self) -> bool {
+        self.device()
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
     }
 
     /// Blocks until the queue is idle.

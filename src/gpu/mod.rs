@@ -189,7 +189,8 @@ impl Engine {
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("gputess"),
-                required_features: zero_copy_features(&adapter),
+                required_features: zero_copy_features(&adapter)
+                    | (adapter.features() & wgpu::Features::TIMESTAMP_QUERY),
                 required_limits: adapter.limits(),
                 experimental_features: wgpu::ExperimentalFeatures::disabled(),
                 memory_hints: wgpu::MemoryHints::Performance,

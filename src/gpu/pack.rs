@@ -24,6 +24,7 @@ use crate::batch::{CurveBatch, CurveEntry};
 use crate::curve::{BezierView, Method};
 use crate::error::{CurveError, Error};
 use crate::scale::{largest_exponent, power_of_two, scale_by_power_of_two};
+use bytemuck::Zeroable;
 
 /// The largest degree the GPU kernels evaluate (their per-invocation
 /// arrays hold `GPU_MAX_DEGREE + 1` points).
@@ -233,47 +234,66 @@ impl KernelScaling {
 /// `|R'| <= 3n r M` (polynomial: `|C'| <= 2n M`); the factor 8 covers the
 /// rounding and the scaling.
 pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<bool, Error> {
-    let mut may_overflow = false;
-    for i in 0..batch.len() {
-        let curve = batch.curve(i);
-        let fail = |problem| Err(Error::curve(i, problem));
-        if curve.degree() > GPU_MAX_DEGREE {
-            return fail(CurveError::DegreeTooHigh {
-                degree: curve.degree(),
-                max: GPU_MAX_DEGREE,
-                evaluator: "the GPU kernels",
-            });
-        }
-        if let Some((index, &value)) = curve
-            .coords()
-            .iter()
-            .enumerate()
-            .find(|(_, v)| v.abs() >= GPU_MAX_MAGNITUDE)
-        {
-            return fail(CurveError::OutOfGpuRange {
-                point: index / curve.dimension(),
-                value,
-            });
-        }
-        let mut ratio = 1.0;
-        if let Some(weights) = curve.weights() {
-            let min = weights.iter().fold(f64::INFINITY, |m, &w| m.min(w));
-            let max = weights.iter().fold(0.0f64, |m, &w| m.max(w));
-            if max > min * GPU_MAX_WEIGHT_RATIO {
-                return fail(CurveError::WeightRatioTooLarge {
-                    min,
-                    max,
-                    limit: "2^40 (about 1.1e12)",
-                    evaluator: "the GPU kernels (the CPU backend takes up to 2^960)",
-                });
+    use rayon::prelude::*;
+    // In parallel blocks, whose results are combined in order so that the
+    // error is the first curve's.
+    const BLOCK: usize = 16_384;
+    let blocks: Vec<Result<bool, Error>> = (0..batch.len().div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let mut may_overflow = false;
+            for i in b * BLOCK..(b * BLOCK + BLOCK).min(batch.len()) {
+                may_overflow |= check_curve_gpu_limits(batch, i)?;
             }
-            ratio = max / min;
-        }
-        let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let growth = (8 * curve.degree().max(1)) as f64 * ratio;
-        may_overflow |= largest * growth >= SAFE_RESULT_MAGNITUDE;
+            Ok(may_overflow)
+        })
+        .collect();
+    let mut may_overflow = false;
+    for block in blocks {
+        may_overflow |= block?;
     }
     Ok(may_overflow)
+}
+
+/// [`check_gpu_limits`] for curve `i`.
+fn check_curve_gpu_limits(batch: &CurveBatch, i: usize) -> Result<bool, Error> {
+    let curve = batch.curve(i);
+    let fail = |problem| Err(Error::curve(i, problem));
+    if curve.degree() > GPU_MAX_DEGREE {
+        return fail(CurveError::DegreeTooHigh {
+            degree: curve.degree(),
+            max: GPU_MAX_DEGREE,
+            evaluator: "the GPU kernels",
+        });
+    }
+    if let Some((index, &value)) = curve
+        .coords()
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.abs() >= GPU_MAX_MAGNITUDE)
+    {
+        return fail(CurveError::OutOfGpuRange {
+            point: index / curve.dimension(),
+            value,
+        });
+    }
+    let mut ratio = 1.0;
+    if let Some(weights) = curve.weights() {
+        let min = weights.iter().fold(f64::INFINITY, |m, &w| m.min(w));
+        let max = weights.iter().fold(0.0f64, |m, &w| m.max(w));
+        if max > min * GPU_MAX_WEIGHT_RATIO {
+            return fail(CurveError::WeightRatioTooLarge {
+                min,
+                max,
+                limit: "2^40 (about 1.1e12)",
+                evaluator: "the GPU kernels (the CPU backend takes up to 2^960)",
+            });
+        }
+        ratio = max / min;
+    }
+    let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let growth = (8 * curve.degree().max(1)) as f64 * ratio;
+    Ok(largest * growth >= SAFE_RESULT_MAGNITUDE)
 }
 
 /// `2^127`: results below it cannot reach f32's infinity (see
@@ -302,6 +322,25 @@ pub(crate) struct PackedChunk {
     pub scalar_count: usize,
 }
 
+impl PackedChunk {
+    /// A chunk of nothing, to pack into ([`ChunkPlanner::pack_into`]).
+    pub fn empty() -> Self {
+        PackedChunk {
+            info: ChunkInfo::zeroed(),
+            headers: Vec::new(),
+            coords: Vec::new(),
+            params: Vec::new(),
+            tiles: Vec::new(),
+            grids: [(0, 0); TIERS],
+            shapes: [None; TIERS],
+            point_count: 0,
+            first_point: 0,
+            first_scalar: 0,
+            scalar_count: 0,
+        }
+    }
+}
+
 /// Splits a batch into [`PackedChunk`]s no array of which exceeds
 /// `max_binding_bytes`.
 pub(crate) struct ChunkPlanner<'a> {
@@ -326,6 +365,10 @@ pub(crate) struct ChunkPlanner<'a> {
     /// The method and work from which a tier is specialised (none by
     /// default; see [`ChunkPlanner::specialising`]).
     specialise: Option<(Method, u64)>,
+    /// Where the current chunk's blocks start (see [`ChunkPlanner::pack_into`]).
+    blocks: Vec<BlockStart>,
+    /// Curves per block ([`PACK_BLOCK_CURVES`]; smaller in tests).
+    block_curves: usize,
 }
 
 impl<'a> ChunkPlanner<'a> {
@@ -358,6 +401,8 @@ impl<'a> ChunkPlanner<'a> {
             no_medium_tier: false,
             batch_shapes: None,
             specialise: None,
+            blocks: Vec::new(),
+            block_curves: PACK_BLOCK_CURVES,
         }
     }
 
@@ -403,122 +448,297 @@ impl<'a> ChunkPlanner<'a> {
         })
     }
 
-    fn pack_next(&mut self) -> PackedChunk {
-        let batch = self.batch;
-        let entries = batch.entries();
-        let (coords_in, weights_in, params_in) =
-            (batch.raw_coords(), batch.raw_weights(), batch.raw_params());
-        let mut headers = Vec::new();
-        let mut coords = Vec::new();
-        let mut params = Vec::new();
-        let mut tier_tiles: [Vec<Tile>; TIERS] = Default::default();
-        let mut points = 0usize;
-        let mut scalars = 0usize;
-        while self.curve < entries.len() && headers.len() < self.max_headers {
+    /// Packs the next chunk into `chunk`, reusing its arrays' memory;
+    /// false (and `chunk` untouched) once the batch is done.
+    ///
+    /// Two passes: a sequential one decides where the chunk ends and
+    /// where each block of [`PACK_BLOCK_CURVES`] curves starts in every
+    /// array; then the blocks are filled in parallel, each into its own
+    /// slices.
+    pub fn pack_into(&mut self, chunk: &mut PackedChunk) -> bool {
+        if self.batch_shapes.is_none() {
+            self.batch_shapes = Some(self.find_batch_shapes());
+        }
+        if self.curve >= self.batch.len() {
+            return false;
+        }
+        let first_curve = self.curve;
+        let first_sample = self.sample;
+        let ends = self.plan_chunk();
+        let tier_counts = ends.tiles;
+        let tile_count: usize = tier_counts.iter().sum();
+        chunk.headers.resize(
+            ends.curve - first_curve + usize::from(self.sample > 0),
+            CurveHeader::zeroed(),
+        );
+        chunk.coords.resize(ends.coords, 0.0);
+        chunk.params.resize(ends.params, 0.0);
+        chunk.tiles.resize(tile_count, Tile::zeroed());
+        // Each tier's tiles follow the previous tiers'.
+        let mut tier_starts = [0usize; TIERS];
+        for t in 1..TIERS {
+            tier_starts[t] = tier_starts[t - 1] + tier_counts[t - 1];
+        }
+        let blocks = &self.blocks;
+        let headers = split_at_offsets(
+            &mut chunk.headers,
+            blocks.iter().map(|b| b.curve - first_curve),
+        );
+        let coords = split_at_offsets(&mut chunk.coords, blocks.iter().map(|b| b.coords));
+        let params = split_at_offsets(&mut chunk.params, blocks.iter().map(|b| b.params));
+        // The tiles array cut at every block start of every tier.
+        let mut tiles = split_at_offsets(
+            &mut chunk.tiles,
+            (0..TIERS).flat_map(|t| blocks.iter().map(move |b| tier_starts[t] + b.tiles[t])),
+        );
+        let mut jobs = Vec::with_capacity(blocks.len());
+        for (((start, headers), coords), params) in
+            blocks.iter().zip(headers).zip(coords).zip(params)
+        {
+            jobs.push(BlockJob {
+                start: *start,
+                headers,
+                coords,
+                params,
+                tiles: Default::default(),
+            });
+        }
+        // `tiles` holds tier 0's pieces for every block, then tier 1's, ...
+        for t in (0..TIERS).rev() {
+            for job in jobs.iter_mut().rev() {
+                job.tiles[t] = tiles.pop().unwrap_or_default();
+            }
+        }
+        let fill = BlockFiller {
+            batch: self.batch,
+            first_curve,
+            first_sample,
+            chunk_points: ends.points,
+            no_medium_tier: self.no_medium_tier,
+        };
+        if jobs.len() > 1 {
+            use rayon::prelude::*;
+            jobs.into_par_iter().for_each(|job| fill.fill(job));
+        } else {
+            jobs.into_iter().for_each(|job| fill.fill(job));
+        }
+        let grids = tier_counts.map(|n| workgroup_grid(n, self.max_workgroups_per_dimension));
+        let batch_shapes = self.batch_shapes.unwrap_or([None; TIERS]);
+        chunk.shapes = std::array::from_fn(|t| batch_shapes[t].filter(|_| tier_counts[t] > 0));
+        chunk.info = ChunkInfo {
+            low_end: tier_starts[1] as u32,
+            medium_end: tier_starts[2] as u32,
+            high_end: tier_starts[3] as u32,
+            tile_count: tile_count as u32,
+            always_zero: 0,
+            low_workgroups_x: grids[0].0,
+            medium_workgroups_x: grids[1].0,
+            high_workgroups_x: grids[2].0,
+            general_workgroups_x: grids[3].0,
+            _padding0: 0,
+            _padding1: 0,
+            _padding2: 0,
+        };
+        chunk.grids = grids;
+        chunk.point_count = ends.points;
+        chunk.first_point = self.next_point;
+        chunk.first_scalar = self.next_scalar;
+        chunk.scalar_count = ends.scalars;
+        self.next_point += ends.points;
+        self.next_scalar += ends.scalars;
+        true
+    }
+
+    /// The sequential pass of [`ChunkPlanner::pack_into`]: advances
+    /// `curve` and `sample` past the chunk, records its blocks' starts in
+    /// `blocks`, and returns where the chunk's arrays end.
+    fn plan_chunk(&mut self) -> BlockStart {
+        let entries = self.batch.entries();
+        self.blocks.clear();
+        let mut at = BlockStart {
+            curve: self.curve,
+            ..BlockStart::default()
+        };
+        let mut headers = 0usize;
+        while self.curve < entries.len() && headers < self.max_headers {
             let e = &entries[self.curve];
             let dimension = e.dimension as usize;
-            let rational = e.weight_offset.is_some();
-            let stride = dimension + usize::from(rational);
+            let stride = dimension + usize::from(e.weight_offset.is_some());
             let remaining = (e.samples - self.sample) as usize;
-            let mut take = remaining.min((self.max_scalars - scalars) / dimension);
+            let mut take = remaining.min((self.max_scalars - at.scalars) / dimension);
             if e.param_offset.is_some() {
-                take = take.min(self.max_scalars - params.len());
+                take = take.min(self.max_scalars - at.params);
             }
-            let tiles_so_far: usize = tier_tiles.iter().map(Vec::len).sum();
+            let tiles_so_far: usize = at.tiles.iter().sum();
             take = take.min((self.max_tiles - tiles_so_far) * TILE_POINTS);
-            if take == 0 || coords.len() + e.points() * stride > self.max_scalars {
+            if take == 0 || at.coords + e.points() * stride > self.max_scalars {
                 break;
             }
-            let scaling = KernelScaling::of(&batch.curve(self.curve));
-            let coordinate_factor = scaling.coordinate_factor();
-            headers.push(CurveHeader {
-                coord_offset: coords.len() as u32,
-                shape: entry_shape(e),
-                output_point: points as u32,
-                output_scalar: scalars as u32,
-                sample_base: self.sample,
-                sample_count: e.samples,
-                param_offset: params.len() as u32,
-                step: uniform_step(e.samples),
-                output_scale: scaling.output_scale(),
-            });
-            for i in 0..e.points() {
-                let base = e.coord_offset + i * dimension;
-                coords.extend(
-                    coords_in[base..base + dimension]
-                        .iter()
-                        .map(|&x| to_kernel_f32(x * coordinate_factor)),
-                );
-                if let Some(w) = e.weight_offset {
-                    coords.push(scaling.kernel_weight(weights_in[w + i]));
-                }
+            if headers.is_multiple_of(self.block_curves) {
+                self.blocks.push(at);
             }
-            let header_index = (headers.len() - 1) as u32;
-            let tier = self.tier_of(e);
-            let tiles = &mut tier_tiles[tier];
-            for first in (0..take).step_by(TILE_POINTS) {
-                let count = TILE_POINTS.min(take - first) as u32;
-                tiles.push(Tile {
-                    first_point: (points + first) as u32,
-                    curve_and_count: header_index | ((count - 1) << TILE_COUNT_SHIFT),
-                });
+            headers += 1;
+            at.coords += e.points() * stride;
+            at.tiles[self.tier_of(e)] += take.div_ceil(TILE_POINTS);
+            if e.param_offset.is_some() {
+                at.params += take;
             }
-            if let Some(p) = e.param_offset {
-                let first = p + self.sample as usize;
-                params.extend(
-                    params_in[first..first + take]
-                        .iter()
-                        .map(|&t| to_kernel_f32(t)),
-                );
-            }
-            points += take;
-            scalars += take * dimension;
+            at.points += take;
+            at.scalars += take * dimension;
             if take == remaining {
                 self.curve += 1;
                 self.sample = 0;
             } else {
                 self.sample += take as u32;
             }
+            at.curve = self.curve;
         }
-        let grids = tier_tiles
-            .each_ref()
-            .map(|tiles| workgroup_grid(tiles.len(), self.max_workgroups_per_dimension));
-        let low_end = tier_tiles[0].len() as u32;
-        let medium_end = low_end + tier_tiles[1].len() as u32;
-        let high_end = medium_end + tier_tiles[2].len() as u32;
-        let tiles = tier_tiles.concat();
-        let batch_shapes = self.batch_shapes.unwrap_or([None; TIERS]);
-        let shapes = std::array::from_fn(|t| batch_shapes[t].filter(|_| !tier_tiles[t].is_empty()));
-        let chunk = PackedChunk {
-            info: ChunkInfo {
-                low_end,
-                medium_end,
-                high_end,
-                tile_count: tiles.len() as u32,
-                always_zero: 0,
-                low_workgroups_x: grids[0].0,
-                medium_workgroups_x: grids[1].0,
-                high_workgroups_x: grids[2].0,
-                general_workgroups_x: grids[3].0,
-                _padding0: 0,
-                _padding1: 0,
-                _padding2: 0,
-            },
+        at
+    }
+}
+
+/// Curves per block of [`ChunkPlanner::pack_into`]'s parallel pass: enough
+/// that a block's work (tens of microseconds) dwarfs handing it to a thread.
+const PACK_BLOCK_CURVES: usize = 4096;
+
+/// Where a block of a chunk's curves starts in each of the chunk's arrays
+/// (tiles counted per tier, from the tier's start).
+#[derive(Debug, Clone, Copy, Default)]
+struct BlockStart {
+    curve: usize,
+    coords: usize,
+    params: usize,
+    points: usize,
+    scalars: usize,
+    tiles: [usize; TIERS],
+}
+
+/// One block's curves, and the parts of the chunk's arrays they fill.
+struct BlockJob<'c> {
+    start: BlockStart,
+    /// One per curve, from `start.curve` on.
+    headers: &'c mut [CurveHeader],
+    coords: &'c mut [f32],
+    params: &'c mut [f32],
+    tiles: [&'c mut [Tile]; TIERS],
+}
+
+/// What filling any block needs to know of the chunk.
+struct BlockFiller<'a> {
+    batch: &'a CurveBatch,
+    first_curve: usize,
+    /// Where the chunk's first curve resumes.
+    first_sample: u32,
+    chunk_points: usize,
+    no_medium_tier: bool,
+}
+
+impl BlockFiller<'_> {
+    fn fill(&self, job: BlockJob<'_>) {
+        let batch = self.batch;
+        let entries = batch.entries();
+        let (coords_in, weights_in, params_in) =
+            (batch.raw_coords(), batch.raw_weights(), batch.raw_params());
+        let BlockJob {
+            start,
             headers,
             coords,
             params,
-            tiles,
-            grids,
-            shapes,
-            point_count: points,
-            first_point: self.next_point,
-            first_scalar: self.next_scalar,
-            scalar_count: scalars,
-        };
-        self.next_point += points;
-        self.next_scalar += scalars;
-        chunk
+            mut tiles,
+        } = job;
+        let mut at = start;
+        let (mut coord_in_block, mut param_in_block) = (0usize, 0usize);
+        let mut tile_in_block = [0usize; TIERS];
+        for (curve, header) in (start.curve..).zip(headers.iter_mut()) {
+            let e = &entries[curve];
+            let dimension = e.dimension as usize;
+            let sample_base = if curve == self.first_curve {
+                self.first_sample
+            } else {
+                0
+            };
+            let take = ((e.samples - sample_base) as usize).min(self.chunk_points - at.points);
+            let scaling = KernelScaling::of(&batch.curve(curve));
+            let coordinate_factor = scaling.coordinate_factor();
+            *header = CurveHeader {
+                coord_offset: (start.coords + coord_in_block) as u32,
+                shape: entry_shape(e),
+                output_point: at.points as u32,
+                output_scalar: at.scalars as u32,
+                sample_base,
+                sample_count: e.samples,
+                param_offset: (start.params + param_in_block) as u32,
+                step: uniform_step(e.samples),
+                output_scale: scaling.output_scale(),
+            };
+            let source = &coords_in[e.coord_offset..e.coord_offset + e.points() * dimension];
+            match e.weight_offset {
+                None => {
+                    let target = &mut coords[coord_in_block..coord_in_block + source.len()];
+                    for (t, &x) in target.iter_mut().zip(source) {
+                        *t = to_kernel_f32(x * coordinate_factor);
+                    }
+                    coord_in_block += source.len();
+                }
+                Some(w) => {
+                    let weights = &weights_in[w..w + e.points()];
+                    for (point, &weight) in source.chunks_exact(dimension).zip(weights) {
+                        for &x in point {
+                            coords[coord_in_block] = to_kernel_f32(x * coordinate_factor);
+                            coord_in_block += 1;
+                        }
+                        coords[coord_in_block] = scaling.kernel_weight(weight);
+                        coord_in_block += 1;
+                    }
+                }
+            }
+            let header_index = (curve - self.first_curve) as u32;
+            let tier = match tier(e.degree as usize) {
+                1 | 2 if self.no_medium_tier => 3,
+                other => other,
+            };
+            let tier_tiles = &mut tiles[tier];
+            for first in (0..take).step_by(TILE_POINTS) {
+                let count = TILE_POINTS.min(take - first) as u32;
+                tier_tiles[tile_in_block[tier]] = Tile {
+                    first_point: (at.points + first) as u32,
+                    curve_and_count: header_index | ((count - 1) << TILE_COUNT_SHIFT),
+                };
+                tile_in_block[tier] += 1;
+            }
+            if let Some(p) = e.param_offset {
+                let first = p + sample_base as usize;
+                let target = &mut params[param_in_block..param_in_block + take];
+                for (t, &x) in target.iter_mut().zip(&params_in[first..first + take]) {
+                    *t = to_kernel_f32(x);
+                }
+                param_in_block += take;
+            }
+            at.points += take;
+            at.scalars += take * dimension;
+        }
     }
+}
+
+/// Cuts `slice` at the increasing `offsets` (the first of which must be
+/// 0): piece `k` runs from `offsets[k]` to `offsets[k + 1]` (the last to
+/// the end).
+fn split_at_offsets<T>(
+    mut slice: &mut [T],
+    offsets: impl IntoIterator<Item = usize>,
+) -> Vec<&mut [T]> {
+    let mut pieces = Vec::new();
+    let mut offsets = offsets.into_iter();
+    let mut from = offsets.next().unwrap_or(0);
+    debug_assert_eq!(from, 0);
+    for to in offsets {
+        let (piece, rest) = std::mem::take(&mut slice).split_at_mut(to - from);
+        pieces.push(piece);
+        slice = rest;
+        from = to;
+    }
+    pieces.push(slice);
+    pieces
 }
 
 /// The [`CurveHeader::shape`] of curve `e`: degree, dimension and flags.
@@ -555,10 +775,8 @@ impl Iterator for ChunkPlanner<'_> {
     type Item = PackedChunk;
 
     fn next(&mut self) -> Option<PackedChunk> {
-        if self.batch_shapes.is_none() {
-            self.batch_shapes = Some(self.find_batch_shapes());
-        }
-        (self.curve < self.batch.len()).then(|| self.pack_next())
+        let mut chunk = PackedChunk::empty();
+        self.pack_into(&mut chunk).then_some(chunk)
     }
 }
 
@@ -758,6 +976,38 @@ mod tests {
             assert_eq!(next_scalar, batch.total_scalars());
             for (c, &seen) in samples_seen.iter().enumerate() {
                 assert_eq!(seen, batch.samples(c) as u32);
+            }
+        }
+    }
+
+    /// Packing in parallel blocks gives the chunks a single block gives,
+    /// whatever the block size: blocks that start inside a chunk, end at
+    /// a chunk's partial last curve, or hold one curve.
+    #[test]
+    fn blocks_pack_what_one_block_packs() {
+        let mut batch = mixed_batch();
+        let more = mixed_batch();
+        for k in 0..more.len() {
+            let c = more.curve(k);
+            let samples = Sampling::Uniform(1 + (k as u32 * 7) % 90);
+            batch
+                .push_flat(c.dimension(), c.coords(), c.weights(), samples)
+                .unwrap();
+        }
+        for limit in [1024u64, 4096, 10_000, 1 << 20] {
+            for specialise in [false, true] {
+                let planner = |block_curves| {
+                    let mut planner = ChunkPlanner::new(&batch, limit, 7);
+                    planner.block_curves = block_curves;
+                    if specialise {
+                        planner = planner.specialising(Method::DeCasteljau, 0);
+                    }
+                    planner.collect::<Vec<_>>()
+                };
+                let whole = planner(usize::MAX);
+                for block_curves in [1, 3, 64] {
+                    assert_eq!(planner(block_curves), whole, "blocks of {block_curves}");
+                }
             }
         }
     }
