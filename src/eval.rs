@@ -224,6 +224,84 @@ fn overflow<S: OutputScalar>(curve: usize, sample: usize, t: f64, quantity: &'st
     )
 }
 
+/// [`Evaluated::check_finite`] on arrays laid out by `spans`: clamps an
+/// infinite position that the convex hull bounds to the hull's edge, and
+/// refuses any other non-finite value.
+pub(crate) fn clamp_or_refuse_non_finite<S: OutputScalar>(
+    spans: &[CurveSpan],
+    positions: &mut [S],
+    derivatives: Option<&[S]>,
+    batch: &CurveBatch,
+) -> Result<(), Error> {
+    let mut from = 0;
+    while let Some(k) = first_non_finite(&positions[from..]) {
+        let index = from + k;
+        let (curve, sample) = locate(spans, index);
+        let span = spans[curve];
+        let axis = (index - span.offset) % span.dimension;
+        let value = positions[index];
+        let coordinates = batch
+            .curve(curve)
+            .coords()
+            .iter()
+            .skip(axis)
+            .step_by(span.dimension);
+        // +inf or -inf (NaN is neither above nor below zero).
+        let edge = if value.is_positive() {
+            coordinates.copied().reduce(f64::max)
+        } else if value.is_negative() {
+            coordinates.copied().reduce(f64::min)
+        } else {
+            None
+        };
+        match edge.map(S::from_f64).filter(|x| x.is_finite()) {
+            Some(clamped) => positions[index] = clamped,
+            None => {
+                return Err(overflow::<S>(
+                    curve,
+                    sample,
+                    batch.parameter(curve, sample),
+                    "position",
+                ))
+            }
+        }
+        from = index + 1;
+    }
+    refuse_non_finite(spans, positions, derivatives, |curve, sample| {
+        batch.parameter(curve, sample)
+    })
+}
+
+/// [`Evaluated::check_finite_with`] on arrays laid out by `spans`.
+pub(crate) fn refuse_non_finite<S: OutputScalar>(
+    spans: &[CurveSpan],
+    positions: &[S],
+    derivatives: Option<&[S]>,
+    parameter: impl Fn(usize, usize) -> f64,
+) -> Result<(), Error> {
+    let arrays =
+        std::iter::once(("position", positions)).chain(derivatives.map(|d| ("derivative", d)));
+    for (quantity, values) in arrays {
+        if let Some(index) = first_non_finite(values) {
+            let (curve, sample) = locate(spans, index);
+            return Err(overflow::<S>(
+                curve,
+                sample,
+                parameter(curve, sample),
+                quantity,
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The curve and sample of output scalar `index` in arrays laid out by `spans`.
+fn locate(spans: &[CurveSpan], index: usize) -> (usize, usize) {
+    let curve = spans.partition_point(|s| s.offset <= index) - 1;
+    let span = spans[curve];
+    (curve, (index - span.offset) / span.dimension)
+}
+
 /// Where one curve's results sit in [`Evaluated::positions`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CurveSpan {
@@ -365,48 +443,13 @@ impl<S: Copy> Evaluated<S> {
     where
         S: OutputScalar,
     {
-        let mut from = 0;
-        while let Some(k) = first_non_finite(&self.positions[from..]) {
-            let index = from + k;
-            let (curve, sample) = self.locate(index);
-            let span = self.spans[curve];
-            let axis = (index - span.offset) % span.dimension;
-            let value = self.positions[index];
-            let coordinates = batch
-                .curve(curve)
-                .coords()
-                .iter()
-                .skip(axis)
-                .step_by(span.dimension);
-            // +inf or -inf (NaN is neither above nor below zero).
-            let edge = if value.is_positive() {
-                coordinates.copied().reduce(f64::max)
-            } else if value.is_negative() {
-                coordinates.copied().reduce(f64::min)
-            } else {
-                None
-            };
-            match edge.map(S::from_f64).filter(|x| x.is_finite()) {
-                Some(clamped) => self.positions[index] = clamped,
-                None => {
-                    return Err(overflow::<S>(
-                        curve,
-                        sample,
-                        batch.parameter(curve, sample),
-                        "position",
-                    ))
-                }
-            }
-            from = index + 1;
-        }
-        self.check_finite_with(|curve, sample| batch.parameter(curve, sample))
-    }
-
-    /// The curve and sample of output scalar `index`.
-    fn locate(&self, index: usize) -> (usize, usize) {
-        let curve = self.spans.partition_point(|s| s.offset <= index) - 1;
-        let span = self.spans[curve];
-        (curve, (index - span.offset) / span.dimension)
+        clamp_or_refuse_non_finite(
+            &self.spans,
+            &mut self.positions,
+            self.derivatives.as_deref(),
+            batch,
+        )?;
+        Ok(self)
     }
 
     /// Refuses a result holding a non-finite value, naming the curve and
@@ -419,19 +462,12 @@ impl<S: Copy> Evaluated<S> {
     where
         S: OutputScalar,
     {
-        let arrays = std::iter::once(("position", &self.positions))
-            .chain(self.derivatives.as_ref().map(|d| ("derivative", d)));
-        for (quantity, values) in arrays {
-            if let Some(index) = first_non_finite(values) {
-                let (curve, sample) = self.locate(index);
-                return Err(overflow::<S>(
-                    curve,
-                    sample,
-                    parameter(curve, sample),
-                    quantity,
-                ));
-            }
-        }
+        refuse_non_finite(
+            &self.spans,
+            &self.positions,
+            self.derivatives.as_deref(),
+            parameter,
+        )?;
         Ok(self)
     }
 

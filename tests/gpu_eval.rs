@@ -263,6 +263,18 @@ fn results_written_into_caller_arrays_equal_new_ones() {
         .unwrap();
     assert_eq!(positions, expected.positions());
     assert_eq!(Some(&derivatives[..]), expected.derivatives());
+    // The output cap limits what a call allocates; this one allocates no
+    // output, near-overflow curves included.
+    let capped = EvalOptions::new().with_max_output_bytes(1000);
+    assert!(matches!(
+        engine.evaluate(&extreme, &capped),
+        Err(Error::OutputTooLarge { .. })
+    ));
+    positions.fill(0.0);
+    engine
+        .evaluate_into(&extreme, &capped, &mut positions, None)
+        .unwrap();
+    assert_eq!(positions, expected.positions());
     // A derivative past f32 is refused as `evaluate` refuses it.
     let mut overflowing = CurveBatch::new();
     overflowing

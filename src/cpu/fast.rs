@@ -179,10 +179,12 @@ pub fn evaluate_into<S: FastScalar>(
     super::check_output_lengths(batch, positions, derivatives.as_deref())?;
     let may_overflow = fill(batch, method, positions, derivatives.as_deref_mut())?;
     if may_overflow {
-        let spans = crate::eval::spans_of(batch);
-        // The scan only reads; the arrays stay the caller's.
-        Evaluated::from_spans(spans, positions.to_vec(), derivatives.map(|d| d.to_vec()))
-            .check_finite_with(|i, j| batch.parameter(i, j))?;
+        crate::eval::refuse_non_finite(
+            &crate::eval::spans_of(batch),
+            positions,
+            derivatives.as_deref(),
+            |i, j| batch.parameter(i, j),
+        )?;
     }
     Ok(())
 }

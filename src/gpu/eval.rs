@@ -17,7 +17,7 @@ use crate::batch::{uniform_parameter, CurveBatch};
 use crate::cpu::allocate_output;
 use crate::curve::{binomial, Method};
 use crate::error::Error;
-use crate::eval::{spans_of, CurveSpan, EvalOptions, Evaluated};
+use crate::eval::{clamp_or_refuse_non_finite, spans_of, CurveSpan, EvalOptions, Evaluated};
 
 /// The bind group layout of `kernel`, from its binding table.
 pub(super) fn bind_group_layout(device: &wgpu::Device, kernel: Kernel) -> wgpu::BindGroupLayout {
@@ -468,7 +468,9 @@ impl Engine {
     /// # Errors
     /// As [`Engine::evaluate`], and [`Error::InvalidOption`] when an
     /// array's length is not [`CurveBatch::total_scalars`]. After an error
-    /// the arrays hold partial results.
+    /// the arrays hold partial results. [`EvalOptions::max_output_bytes`]
+    /// does not apply: it caps what a call allocates, and this one
+    /// allocates nothing for its output.
     pub fn evaluate_into(
         &self,
         batch: &CurveBatch,
@@ -480,21 +482,15 @@ impl Engine {
         let options = options.with_derivatives(derivatives.is_some());
         let may_overflow = check_gpu_limits(batch)?;
         self.check_method(&options)?;
+        let mut output = StreamOutput::Into(positions, derivatives);
+        self.stream(batch, &options, &mut output)?;
         if may_overflow {
-            // Rare (coordinates within a factor 8n of f32's range): the
-            // finiteness check clamps in place, on the vectors it owns.
-            let (p, d) = self.evaluate(batch, &options)?.into_parts();
-            positions.copy_from_slice(&p);
-            if let (Some(target), Some(d)) = (derivatives, d) {
-                target.copy_from_slice(&d);
-            }
-            return Ok(());
+            let StreamOutput::Into(positions, derivatives) = output else {
+                unreachable!("the output was built as the caller's arrays")
+            };
+            clamp_or_refuse_non_finite(&spans_of(batch), positions, derivatives.as_deref(), batch)?;
         }
-        self.stream(
-            batch,
-            &options,
-            &mut StreamOutput::Into(positions, derivatives),
-        )
+        Ok(())
     }
 
     /// Streams `batch` through the device chunk by chunk into `output`.

@@ -111,6 +111,16 @@ pub(crate) fn tier(degree: usize) -> usize {
     super::shaders::Tier::of_degree(degree).index()
 }
 
+/// The tier whose kernel evaluates curve `e`: by its degree, with the
+/// medium and high tiers folded into the general one for kernels without
+/// them.
+fn kernel_tier(e: &CurveEntry, no_medium_tier: bool) -> usize {
+    match tier(e.degree as usize) {
+        1 | 2 if no_medium_tier => 3,
+        other => other,
+    }
+}
+
 /// Headers per chunk must fit the bits a [`Tile`] gives them.
 const MAX_HEADERS: usize = 1 << TILE_COUNT_SHIFT;
 
@@ -415,10 +425,7 @@ impl<'a> ChunkPlanner<'a> {
 
     /// The tier whose kernel evaluates curve `e`.
     fn tier_of(&self, e: &CurveEntry) -> usize {
-        match tier(e.degree as usize) {
-            1 | 2 if self.no_medium_tier => 3,
-            other => other,
-        }
+        kernel_tier(e, self.no_medium_tier)
     }
 
     /// Per tier, the shape shared by all the batch's curves in it, where
@@ -693,10 +700,7 @@ impl BlockFiller<'_> {
                 }
             }
             let header_index = (curve - self.first_curve) as u32;
-            let tier = match tier(e.degree as usize) {
-                1 | 2 if self.no_medium_tier => 3,
-                other => other,
-            };
+            let tier = kernel_tier(e, self.no_medium_tier);
             let tier_tiles = &mut tiles[tier];
             for first in (0..take).step_by(TILE_POINTS) {
                 let count = TILE_POINTS.min(take - first) as u32;
