@@ -69,7 +69,8 @@ pub fn random_curves(curves: usize, degree: usize, samples: u32) -> Result<Curve
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
     /// A stable identifier for scripts: `floor`, `gpu-kernel-de-casteljau`,
-    /// `gpu-kernel-bernstein`, `gpu-end-to-end`, `cpu-write-floor`,
+    /// `gpu-copy` (the device's copy bandwidth), `gpu-kernel-bernstein`,
+    /// `gpu-end-to-end`, `gpu-end-to-end-into`, `cpu-write-floor`,
     /// `gpu-kernel-compensated` (where the self-test passes), `cpu-f32`,
     /// `cpu-f32-from-array`, `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
     /// `cpu-f32-derivatives`, `cpu-f32-rational`, `cpu-plain-de-casteljau`,
@@ -237,6 +238,7 @@ pub fn measure(
         engine.evaluate(batch, &options)?;
         peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
         let floor = engine.store_floor(batch.total_points(), 2)?;
+        let copy = engine.copy_probe(f32_bytes)?;
         // The specialised kernels (whatever the batch's size), those that
         // take any curve shape, and the compensated kernel only where the
         // adapter's arithmetic is exact (the engine refuses it elsewhere).
@@ -277,10 +279,11 @@ pub fn measure(
             .collect::<Result<Vec<_>, Error>>()?;
         // Warm-up: the first dispatch of a pipeline compiles lazily.
         floor.compute()?;
+        copy.compute()?;
         for (_, _, kernel) in &kernels {
             kernel.compute()?;
         }
-        gpu = Some((engine, floor, kernels));
+        gpu = Some((engine, floor, copy, kernels));
     }
     let mut buffer_f32 = crate::cpu::allocate_output::<f32>(scalars)?;
     buffer_f32.resize(scalars, 0.0);
@@ -314,7 +317,7 @@ pub fn measure(
         }
     };
     for round in 0..rounds {
-        if let Some((engine, floor, kernels)) = &gpu {
+        if let Some((engine, floor, copy, kernels)) = &gpu {
             let (wall, device) = timed(|| floor.compute_timed())?;
             record(
                 "floor",
@@ -323,6 +326,12 @@ pub fn measure(
                 wall,
             );
             record_device("floor", device);
+            record(
+                "gpu-copy",
+                "GPU buffer-to-buffer copy (same bytes)",
+                f32_bytes,
+                seconds(|| copy.compute())?,
+            );
             for (id, label, kernel) in kernels {
                 let (wall, device) = timed(|| kernel.compute_timed())?;
                 record(id, label, f32_bytes, wall);

@@ -318,7 +318,7 @@ fn results_written_into_caller_arrays_equal_new_ones() {
 
 /// Device time comes from timestamp queries where the device has them:
 /// positive, and within the wall time around the call; the bench reports
-/// it for the GPU kernel rows only.
+/// it for the GPU kernel rows only, beside the copy probe's row.
 #[test]
 fn device_time_comes_from_timestamp_queries() {
     let Some(engine) = engine() else { return };
@@ -345,10 +345,22 @@ fn device_time_comes_from_timestamp_queries() {
             assert_eq!((device, floor_device), (None, None));
         }
     }
+    // The copy probe copies in pieces of at most one chunk, any size.
+    let small_chunks = Engine::from_device(
+        engine.adapter_info().clone(),
+        engine.device().clone(),
+        engine.queue().clone(),
+        &EngineOptions::new().with_max_chunk_bytes(Some(4096)),
+    )
+    .expect("engine with small chunks");
+    for bytes in [0, 1, 4096, 3 * 4096 + 5] {
+        small_chunks.copy_probe(bytes).unwrap().compute().unwrap();
+    }
     let small = gputess::bench::random_curves(500, 3, 16).unwrap();
     let measured = gputess::bench::measure(Some(engine), &small, 1, 0).unwrap();
     for row in &measured.rows {
         let timed = row.id == "floor" || row.id.starts_with("gpu-kernel");
+        assert!(row.median > 0.0, "{}", row.id);
         assert_eq!(
             row.device_median.is_some(),
             timed && engine.has_timestamp_queries(),
@@ -356,6 +368,7 @@ fn device_time_comes_from_timestamp_queries() {
             row.id
         );
     }
+    assert!(measured.row("gpu-copy").is_some());
     let json = measured.to_json();
     let floor_row = &json["rows"][0];
     assert_eq!(floor_row["id"], "floor");

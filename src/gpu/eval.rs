@@ -286,6 +286,44 @@ impl StoreFloor {
     }
 }
 
+/// Copies between two device buffers, sized like an evaluation's output
+/// ([`Engine::copy_probe`]).
+#[derive(Debug)]
+pub struct CopyProbe {
+    engine: Engine,
+    source: wgpu::Buffer,
+    target: wgpu::Buffer,
+    /// Bytes of each copy (the buffers' size).
+    piece: u64,
+    /// Bytes copied in all by one [`CopyProbe::compute`].
+    bytes: u64,
+}
+
+impl CopyProbe {
+    /// Copies the bytes once, in one submission of `ceil(bytes / piece)`
+    /// copies, and waits.
+    ///
+    /// # Errors
+    /// [`Error::Device`] if the device fails.
+    pub fn compute(&self) -> Result<(), Error> {
+        let engine = &self.engine;
+        let _exclusive = engine.exclusive();
+        engine.scoped("copying between device buffers", || {
+            let mut encoder = engine.device().create_command_encoder(&Default::default());
+            let mut left = self.bytes;
+            while left > 0 {
+                let size = left
+                    .min(self.piece)
+                    .next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
+                encoder.copy_buffer_to_buffer(&self.source, 0, &self.target, 0, size);
+                left = left.saturating_sub(size);
+            }
+            engine.queue().submit([encoder.finish()]);
+            engine.wait()
+        })
+    }
+}
+
 /// One compute pass: a pipeline over a grid of workgroups.
 type Pass<'a> = (&'a wgpu::ComputePipeline, &'a wgpu::BindGroup, (u32, u32));
 
@@ -732,6 +770,40 @@ impl Engine {
             pipeline,
             dispatches,
             _buffers: buffers,
+        })
+    }
+
+    /// Buffer-to-buffer copies of `bytes` in all, through two device
+    /// buffers of at most one chunk ([`Engine::max_chunk_bytes`]): the
+    /// device's copy bandwidth, against which a kernel that keeps its
+    /// results on the device is measured (each byte copied is read once
+    /// and written once).
+    ///
+    /// # Errors
+    /// [`Error::Device`] or [`Error::DeviceOutOfMemory`] if the buffers
+    /// cannot be made.
+    pub fn copy_probe(&self, bytes: u64) -> Result<CopyProbe, Error> {
+        let _exclusive = self.exclusive();
+        let piece = bytes
+            .min(self.inner.max_chunk_bytes)
+            .next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT)
+            .max(wgpu::COPY_BUFFER_ALIGNMENT);
+        let scope = self.push_scopes();
+        let device = &self.inner.device;
+        let source = create_buffer(device, piece, OUTPUT_USAGE, "copy source");
+        let target = create_buffer(
+            device,
+            piece,
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            "copy target",
+        );
+        self.pop_scopes(scope, "preparing the copy probe")?;
+        Ok(CopyProbe {
+            engine: self.clone(),
+            source,
+            target,
+            piece,
+            bytes,
         })
     }
 

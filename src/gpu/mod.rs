@@ -32,7 +32,7 @@ use crate::error::{Error, INSTALL_HINT};
 use shaders::{compose, Kernel};
 
 pub use curves::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTOR};
-pub use eval::{DeviceChunk, DeviceEvaluation, StoreFloor};
+pub use eval::{CopyProbe, DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use implicit::{implicit_kernel_source, IMPLICIT_WGSL};
 pub use pack::{
     kernel_parameter, specialisation_work, to_kernel_f32, uniform_step, KernelScaling,
