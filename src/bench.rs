@@ -71,7 +71,8 @@ pub struct Row {
     /// A stable identifier for scripts: `floor`, `gpu-kernel-de-casteljau`,
     /// `gpu-copy` (the device's copy bandwidth), `gpu-kernel-bernstein`,
     /// `gpu-end-to-end`, `gpu-end-to-end-into`, `cpu-write-floor`,
-    /// `gpu-kernel-compensated` (where the self-test passes), `cpu-f32`,
+    /// `gpu-kernel-compensated` and `gpu-kernel-compensated-generic`
+    /// (where the self-test passes), `cpu-f32`,
     /// `cpu-f32-from-array`, `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
     /// `cpu-f32-derivatives`, `cpu-f32-rational`, `cpu-plain-de-casteljau`,
     /// `cpu-reference`.
@@ -270,7 +271,12 @@ pub fn measure(
             variants.push((
                 "gpu-kernel-compensated",
                 "GPU kernel, compensated de Casteljau",
-                options.with_method(Method::CompensatedDeCasteljau),
+                specialised.with_method(Method::CompensatedDeCasteljau),
+            ));
+            variants.push((
+                "gpu-kernel-compensated-generic",
+                "GPU kernel, compensated de Casteljau, any shape (not specialised)",
+                generic.with_method(Method::CompensatedDeCasteljau),
             ));
         }
         let kernels = variants

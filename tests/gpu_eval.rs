@@ -743,6 +743,73 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
     assert_eq!(engine.pipelines_built().expect("pipeline count"), built);
 }
 
+/// Compensated kernels of the low tier specialised to one curve shape: each shape's check
+/// (curves of that shape near a root of multiplicity n, against the
+/// compensated bound) passes on llvmpipe, so the shape runs one pipeline
+/// more, which meets the compensated bound and, on CPU adapters, gives the
+/// generic kernels' bits.
+#[test]
+fn compensated_kernels_specialised_to_one_shape_meet_their_bound() {
+    let Some(shared) = engine() else { return };
+    if shared.compensated_arithmetic().is_err() {
+        return;
+    }
+    let engine = &Engine::from_device(
+        shared.adapter_info().clone(),
+        shared.device().clone(),
+        shared.queue().clone(),
+        &EngineOptions::new(),
+    )
+    .expect("engine");
+    // The low tier's shapes (the general tier, in local arrays, is not
+    // specialised).
+    let shapes = [
+        (0, 1, true, false),
+        (1, 2, true, true),
+        (2, 3, false, true),
+        (3, 2, false, false),
+        (3, 4, true, true),
+    ];
+    let options = EvalOptions::new()
+        .with_method(Method::CompensatedDeCasteljau)
+        .with_derivatives(true)
+        .with_specialise_from_work(0);
+    for (k, &shape) in shapes.iter().enumerate() {
+        let batch = one_shape_batch(0xc5a9 + k as u64, 40, 50, shape);
+        let generic = engine
+            .evaluate(&batch, &options.with_specialised_kernels(false))
+            .expect("generic");
+        let built = engine.pipelines_built().expect("pipeline count");
+        let specialised = engine.evaluate(&batch, &options).expect("specialised");
+        assert_eq!(
+            engine.pipelines_built().expect("pipeline count"),
+            built + 1,
+            "{shape:?}: the shape's check failed, or it was not specialised"
+        );
+        let (worst, worst_d) = check_within(
+            &batch,
+            &specialised,
+            Method::CompensatedDeCasteljau,
+            compensated_bounds,
+        );
+        println!("{shape:?}: worst error/bound {worst:.3} (derivatives {worst_d:.3})");
+        if engine.adapter_info().device_type == wgpu::DeviceType::Cpu {
+            assert_eq!(specialised, generic, "{shape:?}: specialised vs generic");
+        }
+        // Checked once per shape: a second call builds and checks nothing.
+        engine.evaluate(&batch, &options).expect("again");
+        assert_eq!(engine.pipelines_built().expect("pipeline count"), built + 1);
+    }
+    // A general-tier shape keeps the generic kernel.
+    let batch = one_shape_batch(0xc5b0, 40, 50, (10, 3, true, true));
+    engine
+        .evaluate(&batch, &options.with_specialised_kernels(false))
+        .expect("generic");
+    let built = engine.pipelines_built().expect("pipeline count");
+    engine.evaluate(&batch, &options).expect("specialised");
+    assert_eq!(engine.pipelines_built().expect("pipeline count"), built);
+}
+
 /// `curves` random curves of one shape `(degree, dimension, rational,
 /// explicit parameters)` with `samples` uniform samples, or as many random
 /// explicit parameters.

@@ -464,7 +464,7 @@ impl Engine {
         options: &EvalOptions,
     ) -> Result<Evaluated<f32>, Error> {
         let may_overflow = check_gpu_limits(batch)?;
-        self.check_method(options)?;
+        self.check_method(batch, options)?;
         options.check_output_size::<f32>(batch)?;
         let total = batch.total_scalars();
         let mut output = StreamOutput::Append(
@@ -519,7 +519,7 @@ impl Engine {
         crate::cpu::check_output_lengths(batch, positions, derivatives.as_deref())?;
         let options = options.with_derivatives(derivatives.is_some());
         let may_overflow = check_gpu_limits(batch)?;
-        self.check_method(&options)?;
+        self.check_method(batch, &options)?;
         let mut output = StreamOutput::Into(positions, derivatives);
         self.stream(batch, &options, &mut output)?;
         if may_overflow {
@@ -663,7 +663,7 @@ impl Engine {
     ) -> Result<DeviceEvaluation, Error> {
         check_gpu_limits(batch)?;
         options.check_output_size::<f32>(batch)?;
-        self.check_method(options)?;
+        self.check_method(batch, options)?;
         let _exclusive = self.exclusive();
         let scope = self.push_scopes();
         let device = &self.inner.device;
@@ -809,11 +809,48 @@ impl Engine {
 
     /// Runs the compensated self-test before the first compensated
     /// evaluation (outside any exclusive section: the test evaluates).
-    fn check_method(&self, options: &EvalOptions) -> Result<(), Error> {
+    fn check_method(&self, batch: &CurveBatch, options: &EvalOptions) -> Result<(), Error> {
         if options.method == Method::CompensatedDeCasteljau && !options.self_test {
             self.compensated_arithmetic()?;
+            self.check_compensated_shapes(batch, options);
         }
         Ok(())
+    }
+
+    /// Runs [`compensated_shape_check`] once per engine for each curve
+    /// shape (and derivative setting) that `batch` would run a
+    /// specialised compensated kernel for; a shape that fails keeps the
+    /// generic kernels, which the self-test checked.
+    fn check_compensated_shapes(&self, batch: &CurveBatch, options: &EvalOptions) {
+        let shapes = self.planner(batch, u64::MAX, options).find_batch_shapes();
+        for shape in shapes.into_iter().flatten() {
+            let key = (shape, options.derivatives);
+            let known = self
+                .inner
+                .compensated_shapes
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .contains_key(&key);
+            if !known {
+                let passed = compensated_shape_check(self, shape, options.derivatives).is_ok();
+                self.inner
+                    .compensated_shapes
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .insert(key, passed);
+            }
+        }
+    }
+
+    /// Whether the compensated kernel specialised to `shape` passed its check.
+    fn compensated_shape_passed(&self, shape: u32, derivatives: bool) -> bool {
+        self.inner
+            .compensated_shapes
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .get(&(shape, derivatives))
+            .copied()
+            .unwrap_or(false)
     }
 
     /// Runs TwoSum and TwoProduct on the device over `pairs` and returns,
@@ -866,9 +903,10 @@ impl Engine {
     /// The low, medium, high and general kernels of `options.method` for
     /// a chunk whose tiers have the curve `shapes` (see
     /// [`PackedChunk::shapes`]): a tier of one shape runs a pipeline
-    /// specialised to it, unless `options` rule that out. The compensated
-    /// kernels are never specialised: their error terms rely on the
-    /// compiler seeing no more constants than the self-test saw.
+    /// specialised to it, unless `options` rule that out. A compensated
+    /// kernel is specialised only to a shape whose check passed
+    /// ([`Engine::check_compensated_shapes`]): its error terms rely on the
+    /// compiler keeping every operation, whatever constants it sees.
     fn eval_pipelines(
         &self,
         options: &EvalOptions,
@@ -891,12 +929,17 @@ impl Engine {
         if options.method == Method::CompensatedDeCasteljau {
             // No medium or high tier (see `planner`): their dispatches are
             // empty.
-            let build = |tier| {
+            // Specialised only to shapes whose check passed (or, in the
+            // check itself, to the shape it checks).
+            let build = |tier: Tier| {
                 let kernel = Kernel::Eval {
                     method: options.method,
                     tier,
                 };
-                self.pipeline(kernel, options.derivatives)
+                let shape = shapes[tier.index()].filter(|&shape| {
+                    options.self_test || self.compensated_shape_passed(shape, options.derivatives)
+                });
+                self.specialised_pipeline(kernel, options.derivatives, shape)
             };
             let general = build(Tier::General)?;
             return Ok([build(Tier::Low)?, general.clone(), general.clone(), general]);
@@ -1470,25 +1513,105 @@ pub(crate) fn compensation_self_test(engine: &Engine) -> Result<(), String> {
         .with_method(Method::CompensatedDeCasteljau)
         .with_derivatives(true);
     options.self_test = true;
+    meets_compensated_bound(engine, &batch, &batch, &options)
+}
+
+/// Evaluates `batch` with `options` on the device and checks every
+/// coordinate against the compensated bound around the f64 reference,
+/// which is evaluated on `reference_batch`: the same curves at the f32
+/// parameters the kernels use.
+fn meets_compensated_bound(
+    engine: &Engine,
+    batch: &CurveBatch,
+    reference_batch: &CurveBatch,
+    options: &EvalOptions,
+) -> Result<(), String> {
     let gpu = engine
-        .evaluate(&batch, &options)
+        .evaluate(batch, options)
         .map_err(|e| format!("the test batch failed: {e}"))?;
-    let reference =
-        crate::cpu::evaluate(&batch, &options).map_err(|e| format!("the reference failed: {e}"))?;
+    let reference = crate::cpu::evaluate(reference_batch, options)
+        .map_err(|e| format!("the reference failed: {e}"))?;
     for i in 0..batch.len() {
-        let curve = batch.curve(i);
-        for j in 0..batch.samples(i) {
-            let t = batch.parameter(i, j);
-            let got = gpu.curve_positions(i)[j];
-            let bound = super::accuracy::compensated_bounds(&curve, t).position[0];
-            let error = (f64::from(got) - reference.curve_positions(i)[j]).abs();
-            if error > bound {
-                return Err(format!(
-                    "degree {} at t = {t}: error {error:e} over the compensated bound {bound:e}",
-                    curve.degree()
-                ));
+        let curve = reference_batch.curve(i);
+        let d = curve.dimension();
+        for j in 0..reference_batch.samples(i) {
+            let t = reference_batch.parameter(i, j);
+            let bounds = super::accuracy::compensated_bounds(&curve, t);
+            for (axis, bound) in bounds.position.iter().enumerate() {
+                let got = gpu.curve_positions(i)[j * d + axis];
+                let error = (f64::from(got) - reference.curve_positions(i)[j * d + axis]).abs();
+                if error > *bound {
+                    return Err(format!(
+                        "degree {} at t = {t}: error {error:e} over the compensated bound {bound:e}",
+                        curve.degree()
+                    ));
+                }
             }
         }
     }
     Ok(())
+}
+
+/// Checks the compensated kernel specialised to curve `shape` (see
+/// [`super::layout::CurveHeader::shape`]): on curves of that shape near a
+/// root of multiplicity `n` (where plain f32 misses the compensated bound
+/// by orders of magnitude), evaluated with the pipeline specialised to
+/// it, every coordinate must meet the bound. A compiler that saw the
+/// shape's constants and folded an error term away fails here.
+pub(crate) fn compensated_shape_check(
+    engine: &Engine,
+    shape: u32,
+    derivatives: bool,
+) -> Result<(), String> {
+    use super::layout::{FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL};
+    let degree = (shape & 0xff) as usize;
+    let dimension = ((shape >> 8) & 0xff) as usize;
+    let flags = shape >> 16;
+    let r = 0.75f64;
+    // The blossom of (t - r)^n at (0^(n-i), 1^i), times 2^axis per axis.
+    let coords: Vec<f64> = (0..=degree)
+        .flat_map(|i| {
+            let c = f64::from(((-r).powi((degree - i) as i32) * (1.0 - r).powi(i as i32)) as f32);
+            (0..dimension).map(move |axis| c * f64::from(1u32 << axis))
+        })
+        .collect();
+    let weights = vec![1.0; degree + 1];
+    let weights = (flags & FLAG_RATIONAL != 0).then_some(&weights[..]);
+    // Parameters near r, exact in f32; uniform sampling lands within
+    // 1/2000 of it.
+    let samples = if flags & FLAG_EXPLICIT_PARAMS != 0 {
+        64
+    } else {
+        1001
+    };
+    let params: Vec<f64> = (0..samples)
+        .map(|j| match flags & FLAG_EXPLICIT_PARAMS {
+            0 => f64::from(super::kernel_parameter(j, samples)),
+            _ => f64::from((r + (f64::from(j) / f64::from(samples) - 0.5) * 0.02) as f32),
+        })
+        .collect();
+    let mut batch = CurveBatch::new();
+    let mut reference_batch = CurveBatch::new();
+    let sampling = if flags & FLAG_EXPLICIT_PARAMS != 0 {
+        crate::Sampling::Params(&params)
+    } else {
+        crate::Sampling::Uniform(samples)
+    };
+    batch
+        .push_flat(dimension, &coords, weights, sampling)
+        .and_then(|_| {
+            reference_batch.push_flat(
+                dimension,
+                &coords,
+                weights,
+                crate::Sampling::Params(&params),
+            )
+        })
+        .map_err(|e| format!("the check batch failed: {e}"))?;
+    let mut options = EvalOptions::new()
+        .with_method(Method::CompensatedDeCasteljau)
+        .with_derivatives(derivatives)
+        .with_specialise_from_work(0);
+    options.self_test = true;
+    meets_compensated_bound(engine, &batch, &reference_batch, &options)
 }

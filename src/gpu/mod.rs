@@ -145,6 +145,10 @@ struct Inner {
     /// The outcome of the compensated-arithmetic self-test, run on first
     /// use (see [`Engine::compensated_arithmetic`]).
     compensation: std::sync::OnceLock<Result<(), String>>,
+    /// Per (curve shape, writes derivatives), whether the compensated
+    /// kernel specialised to it met the compensated bound on a check batch
+    /// of that shape (see `Engine::check_compensated_shapes`).
+    compensated_shapes: Mutex<HashMap<(u32, bool), bool>>,
 }
 
 /// What a cached pipeline is built for: the kernel, whether it writes
@@ -311,6 +315,7 @@ impl Engine {
                 escaped,
                 gl_operation: Mutex::new(()),
                 compensation: std::sync::OnceLock::new(),
+                compensated_shapes: Mutex::new(HashMap::new()),
             }),
         })
     }

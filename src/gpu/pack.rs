@@ -66,8 +66,10 @@ pub const SPECIALISED_MIN_WORK: u64 = 1 << 28;
 
 /// What specialising saves, in units of about 0.35 ns per point on
 /// lavapipe: `points x (degree + 1)^2` for de Casteljau (its triangle),
-/// `points x 4 (degree + 1)` for Bernstein (its sum); 0 for the
-/// compensated method, which is never specialised.
+/// `points x 4 (degree + 1)` for Bernstein (its sum), `points x 4
+/// (degree + 1)^2` for the compensated method (its two triangles of error-
+/// free transformations; measured at degree 3, specialising saves it
+/// about 3.6 times what it saves plain de Casteljau).
 ///
 /// ```
 /// use gputess::gpu::{specialisation_work, SPECIALISED_MIN_WORK};
@@ -82,7 +84,7 @@ pub fn specialisation_work(method: Method, degree: usize, points: u64) -> u64 {
     let per_point = match method {
         Method::DeCasteljau => (degree + 1) * (degree + 1),
         Method::Bernstein => 4 * (degree + 1),
-        Method::CompensatedDeCasteljau => 0,
+        Method::CompensatedDeCasteljau => 4 * (degree + 1) * (degree + 1),
     };
     points.saturating_mul(per_point)
 }
@@ -431,11 +433,11 @@ impl<'a> ChunkPlanner<'a> {
     /// Per tier, the shape shared by all the batch's curves in it, where
     /// their work reaches the threshold: every chunk's part of such a tier
     /// runs the pipeline specialised to it, however the batch is chunked.
-    fn find_batch_shapes(&self) -> [Option<u32>; TIERS] {
+    pub fn find_batch_shapes(&self) -> [Option<u32>; TIERS] {
         let Some((method, min_work)) = self.specialise else {
             return [None; TIERS];
         };
-        if method == Method::CompensatedDeCasteljau || min_work == u64::MAX {
+        if min_work == u64::MAX {
             return [None; TIERS];
         }
         let mut shapes = [TierShape::Empty; TIERS];
@@ -445,9 +447,16 @@ impl<'a> ChunkPlanner<'a> {
             shapes[tier] = shapes[tier].with(entry_shape(e));
             points[tier] += u64::from(e.samples);
         }
+        // The compensated general tier keeps its triangles in local
+        // arrays, which a constant degree leaves there (on lavapipe its
+        // specialised kernel ran no faster at degrees 7 and 10): only its
+        // low tier, in registers, is specialised.
+        let specialisable = |t: usize| method != Method::CompensatedDeCasteljau || t == 0;
         std::array::from_fn(|t| match shapes[t] {
             TierShape::One(shape)
-                if specialisation_work(method, (shape & 0xff) as usize, points[t]) >= min_work =>
+                if specialisable(t)
+                    && specialisation_work(method, (shape & 0xff) as usize, points[t])
+                        >= min_work =>
             {
                 Some(shape)
             }
@@ -878,10 +887,19 @@ mod tests {
             let low = (chunk.info.low_end > 0).then_some(CurveHeader::shape(3, 2, 0));
             assert_eq!(chunk.shapes, [low, None, None, None]);
         }
-        // Never for the compensated method, nor with an unreachable threshold.
+        // The compensated method specialises its low tier only (and its
+        // medium tier is the general one): the cubics alone.
+        for chunk in ChunkPlanner::new(&batch, 1 << 30, 1 << 16)
+            .without_medium_tier()
+            .specialising(Method::CompensatedDeCasteljau, 0)
+        {
+            assert_eq!(
+                chunk.shapes,
+                [Some(CurveHeader::shape(3, 2, 0)), None, None, None]
+            );
+        }
+        // Never with an unreachable threshold, nor without one.
         for planner in [
-            ChunkPlanner::new(&batch, 1 << 30, 1 << 16)
-                .specialising(Method::CompensatedDeCasteljau, 0),
             ChunkPlanner::new(&batch, 1 << 30, 1 << 16).specialising(Method::Bernstein, u64::MAX),
             ChunkPlanner::new(&batch, 1 << 30, 1 << 16),
         ] {
