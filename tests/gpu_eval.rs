@@ -800,6 +800,40 @@ fn compensated_kernels_specialised_to_one_shape_meet_their_bound() {
         engine.evaluate(&batch, &options).expect("again");
         assert_eq!(engine.pipelines_built().expect("pipeline count"), built + 1);
     }
+    // Threads that meet a new shape together check it once: the extra
+    // readbacks of their first calls are one check's (positions and
+    // derivatives of one chunk).
+    let fresh = Engine::from_device(
+        shared.adapter_info().clone(),
+        shared.device().clone(),
+        shared.queue().clone(),
+        &EngineOptions::new(),
+    )
+    .expect("engine");
+    let batch = one_shape_batch(0xc5af, 40, 50, (2, 2, false, false));
+    fresh
+        .evaluate(&batch, &options.with_specialised_kernels(false))
+        .expect("generic");
+    let calls = |threads: usize| {
+        let before = fresh.readbacks();
+        let start = std::sync::Barrier::new(threads);
+        std::thread::scope(|scope| {
+            for _ in 0..threads {
+                scope.spawn(|| {
+                    start.wait();
+                    fresh.evaluate(&batch, &options).expect("concurrent");
+                });
+            }
+        });
+        fresh.readbacks() - before
+    };
+    let first = calls(4);
+    let again = calls(4);
+    assert_eq!(
+        first - again,
+        2,
+        "first calls {first} readbacks, later {again}"
+    );
     // A general-tier shape keeps the generic kernel.
     let batch = one_shape_batch(0xc5b0, 40, 50, (10, 3, true, true));
     engine

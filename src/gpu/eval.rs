@@ -812,7 +812,7 @@ impl Engine {
     fn check_method(&self, batch: &CurveBatch, options: &EvalOptions) -> Result<(), Error> {
         if options.method == Method::CompensatedDeCasteljau && !options.self_test {
             self.compensated_arithmetic()?;
-            self.check_compensated_shapes(batch, options);
+            self.check_compensated_shapes(batch, options)?;
         }
         Ok(())
     }
@@ -820,19 +820,39 @@ impl Engine {
     /// Runs [`compensated_shape_check`] once per engine for each curve
     /// shape (and derivative setting) that `batch` would run a
     /// specialised compensated kernel for; a shape that fails keeps the
-    /// generic kernels, which the self-test checked.
-    fn check_compensated_shapes(&self, batch: &CurveBatch, options: &EvalOptions) {
+    /// generic kernels, which the self-test checked. Checks run one at a
+    /// time, so that callers arriving together check a new shape once.
+    ///
+    /// # Errors
+    /// Whatever running a check returns (then nothing is recorded).
+    fn check_compensated_shapes(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+    ) -> Result<(), Error> {
         let shapes = self.planner(batch, u64::MAX, options).find_batch_shapes();
-        for shape in shapes.into_iter().flatten() {
-            let key = (shape, options.derivatives);
-            let known = self
-                .inner
+        let recorded = |key| {
+            self.inner
                 .compensated_shapes
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
-                .contains_key(&key);
-            if !known {
-                let passed = compensated_shape_check(self, shape, options.derivatives).is_ok();
+                .contains_key(&key)
+        };
+        for shape in shapes.into_iter().flatten() {
+            let key = (shape, options.derivatives);
+            if recorded(key) {
+                continue;
+            }
+            // The map itself is never held during a check: evaluations on
+            // other threads read it while holding the GL lock, which the
+            // check's own evaluation takes.
+            let _one_at_a_time = self
+                .inner
+                .compensated_checks
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if !recorded(key) {
+                let passed = compensated_shape_check(self, shape, options.derivatives)?;
                 self.inner
                     .compensated_shapes
                     .lock()
@@ -840,6 +860,7 @@ impl Engine {
                     .insert(key, passed);
             }
         }
+        Ok(())
     }
 
     /// Whether the compensated kernel specialised to `shape` passed its check.
@@ -1513,7 +1534,11 @@ pub(crate) fn compensation_self_test(engine: &Engine) -> Result<(), String> {
         .with_method(Method::CompensatedDeCasteljau)
         .with_derivatives(true);
     options.self_test = true;
-    meets_compensated_bound(engine, &batch, &batch, &options)
+    match meets_compensated_bound(engine, &batch, &batch, &options) {
+        Ok(None) => Ok(()),
+        Ok(Some(miss)) => Err(miss),
+        Err(e) => Err(format!("the test batch failed: {e}")),
+    }
 }
 
 /// Evaluates `batch` with `options` on the device and checks every
@@ -1525,44 +1550,56 @@ fn meets_compensated_bound(
     batch: &CurveBatch,
     reference_batch: &CurveBatch,
     options: &EvalOptions,
-) -> Result<(), String> {
-    let gpu = engine
-        .evaluate(batch, options)
-        .map_err(|e| format!("the test batch failed: {e}"))?;
-    let reference = crate::cpu::evaluate(reference_batch, options)
-        .map_err(|e| format!("the reference failed: {e}"))?;
+) -> Result<Option<String>, Error> {
+    let gpu = engine.evaluate(batch, options)?;
+    let reference = crate::cpu::evaluate(reference_batch, options)?;
     for i in 0..batch.len() {
         let curve = reference_batch.curve(i);
         let d = curve.dimension();
         for j in 0..reference_batch.samples(i) {
             let t = reference_batch.parameter(i, j);
             let bounds = super::accuracy::compensated_bounds(&curve, t);
-            for (axis, bound) in bounds.position.iter().enumerate() {
-                let got = gpu.curve_positions(i)[j * d + axis];
-                let error = (f64::from(got) - reference.curve_positions(i)[j * d + axis]).abs();
-                if error > *bound {
-                    return Err(format!(
-                        "degree {} at t = {t}: error {error:e} over the compensated bound {bound:e}",
-                        curve.degree()
-                    ));
+            let mut lanes = vec![(
+                "position",
+                &bounds.position,
+                gpu.curve_positions(i),
+                reference.curve_positions(i),
+            )];
+            if let (Some(got), Some(exact)) =
+                (gpu.curve_derivatives(i), reference.curve_derivatives(i))
+            {
+                lanes.push(("derivative", &bounds.derivative, got, exact));
+            }
+            for (quantity, bound, got, exact) in lanes {
+                for (axis, bound) in bound.iter().enumerate() {
+                    let k = j * d + axis;
+                    let error = (f64::from(got[k]) - exact[k]).abs();
+                    if error > *bound {
+                        return Ok(Some(format!(
+                            "degree {} at t = {t}: {quantity} error {error:e} over the compensated bound {bound:e}",
+                            curve.degree()
+                        )));
+                    }
                 }
             }
         }
     }
-    Ok(())
+    Ok(None)
 }
 
 /// Checks the compensated kernel specialised to curve `shape` (see
 /// [`super::layout::CurveHeader::shape`]): on curves of that shape near a
 /// root of multiplicity `n` (where plain f32 misses the compensated bound
 /// by orders of magnitude), evaluated with the pipeline specialised to
-/// it, every coordinate must meet the bound. A compiler that saw the
-/// shape's constants and folded an error term away fails here.
+/// it, every coordinate of the positions (and of the derivatives, when
+/// `derivatives`) must meet the bound: `Ok(false)` where one misses. A
+/// compiler that saw the shape's constants and folded an error term away
+/// fails here.
 pub(crate) fn compensated_shape_check(
     engine: &Engine,
     shape: u32,
     derivatives: bool,
-) -> Result<(), String> {
+) -> Result<bool, Error> {
     use super::layout::{FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL};
     let degree = (shape & 0xff) as usize;
     let dimension = ((shape >> 8) & 0xff) as usize;
@@ -1606,12 +1643,11 @@ pub(crate) fn compensated_shape_check(
                 weights,
                 crate::Sampling::Params(&params),
             )
-        })
-        .map_err(|e| format!("the check batch failed: {e}"))?;
+        })?;
     let mut options = EvalOptions::new()
         .with_method(Method::CompensatedDeCasteljau)
         .with_derivatives(derivatives)
         .with_specialise_from_work(0);
     options.self_test = true;
-    meets_compensated_bound(engine, &batch, &reference_batch, &options)
+    Ok(meets_compensated_bound(engine, &batch, &reference_batch, &options)?.is_none())
 }

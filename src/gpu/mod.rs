@@ -149,6 +149,8 @@ struct Inner {
     /// kernel specialised to it met the compensated bound on a check batch
     /// of that shape (see `Engine::check_compensated_shapes`).
     compensated_shapes: Mutex<HashMap<(u32, bool), bool>>,
+    /// Held while a shape's check runs, so that one runs at a time.
+    compensated_checks: Mutex<()>,
 }
 
 /// What a cached pipeline is built for: the kernel, whether it writes
@@ -316,6 +318,7 @@ impl Engine {
                 gl_operation: Mutex::new(()),
                 compensation: std::sync::OnceLock::new(),
                 compensated_shapes: Mutex::new(HashMap::new()),
+                compensated_checks: Mutex::new(()),
             }),
         })
     }
