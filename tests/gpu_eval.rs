@@ -7,6 +7,17 @@ use common::{at_kernel_parameters, engine, error_bounds, extreme_batch, kernel_t
 use gputess::gpu::{Engine, EngineOptions, GPU_MAX_DEGREE};
 use gputess::{cpu, CurveBatch, CurveError, Error, EvalOptions, Evaluated, Method, Sampling};
 
+/// Another engine on `shared`'s device, with `options`.
+fn engine_sharing(shared: &Engine, options: &EngineOptions, what: &str) -> Engine {
+    Engine::from_device(
+        shared.adapter_info().clone(),
+        shared.device().clone(),
+        shared.queue().clone(),
+        options,
+    )
+    .expect(what)
+}
+
 /// Largest |gpu - reference| / bound over every component of every sample,
 /// positions and derivatives separately; fails on the first sample whose
 /// error exceeds its bound. The reference is `cpu::evaluate` (f64, scaled
@@ -160,22 +171,18 @@ fn many_samples_of_high_degree_curves_match_the_reference() {
 #[test]
 fn tiny_chunks_and_2d_dispatches_give_identical_results() {
     let Some(engine) = engine() else { return };
-    let small = Engine::from_device(
-        engine.adapter_info().clone(),
-        engine.device().clone(),
-        engine.queue().clone(),
+    let small = engine_sharing(
+        engine,
         &EngineOptions::new()
             .with_max_chunk_bytes(Some(4096))
             .with_max_workgroups_per_dimension(Some(3)),
-    )
-    .expect("engine with small chunks");
-    let narrow = Engine::from_device(
-        engine.adapter_info().clone(),
-        engine.device().clone(),
-        engine.queue().clone(),
+        "engine with small chunks",
+    );
+    let narrow = engine_sharing(
+        engine,
         &EngineOptions::new().with_max_workgroups_per_dimension(Some(2)),
-    )
-    .expect("engine with narrow dispatches");
+        "engine with narrow dispatches",
+    );
     let batch = random_batch(7, 600, 12, 300);
     let options = EvalOptions::new().with_derivatives(true);
     let whole = engine.evaluate(&batch, &options).unwrap();
@@ -185,13 +192,11 @@ fn tiny_chunks_and_2d_dispatches_give_identical_results() {
     // workgroups stacked along y.
     assert_eq!(narrow.evaluate(&batch, &options).unwrap(), whole);
     // Readback through staging copies gives the same as mapping the outputs.
-    let staged = Engine::from_device(
-        engine.adapter_info().clone(),
-        engine.device().clone(),
-        engine.queue().clone(),
+    let staged = engine_sharing(
+        engine,
         &EngineOptions::new().with_zero_copy_readback(false),
-    )
-    .expect("engine with staging readback");
+        "engine with staging readback",
+    );
     assert!(!staged.zero_copy_readback());
     assert_eq!(staged.evaluate(&batch, &options).unwrap(), whole);
     let resident = small.evaluate_on_device(&batch, &options).unwrap();
@@ -218,13 +223,7 @@ fn results_written_into_caller_arrays_equal_new_ones() {
         EngineOptions::new().with_max_chunk_bytes(Some(4096)),
         EngineOptions::new().with_zero_copy_readback(false),
     ] {
-        let other = Engine::from_device(
-            engine.adapter_info().clone(),
-            engine.device().clone(),
-            engine.queue().clone(),
-            &options,
-        )
-        .expect("engine");
+        let other = engine_sharing(engine, &options, "engine");
         let mut positions = vec![f32::NAN; total];
         let mut derivatives = vec![f32::NAN; total];
         other
@@ -346,13 +345,11 @@ fn device_time_comes_from_timestamp_queries() {
         }
     }
     // The copy probe copies in pieces of at most one chunk, any size.
-    let small_chunks = Engine::from_device(
-        engine.adapter_info().clone(),
-        engine.device().clone(),
-        engine.queue().clone(),
+    let small_chunks = engine_sharing(
+        engine,
         &EngineOptions::new().with_max_chunk_bytes(Some(4096)),
-    )
-    .expect("engine with small chunks");
+        "engine with small chunks",
+    );
     for bytes in [0, 1, 4096, 3 * 4096 + 5] {
         small_chunks.copy_probe(bytes).unwrap().compute().unwrap();
     }
@@ -385,13 +382,11 @@ fn device_time_comes_from_timestamp_queries() {
 #[test]
 fn outputs_larger_than_one_binding_are_chunked() {
     let Some(shared) = engine() else { return };
-    let engine = Engine::from_device(
-        shared.adapter_info().clone(),
-        shared.device().clone(),
-        shared.queue().clone(),
+    let engine = engine_sharing(
+        shared,
         &EngineOptions::new().with_max_chunk_bytes(Some(128 << 20)),
-    )
-    .expect("engine capped at 128 MiB");
+        "engine capped at 128 MiB",
+    );
     let mut batch = CurveBatch::new();
     let big = [[0.0, 0.0], [1.0, 3.0], [2.0, -1.0], [3.0, 0.5]];
     batch
@@ -665,13 +660,7 @@ fn compensated_kernels_meet_their_bound_where_the_self_test_passes() {
 fn pipelines_specialised_to_one_shape_match_the_reference() {
     let Some(shared) = engine() else { return };
     // An engine of its own, so that its pipeline count is this test's.
-    let engine = &Engine::from_device(
-        shared.adapter_info().clone(),
-        shared.device().clone(),
-        shared.queue().clone(),
-        &EngineOptions::new(),
-    )
-    .expect("engine");
+    let engine = &engine_sharing(shared, &EngineOptions::new(), "engine");
     // (degree, dimension, rational, explicit parameters): each tier, the
     // ends of every tier, and every flag.
     let shapes = [
@@ -754,13 +743,7 @@ fn compensated_kernels_specialised_to_one_shape_meet_their_bound() {
     if shared.compensated_arithmetic().is_err() {
         return;
     }
-    let engine = &Engine::from_device(
-        shared.adapter_info().clone(),
-        shared.device().clone(),
-        shared.queue().clone(),
-        &EngineOptions::new(),
-    )
-    .expect("engine");
+    let engine = &engine_sharing(shared, &EngineOptions::new(), "engine");
     // The low tier's shapes (the general tier, in local arrays, is not
     // specialised).
     let shapes = [
@@ -803,13 +786,7 @@ fn compensated_kernels_specialised_to_one_shape_meet_their_bound() {
     // Threads that meet a new shape together check it once: the extra
     // readbacks of their first calls are one check's (positions and
     // derivatives of one chunk).
-    let fresh = Engine::from_device(
-        shared.adapter_info().clone(),
-        shared.device().clone(),
-        shared.queue().clone(),
-        &EngineOptions::new(),
-    )
-    .expect("engine");
+    let fresh = engine_sharing(shared, &EngineOptions::new(), "engine");
     let batch = one_shape_batch(0xc5af, 40, 50, (2, 2, false, false));
     fresh
         .evaluate(&batch, &options.with_specialised_kernels(false))
