@@ -732,7 +732,7 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
     assert_eq!(engine.pipelines_built().expect("pipeline count"), built);
 }
 
-/// Compensated kernels of the low tier specialised to one curve shape: each shape's check
+/// Compensated kernels specialised to one curve shape, of the low tier and of the general one (in registers): each shape's check
 /// (curves of that shape near a root of multiplicity n, against the
 /// compensated bound) passes on llvmpipe, so the shape runs one pipeline
 /// more, which meets the compensated bound and, on CPU adapters, gives the
@@ -744,14 +744,19 @@ fn compensated_kernels_specialised_to_one_shape_meet_their_bound() {
         return;
     }
     let engine = &engine_sharing(shared, &EngineOptions::new(), "engine");
-    // The low tier's shapes (the general tier, in local arrays, is not
-    // specialised).
+    // The low tier's shapes, then the general tier's (in registers,
+    // specialised, against the generic kernel's local arrays).
     let shapes = [
         (0, 1, true, false),
         (1, 2, true, true),
         (2, 3, false, true),
         (3, 2, false, false),
         (3, 4, true, true),
+        (4, 2, false, false),
+        (7, 3, true, true),
+        (10, 2, true, false),
+        (16, 4, false, true),
+        (32, 1, true, true),
     ];
     let options = EvalOptions::new()
         .with_method(Method::CompensatedDeCasteljau)
@@ -811,14 +816,6 @@ fn compensated_kernels_specialised_to_one_shape_meet_their_bound() {
         2,
         "first calls {first} readbacks, later {again}"
     );
-    // A general-tier shape keeps the generic kernel.
-    let batch = one_shape_batch(0xc5b0, 40, 50, (10, 3, true, true));
-    engine
-        .evaluate(&batch, &options.with_specialised_kernels(false))
-        .expect("generic");
-    let built = engine.pipelines_built().expect("pipeline count");
-    engine.evaluate(&batch, &options).expect("specialised");
-    assert_eq!(engine.pipelines_built().expect("pipeline count"), built);
 }
 
 /// `curves` random curves of one shape `(degree, dimension, rational,

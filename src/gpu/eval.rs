@@ -953,13 +953,19 @@ impl Engine {
             // Specialised only to shapes whose check passed (or, in the
             // check itself, to the shape it checks).
             let build = |tier: Tier| {
+                let shape = shapes[tier.index()].filter(|&shape| {
+                    options.self_test || self.compensated_shape_passed(shape, options.derivatives)
+                });
+                // Specialised, the general tier keeps its triangles in
+                // registers (see `gpu::registers::COMPENSATED_WIDE`).
+                let tier = match tier {
+                    Tier::General if shape.is_some() => Tier::Wide,
+                    other => other,
+                };
                 let kernel = Kernel::Eval {
                     method: options.method,
                     tier,
                 };
-                let shape = shapes[tier.index()].filter(|&shape| {
-                    options.self_test || self.compensated_shape_passed(shape, options.derivatives)
-                });
                 self.specialised_pipeline(kernel, options.derivatives, shape)
             };
             let general = build(Tier::General)?;
@@ -1601,7 +1607,7 @@ pub(crate) fn compensated_shape_check(
     derivatives: bool,
 ) -> Result<bool, Error> {
     use super::layout::{FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL};
-    let degree = (shape & 0xff) as usize;
+    let degree = super::layout::CurveHeader::shape_degree(shape);
     let dimension = ((shape >> 8) & 0xff) as usize;
     let flags = shape >> 16;
     let r = 0.75f64;

@@ -113,6 +113,17 @@ impl CurveHeader {
         debug_assert!(degree < 256 && dimension < 256 && flags < 65536);
         degree | (dimension << 8) | (flags << 16)
     }
+
+    /// The degree packed in a [`CurveHeader::shape`].
+    ///
+    /// ```
+    /// use gputess::gpu::layout::CurveHeader;
+    /// assert_eq!(CurveHeader::shape_degree(CurveHeader::shape(10, 3, 1)), 10);
+    /// ```
+    #[must_use]
+    pub fn shape_degree(shape: u32) -> usize {
+        (shape & 0xff) as usize
+    }
 }
 
 /// Mirrors `FloorInfo` in `shaders/store_floor.wgsl`.

@@ -29,7 +29,7 @@ use std::sync::{Arc, Mutex};
 
 use crate::curve::Method;
 use crate::error::{Error, INSTALL_HINT};
-use shaders::{compose, Kernel};
+use shaders::{compose_for_degree, Kernel};
 
 pub use curves::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTOR};
 pub use eval::{CopyProbe, DeviceChunk, DeviceEvaluation, StoreFloor};
@@ -451,7 +451,10 @@ impl Engine {
         }
         let device = &self.inner.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let source = compose(kernel);
+        let degree = shape
+            .filter(|_| kernel.has_derivatives_override())
+            .map(layout::CurveHeader::shape_degree);
+        let source = compose_for_degree(kernel, degree);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(kernel.entry_point()),
             source: wgpu::ShaderSource::Wgsl(source.into()),

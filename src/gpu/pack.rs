@@ -69,7 +69,11 @@ pub const SPECIALISED_MIN_WORK: u64 = 1 << 28;
 /// `points x 4 (degree + 1)` for Bernstein (its sum), `points x 4
 /// (degree + 1)^2` for the compensated method (its two triangles of error-
 /// free transformations; measured at degree 3, specialising saves it
-/// about 3.6 times what it saves plain de Casteljau).
+/// about 3.6 times what it saves plain de Casteljau) up to degree 7, and
+/// `points x 256` above: there the specialised pipeline takes as much
+/// longer to build as it saves per point (on lavapipe, cold: 0.22 s at
+/// degree 7 against 270 ns saved per point, 7.9 s at degree 32 against
+/// 4.1 us), so it pays from about a million points whatever the degree.
 ///
 /// ```
 /// use gputess::gpu::{specialisation_work, SPECIALISED_MIN_WORK};
@@ -77,6 +81,7 @@ pub const SPECIALISED_MIN_WORK: u64 = 1 << 28;
 /// // 1M cubics x 64 samples: specialised by default.
 /// assert!(specialisation_work(Method::DeCasteljau, 3, 64_000_000) >= SPECIALISED_MIN_WORK);
 /// assert_eq!(specialisation_work(Method::Bernstein, 3, 100), 1_600);
+/// assert_eq!(specialisation_work(Method::CompensatedDeCasteljau, 32, 100), 25_600);
 /// ```
 #[must_use]
 pub fn specialisation_work(method: Method, degree: usize, points: u64) -> u64 {
@@ -84,7 +89,7 @@ pub fn specialisation_work(method: Method, degree: usize, points: u64) -> u64 {
     let per_point = match method {
         Method::DeCasteljau => (degree + 1) * (degree + 1),
         Method::Bernstein => 4 * (degree + 1),
-        Method::CompensatedDeCasteljau => 4 * (degree + 1) * (degree + 1),
+        Method::CompensatedDeCasteljau => (4 * (degree + 1) * (degree + 1)).min(256),
     };
     points.saturating_mul(per_point)
 }
@@ -447,16 +452,10 @@ impl<'a> ChunkPlanner<'a> {
             shapes[tier] = shapes[tier].with(entry_shape(e));
             points[tier] += u64::from(e.samples);
         }
-        // The compensated general tier keeps its triangles in local
-        // arrays, which a constant degree leaves there (on lavapipe its
-        // specialised kernel ran no faster at degrees 7 and 10): only its
-        // low tier, in registers, is specialised.
-        let specialisable = |t: usize| method != Method::CompensatedDeCasteljau || t == 0;
         std::array::from_fn(|t| match shapes[t] {
             TierShape::One(shape)
-                if specialisable(t)
-                    && specialisation_work(method, (shape & 0xff) as usize, points[t])
-                        >= min_work =>
+                if specialisation_work(method, CurveHeader::shape_degree(shape), points[t])
+                    >= min_work =>
             {
                 Some(shape)
             }
@@ -954,7 +953,7 @@ mod tests {
                 let mut covered = vec![false; chunk.point_count];
                 for (k, tile) in chunk.tiles.iter().enumerate() {
                     let header = &chunk.headers[tile.curve() as usize];
-                    let expected = tier((header.shape & 0xff) as usize);
+                    let expected = tier(CurveHeader::shape_degree(header.shape));
                     assert!(
                         starts[expected] <= k && k < ends[expected],
                         "tile {k} in the wrong tier"

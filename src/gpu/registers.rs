@@ -6,12 +6,14 @@
 //! rasterisers keep dynamically indexed arrays in memory, which is what
 //! the general tier pays at high degree.
 //!
-//! Two tiers are generated: [`HIGH`] (degrees `MEDIUM_DEGREE_MAX + 1 ..=
-//! HIGH_DEGREE_MAX`), which every chunk may use, and [`WIDE`] (degrees
-//! above it up to `GPU_MAX_DEGREE`), which runs only in pipelines
-//! specialised to one curve shape: there the degree is a pipeline
-//! constant, so the compiler keeps just the curve's own triangle, where a
-//! run-time degree would run the top degree's triangle for every curve.
+//! Three tiers are generated: [`HIGH`] (degrees `MEDIUM_DEGREE_MAX + 1
+//! ..= HIGH_DEGREE_MAX`), which every chunk may use, [`WIDE`] (degrees
+//! above it up to `GPU_MAX_DEGREE`), and [`COMPENSATED_WIDE`] (the
+//! compensated method's two triangles, degrees `LOW_DEGREE_MAX + 1 ..=
+//! GPU_MAX_DEGREE`). The wide tiers run only in pipelines specialised to
+//! one curve shape, and are written only up to its degree
+//! ([`RegisterTier::up_to`]): a run-time degree would run the top
+//! degree's triangle for every curve.
 //!
 //! Each degree performs the operations of the general tier on the same
 //! values in the same order, so the rounding counts, and the error bounds
@@ -20,12 +22,12 @@
 //! De Casteljau runs one straight-line triangle of the tier's top degree
 //! for every degree of the tier (a curve takes its own level): for
 //! [`HIGH`], a fifth of the code of one triangle per degree, which keeps
-//! the kernel quick to build; for [`WIDE`], the constant degree of a
-//! specialised pipeline leaves the compiler just the curve's own triangle.
+//! the kernel quick to build; for the wide tiers, cut to the pipeline's
+//! degree, just the curve's own triangle.
 
 use std::fmt::Write;
 
-use super::pack::{GPU_MAX_DEGREE, HIGH_DEGREE_MAX, MEDIUM_DEGREE_MAX};
+use super::pack::{GPU_MAX_DEGREE, HIGH_DEGREE_MAX, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX};
 use crate::curve::Method;
 
 /// A tier of control points in registers: the names its generated WGSL
@@ -59,24 +61,103 @@ pub const WIDE: RegisterTier = RegisterTier {
     top: GPU_MAX_DEGREE,
 };
 
+/// Degrees `LOW_DEGREE_MAX + 1 ..= GPU_MAX_DEGREE` of the compensated
+/// method (both triangles, values and errors, in registers), for
+/// pipelines specialised to one degree, as [`WIDE`] is for the plain
+/// methods.
+pub const COMPENSATED_WIDE: RegisterTier = RegisterTier {
+    name: "wide",
+    type_name: "Wide",
+    first: LOW_DEGREE_MAX + 1,
+    top: GPU_MAX_DEGREE,
+};
+
 impl RegisterTier {
     fn registers(&self) -> usize {
         self.top + 1
     }
+
+    /// The tier cut to degree `degree` (kept within its own degrees), for
+    /// a pipeline specialised to curves of that degree: the compiler then
+    /// starts from that degree's triangle, not from the tier's top one,
+    /// which it would prune to the same code at many times the cost
+    /// (lavapipe built the compensated kernel for degree 4 in 0.13 s cut,
+    /// 1.8 s whole).
+    #[must_use]
+    pub fn up_to(self, degree: usize) -> RegisterTier {
+        RegisterTier {
+            top: degree.clamp(self.first, self.top),
+            ..self
+        }
+    }
 }
 
+/// How a de Casteljau triangle is written for a method: the type of its
+/// points, how a control point loads, one step and the last one.
+struct Triangle {
+    /// `Homogeneous`, or `Compensated` (a value and its error triangle's).
+    point_type: &'static str,
+    /// The zero of `point_type`, for the unused registers.
+    zero: &'static str,
+    /// Loads control point `i` of a tile's curve: `load(w, i)`.
+    load: &'static str,
+    /// The function's name, before `_{tier}_degree`.
+    function: &'static str,
+    /// Its parameter after the degree and the control points.
+    parameter: &'static str,
+    /// What the body computes first, from `parameter`.
+    prelude: &'static str,
+    /// One step between two points of a level, given the two names.
+    step: fn(&str, &str) -> String,
+    /// The jet from the last level's pair `last0`, `last1`.
+    last: &'static str,
+}
+
+const PLAIN: Triangle = Triangle {
+    point_type: "Homogeneous",
+    zero: "Homogeneous(vec4<f32>(0.0), 0.0)",
+    load: "load_homogeneous",
+    function: "de_casteljau",
+    parameter: "t: f32",
+    prelude: "    let u = 1.0 - t;\n",
+    step: |left, right| format!("blend({left}, {right}, t, u)"),
+    last: "jet_from_last_level(last0, last1, t, u, f32(n))",
+};
+
+const COMPENSATED: Triangle = Triangle {
+    point_type: "Compensated",
+    zero: "Compensated(vec4<f32>(0.0), vec4<f32>(0.0), 0.0, 0.0)",
+    load: "load_compensated",
+    function: "compensated",
+    parameter: "f: StepFactors",
+    prelude: "",
+    step: |left, right| format!("compensated_step({left}, {right}, f)"),
+    last: "compensated_last(last0, last1, f, f32(n))",
+};
+
 /// The WGSL of `tier` for `method`, e.g. for [`HIGH`]: `HighDegreeControl`,
-/// `load_high_degree`, then `de_casteljau_high_degree` (de Casteljau) or
-/// `bernstein_high_coefficients` and `bernstein_high_degree` (Bernstein).
+/// `load_high_degree`, then `de_casteljau_high_degree` (de Casteljau),
+/// `bernstein_high_coefficients` and `bernstein_high_degree` (Bernstein),
+/// or, of [`COMPENSATED_WIDE`], `compensated_wide_degree` (compensated:
+/// the control points' type is `Compensated`).
 #[must_use]
 pub fn tier_source(tier: &RegisterTier, method: Method) -> String {
     let mut out = String::new();
+    let triangle = match method {
+        Method::CompensatedDeCasteljau => &COMPENSATED,
+        Method::DeCasteljau | Method::Bernstein => &PLAIN,
+    };
     // `write!` to a String cannot fail.
-    let _ = write_source(&mut out, tier, method);
+    let _ = write_source(&mut out, tier, method, triangle);
     out
 }
 
-fn write_source(out: &mut String, tier: &RegisterTier, method: Method) -> std::fmt::Result {
+fn write_source(
+    out: &mut String,
+    tier: &RegisterTier,
+    method: Method,
+    triangle: &Triangle,
+) -> std::fmt::Result {
     let RegisterTier {
         name,
         type_name,
@@ -90,31 +171,29 @@ fn write_source(out: &mut String, tier: &RegisterTier, method: Method) -> std::f
     )?;
     writeln!(out, "struct {type_name}DegreeControl {{")?;
     for i in 0..registers {
-        writeln!(out, "    p{i}: Homogeneous,")?;
+        writeln!(out, "    p{i}: {},", triangle.point_type)?;
     }
     writeln!(out, "}}\n")?;
     writeln!(
         out,
         "fn load_{name}_degree(w: TileWork) -> {type_name}DegreeControl {{"
     )?;
-    writeln!(out, "    let z = Homogeneous(vec4<f32>(0.0), 0.0);")?;
+    writeln!(out, "    let z = {};", triangle.zero)?;
     let zeros = vec!["z"; registers].join(", ");
     writeln!(out, "    var c = {type_name}DegreeControl({zeros});")?;
     for i in 0..registers {
+        let load = format!("c.p{i} = {}(w, {i}u);", triangle.load);
         if i <= first {
-            writeln!(out, "    c.p{i} = load_homogeneous(w, {i}u);")?;
+            writeln!(out, "    {load}")?;
         } else {
-            writeln!(
-                out,
-                "    if (w.degree >= {i}u) {{ c.p{i} = load_homogeneous(w, {i}u); }}"
-            )?;
+            writeln!(out, "    if (w.degree >= {i}u) {{ {load} }}")?;
         }
     }
     writeln!(out, "    return c;\n}}\n")?;
     if method == Method::Bernstein {
         write_bernstein(out, tier, &zeros)
     } else {
-        write_de_casteljau(out, tier)
+        write_de_casteljau(out, tier, triangle)
     }
 }
 
@@ -124,7 +203,11 @@ fn write_source(out: &mut String, tier: &RegisterTier, method: Method) -> std::f
 /// of level `L` depend only on P_0 .. P_{L+1}, through the very operations
 /// of its own triangle, so the result is the degree-`n` evaluation bit for
 /// bit. One straight-line body serves every degree, with no branch on it.
-fn write_de_casteljau(out: &mut String, tier: &RegisterTier) -> std::fmt::Result {
+fn write_de_casteljau(
+    out: &mut String,
+    tier: &RegisterTier,
+    triangle: &Triangle,
+) -> std::fmt::Result {
     let RegisterTier {
         name,
         type_name,
@@ -133,15 +216,15 @@ fn write_de_casteljau(out: &mut String, tier: &RegisterTier) -> std::fmt::Result
     } = *tier;
     writeln!(
         out,
-        "fn de_casteljau_{name}_degree(n: u32, c: {type_name}DegreeControl, t: f32) -> HomogeneousJet {{"
+        "fn {}_{name}_degree(n: u32, c: {type_name}DegreeControl, {}) -> HomogeneousJet {{",
+        triangle.function, triangle.parameter
     )?;
-    writeln!(out, "    let u = 1.0 - t;")?;
+    write!(out, "{}", triangle.prelude)?;
     let mut previous: Vec<String> = (0..=top).map(|i| format!("c.p{i}")).collect();
     // The pair (b_0, b_1) of level n - 1, chosen as the levels pass.
     writeln!(
         out,
-        "    var last0 = {};
-    var last1 = {};",
+        "    var last0 = {};\n    var last1 = {};",
         previous[0], previous[1]
     )?;
     for level in 1..top {
@@ -150,9 +233,8 @@ fn write_de_casteljau(out: &mut String, tier: &RegisterTier) -> std::fmt::Result
             let name = format!("b{level}_{i}");
             writeln!(
                 out,
-                "    let {name} = blend({}, {}, t, u);",
-                previous[i],
-                previous[i + 1]
+                "    let {name} = {};",
+                (triangle.step)(&previous[i], &previous[i + 1])
             )?;
             current.push(name);
         }
@@ -167,10 +249,7 @@ fn write_de_casteljau(out: &mut String, tier: &RegisterTier) -> std::fmt::Result
         }
         previous = current;
     }
-    writeln!(
-        out,
-        "    return jet_from_last_level(last0, last1, t, u, f32(n));\n}}"
-    )
+    writeln!(out, "    return {};\n}}", triangle.last)
 }
 
 /// `q_i = C(n, i) P_i` and `e_j = C(n-1, j) (P_{j+1} - P_j)`, formed once
