@@ -94,6 +94,39 @@ impl Output {
     }
 }
 
+/// Caller-owned arrays for [`Evaluator::evaluate_into`], in the
+/// evaluator's precision, laid out as [`Evaluated::positions`] and
+/// [`Evaluated::derivatives`]: each exactly
+/// [`CurveBatch::total_scalars`] long.
+#[derive(Debug)]
+pub enum OutputInto<'a> {
+    /// For an evaluator whose precision is f32.
+    F32 {
+        /// Receives the positions.
+        positions: &'a mut [f32],
+        /// Receives the derivatives, when given.
+        derivatives: Option<&'a mut [f32]>,
+    },
+    /// For an evaluator whose precision is f64.
+    F64 {
+        /// Receives the positions.
+        positions: &'a mut [f64],
+        /// Receives the derivatives, when given.
+        derivatives: Option<&'a mut [f64]>,
+    },
+}
+
+impl OutputInto<'_> {
+    /// The precision of the arrays.
+    #[must_use]
+    pub fn precision(&self) -> Precision {
+        match self {
+            OutputInto::F32 { .. } => Precision::F32,
+            OutputInto::F64 { .. } => Precision::F64,
+        }
+    }
+}
+
 /// What [`Backend::Auto`] resolves to on this machine, and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Choice {
@@ -284,6 +317,95 @@ impl Evaluator {
             (None, _, Precision::F64) => {
                 crate::cpu::fast::evaluate(batch, options).map(Output::F64)
             }
+        }
+    }
+
+    /// [`Evaluator::evaluate`] into the caller's arrays: arrays reused
+    /// from call to call spare the host the fresh pages of a new result,
+    /// the fastest way to run many batches. The derivatives are written
+    /// when `out` has an array for them (`options.derivatives` is
+    /// ignored). The reference backend evaluates into a new result and
+    /// copies it.
+    ///
+    /// ```
+    /// use gputess::backend::{Backend, Evaluator, OutputInto, Precision};
+    /// use gputess::{CurveBatch, EvalOptions, Sampling};
+    /// let mut batch = CurveBatch::new();
+    /// batch.push_points(&[[0.0], [2.0]], None, Sampling::Uniform(3))?;
+    /// let evaluator = Evaluator::new(Backend::Cpu, Some(Precision::F32))?;
+    /// let (mut positions, mut slopes) = (vec![0.0f32; 3], vec![0.0f32; 3]);
+    /// let out = OutputInto::F32 { positions: &mut positions, derivatives: Some(&mut slopes) };
+    /// evaluator.evaluate_into(&batch, &EvalOptions::new(), out)?;
+    /// assert_eq!((positions, slopes), (vec![0.0, 1.0, 2.0], vec![2.0; 3]));
+    /// # Ok::<(), gputess::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] when the arrays' precision is not the
+    /// evaluator's, or an array's length is not
+    /// [`CurveBatch::total_scalars`] (naming the array); otherwise what
+    /// the backend's own entry point returns. After an error the arrays
+    /// hold partial results.
+    pub fn evaluate_into(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+        out: OutputInto<'_>,
+    ) -> Result<(), Error> {
+        let wrong_precision = |out: &OutputInto<'_>| Error::InvalidOption {
+            option: "positions",
+            reason: format!(
+                "the arrays hold {}; this evaluator computes {}",
+                out.precision(),
+                self.precision
+            ),
+        };
+        if out.precision() != self.precision {
+            return Err(wrong_precision(&out));
+        }
+        match (&self.engine, self.backend, out) {
+            (
+                Some(engine),
+                _,
+                OutputInto::F32 {
+                    positions,
+                    derivatives,
+                },
+            ) => engine.evaluate_into(batch, options, positions, derivatives),
+            (
+                None,
+                Backend::CpuReference,
+                OutputInto::F64 {
+                    positions,
+                    derivatives,
+                },
+            ) => {
+                crate::cpu::check_output_lengths(batch, positions, derivatives.as_deref())?;
+                let options = options.with_derivatives(derivatives.is_some());
+                let result = crate::cpu::evaluate(batch, &options)?;
+                positions.copy_from_slice(result.positions());
+                if let (Some(out), Some(computed)) = (derivatives, result.derivatives()) {
+                    out.copy_from_slice(computed);
+                }
+                Ok(())
+            }
+            (
+                None,
+                _,
+                OutputInto::F32 {
+                    positions,
+                    derivatives,
+                },
+            ) => crate::cpu::fast::evaluate_into(batch, options.method, positions, derivatives),
+            (
+                None,
+                _,
+                OutputInto::F64 {
+                    positions,
+                    derivatives,
+                },
+            ) => crate::cpu::fast::evaluate_into(batch, options.method, positions, derivatives),
+            (Some(_), _, out @ OutputInto::F64 { .. }) => Err(wrong_precision(&out)),
         }
     }
 }

@@ -290,6 +290,114 @@ fn evaluators_run_the_backend_they_name() {
     }
 }
 
+/// `Evaluator::evaluate_into` gives each backend's `evaluate` bits in the
+/// caller's arrays (positions alone, and with derivatives), and refuses
+/// arrays of the other precision or of the wrong length, naming them.
+#[test]
+fn evaluators_write_into_caller_arrays() {
+    use gputess::backend::{Backend, Evaluator, Output, OutputInto};
+    let batch = random_batch(23, 150, 12, 30);
+    let scalars = batch.total_scalars();
+    let options = with_derivatives();
+    let mut evaluators = vec![
+        Evaluator::new(Backend::Cpu, None).expect("cpu"),
+        Evaluator::new(Backend::Cpu, Some(gputess::Precision::F32)).expect("cpu f32"),
+        Evaluator::new(Backend::CpuReference, None).expect("reference"),
+    ];
+    if let Some(engine) = common::engine() {
+        evaluators.push(Evaluator::from_engine(engine.clone()));
+    }
+    for evaluator in &evaluators {
+        let backend = evaluator.backend();
+        let fresh = evaluator.evaluate(&batch, &options).expect("evaluate");
+        let alone = evaluator
+            .evaluate(&batch, &options.with_derivatives(false))
+            .expect("positions");
+        match (&fresh, &alone) {
+            (Output::F32(fresh), Output::F32(alone)) => {
+                let (mut p, mut d) = (vec![f32::NAN; scalars], vec![f32::NAN; scalars]);
+                let out = OutputInto::F32 {
+                    positions: &mut p,
+                    derivatives: Some(&mut d),
+                };
+                evaluator
+                    .evaluate_into(&batch, &options, out)
+                    .expect("into");
+                assert_eq!(
+                    (&p[..], Some(&d[..])),
+                    (fresh.positions(), fresh.derivatives())
+                );
+                p.fill(f32::NAN);
+                let out = OutputInto::F32 {
+                    positions: &mut p,
+                    derivatives: None,
+                };
+                evaluator
+                    .evaluate_into(&batch, &options, out)
+                    .expect("into");
+                assert_eq!(&p[..], alone.positions(), "{backend}");
+                let mut wrong = vec![0.0f64; scalars];
+                let out = OutputInto::F64 {
+                    positions: &mut wrong,
+                    derivatives: None,
+                };
+                let e = evaluator.evaluate_into(&batch, &options, out).unwrap_err();
+                assert!(
+                    e.to_string()
+                        .contains("hold f64; this evaluator computes f32"),
+                    "{e}"
+                );
+            }
+            (Output::F64(fresh), Output::F64(alone)) => {
+                let (mut p, mut d) = (vec![f64::NAN; scalars], vec![f64::NAN; scalars]);
+                let out = OutputInto::F64 {
+                    positions: &mut p,
+                    derivatives: Some(&mut d),
+                };
+                evaluator
+                    .evaluate_into(&batch, &options, out)
+                    .expect("into");
+                assert_eq!(
+                    (&p[..], Some(&d[..])),
+                    (fresh.positions(), fresh.derivatives())
+                );
+                p.fill(f64::NAN);
+                let out = OutputInto::F64 {
+                    positions: &mut p,
+                    derivatives: None,
+                };
+                evaluator
+                    .evaluate_into(&batch, &options, out)
+                    .expect("into");
+                assert_eq!(&p[..], alone.positions(), "{backend}");
+                let mut short = vec![0.0f64; scalars - 1];
+                let out = OutputInto::F64 {
+                    positions: &mut p,
+                    derivatives: Some(&mut short),
+                };
+                match evaluator.evaluate_into(&batch, &options, out) {
+                    Err(Error::InvalidOption { option, .. }) => {
+                        assert_eq!(option, "derivatives", "{backend}");
+                    }
+                    other => panic!("{backend}: a short array was taken: {other:?}"),
+                }
+                let mut wrong = vec![0.0f32; scalars];
+                let out = OutputInto::F32 {
+                    positions: &mut wrong,
+                    derivatives: None,
+                };
+                let e = evaluator.evaluate_into(&batch, &options, out).unwrap_err();
+                assert!(
+                    e.to_string()
+                        .contains("hold f32; this evaluator computes f64"),
+                    "{e}"
+                );
+            }
+            _ => panic!("{backend}: precision changed between calls"),
+        }
+    }
+}
+
 #[test]
 fn evaluators_refuse_precisions_their_backend_does_not_compute() {
     use gputess::backend::{Backend, Evaluator, Precision};

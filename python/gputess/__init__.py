@@ -390,6 +390,7 @@ class Engine:
         method: str = "de-casteljau",
         derivatives: bool = False,
         max_output_bytes: Optional[int] = None,
+        out: Any = None,
     ) -> Union[np.ndarray, Tuple[np.ndarray, np.ndarray], Ragged]:
         """Evaluates every curve at its parameters.
 
@@ -409,9 +410,28 @@ class Engine:
         handed over without a copy (their ``base`` is the small object
         that owns that memory, so ``flags.owndata`` is False); each is
         writeable and shares memory with no other array.
+
+        ``out``: arrays to write the result into instead of new ones. An
+        array reused from call to call spares the host the fresh pages of
+        a new result, the fastest way to evaluate many batches. It must
+        have the result's shape (``(total samples, dimension)`` for a
+        ragged batch) and the engine's dtype, and be C-contiguous and
+        writeable; with ``derivatives``, give a pair ``(positions,
+        derivatives)`` of such arrays. They are what the call returns
+        (wrapped in a :class:`Ragged` for a ragged batch), and
+        ``max_output_bytes`` does not apply to them.
+
+        >>> engine = Engine(backend="cpu")
+        >>> buffer = np.empty((1, 3, 1))
+        >>> engine.evaluate(np.array([[[0.0], [2.0]]]), samples=3, out=buffer) is buffer
+        True
+        >>> buffer.ravel().tolist()
+        [0.0, 1.0, 2.0]
         """
         curves = _curves(points, weights)
         sampling, counts = _sampling(curves, samples, params)
+        if out is not None:
+            return self._evaluate_into(curves, sampling, counts, method, _flag(derivatives, "derivatives"), out)
         positions, slopes = self._native.evaluate_flat(
             curves.coords,
             curves.dimension,
@@ -430,6 +450,51 @@ class Engine:
         if derivatives:
             return positions, slopes.reshape(shape)
         return positions
+
+    def _evaluate_into(
+        self, curves: _Curves, sampling: Dict[str, Any], counts: np.ndarray, method: str, derivatives: bool, out: Any
+    ) -> Union[np.ndarray, Tuple[np.ndarray, np.ndarray], Ragged]:
+        """:meth:`evaluate` into ``out``, checked here so that the native
+        call gets flat views of exactly these arrays."""
+        d = curves.dimension
+        if curves.ragged:
+            shape = (int(counts.sum()), d)
+        else:
+            shape = (curves.layout["curves"], int(counts[0]) if len(counts) else _samples_of(sampling), d)
+        if derivatives:
+            if not isinstance(out, (tuple, list)) or len(out) != 2:
+                raise ValueError("with derivatives=True, out must be a pair (positions, derivatives) of arrays")
+            named = [("out[0]", out[0]), ("out[1]", out[1])]
+        else:
+            named = [("out", out)]
+        dtype = np.dtype(np.float32 if self._native.info()["precision"] == "f32" else np.float64)
+        for name, array in named:
+            if not isinstance(array, np.ndarray):
+                raise ValueError(f"{name} must be a numpy array; got {type(array).__name__}")
+            if array.dtype != dtype:
+                raise ValueError(f"{name} has dtype {array.dtype}; this engine writes {dtype}")
+            if array.shape != shape:
+                raise ValueError(f"{name} has shape {array.shape}; the result has shape {shape}")
+            if not array.flags.c_contiguous:
+                raise ValueError(f"{name} must be C-contiguous")
+            if not array.flags.writeable:
+                raise ValueError(f"{name} must be writeable")
+        arrays = [array for _, array in named]
+        if derivatives and np.shares_memory(arrays[0], arrays[1]):
+            raise ValueError("out[0] and out[1] share memory")
+        self._native.evaluate_flat_into(
+            arrays[0].reshape(-1),
+            arrays[1].reshape(-1) if derivatives else None,
+            curves.coords,
+            curves.dimension,
+            weights=curves.weights,
+            method=_method(method),
+            **curves.layout,
+            **sampling,
+        )
+        if curves.ragged:
+            return Ragged(arrays[0], _offsets(counts), arrays[1] if derivatives else None)
+        return (arrays[0], arrays[1]) if derivatives else arrays[0]
 
     def tessellate(
         self,

@@ -36,6 +36,21 @@ class Engine:
         derivatives: bool = False,
         max_output_bytes: Optional[int] = None,
     ) -> Tuple[np.ndarray, Optional[np.ndarray]]: ...
+    def evaluate_flat_into(
+        self,
+        out: np.ndarray,
+        derivatives_out: Optional[np.ndarray],
+        coords: Flat,
+        dimension: int,
+        curves: Optional[int] = None,
+        points_per_curve: Optional[int] = None,
+        counts: Optional[Counts] = None,
+        weights: Optional[Flat] = None,
+        samples: Optional[int] = None,
+        params: Optional[Flat] = None,
+        param_counts: Optional[Counts] = None,
+        method: str = "de-casteljau",
+    ) -> None: ...
     def arclength(
         self,
         coords: Flat,

@@ -17,12 +17,12 @@
 use std::path::Path;
 use std::sync::{Mutex, OnceLock};
 
-use gputess::backend::{Backend, Evaluator, Output, Precision};
+use gputess::backend::{Backend, Evaluator, Output, OutputInto, Precision};
 use gputess::eval::default_max_output_bytes;
 use gputess::gpu::Engine as GpuEngine;
 use gputess::surface::{BezierPatch, Grid, Mesh};
 use gputess::{cpu, CurveBatch, Error, EvalOptions, Method, Sampling};
-use numpy::{Element, PyArray1, PyReadonlyArray1};
+use numpy::{Element, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadwriteArray1};
 use pyo3::exceptions::{PyMemoryError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -95,6 +95,62 @@ fn optional_slice<'a, T: Element>(
 /// array's: nothing is copied).
 fn owned<T: Element>(py: Python<'_>, values: Vec<T>) -> Py<PyAny> {
     PyArray1::from_vec(py, values).into_any().unbind()
+}
+
+/// `array` borrowed for writing as a 1-D array of `T`, or `ValueError`
+/// naming it: another dtype or rank, a read-only array, or one whose
+/// memory another argument of the call already borrows.
+fn writeable<'py, T: Element>(
+    array: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<PyReadwriteArray1<'py, T>> {
+    let dtype = if std::mem::size_of::<T>() == 4 {
+        "float32"
+    } else {
+        "float64"
+    };
+    let array = array.cast::<PyArray1<T>>().map_err(|_| {
+        PyValueError::new_err(format!(
+            "{name} must be a one-dimensional numpy array of {dtype}, the engine's precision"
+        ))
+    })?;
+    array.try_readwrite().map_err(|e| {
+        PyValueError::new_err(format!(
+            "{name} must be writeable and share memory with no other argument ({e})"
+        ))
+    })
+}
+
+/// The contiguous values of a writeable array, or `ValueError` naming it.
+fn slice_mut<'a, T: Element>(
+    array: &'a mut PyReadwriteArray1<'_, T>,
+    name: &str,
+) -> PyResult<&'a mut [T]> {
+    array
+        .as_slice_mut()
+        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))
+}
+
+/// The sampling of an `evaluate_flat*` call: `samples`, or `params` (with
+/// `param_counts` for one list per curve).
+fn sampling_spec<'a>(
+    samples: Option<u32>,
+    params: &'a Option<PyReadonlyArray1<'_, f64>>,
+    param_counts: &'a Option<PyReadonlyArray1<'_, u64>>,
+) -> PyResult<SamplingSpec<'a>> {
+    let params = optional_slice(params, "params")?;
+    let param_counts = optional_slice(param_counts, "param_counts")?;
+    match (samples, params, param_counts) {
+        (Some(n), None, None) => Ok(SamplingSpec::Uniform(n)),
+        (None, Some(p), None) => Ok(SamplingSpec::Shared(p)),
+        (None, Some(p), Some(c)) => Ok(SamplingSpec::PerCurve {
+            params: p,
+            counts: c,
+        }),
+        _ => Err(PyValueError::new_err(
+            "give samples, or params (with param_counts for one list per curve), not both",
+        )),
+    }
 }
 
 fn parse_backend(name: &str) -> PyResult<Backend> {
@@ -451,20 +507,7 @@ impl Engine {
             &counts,
             &weights,
         )?;
-        let params = optional_slice(&params, "params")?;
-        let param_counts = optional_slice(&param_counts, "param_counts")?;
-        let sampling =
-            match (samples, params, param_counts) {
-                (Some(n), None, None) => SamplingSpec::Uniform(n),
-                (None, Some(p), None) => SamplingSpec::Shared(p),
-                (None, Some(p), Some(c)) => SamplingSpec::PerCurve {
-                    params: p,
-                    counts: c,
-                },
-                _ => return Err(PyValueError::new_err(
-                    "give samples, or params (with param_counts for one list per curve), not both",
-                )),
-            };
+        let sampling = sampling_spec(samples, &params, &param_counts)?;
         let mut options = EvalOptions::new()
             .with_method(parse_method(method)?)
             .with_derivatives(derivatives);
@@ -488,6 +531,81 @@ impl Engine {
                 (owned(py, p), d.map(|d| owned(py, d)))
             }
         })
+    }
+
+    /// `evaluate_flat` into `out`, and the derivatives into
+    /// `derivatives_out` when it is given: flat, contiguous, writeable
+    /// arrays of the engine's precision, each as long as the batch's
+    /// output scalars, sharing memory with no other argument. Nothing is
+    /// allocated for the output (so no output cap applies).
+    #[pyo3(signature = (
+        out, derivatives_out, coords, dimension, curves = None, points_per_curve = None,
+        counts = None, weights = None, samples = None, params = None, param_counts = None,
+        method = "de-casteljau"
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate_flat_into(
+        &self,
+        py: Python<'_>,
+        out: &Bound<'_, PyAny>,
+        derivatives_out: Option<&Bound<'_, PyAny>>,
+        coords: PyReadonlyArray1<'_, f64>,
+        dimension: usize,
+        curves: Option<usize>,
+        points_per_curve: Option<usize>,
+        counts: Option<PyReadonlyArray1<'_, u64>>,
+        weights: Option<PyReadonlyArray1<'_, f64>>,
+        samples: Option<u32>,
+        params: Option<PyReadonlyArray1<'_, f64>>,
+        param_counts: Option<PyReadonlyArray1<'_, u64>>,
+        method: &str,
+    ) -> PyResult<()> {
+        let flat = FlatCurves::new(
+            &coords,
+            dimension,
+            curves,
+            points_per_curve,
+            &counts,
+            &weights,
+        )?;
+        let sampling = sampling_spec(samples, &params, &param_counts)?;
+        let options = EvalOptions::new().with_method(parse_method(method)?);
+        let run = |into: OutputInto<'_>| {
+            py.detach(|| {
+                self.with_batch(flat, sampling, |batch| {
+                    self.evaluator.evaluate_into(batch, &options, into)
+                })
+            })
+            .map_err(py_error)
+        };
+        match self.evaluator.precision() {
+            Precision::F32 => {
+                let mut positions = writeable::<f32>(out, "out")?;
+                let mut derivatives = derivatives_out
+                    .map(|d| writeable::<f32>(d, "derivatives_out"))
+                    .transpose()?;
+                run(OutputInto::F32 {
+                    positions: slice_mut(&mut positions, "out")?,
+                    derivatives: derivatives
+                        .as_mut()
+                        .map(|d| slice_mut(d, "derivatives_out"))
+                        .transpose()?,
+                })
+            }
+            Precision::F64 => {
+                let mut positions = writeable::<f64>(out, "out")?;
+                let mut derivatives = derivatives_out
+                    .map(|d| writeable::<f64>(d, "derivatives_out"))
+                    .transpose()?;
+                run(OutputInto::F64 {
+                    positions: slice_mut(&mut positions, "out")?,
+                    derivatives: derivatives
+                        .as_mut()
+                        .map(|d| slice_mut(d, "derivatives_out"))
+                        .transpose()?,
+                })
+            }
+        }
     }
 
     /// Arc lengths of curves given as flat arrays (the f64 reference on

@@ -1,0 +1,94 @@
+"""``evaluate(..., out=...)``: results written into the caller's arrays
+are the bits of a new result on every backend, the arrays returned are the
+ones given, and arrays that cannot take the result are refused by name
+before anything is written."""
+
+import numpy as np
+import pytest
+
+from conftest import random_curves, random_params
+
+BACKENDS = ["gpu", "cpu", "cpu32", "reference"]
+
+
+@pytest.fixture(params=BACKENDS)
+def engine(request):
+    return request.getfixturevalue(request.param)
+
+
+def test_results_written_into_given_arrays_equal_new_ones(engine):
+    rng = np.random.default_rng(7)
+    for degree, dimension, rational in [(3, 2, False), (7, 3, True), (12, 1, False), (0, 4, True)]:
+        points, weights = random_curves(rng, 30, degree, dimension, rational)
+        fresh = engine.evaluate(points, weights, samples=19)
+        buffer = np.full_like(fresh, np.nan)
+        result = engine.evaluate(points, weights, samples=19, out=buffer)
+        assert result is buffer
+        np.testing.assert_array_equal(buffer, fresh)
+        # Reused: a second batch into the same memory.
+        params = random_params(rng, 19)
+        other, other_weights = random_curves(rng, 30, degree, dimension, rational)
+        again = engine.evaluate(other, other_weights, params=params, out=buffer)
+        assert again is buffer
+        np.testing.assert_array_equal(buffer, engine.evaluate(other, other_weights, params=params))
+        positions, slopes = engine.evaluate(points, weights, samples=19, derivatives=True)
+        pair = (np.full_like(positions, np.nan), np.full_like(slopes, np.nan))
+        got = engine.evaluate(points, weights, samples=19, derivatives=True, out=pair)
+        assert got[0] is pair[0] and got[1] is pair[1]
+        np.testing.assert_array_equal(pair[0], positions)
+        np.testing.assert_array_equal(pair[1], slopes)
+
+
+def test_ragged_results_written_into_given_arrays(engine):
+    rng = np.random.default_rng(11)
+    curves = [random_curves(rng, 1, degree, 2, False)[0][0] for degree in (1, 4, 0, 9)]
+    params = [random_params(rng, count) for count in (2, 7, 3, 33)]
+    fresh = engine.evaluate(curves, params=params, derivatives=True)
+    pair = (np.empty_like(fresh.positions), np.empty_like(fresh.derivatives))
+    got = engine.evaluate(curves, params=params, derivatives=True, out=pair)
+    assert got.positions is pair[0] and got.derivatives is pair[1]
+    np.testing.assert_array_equal(got.offsets, fresh.offsets)
+    np.testing.assert_array_equal(pair[0], fresh.positions)
+    np.testing.assert_array_equal(pair[1], fresh.derivatives)
+
+
+def test_arrays_that_cannot_take_the_result_are_refused_by_name(engine):
+    points = np.array([[[0.0, 0.0], [1.0, 2.0], [4.0, 0.0]]] * 3)
+    dtype = engine.evaluate(points, samples=5).dtype
+    other = np.float64 if dtype == np.float32 else np.float32
+    read_only = np.zeros((3, 5, 2), dtype)
+    read_only.flags.writeable = False
+    cases = [
+        (np.zeros((3, 5, 2), other), "out has dtype"),
+        (np.zeros((3, 4, 2), dtype), r"out has shape \(3, 4, 2\); the result has shape \(3, 5, 2\)"),
+        (np.zeros((3, 5, 4), dtype)[:, :, :2], "out must be C-contiguous"),
+        (read_only, "out must be writeable"),
+        ([[0.0] * 2] * 15, "out must be a numpy array; got list"),
+    ]
+    for out, message in cases:
+        sentinel = out.copy() if isinstance(out, np.ndarray) else None
+        with pytest.raises(ValueError, match=message):
+            engine.evaluate(points, samples=5, out=out)
+        if sentinel is not None:
+            np.testing.assert_array_equal(out, sentinel)
+    shared = np.zeros((3, 5, 2), dtype)
+    with pytest.raises(ValueError, match="share memory"):
+        engine.evaluate(points, samples=5, derivatives=True, out=(shared, shared))
+    with pytest.raises(ValueError, match="a pair"):
+        engine.evaluate(points, samples=5, derivatives=True, out=shared)
+    # Bad curves are refused as without `out`, naming the curve.
+    bad = points.copy()
+    bad[2, 1, 0] = np.inf
+    with pytest.raises(ValueError, match="curve 2"):
+        engine.evaluate(bad, samples=5, out=np.zeros((3, 5, 2), dtype))
+
+
+def test_the_native_call_refuses_overlapping_and_short_arrays(cpu):
+    coords = np.arange(12.0)
+    out = np.zeros(2 * 2 * 5)
+    with pytest.raises(ValueError, match="derivatives_out must be writeable and share memory with no other argument"):
+        cpu._native.evaluate_flat_into(out, out, coords, 2, curves=2, points_per_curve=3, samples=5)
+    with pytest.raises(ValueError, match="out must be writeable and share memory with no other argument"):
+        cpu._native.evaluate_flat_into(coords, None, coords, 2, curves=2, points_per_curve=3, samples=2)
+    with pytest.raises(ValueError, match="holds 7 values; this batch has 20 output scalars"):
+        cpu._native.evaluate_flat_into(np.zeros(7), None, coords, 2, curves=2, points_per_curve=3, samples=5)
