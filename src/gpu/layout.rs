@@ -4,9 +4,9 @@
 
 use bytemuck::{Pod, Zeroable};
 
-/// Where a [`Tile`]'s point count starts in `curve_and_count`: 5 bits of
-/// count (up to 32 points) above 27 bits of header index.
-pub const TILE_COUNT_SHIFT: u32 = 27;
+/// Where a [`Tile`]'s point count starts in `curve_and_count`: 6 bits of
+/// count (up to 64 points) above 26 bits of header index.
+pub const TILE_COUNT_SHIFT: u32 = 26;
 
 /// Flag bit in [`CurveHeader::shape`]: the curve has weights.
 pub const FLAG_RATIONAL: u32 = 1;

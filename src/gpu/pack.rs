@@ -10,7 +10,7 @@
 //! Inside a chunk, every curve's samples are cut into [`Tile`]s of at most
 //! [`TILE_POINTS`] consecutive samples; one kernel invocation evaluates one
 //! tile, so it loads the curve's header and control points once for up to
-//! 32 points. Tiles are grouped by degree into four tiers (degree <=
+//! 64 points. Tiles are grouped by degree into four tiers (degree <=
 //! [`LOW_DEGREE_MAX`], <= [`MEDIUM_DEGREE_MAX`], <= [`HIGH_DEGREE_MAX`],
 //! the rest), each dispatched to its own kernel. A tier whose curves in
 //! the whole batch all have one shape (degree, dimension, weights or not,
@@ -48,8 +48,14 @@ pub const GPU_MAX_WEIGHT_RATIO: f64 = 1_099_511_627_776.0;
 pub const WORKGROUP_SIZE: usize = 64;
 
 /// Samples one invocation evaluates: the header and control points are
-/// loaded once per tile of up to this many consecutive samples.
-pub const TILE_POINTS: usize = 32;
+/// loaded once per tile of up to this many consecutive samples. On
+/// lavapipe those loads cost more than the arithmetic of a cubic: 64
+/// samples of 300,000 cubics ran in 48 ms in tiles of 64 against 87 ms in
+/// tiles of 32 (the store-only floor, 42 and 38 ms).
+pub const TILE_POINTS: usize = 64;
+
+// A tile's point count, less one, fits the bits above the header index.
+const _: () = assert!(TILE_POINTS <= 1 << (32 - TILE_COUNT_SHIFT));
 
 /// The default [`crate::EvalOptions::specialise_from_work`]: a tier runs
 /// a pipeline specialised to its curves' shape when all the batch's curves
