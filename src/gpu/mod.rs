@@ -138,10 +138,6 @@ struct Inner {
     /// The first error that escaped every error scope, or the loss of the
     /// device, as reported by wgpu's callbacks; every operation checks it.
     escaped: Arc<Mutex<Option<Error>>>,
-    /// Taken by every operation on OpenGL, where wgpu-hal gives up (with a
-    /// panic) on a thread that waits over a second for the GL context while
-    /// another thread holds it, e.g. compiling a large kernel.
-    gl_operation: Mutex<()>,
     /// The outcome of the compensated-arithmetic self-test, run on first
     /// use (see [`Engine::compensated_arithmetic`]).
     compensation: std::sync::OnceLock<Result<(), String>>,
@@ -315,7 +311,6 @@ impl Engine {
                     && device_features.contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS),
                 readbacks: std::sync::atomic::AtomicU64::new(0),
                 escaped,
-                gl_operation: Mutex::new(()),
                 compensation: std::sync::OnceLock::new(),
                 compensated_shapes: Mutex::new(HashMap::new()),
                 compensated_checks: Mutex::new(()),
@@ -398,13 +393,18 @@ impl Engine {
         self.inner.max_chunk_bytes
     }
 
-    /// Serialises operations on OpenGL (see `Inner::gl_operation`); other
-    /// backends run them concurrently. Public operations take it once, at
-    /// their start, and never call each other while holding it.
-    pub(crate) fn exclusive(&self) -> Option<std::sync::MutexGuard<'_, ()>> {
+    /// Serialises operations on OpenGL; other backends run them
+    /// concurrently. wgpu-hal gives up (with a panic) on a thread that waits
+    /// more than a few seconds for the GL context while another thread holds
+    /// it, e.g. compiling a large kernel, so no two operations may reach the
+    /// context at once. One lock serves every engine of the process:
+    /// engines made by [`Engine::from_device`] share a device, and with it
+    /// its context. Public operations take it once, at their start, and
+    /// never call each other, or another engine, while holding it.
+    pub(crate) fn exclusive(&self) -> Option<std::sync::MutexGuard<'static, ()>> {
+        static GL_OPERATIONS: Mutex<()> = Mutex::new(());
         (self.inner.adapter_info.backend == wgpu::Backend::Gl).then(|| {
-            self.inner
-                .gl_operation
+            GL_OPERATIONS
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
         })
