@@ -88,8 +88,11 @@ fn wide_kernels_composed_for_one_degree_stop_there() {
                 .entry_points
                 .iter()
                 .any(|e| e.name == kernel.entry_point()));
-            // The high tier's registers come first in the plain modules.
-            let wide = &generated[generated.rfind("struct WideDegreeControl").unwrap()..];
+            let registers = match method {
+                Method::CompensatedDeCasteljau => "struct WideDegreeCompensated",
+                _ => "struct WideDegreeControl",
+            };
+            let wide = &generated[generated.find(registers).unwrap()..];
             assert!(
                 wide.contains(&format!("    p{degree}: ")),
                 "{method:?} {degree}"

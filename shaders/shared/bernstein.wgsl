@@ -32,7 +32,7 @@ struct MediumDegreeBernstein {
 }
 
 // For degrees 4 to 7.
-fn bernstein_coefficients(n: u32, c: MediumDegreeControl) -> MediumDegreeBernstein {
+fn bernstein_medium_coefficients(n: u32, c: MediumDegreeControl) -> MediumDegreeBernstein {
     let z = Homogeneous(vec4<f32>(0.0), 0.0);
     var q = MediumDegreeControl(c.p0, z, z, z, z, z, z, z);
     var e = MediumDegreeControl(z, z, z, z, z, z, z, z);
@@ -81,6 +81,11 @@ fn bernstein_medium_degree(n: u32, b: MediumDegreeBernstein, t: f32) -> Homogene
         derivative = scale(nest_medium_degree(n - 1u, b.e, t, u), f32(n));
     }
     return jet_of(position, derivative);
+}
+
+// The low tier sums its basis from the control points themselves.
+fn bernstein_low_coefficients(n: u32, c: LowDegreeControl) -> LowDegreeControl {
+    return c;
 }
 
 // Degrees 0 to 3 with the control points in registers and the basis

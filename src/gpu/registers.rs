@@ -15,6 +15,11 @@
 //! ([`RegisterTier::up_to`]): a run-time degree would run the top
 //! degree's triangle for every curve.
 //!
+//! The entry points of every register tier (low, medium, high and wide;
+//! for the compensated method low and wide) are generated here too
+//! ([`entry_point_source`]): the same skeleton for each, one invocation a
+//! tile, naming the tier's functions.
+//!
 //! Each degree performs the operations of the general tier on the same
 //! values in the same order, so the rounding counts, and the error bounds
 //! of [`super::accuracy`], are those of every other tier.
@@ -101,6 +106,10 @@ struct Triangle {
     zero: &'static str,
     /// Loads control point `i` of a tile's curve: `load(w, i)`.
     load: &'static str,
+    /// The registers' struct is `{Type}Degree{registers}`.
+    registers: &'static str,
+    /// The tier's loader is `{loader}_{tier}_degree`.
+    loader: &'static str,
     /// The function's name, before `_{tier}_degree`.
     function: &'static str,
     /// Its parameter after the degree and the control points.
@@ -117,6 +126,8 @@ const PLAIN: Triangle = Triangle {
     point_type: "Homogeneous",
     zero: "Homogeneous(vec4<f32>(0.0), 0.0)",
     load: "load_homogeneous",
+    registers: "Control",
+    loader: "load",
     function: "de_casteljau",
     parameter: "t: f32",
     prelude: "    let u = 1.0 - t;\n",
@@ -128,6 +139,8 @@ const COMPENSATED: Triangle = Triangle {
     point_type: "Compensated",
     zero: "Compensated(vec4<f32>(0.0), vec4<f32>(0.0), 0.0, 0.0)",
     load: "load_compensated",
+    registers: "Compensated",
+    loader: "load_compensated",
     function: "compensated",
     parameter: "f: StepFactors",
     prelude: "",
@@ -165,22 +178,24 @@ fn write_source(
         top,
     } = *tier;
     let registers = tier.registers();
+    let control = format!("{type_name}Degree{}", triangle.registers);
     writeln!(
         out,
         "// Degrees {first} to {top}: {registers} registers; the unused ones are zero."
     )?;
-    writeln!(out, "struct {type_name}DegreeControl {{")?;
+    writeln!(out, "struct {control} {{")?;
     for i in 0..registers {
         writeln!(out, "    p{i}: {},", triangle.point_type)?;
     }
     writeln!(out, "}}\n")?;
     writeln!(
         out,
-        "fn load_{name}_degree(w: TileWork) -> {type_name}DegreeControl {{"
+        "fn {}_{name}_degree(w: TileWork) -> {control} {{",
+        triangle.loader
     )?;
     writeln!(out, "    let z = {};", triangle.zero)?;
     let zeros = vec!["z"; registers].join(", ");
-    writeln!(out, "    var c = {type_name}DegreeControl({zeros});")?;
+    writeln!(out, "    var c = {control}({zeros});")?;
     for i in 0..registers {
         let load = format!("c.p{i} = {}(w, {i}u);", triangle.load);
         if i <= first {
@@ -216,8 +231,8 @@ fn write_de_casteljau(
     } = *tier;
     writeln!(
         out,
-        "fn {}_{name}_degree(n: u32, c: {type_name}DegreeControl, {}) -> HomogeneousJet {{",
-        triangle.function, triangle.parameter
+        "fn {}_{name}_degree(n: u32, c: {type_name}Degree{}, {}) -> HomogeneousJet {{",
+        triangle.function, triangle.registers, triangle.parameter
     )?;
     write!(out, "{}", triangle.prelude)?;
     let mut previous: Vec<String> = (0..=top).map(|i| format!("c.p{i}")).collect();
@@ -325,4 +340,48 @@ fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::f
         "    if (WITH_DERIVATIVES) {{\n        derivative = scale(nest_{name}_degree(n - 1u, b.e, t, u), f32(n));\n    }}"
     )?;
     writeln!(out, "    return jet_of(position, derivative);\n}}")
+}
+
+/// The entry point `entry` of a register tier's kernel for `method`: one
+/// invocation a tile of the tier (`tiles`, a lookup of `shared/batch.wgsl`
+/// such as `low_degree_tile`), whose control points it loads once (for
+/// Bernstein, also turned into the sum's coefficients), then evaluates
+/// and writes every point. `tier` names the functions it calls, e.g. for
+/// de Casteljau and `high`: `load_high_degree`, `de_casteljau_high_degree`.
+#[must_use]
+pub fn entry_point_source(method: Method, tier: &str, tiles: &str, entry: &str) -> String {
+    let (prepare, evaluate) = match method {
+        Method::DeCasteljau => (
+            format!("load_{tier}_degree(w)"),
+            format!("de_casteljau_{tier}_degree(w.degree, control, tile_parameter(w, k))"),
+        ),
+        Method::Bernstein => (
+            format!("bernstein_{tier}_coefficients(w.degree, load_{tier}_degree(w))"),
+            format!("bernstein_{tier}_degree(w.degree, control, tile_parameter(w, k))"),
+        ),
+        Method::CompensatedDeCasteljau => (
+            format!("load_compensated_{tier}_degree(w)"),
+            format!(
+                "compensated_{tier}_degree(w.degree, control, step_factors(tile_parameter(w, k), w.rational))"
+            ),
+        ),
+    };
+    format!(
+        "@compute @workgroup_size(WORKGROUP_SIZE)
+fn {entry}(
+    @builtin(workgroup_id) workgroup: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {{
+    let index = {tiles}(workgroup, lane);
+    if (index == NO_TILE) {{
+        return;
+    }}
+    let w = tile_work(index);
+    let control = {prepare};
+    for (var k = 0u; k < w.count; k++) {{
+        write_jet(w, k, {evaluate});
+    }}
+}}
+"
+    )
 }
