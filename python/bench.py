@@ -1,7 +1,7 @@
 """Benchmarks of the Python binding, side by side in one run:
 
 - 1M cubic 2D curves x 64 samples through gputess (auto, gpu, cpu in f32
-  and f64) against numpy's vectorised Bernstein evaluation (a (64, 4)
+  and f64; each also into a reused array, `out=`) against numpy's vectorised Bernstein evaluation (a (64, 4)
   basis matrix times the control points) and against NURBS-Python
   (geomdl) on a subset, per point;
 - the binding's overhead against the Rust bench (`gputess bench --json`,
@@ -97,6 +97,10 @@ def main() -> int:
     except gputess.DeviceError as e:
         print(f"no GPU row: {e}", file=sys.stderr)
     runs = {name: (lambda e=e: e.evaluate(points, samples=args.samples)) for name, e in engines.items()}
+    # The same into one reused array per engine (`out=`): no fresh pages.
+    for name, e in engines.items():
+        buffer = np.empty_like(e.evaluate(points[:1], samples=args.samples), shape=(args.curves, args.samples, 2))
+        runs[f"{name}-out"] = lambda e=e, buffer=buffer: e.evaluate(points, samples=args.samples, out=buffer)
     runs["numpy-bernstein-f64"] = lambda: numpy_bernstein(points, args.samples, np.float64)
     runs["numpy-bernstein-f32"] = lambda: numpy_bernstein(points, args.samples, np.float32)
     times = {name: [] for name in runs}
@@ -118,7 +122,14 @@ def main() -> int:
     rust = {}
     if Path(args.gputess).exists():
         rust = rust_bench(args.gputess, args.curves, args.samples, args.rounds)
-    pairs = [("gputess-cpu-f32", "cpu-f32"), ("gputess-cpu-f64", "cpu-f64"), ("gputess-gpu", "gpu-end-to-end")]
+    pairs = [
+        ("gputess-cpu-f32", "cpu-f32"),
+        ("gputess-cpu-f64", "cpu-f64"),
+        ("gputess-gpu", "gpu-end-to-end"),
+        ("gputess-cpu-f32-out", "cpu-f32-into"),
+        ("gputess-cpu-f64-out", "cpu-f64-into"),
+        ("gputess-gpu-out", "gpu-end-to-end-into"),
+    ]
     for py_id, rust_id in pairs:
         row = next((r for r in rows if r["id"] == py_id), None)
         if row and rust_id in rust:

@@ -297,7 +297,6 @@ fn evaluators_run_the_backend_they_name() {
 fn evaluators_write_into_caller_arrays() {
     use gputess::backend::{Backend, Evaluator, Output, OutputInto};
     let batch = random_batch(23, 150, 12, 30);
-    let scalars = batch.total_scalars();
     let options = with_derivatives();
     let mut evaluators = vec![
         Evaluator::new(Backend::Cpu, None).expect("cpu"),
@@ -308,93 +307,76 @@ fn evaluators_write_into_caller_arrays() {
         evaluators.push(Evaluator::from_engine(engine.clone()));
     }
     for evaluator in &evaluators {
-        let backend = evaluator.backend();
         let fresh = evaluator.evaluate(&batch, &options).expect("evaluate");
         let alone = evaluator
             .evaluate(&batch, &options.with_derivatives(false))
             .expect("positions");
-        match (&fresh, &alone) {
+        let mut f32s = vec![0.0f32; batch.total_scalars()];
+        let mut f64s = vec![0.0f64; batch.total_scalars()];
+        let (other, computes) = match (&fresh, &alone) {
             (Output::F32(fresh), Output::F32(alone)) => {
-                let (mut p, mut d) = (vec![f32::NAN; scalars], vec![f32::NAN; scalars]);
-                let out = OutputInto::F32 {
-                    positions: &mut p,
-                    derivatives: Some(&mut d),
-                };
-                evaluator
-                    .evaluate_into(&batch, &options, out)
-                    .expect("into");
-                assert_eq!(
-                    (&p[..], Some(&d[..])),
-                    (fresh.positions(), fresh.derivatives())
-                );
-                p.fill(f32::NAN);
-                let out = OutputInto::F32 {
-                    positions: &mut p,
+                check_into(evaluator, &batch, fresh, alone, f32::NAN, |p, d| {
+                    OutputInto::F32 {
+                        positions: p,
+                        derivatives: d,
+                    }
+                });
+                let other = OutputInto::F64 {
+                    positions: &mut f64s,
                     derivatives: None,
                 };
-                evaluator
-                    .evaluate_into(&batch, &options, out)
-                    .expect("into");
-                assert_eq!(&p[..], alone.positions(), "{backend}");
-                let mut wrong = vec![0.0f64; scalars];
-                let out = OutputInto::F64 {
-                    positions: &mut wrong,
-                    derivatives: None,
-                };
-                let e = evaluator.evaluate_into(&batch, &options, out).unwrap_err();
-                assert!(
-                    e.to_string()
-                        .contains("hold f64; this evaluator computes f32"),
-                    "{e}"
-                );
+                (other, "hold f64; this evaluator computes f32")
             }
             (Output::F64(fresh), Output::F64(alone)) => {
-                let (mut p, mut d) = (vec![f64::NAN; scalars], vec![f64::NAN; scalars]);
-                let out = OutputInto::F64 {
-                    positions: &mut p,
-                    derivatives: Some(&mut d),
-                };
-                evaluator
-                    .evaluate_into(&batch, &options, out)
-                    .expect("into");
-                assert_eq!(
-                    (&p[..], Some(&d[..])),
-                    (fresh.positions(), fresh.derivatives())
-                );
-                p.fill(f64::NAN);
-                let out = OutputInto::F64 {
-                    positions: &mut p,
-                    derivatives: None,
-                };
-                evaluator
-                    .evaluate_into(&batch, &options, out)
-                    .expect("into");
-                assert_eq!(&p[..], alone.positions(), "{backend}");
-                let mut short = vec![0.0f64; scalars - 1];
-                let out = OutputInto::F64 {
-                    positions: &mut p,
-                    derivatives: Some(&mut short),
-                };
-                match evaluator.evaluate_into(&batch, &options, out) {
-                    Err(Error::InvalidOption { option, .. }) => {
-                        assert_eq!(option, "derivatives", "{backend}");
+                check_into(evaluator, &batch, fresh, alone, f64::NAN, |p, d| {
+                    OutputInto::F64 {
+                        positions: p,
+                        derivatives: d,
                     }
-                    other => panic!("{backend}: a short array was taken: {other:?}"),
-                }
-                let mut wrong = vec![0.0f32; scalars];
-                let out = OutputInto::F32 {
-                    positions: &mut wrong,
+                });
+                let other = OutputInto::F32 {
+                    positions: &mut f32s,
                     derivatives: None,
                 };
-                let e = evaluator.evaluate_into(&batch, &options, out).unwrap_err();
-                assert!(
-                    e.to_string()
-                        .contains("hold f32; this evaluator computes f64"),
-                    "{e}"
-                );
+                (other, "hold f32; this evaluator computes f64")
             }
-            _ => panic!("{backend}: precision changed between calls"),
-        }
+            _ => panic!("{}: precision changed between calls", evaluator.backend()),
+        };
+        let e = evaluator
+            .evaluate_into(&batch, &options, other)
+            .unwrap_err();
+        assert!(e.to_string().contains(computes), "{e}");
+    }
+}
+
+/// [`Evaluator::evaluate_into`] through `wrap` (the arrays in the
+/// evaluator's precision) against `fresh` (with derivatives) and `alone`
+/// (positions only), then a derivatives array one value short.
+fn check_into<S: Copy + PartialEq + std::fmt::Debug>(
+    evaluator: &gputess::backend::Evaluator,
+    batch: &CurveBatch,
+    fresh: &Evaluated<S>,
+    alone: &Evaluated<S>,
+    unset: S,
+    wrap: for<'a> fn(&'a mut [S], Option<&'a mut [S]>) -> gputess::backend::OutputInto<'a>,
+) {
+    let backend = evaluator.backend();
+    let options = with_derivatives();
+    let scalars = batch.total_scalars();
+    let (mut p, mut d) = (vec![unset; scalars], vec![unset; scalars]);
+    let out = wrap(&mut p, Some(&mut d));
+    evaluator.evaluate_into(batch, &options, out).expect("into");
+    assert_eq!(p, fresh.positions(), "{backend}");
+    assert_eq!(Some(&d[..]), fresh.derivatives(), "{backend}");
+    p.fill(unset);
+    evaluator
+        .evaluate_into(batch, &options, wrap(&mut p, None))
+        .expect("positions into");
+    assert_eq!(p, alone.positions(), "{backend}");
+    let mut short = vec![unset; scalars - 1];
+    match evaluator.evaluate_into(batch, &options, wrap(&mut p, Some(&mut short))) {
+        Err(Error::InvalidOption { option, .. }) => assert_eq!(option, "derivatives"),
+        other => panic!("{backend}: a short array was taken: {other:?}"),
     }
 }
 

@@ -21,6 +21,7 @@ device failure raises ``gputess.DeviceError``.
 
 from __future__ import annotations
 
+import functools
 import os
 import threading
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
@@ -337,6 +338,38 @@ def _offsets(counts: np.ndarray) -> np.ndarray:
 # The engine.
 
 
+def _borrow_conflicts_as_value_errors(method: Any) -> Any:
+    """``method`` of the native module, raising ``ValueError`` where
+    rust-numpy refuses to read an array argument because another call,
+    still running on another thread, is writing into it (its ``out=``):
+    the one way that check fails on arrays the wrapper hands over."""
+
+    @functools.wraps(method)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return method(*args, **kwargs)
+        except TypeError as e:
+            if "already borrowed" not in str(e):
+                raise
+            raise ValueError(
+                "an array argument is in use: another call still running writes into it (out=); "
+                "pass a copy, or wait for that call to return"
+            ) from None
+
+    return call
+
+
+class _NativeEngine:
+    """The native engine, its calls wrapped by
+    :func:`_borrow_conflicts_as_value_errors`."""
+
+    def __init__(self, backend: str, precision: Optional[str]) -> None:
+        self._engine = _native.Engine(backend, precision)
+
+    def __getattr__(self, name: str) -> Any:
+        return _borrow_conflicts_as_value_errors(getattr(self._engine, name))
+
+
 class Engine:
     """An engine opened once and reused for many calls.
 
@@ -363,7 +396,7 @@ class Engine:
             raise ValueError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
         if precision is not None and (not isinstance(precision, str) or precision not in ("f32", "f64")):
             raise ValueError(f"precision {precision!r}: expected None, 'f32' or 'f64'")
-        self._native = _native.Engine(backend, precision)
+        self._native = _NativeEngine(backend, precision)
 
     def info(self) -> Dict[str, Any]:
         """``backend`` (never ``"auto"``), ``precision``, ``reason`` (one
@@ -477,6 +510,8 @@ class Engine:
                 raise ValueError(f"{name} has shape {array.shape}; the result has shape {shape}")
             if not array.flags.c_contiguous:
                 raise ValueError(f"{name} must be C-contiguous")
+            if not array.flags.aligned:
+                raise ValueError(f"{name} must be aligned to its dtype")
             if not array.flags.writeable:
                 raise ValueError(f"{name} must be writeable")
         arrays = [array for _, array in named]
@@ -700,7 +735,7 @@ def error_bounds(points: Any, params: Any, weights: Any = None, *, kind: str = "
         raise ValueError("error_bounds takes a uniform batch of shape (curves, points, dimension)")
     p = _float_array(params, "params", "shape (samples,)")
     _check_rank(p, 1, "params", "(samples,)")
-    pos, der = _native.error_bounds(
+    pos, der = _borrow_conflicts_as_value_errors(_native.error_bounds)(
         curves.coords,
         curves.dimension,
         curves.layout["curves"],

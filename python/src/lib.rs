@@ -115,9 +115,13 @@ fn writeable<'py, T: Element>(
         ))
     })?;
     array.try_readwrite().map_err(|e| {
-        PyValueError::new_err(format!(
-            "{name} must be writeable and share memory with no other argument ({e})"
-        ))
+        PyValueError::new_err(match e {
+            numpy::BorrowError::NotWriteable => format!("{name} must be writeable"),
+            _ => format!(
+                "{name} is in use: it shares memory with another argument of this call, \
+                 or with an array that another call still running reads or writes"
+            ),
+        })
     })
 }
 
@@ -128,7 +132,25 @@ fn slice_mut<'a, T: Element>(
 ) -> PyResult<&'a mut [T]> {
     array
         .as_slice_mut()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous")))
+        .map_err(|_| PyValueError::new_err(format!("{name} must be C-contiguous and aligned")))
+}
+
+/// Runs `f` on the values of `out` and of `derivatives_out` (when given),
+/// both borrowed for writing as arrays of `T` ([`writeable`]).
+fn with_writeable<T: Element>(
+    out: &Bound<'_, PyAny>,
+    derivatives_out: Option<&Bound<'_, PyAny>>,
+    f: impl FnOnce(&mut [T], Option<&mut [T]>) -> PyResult<()>,
+) -> PyResult<()> {
+    let mut positions = writeable::<T>(out, "out")?;
+    let mut derivatives = derivatives_out
+        .map(|d| writeable::<T>(d, "derivatives_out"))
+        .transpose()?;
+    let derivatives = derivatives
+        .as_mut()
+        .map(|d| slice_mut(d, "derivatives_out"))
+        .transpose()?;
+    f(slice_mut(&mut positions, "out")?, derivatives)
 }
 
 /// The sampling of an `evaluate_flat*` call: `samples`, or `params` (with
@@ -580,29 +602,19 @@ impl Engine {
         };
         match self.evaluator.precision() {
             Precision::F32 => {
-                let mut positions = writeable::<f32>(out, "out")?;
-                let mut derivatives = derivatives_out
-                    .map(|d| writeable::<f32>(d, "derivatives_out"))
-                    .transpose()?;
-                run(OutputInto::F32 {
-                    positions: slice_mut(&mut positions, "out")?,
-                    derivatives: derivatives
-                        .as_mut()
-                        .map(|d| slice_mut(d, "derivatives_out"))
-                        .transpose()?,
+                with_writeable::<f32>(out, derivatives_out, |positions, derivatives| {
+                    run(OutputInto::F32 {
+                        positions,
+                        derivatives,
+                    })
                 })
             }
             Precision::F64 => {
-                let mut positions = writeable::<f64>(out, "out")?;
-                let mut derivatives = derivatives_out
-                    .map(|d| writeable::<f64>(d, "derivatives_out"))
-                    .transpose()?;
-                run(OutputInto::F64 {
-                    positions: slice_mut(&mut positions, "out")?,
-                    derivatives: derivatives
-                        .as_mut()
-                        .map(|d| slice_mut(d, "derivatives_out"))
-                        .transpose()?,
+                with_writeable::<f64>(out, derivatives_out, |positions, derivatives| {
+                    run(OutputInto::F64 {
+                        positions,
+                        derivatives,
+                    })
                 })
             }
         }

@@ -62,6 +62,7 @@ def test_arrays_that_cannot_take_the_result_are_refused_by_name(engine):
         (np.zeros((3, 5, 2), other), "out has dtype"),
         (np.zeros((3, 4, 2), dtype), r"out has shape \(3, 4, 2\); the result has shape \(3, 5, 2\)"),
         (np.zeros((3, 5, 4), dtype)[:, :, :2], "out must be C-contiguous"),
+        (unaligned(dtype, (3, 5, 2)), "out must be aligned"),
         (read_only, "out must be writeable"),
         ([[0.0] * 2] * 15, "out must be a numpy array; got list"),
     ]
@@ -86,9 +87,42 @@ def test_arrays_that_cannot_take_the_result_are_refused_by_name(engine):
 def test_the_native_call_refuses_overlapping_and_short_arrays(cpu):
     coords = np.arange(12.0)
     out = np.zeros(2 * 2 * 5)
-    with pytest.raises(ValueError, match="derivatives_out must be writeable and share memory with no other argument"):
+    in_use = "is in use: it shares memory with another argument of this call"
+    with pytest.raises(ValueError, match=f"derivatives_out {in_use}"):
         cpu._native.evaluate_flat_into(out, out, coords, 2, curves=2, points_per_curve=3, samples=5)
-    with pytest.raises(ValueError, match="out must be writeable and share memory with no other argument"):
+    with pytest.raises(ValueError, match=f"out {in_use}"):
         cpu._native.evaluate_flat_into(coords, None, coords, 2, curves=2, points_per_curve=3, samples=2)
+    read_only = np.zeros(20)
+    read_only.flags.writeable = False
+    with pytest.raises(ValueError, match="out must be writeable"):
+        cpu._native.evaluate_flat_into(read_only, None, coords, 2, curves=2, points_per_curve=3, samples=5)
+    with pytest.raises(ValueError, match="out must be C-contiguous and aligned"):
+        cpu._native.evaluate_flat_into(unaligned(np.float64, (20,)), None, coords, 2, curves=2, points_per_curve=3, samples=5)
     with pytest.raises(ValueError, match="holds 7 values; this batch has 20 output scalars"):
         cpu._native.evaluate_flat_into(np.zeros(7), None, coords, 2, curves=2, points_per_curve=3, samples=5)
+
+
+def unaligned(dtype, shape):
+    """A C-contiguous array of `shape` one byte off its dtype's alignment."""
+    dtype = np.dtype(dtype)
+    count = int(np.prod(shape))
+    return np.frombuffer(bytearray(count * dtype.itemsize + 1), dtype=dtype, offset=1, count=count).reshape(shape)
+
+
+def test_arrays_in_use_by_another_call_are_value_errors():
+    """rust-numpy refuses to read an array that another running call is
+    writing into (``out=``) with a TypeError; the package raises ValueError
+    for that one case and lets every other TypeError through."""
+    from gputess import _borrow_conflicts_as_value_errors as wrap
+
+    def conflict():
+        raise TypeError("The given array is already borrowed")
+
+    def other():
+        raise TypeError("unrelated")
+
+    with pytest.raises(ValueError, match="an array argument is in use: another call still running writes into it"):
+        wrap(conflict)()
+    with pytest.raises(TypeError, match="unrelated"):
+        wrap(other)()
+    assert wrap(lambda x, y=1: x + y)(2, y=3) == 5
