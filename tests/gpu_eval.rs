@@ -818,6 +818,36 @@ fn compensated_kernels_specialised_to_one_shape_meet_their_bound() {
     );
 }
 
+/// An evaluation builds the pipelines of the tiers its chunks have tiles
+/// in, no others: cubics wait for no kernel of a higher tier.
+#[test]
+fn pipelines_are_built_only_for_tiers_with_tiles() {
+    let Some(shared) = engine() else { return };
+    let fresh = engine_sharing(shared, &EngineOptions::new(), "engine");
+    let count = || fresh.pipelines_built().expect("pipeline count");
+    let generic = EvalOptions::new().with_specialised_kernels(false);
+    let built = |degrees: &[usize]| {
+        let before = count();
+        let mut batch = CurveBatch::new();
+        for (k, &degree) in degrees.iter().enumerate() {
+            let coords: Vec<f64> = (0..(degree + 1) * 2)
+                .map(|i| ((k * 31 + i) as f64 * 0.37).sin())
+                .collect();
+            batch
+                .push_flat(2, &coords, None, Sampling::Uniform(40))
+                .expect("a valid curve");
+        }
+        let out = fresh.evaluate(&batch, &generic).expect("evaluate");
+        check_against_reference(&batch, &out, Method::DeCasteljau);
+        count() - before
+    };
+    assert_eq!(built(&[3, 1]), 1, "low tier only");
+    assert_eq!(built(&[2]), 0, "built already");
+    assert_eq!(built(&[20]), 1, "general tier");
+    assert_eq!(built(&[5, 10, 0]), 2, "medium and high tiers");
+    assert_eq!(built(&[7, 12, 31, 3]), 0, "every tier built");
+}
+
 /// `curves` random curves of one shape `(degree, dimension, rational,
 /// explicit parameters)` with `samples` uniform samples, or as many random
 /// explicit parameters.

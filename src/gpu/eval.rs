@@ -141,8 +141,9 @@ pub struct DeviceChunk {
     /// Derivatives in the same layout, when requested.
     pub derivatives: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
-    /// Each tier's kernel (specialised to the chunk's shapes).
-    pipelines: [wgpu::ComputePipeline; TIERS],
+    /// Each tier's kernel (specialised to the chunk's shapes), for the
+    /// tiers with tiles.
+    pipelines: [Option<wgpu::ComputePipeline>; TIERS],
     grids: [(u32, u32); TIERS],
 }
 
@@ -206,7 +207,9 @@ impl DeviceEvaluation {
                     .pipelines
                     .iter()
                     .zip(chunk.grids)
-                    .map(|(pipeline, grid)| (pipeline, &chunk.bind_group, grid))
+                    .filter_map(|(pipeline, grid)| {
+                        pipeline.as_ref().map(|p| (p, &chunk.bind_group, grid))
+                    })
             })
             .collect();
         self.engine
@@ -333,12 +336,14 @@ const TIMESTAMP_BYTES: u64 = 8;
 /// Each tier's kernel over its range of the chunk's tiles.
 fn encode_chunk(
     encoder: &mut wgpu::CommandEncoder,
-    pipelines: &[wgpu::ComputePipeline; TIERS],
+    pipelines: &[Option<wgpu::ComputePipeline>; TIERS],
     bind_group: &wgpu::BindGroup,
     grids: [(u32, u32); TIERS],
 ) {
     for (pipeline, grid) in pipelines.iter().zip(grids) {
-        encode_dispatch(encoder, pipeline, bind_group, grid);
+        if let Some(pipeline) = pipeline {
+            encode_dispatch(encoder, pipeline, bind_group, grid);
+        }
     }
 }
 
@@ -555,7 +560,7 @@ impl Engine {
             k += 1;
             let out_bytes = chunk.scalar_count as u64 * 4;
             // Built outside the error scopes, which must be popped in order.
-            let pipelines = self.eval_pipelines(options, &chunk.shapes)?;
+            let pipelines = self.eval_pipelines(options, &chunk.shapes, &chunk.grids)?;
             let scope = self.push_scopes();
             let device = &self.inner.device;
             let inputs = self.stream_inputs(slot, &chunk);
@@ -669,7 +674,7 @@ impl Engine {
         let device = &self.inner.device;
         let mut chunks = Vec::new();
         for chunk in self.planner(batch, u64::MAX, options) {
-            let pipelines = match self.eval_pipelines(options, &chunk.shapes) {
+            let pipelines = match self.eval_pipelines(options, &chunk.shapes, &chunk.grids) {
                 Ok(pipelines) => pipelines,
                 Err(e) => {
                     // The scopes must be popped, in order, before leaving.
@@ -922,9 +927,11 @@ impl Engine {
     }
 
     /// The low, medium, high and general kernels of `options.method` for
-    /// a chunk whose tiers have the curve `shapes` (see
-    /// [`PackedChunk::shapes`]): a tier of one shape runs a pipeline
-    /// specialised to it, unless `options` rule that out. A compensated
+    /// a chunk whose tiers have the workgroup `grids` and the curve
+    /// `shapes` (see [`PackedChunk::grids`] and [`PackedChunk::shapes`]),
+    /// built only for tiers with tiles (`None` for the others): a tier of
+    /// one shape runs a pipeline specialised to it, unless `options` rule
+    /// that out. A compensated
     /// kernel is specialised only to a shape whose check passed
     /// ([`Engine::check_compensated_shapes`]): its error terms rely on the
     /// compiler keeping every operation, whatever constants it sees.
@@ -932,51 +939,39 @@ impl Engine {
         &self,
         options: &EvalOptions,
         shapes: &[Option<u32>; TIERS],
-    ) -> Result<[wgpu::ComputePipeline; TIERS], Error> {
-        let pipeline = |tier: Tier| {
-            let shape = shapes[tier.index()];
-            // The general tier, specialised, keeps its control points in
-            // registers (the wide kernels; see `gpu::registers`).
-            let tier = match tier {
+        grids: &[(u32, u32); TIERS],
+    ) -> Result<[Option<wgpu::ComputePipeline>; TIERS], Error> {
+        let compensated = options.method == Method::CompensatedDeCasteljau;
+        let mut pipelines: [Option<wgpu::ComputePipeline>; TIERS] = Default::default();
+        for tier in Tier::ALL {
+            let (x, y) = grids[tier.index()];
+            if x == 0 || y == 0 {
+                // Nothing to dispatch, nothing to build: a batch of cubics
+                // never waits for the general tier's kernel.
+                continue;
+            }
+            let shape = shapes[tier.index()].filter(|&shape| {
+                !compensated
+                    || options.self_test
+                    || self.compensated_shape_passed(shape, options.derivatives)
+            });
+            let kernel_tier = match tier {
+                // Specialised, the general tier keeps its control points
+                // in registers (the wide kernels; see `gpu::registers`).
                 Tier::General if shape.is_some() => Tier::Wide,
+                // The compensated method has no medium or high kernel
+                // (see `planner`): the general one takes those tiles.
+                Tier::Medium | Tier::High if compensated => Tier::General,
                 other => other,
             };
             let kernel = Kernel::Eval {
                 method: options.method,
-                tier,
+                tier: kernel_tier,
             };
-            self.specialised_pipeline(kernel, options.derivatives, shape)
-        };
-        if options.method == Method::CompensatedDeCasteljau {
-            // No medium or high tier (see `planner`): their dispatches are
-            // empty.
-            // Specialised only to shapes whose check passed (or, in the
-            // check itself, to the shape it checks).
-            let build = |tier: Tier| {
-                let shape = shapes[tier.index()].filter(|&shape| {
-                    options.self_test || self.compensated_shape_passed(shape, options.derivatives)
-                });
-                // Specialised, the general tier keeps its triangles in
-                // registers (see `gpu::registers::COMPENSATED_WIDE`).
-                let tier = match tier {
-                    Tier::General if shape.is_some() => Tier::Wide,
-                    other => other,
-                };
-                let kernel = Kernel::Eval {
-                    method: options.method,
-                    tier,
-                };
-                self.specialised_pipeline(kernel, options.derivatives, shape)
-            };
-            let general = build(Tier::General)?;
-            return Ok([build(Tier::Low)?, general.clone(), general.clone(), general]);
+            pipelines[tier.index()] =
+                Some(self.specialised_pipeline(kernel, options.derivatives, shape)?);
         }
-        Ok([
-            pipeline(Tier::Low)?,
-            pipeline(Tier::Medium)?,
-            pipeline(Tier::High)?,
-            pipeline(Tier::General)?,
-        ])
+        Ok(pipelines)
     }
 
     /// Chunks of at most `max_bytes` per array (and the engine's limit).
