@@ -400,8 +400,11 @@ class Engine:
 
     def info(self) -> Dict[str, Any]:
         """``backend`` (never ``"auto"``), ``precision``, ``reason`` (one
-        sentence: why this backend) and ``adapter`` (name, backend,
-        device_type, driver of the GPU, or ``None`` when none is open)."""
+        sentence: why this backend), ``adapter`` (name, backend,
+        device_type, driver of the GPU, or ``None`` when none is open) and
+        ``pipelines_built`` (the compute pipelines the GPU engine has built
+        so far, one per kernel and curve shape it specialised to; ``None``
+        without a GPU)."""
         info = self._native.info()
         if info["reason"].startswith("--backend"):
             # The engine words it for the command line.
@@ -424,6 +427,7 @@ class Engine:
         derivatives: bool = False,
         max_output_bytes: Optional[int] = None,
         out: Any = None,
+        specialise_from_work: Optional[int] = None,
     ) -> Union[np.ndarray, Tuple[np.ndarray, np.ndarray], Ragged]:
         """Evaluates every curve at its parameters.
 
@@ -454,6 +458,16 @@ class Engine:
         (wrapped in a :class:`Ragged` for a ragged batch), and
         ``max_output_bytes`` does not apply to them.
 
+        ``specialise_from_work``: on the GPU, the work from which a batch
+        (or its part in one degree tier) whose curves share one shape runs
+        a pipeline specialised to that shape, built at first use and kept
+        by the engine; the work is ``curves x samples x (degree + 1)^2``
+        for de Casteljau (see the README's "Kernels specialised to one
+        curve shape"). ``None`` is the engine's default (2^28); ``0``
+        specialises every such batch, worth it for an engine that
+        evaluates batches of one shape again and again. The CPU backends
+        ignore it.
+
         >>> engine = Engine(backend="cpu")
         >>> buffer = np.empty((1, 3, 1))
         >>> engine.evaluate(np.array([[[0.0], [2.0]]]), samples=3, out=buffer) is buffer
@@ -463,8 +477,9 @@ class Engine:
         """
         curves = _curves(points, weights)
         sampling, counts = _sampling(curves, samples, params)
+        work = _optional_integer(specialise_from_work, "specialise_from_work", 0, U64_MAX)
         if out is not None:
-            return self._evaluate_into(curves, sampling, counts, method, _flag(derivatives, "derivatives"), out)
+            return self._evaluate_into(curves, sampling, counts, method, _flag(derivatives, "derivatives"), out, work)
         positions, slopes = self._native.evaluate_flat(
             curves.coords,
             curves.dimension,
@@ -472,6 +487,7 @@ class Engine:
             method=_method(method),
             derivatives=_flag(derivatives, "derivatives"),
             max_output_bytes=_optional_integer(max_output_bytes, "max_output_bytes", 0, U64_MAX),
+            specialise_from_work=work,
             **curves.layout,
             **sampling,
         )
@@ -485,7 +501,14 @@ class Engine:
         return positions
 
     def _evaluate_into(
-        self, curves: _Curves, sampling: Dict[str, Any], counts: np.ndarray, method: str, derivatives: bool, out: Any
+        self,
+        curves: _Curves,
+        sampling: Dict[str, Any],
+        counts: np.ndarray,
+        method: str,
+        derivatives: bool,
+        out: Any,
+        specialise_from_work: Optional[int],
     ) -> Union[np.ndarray, Tuple[np.ndarray, np.ndarray], Ragged]:
         """:meth:`evaluate` into ``out``, checked here so that the native
         call gets flat views of exactly these arrays."""
@@ -524,6 +547,7 @@ class Engine:
             curves.dimension,
             weights=curves.weights,
             method=_method(method),
+            specialise_from_work=specialise_from_work,
             **curves.layout,
             **sampling,
         )

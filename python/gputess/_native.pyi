@@ -35,6 +35,7 @@ class Engine:
         method: str = "de-casteljau",
         derivatives: bool = False,
         max_output_bytes: Optional[int] = None,
+        specialise_from_work: Optional[int] = None,
     ) -> Tuple[np.ndarray, Optional[np.ndarray]]: ...
     def evaluate_flat_into(
         self,
@@ -50,6 +51,7 @@ class Engine:
         params: Optional[Flat] = None,
         param_counts: Optional[Counts] = None,
         method: str = "de-casteljau",
+        specialise_from_work: Optional[int] = None,
     ) -> None: ...
     def arclength(
         self,

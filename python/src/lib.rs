@@ -198,6 +198,17 @@ fn parse_method(name: &str) -> PyResult<Method> {
     }
 }
 
+/// The options of an `evaluate_flat*` call: its method, and the work from
+/// which the GPU specialises a pipeline to a tier's one curve shape
+/// (`None`: the default).
+fn eval_options(method: &str, specialise_from_work: Option<u64>) -> PyResult<EvalOptions> {
+    let options = EvalOptions::new().with_method(parse_method(method)?);
+    Ok(match specialise_from_work {
+        Some(work) => options.with_specialise_from_work(work),
+        None => options,
+    })
+}
+
 fn parse_precision(name: Option<&str>) -> PyResult<Option<Precision>> {
     match name {
         None => Ok(None),
@@ -474,8 +485,9 @@ impl Engine {
         })
     }
 
-    /// `backend`, `precision`, `reason` and `adapter` (a dict, or `None`
-    /// when the backend opened no GPU).
+    /// `backend`, `precision`, `reason`, `adapter` (a dict, or `None`
+    /// when the backend opened no GPU) and `pipelines_built` (the GPU
+    /// engine's compute pipelines so far, or `None`).
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let info = PyDict::new(py);
         info.set_item("backend", self.evaluator.backend().to_string())?;
@@ -491,8 +503,15 @@ impl Engine {
                 adapter.set_item("driver", &a.driver)?;
                 adapter.set_item("driver_info", &a.driver_info)?;
                 info.set_item("adapter", adapter)?;
+                info.set_item(
+                    "pipelines_built",
+                    engine.pipelines_built().map_err(py_error)?,
+                )?;
             }
-            None => info.set_item("adapter", py.None())?,
+            None => {
+                info.set_item("adapter", py.None())?;
+                info.set_item("pipelines_built", py.None())?;
+            }
         }
         Ok(info)
     }
@@ -502,7 +521,8 @@ impl Engine {
     #[pyo3(signature = (
         coords, dimension, curves = None, points_per_curve = None, counts = None,
         weights = None, samples = None, params = None, param_counts = None,
-        method = "de-casteljau", derivatives = false, max_output_bytes = None
+        method = "de-casteljau", derivatives = false, max_output_bytes = None,
+        specialise_from_work = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn evaluate_flat(
@@ -520,6 +540,7 @@ impl Engine {
         method: &str,
         derivatives: bool,
         max_output_bytes: Option<u64>,
+        specialise_from_work: Option<u64>,
     ) -> PyResult<(Py<PyAny>, Option<Py<PyAny>>)> {
         let flat = FlatCurves::new(
             &coords,
@@ -530,9 +551,7 @@ impl Engine {
             &weights,
         )?;
         let sampling = sampling_spec(samples, &params, &param_counts)?;
-        let mut options = EvalOptions::new()
-            .with_method(parse_method(method)?)
-            .with_derivatives(derivatives);
+        let mut options = eval_options(method, specialise_from_work)?.with_derivatives(derivatives);
         if let Some(cap) = max_output_bytes {
             options = options.with_max_output_bytes(cap);
         }
@@ -563,7 +582,7 @@ impl Engine {
     #[pyo3(signature = (
         out, derivatives_out, coords, dimension, curves = None, points_per_curve = None,
         counts = None, weights = None, samples = None, params = None, param_counts = None,
-        method = "de-casteljau"
+        method = "de-casteljau", specialise_from_work = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn evaluate_flat_into(
@@ -581,6 +600,7 @@ impl Engine {
         params: Option<PyReadonlyArray1<'_, f64>>,
         param_counts: Option<PyReadonlyArray1<'_, u64>>,
         method: &str,
+        specialise_from_work: Option<u64>,
     ) -> PyResult<()> {
         let flat = FlatCurves::new(
             &coords,
@@ -591,7 +611,7 @@ impl Engine {
             &weights,
         )?;
         let sampling = sampling_spec(samples, &params, &param_counts)?;
-        let options = EvalOptions::new().with_method(parse_method(method)?);
+        let options = eval_options(method, specialise_from_work)?;
         let run = |into: OutputInto<'_>| {
             py.detach(|| {
                 self.with_batch(flat, sampling, |batch| {

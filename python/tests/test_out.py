@@ -126,3 +126,31 @@ def test_arrays_in_use_by_another_call_are_value_errors():
     with pytest.raises(TypeError, match="unrelated"):
         wrap(other)()
     assert wrap(lambda x, y=1: x + y)(2, y=3) == 5
+
+
+def test_specialise_from_work_zero_specialises_small_batches(gpu, cpu):
+    """The default threshold leaves a small batch on the generic kernels;
+    ``specialise_from_work=0`` builds one pipeline for its one shape, once,
+    with the generic kernels' bits on a software adapter (and within the
+    same bounds elsewhere)."""
+    rng = np.random.default_rng(5)
+    points, weights = random_curves(rng, 6, 6, 3, True)
+    params = random_params(rng, 9)
+    built = lambda: gpu.info()["pipelines_built"]
+    generic = gpu.evaluate(points, weights, params=params)
+    before = built()
+    np.testing.assert_array_equal(gpu.evaluate(points, weights, params=params), generic)
+    assert built() == before
+    specialised = gpu.evaluate(points, weights, params=params, specialise_from_work=0)
+    assert built() == before + 1
+    gpu.evaluate(points, weights, params=params, specialise_from_work=0, out=np.empty_like(generic))
+    assert built() == before + 1
+    if gpu.info()["adapter"]["device_type"] == "Cpu":
+        np.testing.assert_array_equal(specialised, generic)
+    assert cpu.info()["pipelines_built"] is None
+    np.testing.assert_array_equal(
+        cpu.evaluate(points, weights, params=params, specialise_from_work=0), cpu.evaluate(points, weights, params=params)
+    )
+    for bad in (-1, 2**64, 1.5, "0"):
+        with pytest.raises(ValueError, match="specialise_from_work"):
+            gpu.evaluate(points, weights, params=params, specialise_from_work=bad)
