@@ -1,12 +1,13 @@
 // Compensated de Casteljau (Graillat, Langlois and Louvet; Jiang et al.
 // 2010): every level's rounding errors are computed exactly by error-free
 // transformations and carried in a second triangle, which is added to the
-// result at the end. One invocation evaluates one tile: degrees 0-3 in
-// registers (the low tier), higher degrees with the control points and
-// both triangles in local arrays (the general tier; the host routes the
-// medium and high degrees there), or, in pipelines specialised to one
-// degree, in registers (the wide tier). gpu::registers generates the wide
-// tier's functions and the entry points of both register tiers.
+// result at the end. One invocation evaluates one tile: degrees 0-3 (the
+// low tier) and 4-7 (the medium tier) in registers, higher degrees with
+// the control points and both triangles in local arrays (the general
+// tier; the host routes the high degrees there), or, in pipelines
+// specialised to one degree, in registers (the wide tier).
+// gpu::registers generates the medium and wide tiers' functions and the
+// entry points of the three register tiers.
 //
 // The error-free transformations hold only if the compiler keeps every
 // operation as written: no contraction into fma, no reassociation. The
@@ -202,7 +203,7 @@ fn compensated_low_degree(n: u32, c: LowDegreeCompensated, f: StepFactors) -> Ho
     }
 }
 
-// Degrees above LOW_DEGREE_MAX: the control points and the triangles in
+// Degrees above MEDIUM_DEGREE_MAX: the control points and the triangles in
 // local arrays, one array per kind of value (an array of `Compensated`
 // structs measured 30-45% slower on lavapipe at degrees 7 to 15).
 fn compensated_tile(index: u32) {

@@ -959,9 +959,9 @@ impl Engine {
                 // Specialised, the general tier keeps its control points
                 // in registers (the wide kernels; see `gpu::registers`).
                 Tier::General if shape.is_some() => Tier::Wide,
-                // The compensated method has no medium or high kernel
-                // (see `planner`): the general one takes those tiles.
-                Tier::Medium | Tier::High if compensated => Tier::General,
+                // The compensated method has no high kernel (see
+                // `planner`): the general one takes those tiles.
+                Tier::High if compensated => Tier::General,
                 other => other,
             };
             let kernel = Kernel::Eval {
@@ -988,11 +988,12 @@ impl Engine {
             self.inner.max_workgroups_per_dimension,
         )
         .specialising(method, options.specialise_from_work);
-        // The compensated kernels have a low tier in registers and a
-        // general one: the general one takes lavapipe seconds to build, a
-        // medium tier would add as much again.
+        // The compensated kernels have a low and a medium tier in
+        // registers, then the general one: a high tier in registers with a
+        // run-time degree would run the degree-15 triangles for a curve of
+        // degree 8, and take seconds to build on lavapipe.
         if method == Method::CompensatedDeCasteljau {
-            planner.without_medium_tier()
+            planner.without_high_tier()
         } else {
             planner
         }

@@ -125,11 +125,10 @@ pub(crate) fn tier(degree: usize) -> usize {
 }
 
 /// The tier whose kernel evaluates curve `e`: by its degree, with the
-/// medium and high tiers folded into the general one for kernels without
-/// them.
-fn kernel_tier(e: &CurveEntry, no_medium_tier: bool) -> usize {
+/// high tier folded into the general one for kernels without it.
+fn kernel_tier(e: &CurveEntry, no_high_tier: bool) -> usize {
     match tier(e.degree as usize) {
-        1 | 2 if no_medium_tier => 3,
+        2 if no_high_tier => 3,
         other => other,
     }
 }
@@ -380,7 +379,7 @@ pub(crate) struct ChunkPlanner<'a> {
     next_scalar: usize,
     /// Puts medium- and high-degree tiles in the general tier (kernels
     /// with no such tiers: fewer pipelines to build).
-    no_medium_tier: bool,
+    no_high_tier: bool,
     /// Per tier, the shape of all the batch's curves in it, where they
     /// have enough points to run a specialised pipeline (found before the
     /// first chunk).
@@ -395,9 +394,9 @@ pub(crate) struct ChunkPlanner<'a> {
 }
 
 impl<'a> ChunkPlanner<'a> {
-    /// Routes medium- and high-degree tiles to the general tier.
-    pub fn without_medium_tier(mut self) -> Self {
-        self.no_medium_tier = true;
+    /// Routes high-degree tiles to the general tier.
+    pub fn without_high_tier(mut self) -> Self {
+        self.no_high_tier = true;
         self
     }
 
@@ -421,7 +420,7 @@ impl<'a> ChunkPlanner<'a> {
             sample: 0,
             next_point: 0,
             next_scalar: 0,
-            no_medium_tier: false,
+            no_high_tier: false,
             batch_shapes: None,
             specialise: None,
             blocks: Vec::new(),
@@ -438,7 +437,7 @@ impl<'a> ChunkPlanner<'a> {
 
     /// The tier whose kernel evaluates curve `e`.
     fn tier_of(&self, e: &CurveEntry) -> usize {
-        kernel_tier(e, self.no_medium_tier)
+        kernel_tier(e, self.no_high_tier)
     }
 
     /// Per tier, the shape shared by all the batch's curves in it, where
@@ -535,7 +534,7 @@ impl<'a> ChunkPlanner<'a> {
             first_curve,
             first_sample,
             chunk_points: ends.points,
-            no_medium_tier: self.no_medium_tier,
+            no_high_tier: self.no_high_tier,
         };
         if jobs.len() > 1 {
             use rayon::prelude::*;
@@ -651,7 +650,7 @@ struct BlockFiller<'a> {
     /// Where the chunk's first curve resumes.
     first_sample: u32,
     chunk_points: usize,
-    no_medium_tier: bool,
+    no_high_tier: bool,
 }
 
 impl BlockFiller<'_> {
@@ -714,7 +713,7 @@ impl BlockFiller<'_> {
                 }
             }
             let header_index = (curve - self.first_curve) as u32;
-            let tier = kernel_tier(e, self.no_medium_tier);
+            let tier = kernel_tier(e, self.no_high_tier);
             let tier_tiles = &mut tiles[tier];
             for first in (0..take).step_by(TILE_POINTS) {
                 let count = TILE_POINTS.min(take - first) as u32;
@@ -892,15 +891,21 @@ mod tests {
             let low = (chunk.info.low_end > 0).then_some(CurveHeader::shape(3, 2, 0));
             assert_eq!(chunk.shapes, [low, None, None, None]);
         }
-        // The compensated method specialises its low tier only (and its
-        // medium tier is the general one): the cubics alone.
+        // The compensated method (its high tier folded into the general
+        // one), from any work: the cubics and the medium tier's one shape;
+        // the general tier holds two.
         for chunk in ChunkPlanner::new(&batch, 1 << 30, 1 << 16)
-            .without_medium_tier()
+            .without_high_tier()
             .specialising(Method::CompensatedDeCasteljau, 0)
         {
             assert_eq!(
                 chunk.shapes,
-                [Some(CurveHeader::shape(3, 2, 0)), None, None, None]
+                [
+                    Some(CurveHeader::shape(3, 2, 0)),
+                    Some(CurveHeader::shape(5, 3, 0)),
+                    None,
+                    None
+                ]
             );
         }
         // Never with an unreachable threshold, nor without one.

@@ -6,17 +6,18 @@
 //! rasterisers keep dynamically indexed arrays in memory, which is what
 //! the general tier pays at high degree.
 //!
-//! Three tiers are generated: [`HIGH`] (degrees `MEDIUM_DEGREE_MAX + 1
-//! ..= HIGH_DEGREE_MAX`), which every chunk may use, [`WIDE`] (degrees
-//! above it up to `GPU_MAX_DEGREE`), and [`COMPENSATED_WIDE`] (the
-//! compensated method's two triangles, degrees `LOW_DEGREE_MAX + 1 ..=
-//! GPU_MAX_DEGREE`). The wide tiers run only in pipelines specialised to
-//! one curve shape, and are written only up to its degree
-//! ([`RegisterTier::up_to`]): a run-time degree would run the top
-//! degree's triangle for every curve.
+//! Four tiers are generated: [`HIGH`] (degrees `MEDIUM_DEGREE_MAX + 1
+//! ..= HIGH_DEGREE_MAX`) and [`COMPENSATED_MEDIUM`] (the compensated
+//! method's two triangles, degrees `LOW_DEGREE_MAX + 1 ..=
+//! MEDIUM_DEGREE_MAX`), which every chunk may use, and [`WIDE`] (degrees
+//! above `HIGH_DEGREE_MAX` up to `GPU_MAX_DEGREE`) and
+//! [`COMPENSATED_WIDE`] (degrees `LOW_DEGREE_MAX + 1 ..= GPU_MAX_DEGREE`).
+//! The wide tiers run only in pipelines specialised to one curve shape,
+//! and are written only up to its degree ([`RegisterTier::up_to`]): a
+//! run-time degree would run the top degree's triangle for every curve.
 //!
 //! The entry points of every register tier (low, medium, high and wide;
-//! for the compensated method low and wide) are generated here too
+//! for the compensated method low, medium and wide) are generated here too
 //! ([`entry_point_source`]): the same skeleton for each, one invocation a
 //! tile, naming the tier's functions.
 //!
@@ -64,6 +65,16 @@ pub const WIDE: RegisterTier = RegisterTier {
     type_name: "Wide",
     first: HIGH_DEGREE_MAX + 1,
     top: GPU_MAX_DEGREE,
+};
+
+/// Degrees `LOW_DEGREE_MAX + 1 ..= MEDIUM_DEGREE_MAX` of the compensated
+/// method, both triangles (values and errors) in registers: the medium
+/// tier's kernel, for every chunk.
+pub const COMPENSATED_MEDIUM: RegisterTier = RegisterTier {
+    name: "medium",
+    type_name: "Medium",
+    first: LOW_DEGREE_MAX + 1,
+    top: MEDIUM_DEGREE_MAX,
 };
 
 /// Degrees `LOW_DEGREE_MAX + 1 ..= GPU_MAX_DEGREE` of the compensated
