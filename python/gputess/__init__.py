@@ -456,7 +456,12 @@ class Engine:
         writeable; with ``derivatives``, give a pair ``(positions,
         derivatives)`` of such arrays. They are what the call returns
         (wrapped in a :class:`Ragged` for a ragged batch), and
-        ``max_output_bytes`` does not apply to them.
+        ``max_output_bytes`` does not apply to them. While a call writes
+        into an array, no other call may take it as ``out``, nor as an
+        input that the engine reads in place (float64, C-contiguous): both
+        are refused. An input that must first be converted (another dtype
+        or layout) is copied as it stands, so do not pass one that another
+        call is writing into.
 
         ``specialise_from_work``: on the GPU, the work from which a batch
         (or its part in one degree tier) whose curves share one shape runs
@@ -548,6 +553,7 @@ class Engine:
             weights=curves.weights,
             method=_method(method),
             specialise_from_work=specialise_from_work,
+            names=(named[0][0], named[-1][0]),
             **curves.layout,
             **sampling,
         )

@@ -52,6 +52,7 @@ class Engine:
         param_counts: Optional[Counts] = None,
         method: str = "de-casteljau",
         specialise_from_work: Optional[int] = None,
+        names: Tuple[str, str] = ("out", "derivatives_out"),
     ) -> None: ...
     def arclength(
         self,

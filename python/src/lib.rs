@@ -136,21 +136,23 @@ fn slice_mut<'a, T: Element>(
 }
 
 /// Runs `f` on the values of `out` and of `derivatives_out` (when given),
-/// both borrowed for writing as arrays of `T` ([`writeable`]).
+/// both borrowed for writing as arrays of `T` ([`writeable`]); errors name
+/// them as `names` says (the caller's names for them).
 fn with_writeable<T: Element>(
     out: &Bound<'_, PyAny>,
     derivatives_out: Option<&Bound<'_, PyAny>>,
+    (out_name, derivatives_name): &(String, String),
     f: impl FnOnce(&mut [T], Option<&mut [T]>) -> PyResult<()>,
 ) -> PyResult<()> {
-    let mut positions = writeable::<T>(out, "out")?;
+    let mut positions = writeable::<T>(out, out_name)?;
     let mut derivatives = derivatives_out
-        .map(|d| writeable::<T>(d, "derivatives_out"))
+        .map(|d| writeable::<T>(d, derivatives_name))
         .transpose()?;
     let derivatives = derivatives
         .as_mut()
-        .map(|d| slice_mut(d, "derivatives_out"))
+        .map(|d| slice_mut(d, derivatives_name))
         .transpose()?;
-    f(slice_mut(&mut positions, "out")?, derivatives)
+    f(slice_mut(&mut positions, out_name)?, derivatives)
 }
 
 /// The sampling of an `evaluate_flat*` call: `samples`, or `params` (with
@@ -578,11 +580,13 @@ impl Engine {
     /// `derivatives_out` when it is given: flat, contiguous, writeable
     /// arrays of the engine's precision, each as long as the batch's
     /// output scalars, sharing memory with no other argument. Nothing is
-    /// allocated for the output (so no output cap applies).
+    /// allocated for the output (so no output cap applies). Errors call
+    /// the two arrays by `names`.
     #[pyo3(signature = (
         out, derivatives_out, coords, dimension, curves = None, points_per_curve = None,
         counts = None, weights = None, samples = None, params = None, param_counts = None,
-        method = "de-casteljau", specialise_from_work = None
+        method = "de-casteljau", specialise_from_work = None,
+        names = (String::from("out"), String::from("derivatives_out"))
     ))]
     #[allow(clippy::too_many_arguments)]
     fn evaluate_flat_into(
@@ -601,6 +605,7 @@ impl Engine {
         param_counts: Option<PyReadonlyArray1<'_, u64>>,
         method: &str,
         specialise_from_work: Option<u64>,
+        names: (String, String),
     ) -> PyResult<()> {
         let flat = FlatCurves::new(
             &coords,
@@ -622,7 +627,7 @@ impl Engine {
         };
         match self.evaluator.precision() {
             Precision::F32 => {
-                with_writeable::<f32>(out, derivatives_out, |positions, derivatives| {
+                with_writeable::<f32>(out, derivatives_out, &names, |positions, derivatives| {
                     run(OutputInto::F32 {
                         positions,
                         derivatives,
@@ -630,7 +635,7 @@ impl Engine {
                 })
             }
             Precision::F64 => {
-                with_writeable::<f64>(out, derivatives_out, |positions, derivatives| {
+                with_writeable::<f64>(out, derivatives_out, &names, |positions, derivatives| {
                     run(OutputInto::F64 {
                         positions,
                         derivatives,

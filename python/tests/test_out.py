@@ -75,6 +75,15 @@ def test_arrays_that_cannot_take_the_result_are_refused_by_name(engine):
     shared = np.zeros((3, 5, 2), dtype)
     with pytest.raises(ValueError, match="share memory"):
         engine.evaluate(points, samples=5, derivatives=True, out=(shared, shared))
+    # Where only the native borrow sees the clash (out[k] holds the input,
+    # which f64 engines read in place), the array is named as given.
+    if dtype == np.float64:
+        for k in (0, 1):
+            pair = [np.zeros((3, 5, 2)), np.zeros((3, 5, 2))]
+            source = pair[k].reshape(-1)[: points.size].reshape(points.shape)
+            source[...] = points
+            with pytest.raises(ValueError, match=rf"out\[{k}\] is in use"):
+                engine.evaluate(source, samples=5, derivatives=True, out=tuple(pair))
     with pytest.raises(ValueError, match="a pair"):
         engine.evaluate(points, samples=5, derivatives=True, out=shared)
     # Bad curves are refused as without `out`, naming the curve.

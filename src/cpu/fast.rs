@@ -508,7 +508,9 @@ impl<S: FastScalar> Worker<S> {
 
     /// Evaluates curve `i` by compensated de Casteljau, [`LANES`] samples
     /// at a time, in the operation order of `shaders/eval_compensated.wgsl`
-    /// (so that both backends compute the same error terms).
+    /// (so that both backends compute the same error terms). The two agree
+    /// within the compensated bound, not bit for bit: a shader compiler
+    /// may, for one, fuse the error triangle's own sums.
     fn compensated_curve(
         &mut self,
         batch: &CurveBatch,
