@@ -397,6 +397,8 @@ class Engine:
         if precision is not None and (not isinstance(precision, str) or precision not in ("f32", "f64")):
             raise ValueError(f"precision {precision!r}: expected None, 'f32' or 'f64'")
         self._native = _NativeEngine(backend, precision)
+        # The dtype of every result, fixed when the engine opens.
+        self._dtype = np.dtype(np.float32 if self._native.info()["precision"] == "f32" else np.float64)
 
     def info(self) -> Dict[str, Any]:
         """``backend`` (never ``"auto"``), ``precision``, ``reason`` (one
@@ -528,7 +530,7 @@ class Engine:
             named = [("out[0]", out[0]), ("out[1]", out[1])]
         else:
             named = [("out", out)]
-        dtype = np.dtype(np.float32 if self._native.info()["precision"] == "f32" else np.float64)
+        dtype = self._dtype
         for name, array in named:
             if not isinstance(array, np.ndarray):
                 raise ValueError(f"{name} must be a numpy array; got {type(array).__name__}")

@@ -88,6 +88,60 @@ def test_random_ragged_input(cpu):
         assert np.isfinite(out.positions).all()
 
 
+def random_out(rng, shape, dtype):
+    """Mostly an array that fits `shape` and `dtype`, else one that is off
+    in dtype, shape, layout, alignment or writeability, or not an array."""
+    k = int(rng.integers(0, 8))
+    if k == 0:
+        return np.zeros(shape, DTYPES[int(rng.integers(len(DTYPES)))])
+    if k == 1:
+        return np.zeros(tuple(max(0, s + int(rng.integers(-1, 2))) for s in shape), dtype)
+    if k == 2:
+        return np.zeros(shape[::-1], dtype).T
+    if k == 3:
+        out = np.zeros(shape, dtype)
+        out.flags.writeable = False
+        return out
+    if k == 4:
+        count = int(np.prod(shape))
+        size = np.dtype(dtype).itemsize
+        return np.frombuffer(bytearray(count * size + 1), dtype, count, offset=1).reshape(shape)
+    if k == 5:
+        return [3.0, "out", [0.0], [[0.0] * 2]][int(rng.integers(4))]
+    return np.full(shape, np.nan, dtype)
+
+
+@pytest.mark.parametrize("which", ["cpu", "cpu32", "reference", "gpu"])
+def test_random_out_arrays(request, which):
+    """Random `out=` arrays (and `specialise_from_work` values) for valid
+    and malformed curves: a call either writes exactly what a new result
+    holds into the array it returns, or raises ValueError and leaves a
+    writeable array as it was."""
+    engine = request.getfixturevalue(which)
+    rng = np.random.default_rng({"cpu": 11, "cpu32": 12, "reference": 13, "gpu": 14}[which])
+    dtype = np.float32 if engine.info()["precision"] == "f32" else np.float64
+    written = refused = 0
+    for case in range(200):
+        points = random_array(rng, rank=3) if rng.random() < 0.3 else rng.uniform(-5, 5, (int(rng.integers(1, 5)), int(rng.integers(1, 6)), int(rng.integers(1, 5))))
+        sampling = random_sampling(rng) if rng.random() < 0.3 else {"samples": int(rng.integers(1, 9))}
+        samples = max(0, sampling.get("samples", len(sampling["params"]) if "params" in sampling else 64))
+        shape = (np.shape(points)[0] if np.ndim(points) == 3 else 1, samples, np.shape(points)[-1] if np.ndim(points) == 3 else 1)
+        out = random_out(rng, shape, dtype)
+        work = [None, None, 0, 0, 1 << 40, -1, 1.5][int(rng.integers(7))]
+        before = out.copy() if isinstance(out, np.ndarray) else None
+        try:
+            result = engine.evaluate(points, out=out, specialise_from_work=work, **sampling)
+        except (ValueError, MemoryError):
+            refused += 1
+            if before is not None and out.flags.writeable:
+                np.testing.assert_array_equal(out, before)
+            continue
+        assert result is out
+        np.testing.assert_array_equal(out, engine.evaluate(points, **sampling))
+        written += 1
+    assert written > 20 and refused > 20, (written, refused)
+
+
 @pytest.mark.parametrize("which", ["cpu", "gpu"])
 def test_random_patches(request, which):
     engine = request.getfixturevalue(which)
