@@ -497,6 +497,7 @@ impl CurveBatch {
     ///
     /// # Panics
     /// If `i >= self.len()`.
+    #[inline]
     #[must_use]
     pub fn curve(&self, i: usize) -> BezierView<'_> {
         let e = &self.entries[i];

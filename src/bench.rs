@@ -74,8 +74,8 @@ pub struct Row {
     /// `gpu-kernel-compensated` and `gpu-kernel-compensated-generic`
     /// (where the self-test passes), `cpu-f32`,
     /// `cpu-f32-from-array`, `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
-    /// `cpu-f32-derivatives`, `cpu-f32-rational`, `cpu-plain-de-casteljau`,
-    /// `cpu-reference`.
+    /// `cpu-f32-derivatives`, `cpu-f32-derivatives-into`, `cpu-f32-rational`,
+    /// `cpu-f32-rational-into`, `cpu-plain-de-casteljau`, `cpu-reference`.
     pub id: &'static str,
     /// What the row measures, for people.
     pub label: &'static str,
@@ -156,6 +156,7 @@ impl Measurements {
         serde_json::json!({
             "adapter": self.adapter,
             "threads": self.threads,
+            "cpu_instruction_set": crate::cpu::fast::InstructionSet::detected().name(),
             "curves": self.curves,
             "degree": self.degree,
             "dimension": 2,
@@ -295,6 +296,8 @@ pub fn measure(
     buffer_f32.resize(scalars, 0.0);
     let mut buffer_f64 = crate::cpu::allocate_output::<f64>(scalars)?;
     buffer_f64.resize(scalars, 0.0);
+    let mut buffer_derivatives_f32 = crate::cpu::allocate_output::<f32>(scalars)?;
+    buffer_derivatives_f32.resize(scalars, 0.0);
     // The batch's coordinates as one flat array, for the row that builds
     // the batch too (as a caller holding an array, such as the Python
     // binding, must).
@@ -422,10 +425,29 @@ pub fn measure(
             seconds(|| fast::evaluate::<f32>(batch, &with_derivatives).map(drop))?,
         );
         record(
+            "cpu-f32-derivatives-into",
+            "fast CPU, f32, positions + derivatives, into reused buffers",
+            f32_bytes * 2,
+            seconds(|| {
+                fast::evaluate_into(
+                    batch,
+                    Method::DeCasteljau,
+                    &mut buffer_f32,
+                    Some(&mut buffer_derivatives_f32),
+                )
+            })?,
+        );
+        record(
             "cpu-f32-rational",
             "fast CPU, f32, rational (random weights)",
             f32_bytes,
             seconds(|| fast::evaluate::<f32>(&rational, &options).map(drop))?,
+        );
+        record(
+            "cpu-f32-rational-into",
+            "fast CPU, f32, rational (random weights), into a reused buffer",
+            f32_bytes,
+            seconds(|| fast::evaluate_into(&rational, Method::DeCasteljau, &mut buffer_f32, None))?,
         );
         record(
             "cpu-plain-de-casteljau",
@@ -562,13 +584,14 @@ impl fmt::Display for Measurements {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{} curves of degree {}, {} points, {:.1} MB of f32 positions, on {} and {} CPU threads (huge pages {}); medians of {} interleaved rounds",
+            "{} curves of degree {}, {} points, {:.1} MB of f32 positions, on {} and {} CPU threads ({} loops, huge pages {}); medians of {} interleaved rounds",
             self.curves,
             self.degree,
             self.points,
             self.output_bytes as f64 / 1e6,
             self.adapter.as_deref().unwrap_or("no GPU adapter"),
             self.threads,
+            crate::cpu::fast::InstructionSet::detected().name(),
             if huge_pages_requested() { "requested" } else { "not requested" },
             self.rounds
         )?;

@@ -1292,8 +1292,9 @@ fn info() -> Result<(), Error> {
     let choice = gputess::backend::auto_choice(gputess::backend::probe_adapter().as_ref(), None);
     println!("auto:     {} ({})", choice.backend, choice.reason);
     println!(
-        "cpu:      {} threads for the fast CPU backend",
-        rayon::current_num_threads()
+        "cpu:      {} threads for the fast CPU backend, its loops compiled for {}",
+        rayon::current_num_threads(),
+        gputess::cpu::fast::InstructionSet::detected().name()
     );
     let engine = Engine::new()?;
     let info = engine.adapter_info();

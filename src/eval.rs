@@ -177,9 +177,11 @@ macro_rules! impl_output_scalar {
     ($t:ty) => {
         impl OutputScalar for $t {
             const NAME: &'static str = stringify!($t);
+            #[inline(always)]
             fn is_finite(self) -> bool {
                 <$t>::is_finite(self)
             }
+            #[inline(always)]
             fn from_f64(x: f64) -> Self {
                 x as $t
             }

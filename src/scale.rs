@@ -3,18 +3,21 @@
 
 /// `x 2^e`, exactly (barring underflow below f64's subnormals), for any
 /// `e` that f64 arithmetic can reach in two steps.
+#[inline]
 pub fn scale_by_power_of_two(x: f64, e: i32) -> f64 {
     let half = e / 2;
     x * power_of_two(half) * power_of_two(e - half)
 }
 
 /// `2^e` for `-1022 <= e <= 1023` (clamped to that range).
+#[inline]
 pub fn power_of_two(e: i32) -> f64 {
     let e = e.clamp(-1022, 1023);
     f64::from_bits(((e + 1023) as u64) << 52)
 }
 
 /// The exponent `e` with `m 2^-e` in `[0.5, 1)` (`frexp`), for finite `m > 0`.
+#[inline]
 pub fn binary_exponent(m: f64) -> i32 {
     if m >= f64::MIN_POSITIVE {
         ((m.to_bits() >> 52) & 0x7ff) as i32 - 1022
@@ -25,6 +28,7 @@ pub fn binary_exponent(m: f64) -> i32 {
 
 /// The exponent of the largest magnitude in `values` (see
 /// [`binary_exponent`]); 0 when every value is zero.
+#[inline]
 pub fn largest_exponent(values: &[f64]) -> i32 {
     let largest = values.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if largest > 0.0 {

@@ -17,6 +17,13 @@
 //! Rational curves run in homogeneous coordinates (`w_i P_i` and `w_i`),
 //! then divide: `R = N / W` and `R' = (N' - R W') / W`.
 //!
+//! The loops are compiled twice, for the target's baseline and for AVX2
+//! with FMA, and the processor picks at run time ([`InstructionSet`]).
+//! Plain evaluation runs the same operations in the same order in both,
+//! in vectors twice as wide, so the bits are the same; compensated de
+//! Casteljau's TwoProduct becomes one fma instead of Dekker's splitting,
+//! which gives the same exact error term unless that term underflows.
+//!
 //! # What it guarantees
 //! Every curve is first scaled by powers of two as the GPU kernels scale
 //! it ([`crate::gpu::KernelScaling`]), so no intermediate overflows. In
@@ -76,6 +83,9 @@ pub trait FastScalar:
     const SPLIT: f64;
     /// The value, exactly, as f64.
     fn to_f64(self) -> f64;
+    /// `self a + b` rounded once (an instruction only where fma is
+    /// enabled; a library call elsewhere).
+    fn mul_add(self, a: Self, b: Self) -> Self;
 }
 
 impl FastScalar for f32 {
@@ -86,8 +96,13 @@ impl FastScalar for f32 {
     const MAX: f64 = f32::MAX as f64;
     const UNSCALED: (f64, f64) = (5.960_464_477_539_063e-8, 1.267_650_600_228_229_4e30);
     const SPLIT: f64 = 4097.0;
+    #[inline(always)]
     fn to_f64(self) -> f64 {
         f64::from(self)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f32::mul_add(self, a, b)
     }
 }
 
@@ -99,8 +114,13 @@ impl FastScalar for f64 {
     const MAX: f64 = f64::MAX;
     const UNSCALED: (f64, f64) = (1.110_223_024_625_156_5e-16, 1.071_508_607_186_267_3e301);
     const SPLIT: f64 = 134_217_729.0;
+    #[inline(always)]
     fn to_f64(self) -> f64 {
         self
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f64::mul_add(self, a, b)
     }
 }
 
@@ -208,6 +228,7 @@ fn zeroed<S: FastScalar>(scalars: usize) -> Result<Vec<S>, Error> {
 /// coordinate magnitude, and says whether a result could overflow `S` and
 /// so needs the finiteness scan (the GPU's rule: `8 n r max |P_i|` below
 /// half of `S::MAX`).
+#[inline(always)]
 fn check_limits<S: FastScalar>(
     i: usize,
     curve: &BezierView<'_>,
@@ -268,16 +289,41 @@ fn fill<S: FastScalar>(
     positions: &mut [S],
     derivatives: Option<&mut [S]>,
 ) -> Result<bool, Error> {
+    fill_in(
+        InstructionSet::detected(),
+        batch,
+        method,
+        positions,
+        derivatives,
+    )
+}
+
+/// [`fill`] with the loops compiled for `isa` (where the processor has
+/// it; the baseline elsewhere).
+fn fill_in<S: FastScalar>(
+    isa: InstructionSet,
+    batch: &CurveBatch,
+    method: Method,
+    positions: &mut [S],
+    derivatives: Option<&mut [S]>,
+) -> Result<bool, Error> {
     let entries = batch.entries();
-    // Task boundaries: curve indices where a task starts.
+    // Task boundaries: curve indices where a task starts, each the first
+    // curve at least `TASK_SCALARS` output scalars past the last start
+    // (found by bisection: a serial pass over a million curves' entries
+    // cost more than the parallel evaluation of some of them).
     let mut starts = vec![0];
-    let mut since = 0;
-    for (i, e) in entries.iter().enumerate() {
-        if since >= TASK_SCALARS {
-            starts.push(i);
-            since = 0;
+    if let Some(first) = entries.first() {
+        let mut target = first.output_scalar + TASK_SCALARS;
+        loop {
+            let last = starts[starts.len() - 1];
+            let next = last + 1 + entries[last + 1..].partition_point(|e| e.output_scalar < target);
+            if next >= entries.len() {
+                break;
+            }
+            starts.push(next);
+            target = entries[next].output_scalar + TASK_SCALARS;
         }
-        since += e.samples as usize * e.dimension as usize;
     }
     starts.push(entries.len());
     let offset = |curve: usize| {
@@ -303,47 +349,7 @@ fn fill<S: FastScalar>(
     }
     let outcomes: Vec<Result<bool, Error>> = tasks
         .into_par_iter()
-        .map(|(curves, p, mut d)| {
-            let mut worker = Worker::<S>::default();
-            let base = offset(curves.start);
-            let mut may_overflow = false;
-            let mut i = curves.start;
-            while i < curves.end {
-                let e = &entries[i];
-                let start = e.output_scalar - base;
-                if method == Method::CompensatedDeCasteljau {
-                    let end = offset(i + 1) - base;
-                    let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
-                    may_overflow |=
-                        worker.compensated_curve(batch, i, &mut p[start..end], d_curve)?;
-                    i += 1;
-                } else if e.weight_offset.is_none() && e.param_offset.is_none() {
-                    // A run of polynomial curves of one shape, uniformly
-                    // sampled: one table, one dispatch, a tight loop.
-                    let same = |f: &crate::batch::CurveEntry| {
-                        f.weight_offset.is_none()
-                            && f.param_offset.is_none()
-                            && (f.degree, f.dimension, f.samples)
-                                == (e.degree, e.dimension, e.samples)
-                    };
-                    let run_end = i + entries[i..curves.end]
-                        .iter()
-                        .take_while(|f| same(f))
-                        .count();
-                    let end = offset(run_end) - base;
-                    let d_run = d.as_deref_mut().map(|d| &mut d[start..end]);
-                    may_overflow |=
-                        worker.polynomial_run(batch, i..run_end, &mut p[start..end], d_run)?;
-                    i = run_end;
-                } else {
-                    let end = offset(i + 1) - base;
-                    let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
-                    may_overflow |= worker.curve(batch, i, &mut p[start..end], d_curve)?;
-                    i += 1;
-                }
-            }
-            Ok(may_overflow)
-        })
+        .map(|(curves, p, d)| evaluate_task_in(isa, batch, method, curves, p, d))
         .collect();
     let mut may_overflow = false;
     for outcome in outcomes {
@@ -352,10 +358,230 @@ fn fill<S: FastScalar>(
     Ok(may_overflow)
 }
 
+/// The instruction set the evaluation loops run in.
+///
+/// The loops are compiled twice: once for the target's baseline and once
+/// for AVX2 with fused multiply-add, chosen at run time from what the
+/// processor reports. The wider set runs 8 f32 lanes per instruction
+/// instead of 4, with the same operations in the same order (Rust never
+/// fuses `a * b + c` on its own), so plain evaluation gives identical
+/// bits. Compensated de Casteljau forms its TwoProduct error
+/// `a b - fl(a b)` with one exact fma instead of Dekker's splitting: the
+/// same value, so the same bits, except where that error underflows
+/// (a curve with coordinates below about `2^-100` of its largest, in f32),
+/// where both stay within the compensated bound.
+///
+/// ```
+/// use gputess::cpu::fast::InstructionSet;
+/// let isa = InstructionSet::detected();
+/// assert!(matches!(isa, InstructionSet::Baseline | InstructionSet::Avx2Fma));
+/// println!("fast CPU loops: {}", isa.name());
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InstructionSet {
+    /// The compilation target's baseline (SSE2 on x86-64).
+    Baseline,
+    /// AVX2 and FMA (x86-64 processors since about 2013).
+    Avx2Fma,
+}
+
+impl InstructionSet {
+    /// The widest set this processor runs.
+    #[must_use]
+    pub fn detected() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            return Self::Avx2Fma;
+        }
+        Self::Baseline
+    }
+
+    /// A short name for reports: `baseline` or `avx2+fma`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Baseline => "baseline",
+            Self::Avx2Fma => "avx2+fma",
+        }
+    }
+}
+
+/// `$body` with the constants `$d` (the dimension, 1 to 4, 4 for more),
+/// `$w` (`LANES $d`) and `$points` (the number of control points, 2 to 8,
+/// or 0 for the general loop) of the loop specialised for a curve of
+/// `$dimension` coordinates and `$count` control points.
+macro_rules! with_shape {
+    ($dimension:expr, $count:expr, $d:ident, $w:ident, $points:ident => $body:expr) => {
+        match $dimension {
+            1 => with_shape!(@points $count, 1, 8, $d, $w, $points => $body),
+            2 => with_shape!(@points $count, 2, 16, $d, $w, $points => $body),
+            3 => with_shape!(@points $count, 3, 24, $d, $w, $points => $body),
+            _ => with_shape!(@points $count, 4, 32, $d, $w, $points => $body),
+        }
+    };
+    (@points $count:expr, $dv:literal, $wv:literal, $d:ident, $w:ident, $points:ident => $body:expr) => {{
+        const $d: usize = $dv;
+        const $w: usize = $wv;
+        match $count {
+            2 => with_shape!(@run 2, $points => $body),
+            3 => with_shape!(@run 3, $points => $body),
+            4 => with_shape!(@run 4, $points => $body),
+            5 => with_shape!(@run 5, $points => $body),
+            6 => with_shape!(@run 6, $points => $body),
+            7 => with_shape!(@run 7, $points => $body),
+            8 => with_shape!(@run 8, $points => $body),
+            _ => with_shape!(@run 0, $points => $body),
+        }
+    }};
+    (@run $pv:literal, $points:ident => $body:expr) => {{
+        const $points: usize = $pv;
+        $body
+    }};
+}
+
+/// A unit of the loops compiled for each [`InstructionSet`]: a run of
+/// curves of one shape, or one curve. `FUSED`: fma is an instruction.
+/// Implementations are `#[inline(always)]` down to the innermost loop, so
+/// that [`run_avx2_fma`] compiles all of it for its features. The units
+/// are small on purpose: one function holding every shape would take
+/// minutes to compile.
+trait Kernel {
+    type Output;
+    fn run<const FUSED: bool>(self) -> Self::Output;
+}
+
+/// Runs `kernel` with the loops of `isa` where the processor has it, else
+/// with the baseline loops.
+#[inline(always)]
+fn run_in<K: Kernel>(isa: InstructionSet, kernel: K) -> K::Output {
+    #[cfg(target_arch = "x86_64")]
+    if isa == InstructionSet::Avx2Fma && InstructionSet::detected() == InstructionSet::Avx2Fma {
+        // SAFETY: the processor reports AVX2 and FMA (a cached check,
+        // repeated here so that no caller's `isa` can make this unsound).
+        #[allow(unsafe_code)]
+        return unsafe { run_avx2_fma(kernel) };
+    }
+    let _ = isa;
+    kernel.run::<false>()
+}
+
+/// [`Kernel::run`] compiled for AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn run_avx2_fma<K: Kernel>(kernel: K) -> K::Output {
+    kernel.run::<true>()
+}
+
+/// [`Worker::uniform_curves`] as a [`Kernel`].
+struct UniformCurves<'a, 'b, S, const D: usize, const W: usize, const POINTS: usize> {
+    worker: &'a mut Worker<S>,
+    batch: &'a CurveBatch,
+    curves: std::ops::Range<usize>,
+    positions: &'b mut [S],
+    derivatives: Option<&'b mut [S]>,
+}
+
+impl<S: FastScalar, const D: usize, const W: usize, const POINTS: usize> Kernel
+    for UniformCurves<'_, '_, S, D, W, POINTS>
+{
+    type Output = Result<(bool, usize), Error>;
+    #[inline(always)]
+    fn run<const FUSED: bool>(self) -> Self::Output {
+        self.worker.uniform_curves::<D, W, POINTS>(
+            self.batch,
+            self.curves,
+            self.positions,
+            self.derivatives,
+        )
+    }
+}
+
+/// [`Worker::compensated_curve`] as a [`Kernel`].
+struct CompensatedCurve<'a, 'b, S> {
+    worker: &'a mut Worker<S>,
+    batch: &'a CurveBatch,
+    curve: usize,
+    positions: &'b mut [S],
+    derivatives: Option<&'b mut [S]>,
+}
+
+impl<S: FastScalar> Kernel for CompensatedCurve<'_, '_, S> {
+    type Output = Result<bool, Error>;
+    #[inline(always)]
+    fn run<const FUSED: bool>(self) -> Self::Output {
+        self.worker.compensated_curve::<FUSED>(
+            self.batch,
+            self.curve,
+            self.positions,
+            self.derivatives,
+        )
+    }
+}
+
+/// One task of [`fill_in`]: `curves`, whose outputs fill `p` (and `d`)
+/// in order; runs of uniformly sampled curves of one shape (polynomial
+/// or rational) together, compensated and explicit-parameter curves one
+/// by one.
+fn evaluate_task_in<S: FastScalar>(
+    isa: InstructionSet,
+    batch: &CurveBatch,
+    method: Method,
+    curves: std::ops::Range<usize>,
+    p: &mut [S],
+    mut d: Option<&mut [S]>,
+) -> Result<bool, Error> {
+    let entries = batch.entries();
+    let offset = |curve: usize| {
+        entries
+            .get(curve)
+            .map_or(batch.total_scalars(), |e| e.output_scalar)
+    };
+    let mut worker = Worker::<S>::new(isa);
+    let base = offset(curves.start);
+    let mut may_overflow = false;
+    let mut i = curves.start;
+    while i < curves.end {
+        let e = &entries[i];
+        let start = e.output_scalar - base;
+        if method == Method::CompensatedDeCasteljau {
+            let end = offset(i + 1) - base;
+            let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
+            may_overflow |= run_in(
+                isa,
+                CompensatedCurve {
+                    worker: &mut worker,
+                    batch,
+                    curve: i,
+                    positions: &mut p[start..end],
+                    derivatives: d_curve,
+                },
+            )?;
+            i += 1;
+        } else if e.param_offset.is_none() {
+            // A run of curves of one shape, uniformly sampled: one table,
+            // one dispatch, a tight loop, which ends the run where the shape
+            // changes (or at the task's end).
+            let d_rest = d.as_deref_mut().map(|d| &mut d[start..]);
+            let (overflow, run_end) =
+                worker.uniform_run(batch, i..curves.end, &mut p[start..], d_rest)?;
+            may_overflow |= overflow;
+            i = run_end;
+        } else {
+            let end = offset(i + 1) - base;
+            let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
+            may_overflow |= worker.explicit_curve(batch, i, &mut p[start..end], d_curve)?;
+            i += 1;
+        }
+    }
+    Ok(may_overflow)
+}
+
 /// One task's reusable state: the current basis table and the curve's
 /// scaled control points.
-#[derive(Default)]
 struct Worker<S> {
+    /// The instruction set of the loops.
+    isa: InstructionSet,
     table: BasisTable<S>,
     /// The (weighted) scaled control points, `D` values each.
     coefficients: Vec<S>,
@@ -364,137 +590,134 @@ struct Worker<S> {
 }
 
 impl<S: FastScalar> Worker<S> {
-    fn curve(
+    fn new(isa: InstructionSet) -> Self {
+        Self {
+            isa,
+            table: BasisTable::default(),
+            coefficients: Vec::new(),
+            weights: Vec::new(),
+        }
+    }
+
+    /// Evaluates curve `i`, which has explicit parameters, into
+    /// `positions` (and `derivatives`).
+    fn explicit_curve(
         &mut self,
         batch: &CurveBatch,
         i: usize,
         positions: &mut [S],
         derivatives: Option<&mut [S]>,
     ) -> Result<bool, Error> {
+        let e = &batch.entries()[i];
+        let (degree, dimension) = (e.degree as usize, e.dimension as usize);
+        // The curve's own limits first, so that a curve the precision
+        // cannot take is named as such before its table is built.
         let curve = batch.curve(i);
         let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let may_overflow = check_limits::<S>(i, &curve, largest)?;
-        let (degree, dimension) = (curve.degree(), curve.dimension());
-        let with_derivatives = derivatives.is_some();
-        match batch.explicit_params(i) {
-            Some(params) => self
-                .table
-                .build(degree, dimension, params, with_derivatives)?,
-            None => {
-                self.table
-                    .build_uniform(degree, dimension, batch.samples(i), with_derivatives)?
-            }
-        }
-        let scale = self.scale(&curve, largest);
-        let rational = curve.is_rational();
-        macro_rules! by_degree {
-            ($d:literal, $w:literal) => {{
-                let work = Work {
-                    table: &self.table,
-                    coefficients: &self.coefficients,
-                    weights: rational.then_some(&self.weights[..]),
-                    scale: Some(scale),
-                };
-                match degree + 1 {
-                    2 => work.run::<$d, $w, 2>(positions, derivatives),
-                    3 => work.run::<$d, $w, 3>(positions, derivatives),
-                    4 => work.run::<$d, $w, 4>(positions, derivatives),
-                    5 => work.run::<$d, $w, 5>(positions, derivatives),
-                    6 => work.run::<$d, $w, 6>(positions, derivatives),
-                    7 => work.run::<$d, $w, 7>(positions, derivatives),
-                    8 => work.run::<$d, $w, 8>(positions, derivatives),
-                    _ => work.run::<$d, $w, 0>(positions, derivatives),
-                }
-            }};
-        }
-        match dimension {
-            1 => by_degree!(1, 8),
-            2 => by_degree!(2, 16),
-            3 => by_degree!(3, 24),
-            _ => by_degree!(4, 32),
-        }
-        Ok(may_overflow)
+        check_limits::<S>(i, &curve, largest)?;
+        let params = batch.explicit_params(i).unwrap_or(&[]);
+        self.table
+            .build(degree, dimension, params, derivatives.is_some())?;
+        Ok(self
+            .curves_with_table(batch, i..i + 1, positions, derivatives)?
+            .0)
     }
 
-    /// Evaluates `curves`, consecutive polynomial curves of one degree,
-    /// dimension and uniform sample count, whose outputs fill `positions`
-    /// (and `derivatives`) in order.
-    fn polynomial_run(
+    /// Evaluates the run of curves that starts `curves` and shares the
+    /// first one's degree, dimension and uniform sample count (polynomial
+    /// or rational), whose outputs fill `positions` (and `derivatives`)
+    /// in order; returns whether a result may have overflowed, and where
+    /// the run ended.
+    fn uniform_run(
         &mut self,
         batch: &CurveBatch,
         curves: std::ops::Range<usize>,
         positions: &mut [S],
         derivatives: Option<&mut [S]>,
-    ) -> Result<bool, Error> {
+    ) -> Result<(bool, usize), Error> {
         let first = &batch.entries()[curves.start];
-        let (degree, dimension) = (first.degree as usize, first.dimension as usize);
         self.table.build_uniform(
-            degree,
-            dimension,
+            first.degree as usize,
+            first.dimension as usize,
             first.samples as usize,
             derivatives.is_some(),
         )?;
-        macro_rules! by_degree {
-            ($d:literal, $w:literal) => {
-                match degree + 1 {
-                    2 => self.polynomial_curves::<$d, $w, 2>(batch, curves, positions, derivatives),
-                    3 => self.polynomial_curves::<$d, $w, 3>(batch, curves, positions, derivatives),
-                    4 => self.polynomial_curves::<$d, $w, 4>(batch, curves, positions, derivatives),
-                    5 => self.polynomial_curves::<$d, $w, 5>(batch, curves, positions, derivatives),
-                    6 => self.polynomial_curves::<$d, $w, 6>(batch, curves, positions, derivatives),
-                    7 => self.polynomial_curves::<$d, $w, 7>(batch, curves, positions, derivatives),
-                    8 => self.polynomial_curves::<$d, $w, 8>(batch, curves, positions, derivatives),
-                    _ => self.polynomial_curves::<$d, $w, 0>(batch, curves, positions, derivatives),
-                }
-            };
-        }
-        match dimension {
-            1 => by_degree!(1, 8),
-            2 => by_degree!(2, 16),
-            3 => by_degree!(3, 24),
-            _ => by_degree!(4, 32),
-        }
+        self.curves_with_table(batch, curves, positions, derivatives)
     }
 
-    /// The loop of [`Worker::polynomial_run`] for one shape. A curve whose
-    /// largest coordinate lies in [`FastScalar::UNSCALED`] is evaluated as
-    /// it is: scaling by powers of two changes no rounding where nothing
-    /// overflows or leaves the normal range, and in that window the
-    /// products cannot overflow and what underflows stays below the
-    /// absolute terms of the bounds; any other curve is scaled first.
-    fn polynomial_curves<const D: usize, const W: usize, const POINTS: usize>(
+    /// [`Worker::uniform_run`] with the table held (which is the first
+    /// curve's), in the loop specialised for the first curve's shape.
+    fn curves_with_table(
+        &mut self,
+        batch: &CurveBatch,
+        curves: std::ops::Range<usize>,
+        positions: &mut [S],
+        derivatives: Option<&mut [S]>,
+    ) -> Result<(bool, usize), Error> {
+        let first = &batch.entries()[curves.start];
+        let (degree, dimension) = (first.degree as usize, first.dimension as usize);
+        with_shape!(dimension, degree + 1, D, W, POINTS => run_in(
+            self.isa,
+            UniformCurves::<S, D, W, POINTS> {
+                worker: self,
+                batch,
+                curves,
+                positions,
+                derivatives,
+            },
+        ))
+    }
+
+    /// The loop of [`Worker::curves_with_table`] for one shape. A polynomial
+    /// curve whose largest coordinate lies in [`FastScalar::UNSCALED`] is
+    /// evaluated as it is: scaling by powers of two changes no rounding
+    /// where nothing overflows or leaves the normal range, and in that
+    /// window the products cannot overflow and what underflows stays below
+    /// the absolute terms of the bounds; any other curve (a rational one
+    /// always) is scaled first.
+    #[inline(always)]
+    fn uniform_curves<const D: usize, const W: usize, const POINTS: usize>(
         &mut self,
         batch: &CurveBatch,
         curves: std::ops::Range<usize>,
         positions: &mut [S],
         mut derivatives: Option<&mut [S]>,
-    ) -> Result<bool, Error> {
+    ) -> Result<(bool, usize), Error> {
         let entries = batch.entries();
         let coords = batch.raw_coords();
         let first = &entries[curves.start];
+        let shape = (first.degree, first.dimension, first.samples);
         let (points, per_curve) = (first.degree as usize + 1, first.samples as usize * D);
         let growth = (8 * first.degree.max(1)) as f64;
         let (low, high) = S::UNSCALED;
         let mut may_overflow = false;
-        for (k, i) in curves.enumerate() {
-            let offset = entries[i].coord_offset;
+        for (k, i) in curves.clone().enumerate() {
+            let entry = &entries[i];
+            if k > 0
+                && (entry.param_offset.is_some()
+                    || (entry.degree, entry.dimension, entry.samples) != shape)
+            {
+                return Ok((may_overflow, i));
+            }
+            let offset = entry.coord_offset;
             let control = &coords[offset..offset + points * D];
             let largest = control.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            let scale = if (low..=high).contains(&largest) {
+            let rational = entry.weight_offset.is_some();
+            let scale = if !rational && (low..=high).contains(&largest) {
                 self.coefficients.clear();
                 self.coefficients
                     .extend(control.iter().map(|&x| S::from_f64(x)));
+                may_overflow |= largest * growth >= S::MAX / 2.0;
                 None
             } else {
                 let curve = batch.curve(i);
-                check_limits::<S>(i, &curve, largest)?;
+                may_overflow |= check_limits::<S>(i, &curve, largest)?;
                 Some(self.scale(&curve, largest))
             };
-            may_overflow |= largest * growth >= S::MAX / 2.0;
             let work = Work {
                 table: &self.table,
                 coefficients: &self.coefficients,
-                weights: None,
+                weights: rational.then_some(&self.weights[..]),
                 scale,
             };
             let out = &mut positions[k * per_curve..(k + 1) * per_curve];
@@ -503,7 +726,7 @@ impl<S: FastScalar> Worker<S> {
                 .map(|d| &mut d[k * per_curve..(k + 1) * per_curve]);
             work.run::<D, W, POINTS>(out, out_d);
         }
-        Ok(may_overflow)
+        Ok((may_overflow, curves.end))
     }
 
     /// Evaluates curve `i` by compensated de Casteljau, [`LANES`] samples
@@ -511,7 +734,8 @@ impl<S: FastScalar> Worker<S> {
     /// (so that both backends compute the same error terms). The two agree
     /// within the compensated bound, not bit for bit: a shader compiler
     /// may, for one, fuse the error triangle's own sums.
-    fn compensated_curve(
+    #[inline(always)]
+    fn compensated_curve<const FUSED: bool>(
         &mut self,
         batch: &CurveBatch,
         i: usize,
@@ -545,7 +769,7 @@ impl<S: FastScalar> Worker<S> {
             for &x in curve.point(k) {
                 let x = S::from_f64(x * factor);
                 let (value, error) = match weight {
-                    Some(w) => two_product(x, w),
+                    Some(w) => two_product::<S, FUSED>(x, w),
                     None => (x, S::default()),
                 };
                 control.push(value);
@@ -600,8 +824,8 @@ impl<S: FastScalar> Worker<S> {
                         let mut b_new = zero;
                         let mut e_new = zero;
                         for lane in 0..LANES {
-                            let (p1, e1) = two_product(s[lane], b_here[lane]);
-                            let (p2, e2) = two_product(t[lane], b_next[lane]);
+                            let (p1, e1) = two_product::<S, FUSED>(s[lane], b_here[lane]);
+                            let (p2, e2) = two_product::<S, FUSED>(t[lane], b_next[lane]);
                             let (sum, sigma) = two_sum(p1, p2);
                             e_new[lane] = (((e1 + e2) + sigma) + rho[lane] * b_here[lane])
                                 + (s[lane] * e_here[lane] + t[lane] * e_next[lane]);
@@ -642,6 +866,7 @@ impl<S: FastScalar> Worker<S> {
     /// `2^-a` (and `weights` with its weights scaled by `2^-b`, the
     /// coefficients then holding `w_i P_i` formed in `S` from the scaled
     /// values, as the kernels do); returns `2^a`.
+    #[inline(always)]
     fn scale(&mut self, curve: &BezierView<'_>, largest: f64) -> S {
         let (lo, hi) = S::EXPONENT_RANGE;
         let a = if largest > 0.0 {
@@ -871,9 +1096,14 @@ fn accumulate_weights<S: FastScalar, const D: usize, const W: usize, const POINT
 }
 
 impl<S: FastScalar> Work<'_, S> {
-    /// The common case on its own, so that nothing but the sums sits in
-    /// the loop: a polynomial curve's positions, full blocks first.
-    fn positions<const D: usize, const W: usize, const POINTS: usize>(&self, positions: &mut [S]) {
+    /// The common cases on their own, so that nothing but the sums sits in
+    /// the loop: a curve's positions without derivatives, full blocks
+    /// first; `RATIONAL`: divide by the weights' sum, `R = N / W`.
+    #[inline(always)]
+    fn positions<const D: usize, const W: usize, const POINTS: usize, const RATIONAL: bool>(
+        &self,
+        positions: &mut [S],
+    ) {
         let table = self.table;
         let points = table.degree + 1;
         let block_len = points * W;
@@ -884,81 +1114,129 @@ impl<S: FastScalar> Work<'_, S> {
             .chunks_exact_mut(W)
             .zip(table.values.chunks_exact(block_len))
         {
-            let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
-            if let Some(scale) = self.scale {
-                for x in &mut value {
-                    *x = *x * scale;
-                }
-            }
-            out.copy_from_slice(&value);
+            out.copy_from_slice(&self.block_positions::<D, W, POINTS, RATIONAL>(block));
         }
         if !tail.is_empty() {
             let block = &table.values[full * block_len..(full + 1) * block_len];
-            let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
-            if let Some(scale) = self.scale {
-                for x in &mut value {
-                    *x = *x * scale;
-                }
-            }
-            tail.copy_from_slice(&value[..tail.len()]);
+            tail.copy_from_slice(
+                &self.block_positions::<D, W, POINTS, RATIONAL>(block)[..tail.len()],
+            );
         }
+    }
+
+    /// One block's positions for [`Work::positions`].
+    #[inline(always)]
+    fn block_positions<
+        const D: usize,
+        const W: usize,
+        const POINTS: usize,
+        const RATIONAL: bool,
+    >(
+        &self,
+        block: &[S],
+    ) -> [S; W] {
+        let points = self.table.degree + 1;
+        let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
+        if RATIONAL {
+            let weights = self.weights.unwrap_or(&[]);
+            let w = accumulate_weights::<S, D, W, POINTS>(block, weights, points);
+            for k in 0..W {
+                value[k] = value[k] / w[k];
+            }
+        }
+        if let Some(scale) = self.scale {
+            for x in &mut value {
+                *x = *x * scale;
+            }
+        }
+        value
     }
 
     /// Evaluates the curve: `D` coordinates per sample, `W = LANES D`
     /// slots per block, `POINTS` control points (0: any).
+    #[inline(always)]
     fn run<const D: usize, const W: usize, const POINTS: usize>(
         &self,
         positions: &mut [S],
-        mut derivatives: Option<&mut [S]>,
+        derivatives: Option<&mut [S]>,
     ) {
+        match (derivatives, self.weights.is_some()) {
+            (None, false) => self.positions::<D, W, POINTS, false>(positions),
+            (None, true) => self.positions::<D, W, POINTS, true>(positions),
+            (Some(d), false) => self.with_derivatives::<D, W, POINTS, false>(positions, d),
+            (Some(d), true) => self.with_derivatives::<D, W, POINTS, true>(positions, d),
+        }
+    }
+
+    /// Positions and derivatives, full blocks first (as
+    /// [`Work::positions`]).
+    #[inline(always)]
+    fn with_derivatives<
+        const D: usize,
+        const W: usize,
+        const POINTS: usize,
+        const RATIONAL: bool,
+    >(
+        &self,
+        positions: &mut [S],
+        derivatives: &mut [S],
+    ) {
+        let scalars = self.table.samples * D;
+        let full = scalars / W;
+        let (head, tail) = positions[..scalars].split_at_mut(full * W);
+        let (head_d, tail_d) = derivatives[..scalars].split_at_mut(full * W);
+        for (b, (out, out_d)) in head
+            .chunks_exact_mut(W)
+            .zip(head_d.chunks_exact_mut(W))
+            .enumerate()
+        {
+            let (value, slope) = self.block_with_derivatives::<D, W, POINTS, RATIONAL>(b);
+            out.copy_from_slice(&value);
+            out_d.copy_from_slice(&slope);
+        }
+        if !tail.is_empty() {
+            let (value, slope) = self.block_with_derivatives::<D, W, POINTS, RATIONAL>(full);
+            tail.copy_from_slice(&value[..tail.len()]);
+            tail_d.copy_from_slice(&slope[..tail.len()]);
+        }
+    }
+
+    /// Block `b`'s positions and derivatives for [`Work::with_derivatives`].
+    #[inline(always)]
+    fn block_with_derivatives<
+        const D: usize,
+        const W: usize,
+        const POINTS: usize,
+        const RATIONAL: bool,
+    >(
+        &self,
+        b: usize,
+    ) -> ([S; W], [S; W]) {
         let table = self.table;
         let points = table.degree + 1;
         let block_len = points * W;
-        if derivatives.is_none() && self.weights.is_none() {
-            return self.positions::<D, W, POINTS>(positions);
-        }
-        for b in 0..table.samples.div_ceil(LANES) {
-            let first = b * W;
-            let count = W.min(table.samples * D - first);
-            let block = &table.values[b * block_len..(b + 1) * block_len];
-            let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
-            let mut slope = derivatives.as_ref().map(|_| {
-                let block = &table.derivatives[b * block_len..(b + 1) * block_len];
-                accumulate::<S, D, W, POINTS>(block, self.coefficients, points)
-            });
-            if let Some(weights) = self.weights {
-                // R = N / W and R' = (N' - R W') / W, slot by slot (every
-                // slot of a sample holds the same W).
-                let w = accumulate_weights::<S, D, W, POINTS>(block, weights, points);
-                for k in 0..W {
-                    value[k] = value[k] / w[k];
-                }
-                if let Some(slope) = slope.as_mut() {
-                    let block = &table.derivatives[b * block_len..(b + 1) * block_len];
-                    let w_d = accumulate_weights::<S, D, W, POINTS>(block, weights, points);
-                    for k in 0..W {
-                        slope[k] = (slope[k] - value[k] * w_d[k]) / w[k];
-                    }
-                }
-            }
-            let scale = self.scale;
-            let write = |out: &mut [S], mut lanes: [S; W]| {
-                if let Some(scale) = scale {
-                    for x in &mut lanes {
-                        *x = *x * scale;
-                    }
-                }
-                if count == W {
-                    out[first..first + W].copy_from_slice(&lanes);
-                } else {
-                    out[first..first + count].copy_from_slice(&lanes[..count]);
-                }
-            };
-            write(positions, value);
-            if let (Some(all), Some(slope)) = (derivatives.as_deref_mut(), slope) {
-                write(all, slope);
+        let block = &table.values[b * block_len..(b + 1) * block_len];
+        let block_d = &table.derivatives[b * block_len..(b + 1) * block_len];
+        let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
+        let mut slope = accumulate::<S, D, W, POINTS>(block_d, self.coefficients, points);
+        if RATIONAL {
+            // R = N / W and R' = (N' - R W') / W, slot by slot (every slot
+            // of a sample holds the same W).
+            let weights = self.weights.unwrap_or(&[]);
+            let w = accumulate_weights::<S, D, W, POINTS>(block, weights, points);
+            let w_d = accumulate_weights::<S, D, W, POINTS>(block_d, weights, points);
+            for k in 0..W {
+                value[k] = value[k] / w[k];
+                slope[k] = (slope[k] - value[k] * w_d[k]) / w[k];
             }
         }
+        if let Some(scale) = self.scale {
+            for k in 0..W {
+                value[k] = value[k] * scale;
+                slope[k] = slope[k] * scale;
+            }
+        }
+        (value, slope)
     }
 }
 
@@ -987,12 +1265,240 @@ fn split<S: FastScalar>(a: S) -> (S, S) {
     (high, a - high)
 }
 
-/// TwoProduct without fma (Dekker): `a b = p + e` exactly, barring
-/// underflow and overflow.
+/// TwoProduct: `a b = p + e` exactly, barring underflow and overflow;
+/// `e` by one fma where `FUSED` (fma is an instruction), else by
+/// Dekker's splitting. Both give the same exact `e` (a zero as +0) where
+/// `e` does not underflow; where it does, each rounds it its own way.
 #[inline(always)]
-fn two_product<S: FastScalar>(a: S, b: S) -> (S, S) {
+fn two_product<S: FastScalar, const FUSED: bool>(a: S, b: S) -> (S, S) {
     let p = a * b;
+    if FUSED {
+        return (p, a.mul_add(b, S::default() - p));
+    }
     let (ah, al) = split(a);
     let (bh, bl) = split(b);
-    (p, al * bl - (((p - ah * bh) - al * bh) - ah * bl))
+    // `+ 0` turns a -0 error into +0, as the fma gives it (x + 0 is not
+    // an identity for -0, so no compiler removes it).
+    (
+        p,
+        (al * bl - (((p - ah * bh) - al * bh) - ah * bl)) + S::default(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::Sampling;
+
+    /// A fixed-seed mix of every loop's shapes: dimensions 1 to 4, degrees
+    /// 0 to 12 (the specialised loops and the general one), sample counts
+    /// with and without a partial last block, polynomial and rational
+    /// curves, explicit parameters, and magnitudes that are scaled.
+    fn mixed_batch() -> CurveBatch {
+        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            f64::from((state >> 33) as u32) / f64::from(u32::MAX >> 1)
+        };
+        let mut batch = CurveBatch::new();
+        for i in 0..600 {
+            let dimension = 1 + i % 4;
+            let degree = (i / 4) % 13;
+            let points = degree + 1;
+            let magnitude = [1.0, 1e-30, 3e33, 1e-3][(i / 52) % 4];
+            let mut coords: Vec<f64> = (0..points * dimension)
+                .map(|_| (2.0 * next() - 1.0) * magnitude)
+                .collect();
+            if i % 11 == 5 {
+                // Signed zeros, whose products' errors are zeros too.
+                coords[0] = -0.0;
+                coords[points * dimension - 1] = -0.0;
+            }
+            let weights: Vec<f64> = (0..points).map(|_| 0.25 + 3.0 * next()).collect();
+            let params: Vec<f64> = (0..1 + i % 23).map(|_| next()).collect();
+            let samples = [1, 7, 8, 64, 65][i % 5];
+            let sampling = if i % 7 == 3 {
+                Sampling::Params(&params)
+            } else {
+                Sampling::Uniform(samples)
+            };
+            let weights = (i % 3 == 1).then_some(&weights[..]);
+            batch
+                .push_flat(dimension, &coords, weights, sampling)
+                .expect("a valid curve");
+        }
+        batch
+    }
+
+    fn same_bits_in_both_sets<S: FastScalar + std::fmt::Debug>() {
+        let batch = mixed_batch();
+        let n = batch.total_scalars();
+        for method in [Method::DeCasteljau, Method::CompensatedDeCasteljau] {
+            for derivatives in [false, true] {
+                let run = |isa| {
+                    let mut p = vec![S::default(); n];
+                    let mut d = vec![S::default(); n];
+                    let overflow = fill_in(
+                        isa,
+                        &batch,
+                        method,
+                        &mut p,
+                        derivatives.then_some(&mut d[..]),
+                    )
+                    .expect("the batch evaluates");
+                    (overflow, p, d)
+                };
+                let (wide, base) = (
+                    run(InstructionSet::detected()),
+                    run(InstructionSet::Baseline),
+                );
+                assert_eq!(wide.0, base.0, "{method:?} {}", S::NAME);
+                for (what, a, b) in [
+                    ("positions", &wide.1, &base.1),
+                    ("derivatives", &wide.2, &base.2),
+                ] {
+                    let differs = |k: &usize| a[*k].to_f64().to_bits() != b[*k].to_f64().to_bits();
+                    if let Some(k) = (0..n).find(differs) {
+                        panic!(
+                            "{} {method:?} {what} differ at scalar {k}: {:?} ({}) against {:?} (baseline)",
+                            S::NAME,
+                            a[k],
+                            InstructionSet::detected().name(),
+                            b[k]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The loops compiled for AVX2 and FMA compute what the baseline loops
+    /// compute, bit for bit, on every path (on a processor without them,
+    /// both runs take the baseline and the test shows nothing new).
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        same_bits_in_both_sets::<f32>();
+        same_bits_in_both_sets::<f64>();
+    }
+
+    #[test]
+    fn task_boundaries_cover_every_curve_once() {
+        // Curves of very different output sizes, some larger than a task.
+        let mut batch = CurveBatch::new();
+        for i in 0..300u32 {
+            let samples = [1, 64, 140_000, 5][(i % 4) as usize];
+            batch
+                .push_flat(
+                    2,
+                    &[0.0, 1.0, f64::from(i), 2.0],
+                    None,
+                    Sampling::Uniform(samples),
+                )
+                .expect("a valid curve");
+        }
+        let mut positions = vec![0.0f32; batch.total_scalars()];
+        fill(&batch, Method::DeCasteljau, &mut positions, None).expect("evaluates");
+        for i in 0..batch.len() {
+            let e = &batch.entries()[i];
+            let last = e.output_scalar + 2 * (e.samples as usize - 1);
+            // The end point of curve i is (i, 2) at t = 1 (or its start
+            // (0, 1) for a single sample).
+            let expected = if e.samples == 1 {
+                [0.0, 1.0]
+            } else {
+                [i as f32, 2.0]
+            };
+            assert_eq!(positions[last..last + 2], expected, "curve {i}");
+        }
+    }
+
+    /// Long runs of one shape mixing polynomial, rational and
+    /// explicit-parameter curves (13 samples: a partial last block), over
+    /// several tasks, give the bits of each curve evaluated on its own.
+    fn runs_match_one_curve_at_a_time<S: FastScalar + std::fmt::Debug>() {
+        let params: Vec<f64> = (0..13).map(|j| f64::from(j * j) / 144.0).collect();
+        let mut batch = CurveBatch::new();
+        let mut singles = Vec::new();
+        for i in 0..24_000u32 {
+            let x = f64::from(i % 97) / 7.0 - 5.0;
+            let coords = [x, 1.0, 2.0, -x, 0.5, x * x, 3.0, 0.25];
+            let weights = [1.0, 0.5 + f64::from(i % 5), 2.0, 0.75];
+            let (weights, sampling) = match i % 13 {
+                0..=6 => (None, Sampling::Uniform(13)),
+                7..=11 => (Some(&weights[..]), Sampling::Uniform(13)),
+                _ => (None, Sampling::Params(&params)),
+            };
+            batch
+                .push_flat(2, &coords, weights, sampling)
+                .expect("a valid curve");
+            let mut one = CurveBatch::new();
+            one.push_flat(2, &coords, weights, sampling)
+                .expect("a valid curve");
+            singles.push(one);
+        }
+        assert!(batch.total_scalars() > 2 * TASK_SCALARS);
+        let n = batch.total_scalars();
+        let (mut p, mut d) = (vec![S::default(); n], vec![S::default(); n]);
+        fill(&batch, Method::DeCasteljau, &mut p, Some(&mut d)).expect("evaluates");
+        for (i, one) in singles.iter().enumerate() {
+            let m = one.total_scalars();
+            let (mut p1, mut d1) = (vec![S::default(); m], vec![S::default(); m]);
+            fill(one, Method::DeCasteljau, &mut p1, Some(&mut d1)).expect("evaluates");
+            let at = batch.entries()[i].output_scalar;
+            for k in 0..m {
+                for (what, run, alone) in [("position", &p, &p1), ("derivative", &d, &d1)] {
+                    assert_eq!(
+                        run[at + k].to_f64().to_bits(),
+                        alone[k].to_f64().to_bits(),
+                        "{} curve {i} {what} scalar {k}",
+                        S::NAME
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn runs_of_one_shape_give_each_curves_own_bits() {
+        runs_match_one_curve_at_a_time::<f32>();
+        runs_match_one_curve_at_a_time::<f64>();
+    }
+
+    /// TwoProduct by fma (here a library fma where the processor lacks
+    /// the instruction) and by Dekker's splitting agree bit for bit,
+    /// zeros' signs included, wherever the error does not underflow.
+    #[test]
+    fn fused_and_split_two_products_agree() {
+        let mut state: u64 = 7;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            f64::from((state >> 33) as u32) / f64::from(u32::MAX >> 1) * 2.0 - 1.0
+        };
+        for k in 0..20_000 {
+            let scale = [1.0, 1e-20, 1e20, 0.0][k % 4];
+            let (a, b) = (next() * scale, -next());
+            let (a, b) = if k % 7 == 0 { (-0.0, b) } else { (a, b) };
+            {
+                let (x, y) = (a as f32, b as f32);
+                let fused = two_product::<f32, true>(x, y);
+                let split = two_product::<f32, false>(x, y);
+                assert_eq!(
+                    (fused.0.to_bits(), fused.1.to_bits()),
+                    (split.0.to_bits(), split.1.to_bits()),
+                    "f32 {x:e} x {y:e}"
+                );
+            }
+            let fused = two_product::<f64, true>(a, b);
+            let split = two_product::<f64, false>(a, b);
+            assert_eq!(
+                (fused.0.to_bits(), fused.1.to_bits()),
+                (split.0.to_bits(), split.1.to_bits()),
+                "f64 {a:e} x {b:e}"
+            );
+        }
+    }
 }

@@ -116,6 +116,7 @@ pub struct BezierView<'a> {
 
 impl<'a> BezierView<'a> {
     /// Callers guarantee that `validate` accepted the data.
+    #[inline]
     pub(crate) fn new_unchecked(
         dimension: usize,
         coords: &'a [f64],
@@ -130,18 +131,21 @@ impl<'a> BezierView<'a> {
 
     /// The degree `n` (number of control points minus one).
     #[must_use]
+    #[inline]
     pub fn degree(&self) -> usize {
         self.coords.len() / self.dimension - 1
     }
 
     /// The dimension of the control points, 1 to 4.
     #[must_use]
+    #[inline]
     pub fn dimension(&self) -> usize {
         self.dimension
     }
 
     /// Whether the curve carries weights.
     #[must_use]
+    #[inline]
     pub fn is_rational(&self) -> bool {
         self.weights.is_some()
     }
@@ -151,18 +155,21 @@ impl<'a> BezierView<'a> {
     /// # Panics
     /// If `i > self.degree()`.
     #[must_use]
+    #[inline]
     pub fn point(&self, i: usize) -> &'a [f64] {
         &self.coords[i * self.dimension..(i + 1) * self.dimension]
     }
 
     /// The flat coordinate array, point after point.
     #[must_use]
+    #[inline]
     pub fn coords(&self) -> &'a [f64] {
         self.coords
     }
 
     /// The weights of a rational curve.
     #[must_use]
+    #[inline]
     pub fn weights(&self) -> Option<&'a [f64]> {
         self.weights
     }
