@@ -44,10 +44,19 @@ mod tests {
 
     #[test]
     fn scaling_is_by_exact_powers_of_two() {
+        // 2^e from its bits (`powi` promises no precision, and one build's
+        // folding of `2f64.powi(-1074)` gave 0).
+        let exact = |e: i32| {
+            if e >= -1022 {
+                f64::from_bits(((e + 1023) as u64) << 52)
+            } else {
+                f64::from_bits(1u64 << (e + 1074))
+            }
+        };
         for e in [-1074, -1060, -1022, -5, 0, 7, 1023] {
-            assert_eq!(scale_by_power_of_two(1.0, e), 2f64.powi(e), "2^{e}");
+            assert_eq!(scale_by_power_of_two(1.0, e), exact(e), "2^{e}");
         }
-        assert_eq!(scale_by_power_of_two(3.0, 1000) / 2f64.powi(1000), 3.0);
+        assert_eq!(scale_by_power_of_two(3.0, 1000) / exact(1000), 3.0);
         for m in [f64::MIN_POSITIVE / 8.0, 1e-300, 0.75, 1.0, 3.0e30, f64::MAX] {
             let e = binary_exponent(m);
             let scaled = scale_by_power_of_two(m, -e);

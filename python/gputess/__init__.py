@@ -783,8 +783,11 @@ def error_bounds(points: Any, params: Any, weights: Any = None, *, kind: str = "
 def kernel_parameters(samples: int) -> np.ndarray:
     """The f32 parameters at which the GPU kernels evaluate ``samples``
     uniform samples: ``j * fl32(1 / (samples - 1))`` rounded to f32, the
-    last one exactly 1. The CPU backend in f32 evaluates at
-    ``fl32(j / (samples - 1))`` and the f64 backends at ``j / (samples -
-    1)``; pass explicit ``params`` to compare backends at one set of
+    last one exactly 1. The fast CPU backend evaluates de Casteljau and
+    Bernstein at ``j / (samples - 1)`` itself (its basis tables are
+    computed in f64; explicit ``params`` likewise as given), and the
+    compensated method at ``j / (samples - 1)`` (or ``params``) rounded to
+    the output precision; the f64 reference at ``j / (samples - 1)``.
+    Pass explicit ``params`` to compare backends at one set of
     parameters."""
     return _native.kernel_parameters(_sample_count(samples))

@@ -905,8 +905,12 @@ impl<S: FastScalar> Worker<S> {
 #[derive(Default)]
 struct BasisTable<S> {
     /// (degree, dimension, uniform sample count, derivatives) of the table
-    /// held; `None` after an explicit list, which is rebuilt every time.
+    /// held, if it is of uniform parameters.
     uniform_key: Option<(usize, usize, usize, bool)>,
+    /// (degree, dimension, derivatives) of the table held, if it is of
+    /// the explicit parameters `explicit_params`.
+    explicit_key: Option<(usize, usize, bool)>,
+    explicit_params: Vec<f64>,
     degree: usize,
     samples: usize,
     values: Vec<S>,
@@ -932,6 +936,7 @@ impl<S: FastScalar> BasisTable<S> {
         }
         // Forgotten first: a failed fill leaves no valid table.
         self.uniform_key = None;
+        self.explicit_key = None;
         self.fill_with(degree, dimension, samples, derivatives, |j| {
             crate::batch::uniform_parameter(j, samples)
         })?;
@@ -939,6 +944,9 @@ impl<S: FastScalar> BasisTable<S> {
         Ok(())
     }
 
+    /// The table at explicit parameters, kept while consecutive curves
+    /// give the same ones (as a batch sampled at one shared list does):
+    /// comparing the list costs a fraction of rebuilding the table.
     fn build(
         &mut self,
         degree: usize,
@@ -946,8 +954,24 @@ impl<S: FastScalar> BasisTable<S> {
         params: &[f64],
         derivatives: bool,
     ) -> Result<(), Error> {
+        let key = (degree, dimension, derivatives);
+        let same = |held: &[f64]| {
+            held.len() == params.len()
+                && held
+                    .iter()
+                    .zip(params)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+        };
+        if self.explicit_key == Some(key) && same(&self.explicit_params) {
+            return Ok(());
+        }
         self.uniform_key = None;
-        self.fill_with(degree, dimension, params.len(), derivatives, |j| params[j])
+        self.explicit_key = None;
+        self.fill_with(degree, dimension, params.len(), derivatives, |j| params[j])?;
+        self.explicit_params.clear();
+        self.explicit_params.extend_from_slice(params);
+        self.explicit_key = Some(key);
+        Ok(())
     }
 
     fn fill_with(
@@ -1419,15 +1443,20 @@ mod tests {
     /// several tasks, give the bits of each curve evaluated on its own.
     fn runs_match_one_curve_at_a_time<S: FastScalar + std::fmt::Debug>() {
         let params: Vec<f64> = (0..13).map(|j| f64::from(j * j) / 144.0).collect();
+        let other_params: Vec<f64> = params.iter().map(|t| t.sqrt()).collect();
         let mut batch = CurveBatch::new();
         let mut singles = Vec::new();
         for i in 0..24_000u32 {
             let x = f64::from(i % 97) / 7.0 - 5.0;
             let coords = [x, 1.0, 2.0, -x, 0.5, x * x, 3.0, 0.25];
             let weights = [1.0, 0.5 + f64::from(i % 5), 2.0, 0.75];
+            // Consecutive curves at explicit parameters, the same list or
+            // another of the same length (the table kept, then rebuilt).
             let (weights, sampling) = match i % 13 {
                 0..=6 => (None, Sampling::Uniform(13)),
-                7..=11 => (Some(&weights[..]), Sampling::Uniform(13)),
+                7..=8 => (Some(&weights[..]), Sampling::Uniform(13)),
+                9 | 10 => (None, Sampling::Params(&params)),
+                11 => (Some(&weights[..]), Sampling::Params(&other_params)),
                 _ => (None, Sampling::Params(&params)),
             };
             batch
