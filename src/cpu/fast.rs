@@ -280,6 +280,14 @@ fn check_limits<S: FastScalar>(
     Ok(largest * growth >= S::MAX / 2.0)
 }
 
+/// Where curve `curve`'s output starts (the total past the last curve).
+fn output_offset(batch: &CurveBatch, curve: usize) -> usize {
+    batch
+        .entries()
+        .get(curve)
+        .map_or(batch.total_scalars(), |e| e.output_scalar)
+}
+
 /// Splits the outputs into tasks of whole curves and evaluates them in
 /// parallel; returns whether any result may have overflowed, or the
 /// error of the first curve (in batch order) that `S` cannot take.
@@ -326,11 +334,7 @@ fn fill_in<S: FastScalar>(
         }
     }
     starts.push(entries.len());
-    let offset = |curve: usize| {
-        entries
-            .get(curve)
-            .map_or(batch.total_scalars(), |e| e.output_scalar)
-    };
+    let offset = |curve: usize| output_offset(batch, curve);
     let mut tasks = Vec::with_capacity(starts.len());
     let (mut rest_p, mut rest_d) = (positions, derivatives);
     for w in starts.windows(2) {
@@ -532,11 +536,7 @@ fn evaluate_task_in<S: FastScalar>(
     mut d: Option<&mut [S]>,
 ) -> Result<bool, Error> {
     let entries = batch.entries();
-    let offset = |curve: usize| {
-        entries
-            .get(curve)
-            .map_or(batch.total_scalars(), |e| e.output_scalar)
-    };
+    let offset = |curve: usize| output_offset(batch, curve);
     let mut worker = Worker::<S>::new(isa);
     let base = offset(curves.start);
     let mut may_overflow = false;
