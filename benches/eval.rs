@@ -144,7 +144,13 @@ fn bench(c: &mut Criterion) {
 
 fn summary(batch: &CurveBatch) {
     let engine = engine();
-    match gputess::bench::measure(engine.as_ref(), batch, 7, 3) {
+    match gputess::bench::measure(
+        engine.as_ref(),
+        batch,
+        7,
+        3,
+        &gputess::bench::RowSelection::all(),
+    ) {
         Ok(m) => println!("\n== side by side ==\n{m}"),
         Err(e) => eprintln!("side-by-side measurement failed: {e}"),
     }

@@ -181,6 +181,111 @@ pub fn huge_pages_requested() -> bool {
 
 /// The same batch with random weights in `[0.5, 2]` on every curve (fixed
 /// seed), for the rational rows.
+/// Every row id [`measure`] knows, in the order it measures them (see
+/// [`Row::id`]).
+pub const ROW_IDS: [&str; 23] = [
+    "floor",
+    "gpu-copy",
+    "gpu-kernel-de-casteljau",
+    "gpu-kernel-bernstein",
+    "gpu-kernel-de-casteljau-generic",
+    "gpu-kernel-bernstein-generic",
+    "gpu-kernel-compensated",
+    "gpu-kernel-compensated-generic",
+    "gpu-end-to-end",
+    "gpu-end-to-end-into",
+    "cpu-write-floor",
+    "cpu-f32",
+    "cpu-f32-from-array",
+    "cpu-f32-into",
+    "cpu-f32-compensated",
+    "cpu-f64",
+    "cpu-f64-into",
+    "cpu-f32-derivatives",
+    "cpu-f32-derivatives-into",
+    "cpu-f32-rational",
+    "cpu-f32-rational-into",
+    "cpu-plain-de-casteljau",
+    "cpu-reference",
+];
+
+/// Which rows [`measure`] times. The two floors (`floor`, on a GPU, and
+/// `cpu-write-floor`) always run, since every ratio is taken to them.
+///
+/// ```
+/// use gputess::bench::RowSelection;
+/// let only = RowSelection::only(["gpu-kernel-de-casteljau", "cpu-f32*"])?;
+/// assert!(only.wants("cpu-f32-into") && only.wants("floor"));
+/// assert!(!only.wants("gpu-kernel-bernstein"));
+/// assert!(RowSelection::only(["gpu-kernel-typo"]).is_err());
+/// # Ok::<(), gputess::Error>(())
+/// ```
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RowSelection {
+    /// Ids, or prefixes ending in `*`; `None` for every row.
+    patterns: Option<Vec<String>>,
+}
+
+impl RowSelection {
+    /// Every row.
+    #[must_use]
+    pub fn all() -> Self {
+        Self::default()
+    }
+
+    /// The rows whose id is one of `patterns`, or starts with one that
+    /// ends in `*` (`gpu-kernel*`), plus the floors; `all` selects every
+    /// row.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] naming a pattern that selects no row.
+    pub fn only<I, S>(patterns: I) -> Result<Self, Error>
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        let patterns: Vec<String> = patterns.into_iter().map(Into::into).collect();
+        if let Some(unknown) = patterns
+            .iter()
+            .find(|p| *p != "all" && !ROW_IDS.iter().any(|id| matches_pattern(p, id)))
+        {
+            return Err(Error::InvalidOption {
+                option: "--rows",
+                reason: format!(
+                    "`{unknown}` names no row; the rows are {}",
+                    ROW_IDS.join(", ")
+                ),
+            });
+        }
+        if patterns.iter().any(|p| p == "all") {
+            return Ok(Self::all());
+        }
+        Ok(Self {
+            patterns: Some(patterns),
+        })
+    }
+
+    /// Whether the row `id` is timed.
+    #[must_use]
+    pub fn wants(&self, id: &str) -> bool {
+        match &self.patterns {
+            None => true,
+            Some(patterns) => {
+                id == "floor"
+                    || id == "cpu-write-floor"
+                    || patterns.iter().any(|p| matches_pattern(p, id))
+            }
+        }
+    }
+}
+
+fn matches_pattern(pattern: &str, id: &str) -> bool {
+    match pattern.strip_suffix('*') {
+        Some(prefix) => id.starts_with(prefix),
+        None => pattern == id,
+    }
+}
+
 fn rational_copy(batch: &CurveBatch) -> Result<CurveBatch, Error> {
     let mut state: u64 = 0x2545_f491_4f6c_dd1d;
     let mut weight = move || {
@@ -208,8 +313,8 @@ fn rational_copy(batch: &CurveBatch) -> Result<CurveBatch, Error> {
 
 /// Times every variant `rounds` times, interleaved (the CPU reference only
 /// in the first `cpu_rounds` rounds, as it is much slower), and returns the
-/// medians: the GPU rows when `engine` is given, the fast CPU backend's
-/// rows always.
+/// medians of the rows `rows` selects: the GPU rows when `engine` is
+/// given, the fast CPU backend's rows always.
 ///
 /// # Errors
 /// Whatever the evaluations return.
@@ -218,6 +323,7 @@ pub fn measure(
     batch: &CurveBatch,
     rounds: usize,
     cpu_rounds: usize,
+    rows: &RowSelection,
 ) -> Result<Measurements, Error> {
     use crate::cpu::fast;
     let rounds = rounds.max(1);
@@ -225,7 +331,11 @@ pub fn measure(
     let with_derivatives = options.with_derivatives(true);
     let scalars = batch.total_scalars();
     let f32_bytes = scalars as u64 * 4;
-    let rational = rational_copy(batch)?;
+    let rational = if rows.wants("cpu-f32-rational") || rows.wants("cpu-f32-rational-into") {
+        rational_copy(batch)?
+    } else {
+        CurveBatch::new()
+    };
     // Memory first, while the allocator holds nothing freed by earlier
     // rounds that the call could reuse unseen; a tiny batch (one low-degree
     // and one general curve) compiles the generic pipelines beforehand, and
@@ -234,11 +344,13 @@ pub fn measure(
     let mut gpu = None;
     let mut peak_host_bytes = None;
     if let Some(engine) = engine {
-        let mut warm_up = random_curves(1, 1, 2)?;
-        warm_up.push_flat(1, &[0.0; 6], None, Sampling::Uniform(2))?;
-        engine.evaluate(&warm_up, &options)?;
-        engine.evaluate(batch, &options)?;
-        peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
+        if rows.wants("gpu-end-to-end") {
+            let mut warm_up = random_curves(1, 1, 2)?;
+            warm_up.push_flat(1, &[0.0; 6], None, Sampling::Uniform(2))?;
+            engine.evaluate(&warm_up, &options)?;
+            engine.evaluate(batch, &options)?;
+            peak_host_bytes = peak_memory_of(|| engine.evaluate(batch, &options))?;
+        }
         let floor = engine.store_floor(batch.total_points(), 2)?;
         let copy = engine.copy_probe(f32_bytes)?;
         // The specialised kernels (whatever the batch's size), those that
@@ -282,6 +394,7 @@ pub fn measure(
         }
         let kernels = variants
             .into_iter()
+            .filter(|(id, _, _)| rows.wants(id))
             .map(|(id, label, o)| Ok((id, label, engine.upload(batch, &o)?)))
             .collect::<Result<Vec<_>, Error>>()?;
         // Warm-up: the first dispatch of a pipeline compiles lazily.
@@ -301,7 +414,7 @@ pub fn measure(
     // The batch's coordinates as one flat array, for the row that builds
     // the batch too (as a caller holding an array, such as the Python
     // binding, must).
-    let uniform = (!batch.is_empty()).then(|| {
+    let uniform = (!batch.is_empty() && rows.wants("cpu-f32-from-array")).then(|| {
         let points = batch.curve(0).degree() + 1;
         let dimension = batch.curve(0).dimension();
         (
@@ -312,74 +425,51 @@ pub fn measure(
         )
     });
     // Per row: wall times, and device times where measured.
-    let mut times: Vec<(&'static str, &'static str, u64, Vec<f64>)> = Vec::new();
-    let mut device_times: Vec<(&'static str, Vec<f64>)> = Vec::new();
-    let mut record = |id, label, bytes, t: f64| match times.iter_mut().find(|r| r.0 == id) {
-        Some(row) => row.3.push(t),
-        None => times.push((id, label, bytes, vec![t])),
-    };
-    let mut record_device = |id, t: Option<f64>| {
-        let Some(t) = t else { return };
-        match device_times.iter_mut().find(|r| r.0 == id) {
-            Some(row) => row.1.push(t),
-            None => device_times.push((id, vec![t])),
-        }
-    };
+    let mut table = Timings::new(rows);
     for round in 0..rounds {
         if let Some((engine, floor, copy, kernels)) = &gpu {
-            let (wall, device) = timed(|| floor.compute_timed())?;
-            record(
-                "floor",
-                "GPU store-only floor (same bytes)",
-                f32_bytes,
-                wall,
-            );
-            record_device("floor", device);
-            record(
+            let floor_label = "GPU store-only floor (same bytes)";
+            table.time_device("floor", floor_label, f32_bytes, || floor.compute_timed())?;
+            table.time(
                 "gpu-copy",
                 "GPU buffer-to-buffer copy (same bytes)",
                 f32_bytes,
-                seconds(|| copy.compute())?,
-            );
+                || copy.compute(),
+            )?;
             for (id, label, kernel) in kernels {
-                let (wall, device) = timed(|| kernel.compute_timed())?;
-                record(id, label, f32_bytes, wall);
-                record_device(id, device);
+                table.time_device(id, label, f32_bytes, || kernel.compute_timed())?;
             }
-            record(
+            table.time(
                 "gpu-end-to-end",
                 "GPU end to end (de Casteljau)",
                 f32_bytes,
-                seconds(|| engine.evaluate(batch, &options).map(drop))?,
-            );
-            record(
+                || engine.evaluate(batch, &options).map(drop),
+            )?;
+            table.time(
                 "gpu-end-to-end-into",
                 "GPU end to end (de Casteljau), into a reused buffer",
                 f32_bytes,
-                seconds(|| engine.evaluate_into(batch, &options, &mut buffer_f32, None))?,
-            );
+                || engine.evaluate_into(batch, &options, &mut buffer_f32, None),
+            )?;
         }
-        record(
+        table.time(
             "cpu-write-floor",
             "CPU write floor (all threads fill f32)",
             f32_bytes,
-            seconds(|| {
+            || {
                 write_floor(&mut buffer_f32);
                 Ok(())
-            })?,
-        );
-        record(
-            "cpu-f32",
-            "fast CPU, f32, new output",
-            f32_bytes,
-            seconds(|| fast::evaluate::<f32>(batch, &options).map(drop))?,
-        );
+            },
+        )?;
+        table.time("cpu-f32", "fast CPU, f32, new output", f32_bytes, || {
+            fast::evaluate::<f32>(batch, &options).map(drop)
+        })?;
         if let Some((coords, points, dimension, samples)) = &uniform {
-            record(
+            table.time(
                 "cpu-f32-from-array",
                 "fast CPU, f32, batch built from a flat array, new output",
                 f32_bytes,
-                seconds(|| {
+                || {
                     let built = CurveBatch::from_uniform(
                         batch.len(),
                         *points,
@@ -389,82 +479,80 @@ pub fn measure(
                         Sampling::Uniform(*samples),
                     )?;
                     fast::evaluate::<f32>(&built, &options).map(drop)
-                })?,
-            );
+                },
+            )?;
         }
-        record(
+        table.time(
             "cpu-f32-into",
             "fast CPU, f32, into a reused buffer",
             f32_bytes,
-            seconds(|| fast::evaluate_into(batch, Method::DeCasteljau, &mut buffer_f32, None))?,
-        );
-        record(
+            || fast::evaluate_into(batch, Method::DeCasteljau, &mut buffer_f32, None),
+        )?;
+        table.time(
             "cpu-f32-compensated",
             "fast CPU, f32 compensated, into a reused buffer",
             f32_bytes,
-            seconds(|| {
-                fast::evaluate_into(batch, Method::CompensatedDeCasteljau, &mut buffer_f32, None)
-            })?,
-        );
-        record(
+            || fast::evaluate_into(batch, Method::CompensatedDeCasteljau, &mut buffer_f32, None),
+        )?;
+        table.time(
             "cpu-f64",
             "fast CPU, f64, new output",
             f32_bytes * 2,
-            seconds(|| fast::evaluate::<f64>(batch, &options).map(drop))?,
-        );
-        record(
+            || fast::evaluate::<f64>(batch, &options).map(drop),
+        )?;
+        table.time(
             "cpu-f64-into",
             "fast CPU, f64, into a reused buffer",
             f32_bytes * 2,
-            seconds(|| fast::evaluate_into(batch, Method::DeCasteljau, &mut buffer_f64, None))?,
-        );
-        record(
+            || fast::evaluate_into(batch, Method::DeCasteljau, &mut buffer_f64, None),
+        )?;
+        table.time(
             "cpu-f32-derivatives",
             "fast CPU, f32, positions + derivatives",
             f32_bytes * 2,
-            seconds(|| fast::evaluate::<f32>(batch, &with_derivatives).map(drop))?,
-        );
-        record(
+            || fast::evaluate::<f32>(batch, &with_derivatives).map(drop),
+        )?;
+        table.time(
             "cpu-f32-derivatives-into",
             "fast CPU, f32, positions + derivatives, into reused buffers",
             f32_bytes * 2,
-            seconds(|| {
+            || {
                 fast::evaluate_into(
                     batch,
                     Method::DeCasteljau,
                     &mut buffer_f32,
                     Some(&mut buffer_derivatives_f32),
                 )
-            })?,
-        );
-        record(
+            },
+        )?;
+        table.time(
             "cpu-f32-rational",
             "fast CPU, f32, rational (random weights)",
             f32_bytes,
-            seconds(|| fast::evaluate::<f32>(&rational, &options).map(drop))?,
-        );
-        record(
+            || fast::evaluate::<f32>(&rational, &options).map(drop),
+        )?;
+        table.time(
             "cpu-f32-rational-into",
             "fast CPU, f32, rational (random weights), into a reused buffer",
             f32_bytes,
-            seconds(|| fast::evaluate_into(&rational, Method::DeCasteljau, &mut buffer_f32, None))?,
-        );
-        record(
+            || fast::evaluate_into(&rational, Method::DeCasteljau, &mut buffer_f32, None),
+        )?;
+        table.time(
             "cpu-plain-de-casteljau",
             "plain f64 de Casteljau, any degree, 1 thread",
             f32_bytes * 2,
-            seconds(|| {
+            || {
                 plain_de_casteljau(batch, &mut buffer_f64);
                 Ok(())
-            })?,
-        );
+            },
+        )?;
         if round < cpu_rounds {
-            record(
+            table.time(
                 "cpu-reference",
                 "CPU reference (f64, 1 thread)",
                 f32_bytes * 2,
-                seconds(|| cpu::evaluate(batch, &options).map(drop))?,
-            );
+                || cpu::evaluate(batch, &options).map(drop),
+            )?;
         }
     }
     Ok(Measurements {
@@ -480,21 +568,88 @@ pub fn measure(
         points: batch.total_points(),
         output_bytes: f32_bytes,
         rounds,
-        rows: times
-            .into_iter()
-            .map(|(id, label, bytes, t)| Row {
-                id,
-                label,
-                median: median(t),
-                device_median: device_times
-                    .iter()
-                    .find(|d| d.0 == id)
-                    .map(|d| median(d.1.clone())),
-                bytes,
-            })
-            .collect(),
+        rows: table.rows(),
         peak_host_bytes,
     })
+}
+
+/// The wall times (and device times, where measured) of each selected
+/// row, in the order first timed.
+struct Timings<'a> {
+    selection: &'a RowSelection,
+    rows: Vec<Timing>,
+}
+
+/// One row's times so far.
+struct Timing {
+    id: &'static str,
+    label: &'static str,
+    bytes: u64,
+    wall: Vec<f64>,
+    device: Vec<f64>,
+}
+
+impl<'a> Timings<'a> {
+    fn new(selection: &'a RowSelection) -> Self {
+        Self {
+            selection,
+            rows: Vec::new(),
+        }
+    }
+
+    /// Times `f`, if the row is selected.
+    fn time(
+        &mut self,
+        id: &'static str,
+        label: &'static str,
+        bytes: u64,
+        f: impl FnOnce() -> Result<(), Error>,
+    ) -> Result<(), Error> {
+        self.time_device(id, label, bytes, || f().map(|()| None))
+    }
+
+    /// Times `f`, which returns the device time it measured, if any.
+    fn time_device(
+        &mut self,
+        id: &'static str,
+        label: &'static str,
+        bytes: u64,
+        f: impl FnOnce() -> Result<Option<f64>, Error>,
+    ) -> Result<(), Error> {
+        if !self.selection.wants(id) {
+            return Ok(());
+        }
+        let (wall, device) = timed(f)?;
+        let index = match self.rows.iter().position(|r| r.id == id) {
+            Some(index) => index,
+            None => {
+                self.rows.push(Timing {
+                    id,
+                    label,
+                    bytes,
+                    wall: Vec::new(),
+                    device: Vec::new(),
+                });
+                self.rows.len() - 1
+            }
+        };
+        self.rows[index].wall.push(wall);
+        self.rows[index].device.extend(device);
+        Ok(())
+    }
+
+    fn rows(self) -> Vec<Row> {
+        self.rows
+            .into_iter()
+            .map(|r| Row {
+                id: r.id,
+                label: r.label,
+                median: median(r.wall),
+                device_median: (!r.device.is_empty()).then(|| median(r.device)),
+                bytes: r.bytes,
+            })
+            .collect()
+    }
 }
 
 /// The textbook evaluation a user writes in a few lines, as a peer: de
@@ -622,7 +777,7 @@ impl fmt::Display for Measurements {
                 peak as f64 / 1e6,
                 peak as f64 / self.output_bytes as f64
             ),
-            None => write!(f, "  peak host memory: not measured (no GPU, or not Linux)"),
+            None => write!(f, "  peak host memory: not measured (no GPU, the end-to-end row not selected, or not Linux)"),
         }
     }
 }

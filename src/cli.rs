@@ -588,6 +588,9 @@ struct BenchArgs {
     /// Rounds that also time the (slow) CPU reference; 0 skips it.
     #[arg(long, default_value_t = 1)]
     cpu_rounds: usize,
+    /// Time only these rows (comma-separated ids, or prefixes ending in `*` such as `gpu-kernel*`), with the floors; `all` for every row.
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["teapot", "teapot_tolerance", "render"])]
+    rows: Vec<String>,
     /// Time rendering the default scene (the teapot with its control net) at this size (`N` or `WxH`): the first frame, then the medians of warm frames split into prepare (tessellation), render, readback and PNG encoding.
     #[arg(long, value_parser = parse_grid, conflicts_with_all = ["teapot", "teapot_tolerance"])]
     render: Option<Grid>,
@@ -1270,6 +1273,11 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
         option: "--curves",
         reason: "more curves than this host can index".into(),
     })?;
+    let rows = if args.rows.is_empty() {
+        gputess::bench::RowSelection::all()
+    } else {
+        gputess::bench::RowSelection::only(args.rows.iter().cloned())?
+    };
     let batch = gputess::bench::random_curves(curves, args.degree.into(), args.samples)?;
     let engine = match Engine::new() {
         Ok(engine) => Some(engine),
@@ -1279,7 +1287,8 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
         }
     };
     let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
-    let measured = gputess::bench::measure(engine.as_ref(), &batch, rounds, args.cpu_rounds)?;
+    let measured =
+        gputess::bench::measure(engine.as_ref(), &batch, rounds, args.cpu_rounds, &rows)?;
     if args.json {
         println!("{}", measured.to_json());
     } else {

@@ -354,7 +354,8 @@ fn device_time_comes_from_timestamp_queries() {
         small_chunks.copy_probe(bytes).unwrap().compute().unwrap();
     }
     let small = gputess::bench::random_curves(500, 3, 16).unwrap();
-    let measured = gputess::bench::measure(Some(engine), &small, 1, 0).unwrap();
+    let all = gputess::bench::RowSelection::all();
+    let measured = gputess::bench::measure(Some(engine), &small, 1, 0, &all).unwrap();
     for row in &measured.rows {
         let timed = row.id == "floor" || row.id.starts_with("gpu-kernel");
         assert!(row.median > 0.0, "{}", row.id);
@@ -366,6 +367,31 @@ fn device_time_comes_from_timestamp_queries() {
         );
     }
     assert!(measured.row("gpu-copy").is_some());
+    // Every known id but the reference (cpu_rounds 0) is a row, in order.
+    let ids: Vec<&str> = measured.rows.iter().map(|r| r.id).collect();
+    let expected: Vec<&str> = gputess::bench::ROW_IDS
+        .into_iter()
+        .filter(|id| *id != "cpu-reference")
+        .filter(|id| {
+            engine.compensated_arithmetic().is_ok() || !id.starts_with("gpu-kernel-compensated")
+        })
+        .collect();
+    assert_eq!(ids, expected);
+    // A selection times its rows and the floors, nothing else.
+    let some = gputess::bench::RowSelection::only(["gpu-kernel-bern*", "cpu-f64"]).unwrap();
+    let selected = gputess::bench::measure(Some(engine), &small, 1, 0, &some).unwrap();
+    let ids: Vec<&str> = selected.rows.iter().map(|r| r.id).collect();
+    assert_eq!(
+        ids,
+        [
+            "floor",
+            "gpu-kernel-bernstein",
+            "gpu-kernel-bernstein-generic",
+            "cpu-write-floor",
+            "cpu-f64"
+        ]
+    );
+    assert_eq!(selected.peak_host_bytes, None);
     let json = measured.to_json();
     let floor_row = &json["rows"][0];
     assert_eq!(floor_row["id"], "floor");

@@ -701,7 +701,11 @@ impl<S: FastScalar> Worker<S> {
             }
             let offset = entry.coord_offset;
             let control = &coords[offset..offset + points * D];
-            let largest = control.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            // The batch holds finite coordinates only, so a plain
+            // comparison (no NaN handling) finds the largest.
+            let largest = control
+                .iter()
+                .fold(0.0f64, |m, x| if x.abs() > m { x.abs() } else { m });
             let rational = entry.weight_offset.is_some();
             let scale = if !rational && (low..=high).contains(&largest) {
                 self.coefficients.clear();
@@ -709,6 +713,21 @@ impl<S: FastScalar> Worker<S> {
                     .extend(control.iter().map(|&x| S::from_f64(x)));
                 may_overflow |= largest * growth >= S::MAX / 2.0;
                 None
+            } else if let (Some(w), true) = (entry.weight_offset, POINTS > 0) {
+                let weights = &batch.raw_weights()[w..w + POINTS];
+                match self.scale_fixed::<D, POINTS>(control, weights, largest) {
+                    Some((scale, overflow)) => {
+                        may_overflow |= overflow;
+                        scale
+                    }
+                    // Outside what S takes: the general path names the
+                    // problem.
+                    None => {
+                        let curve = batch.curve(i);
+                        may_overflow |= check_limits::<S>(i, &curve, largest)?;
+                        Some(self.scale(&curve, largest))
+                    }
+                }
             } else {
                 let curve = batch.curve(i);
                 may_overflow |= check_limits::<S>(i, &curve, largest)?;
@@ -860,6 +879,57 @@ impl<S: FastScalar> Worker<S> {
             }
         }
         Ok(may_overflow)
+    }
+
+    /// [`check_limits`] and [`Worker::scale`] for a rational curve of
+    /// `POINTS` control points in `D` dimensions, its lengths known to the
+    /// compiler: the same checks, values and roundings with the loops
+    /// unrolled (the general set-up took 40% of the rational loop's time),
+    /// and no final scaling where it is by 1. Returns the scale and
+    /// whether a result may overflow, or `None` where a limit is broken,
+    /// for the general path to report.
+    #[inline(always)]
+    fn scale_fixed<const D: usize, const POINTS: usize>(
+        &mut self,
+        control: &[f64],
+        weights: &[f64],
+        largest: f64,
+    ) -> Option<(Option<S>, bool)> {
+        let (control, weights) = (&control[..POINTS * D], &weights[..POINTS]);
+        // Weights are positive (the batch refuses others), so the largest
+        // is also the largest magnitude.
+        let (min, max) = weights
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &w| {
+                (lo.min(w), hi.max(w))
+            });
+        if !S::from_f64(largest).is_finite() || max > min * S::MAX_WEIGHT_RATIO {
+            return None;
+        }
+        let growth = (8 * (POINTS - 1).max(1)) as f64 * (max / min);
+        let (lo, hi) = S::EXPONENT_RANGE;
+        let a = if largest > 0.0 {
+            binary_exponent(largest).clamp(lo, hi)
+        } else {
+            0
+        };
+        let coordinate_factor = power_of_two(-a);
+        let b = binary_exponent(max);
+        self.coefficients.resize(POINTS * D, S::default());
+        self.weights.resize(POINTS, S::default());
+        let coefficients = &mut self.coefficients[..POINTS * D];
+        let scaled_weights = &mut self.weights[..POINTS];
+        for p in 0..POINTS {
+            let weight = S::from_f64(scale_by_power_of_two(weights[p], -b));
+            scaled_weights[p] = weight;
+            for d in 0..D {
+                coefficients[p * D + d] =
+                    weight * S::from_f64(control[p * D + d] * coordinate_factor);
+            }
+        }
+        // Multiplying by 2^0 changes nothing.
+        let scale = (a != 0).then(|| S::from_f64(power_of_two(a)));
+        Some((scale, largest * growth >= S::MAX / 2.0))
     }
 
     /// Fills `coefficients` with the curve's control points scaled by
@@ -1084,6 +1154,8 @@ fn accumulate<S: FastScalar, const D: usize, const W: usize, const POINTS: usize
     points: usize,
 ) -> [S; W] {
     let points = if POINTS == 0 { points } else { POINTS };
+    // Sliced once, so that no index in the loop needs a check.
+    let (block, coordinates) = (&block[..points * W], &coordinates[..points * D]);
     let mut acc = [S::default(); W];
     for i in 0..points {
         // Plain slices: LLVM vectorises this shape reliably (fixed-size
