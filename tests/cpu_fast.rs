@@ -239,6 +239,98 @@ fn bad_input_gets_typed_errors_naming_the_curve() {
     assert_eq!(positions.positions(), &[-3e38, 3e38]);
 }
 
+/// A curve whose coordinates are all -0 evaluates to -0, as the reference
+/// gives it, in both precisions, polynomial and rational, uniform and
+/// explicit; and +0 stays +0.
+#[test]
+fn signed_zeros_are_kept() {
+    let mut batch = CurveBatch::new();
+    for zero in [-0.0, 0.0] {
+        let points = [[zero, zero]; 4];
+        batch
+            .push_points(&points, None, Sampling::Uniform(19))
+            .unwrap();
+        batch
+            .push_points(&points, Some(&[1.0, 2.0, 0.5, 1.0]), Sampling::Uniform(19))
+            .unwrap();
+        batch
+            .push_points(&points, None, Sampling::Params(&[0.0, 0.3, 1.0]))
+            .unwrap();
+    }
+    let options = EvalOptions::new();
+    let reference = cpu::evaluate(&batch, &options).unwrap();
+    let f32s = fast::evaluate::<f32>(&batch, &options).unwrap();
+    let f64s = fast::evaluate::<f64>(&batch, &options).unwrap();
+    for i in 0..batch.len() {
+        let negative = i < 3;
+        for (k, &r) in reference.curve_positions(i).iter().enumerate() {
+            assert_eq!(r.to_bits(), if negative { (-0.0f64).to_bits() } else { 0 });
+            let (a, b) = (f32s.curve_positions(i)[k], f64s.curve_positions(i)[k]);
+            assert!(a == 0.0 && b == 0.0, "curve {i}, scalar {k}: {a}, {b}");
+            assert_eq!(a.is_sign_negative(), negative, "f32, curve {i}, scalar {k}");
+            assert_eq!(b.is_sign_negative(), negative, "f64, curve {i}, scalar {k}");
+        }
+    }
+}
+
+/// A curve with more samples than two tasks' output runs as tasks of
+/// sample ranges: its bits are those of the same curve pushed as short
+/// curves at explicit parameters covering the same ones in order, for
+/// uniform and explicit sampling, polynomial and rational, plain and
+/// compensated, positions and derivatives, in both precisions.
+#[test]
+fn long_curves_split_into_sample_ranges_keep_their_bits() {
+    fn compare<S: fast::FastScalar + std::fmt::Debug + PartialEq>(
+        long: &CurveBatch,
+        pieces: &CurveBatch,
+        options: &EvalOptions,
+    ) {
+        let whole = fast::evaluate::<S>(long, options).unwrap();
+        let split = fast::evaluate::<S>(pieces, options).unwrap();
+        assert_eq!(whole.positions(), split.positions());
+        assert_eq!(whole.derivatives(), split.derivatives());
+    }
+    let mut long = CurveBatch::new();
+    let quintic: Vec<f64> = (0..18).map(|k| f64::from(k * 7 % 11) - 5.0).collect();
+    let weights = [1.0, 0.5, 2.0, 1.5, 0.75, 1.0];
+    let cubic = [0.0, 0.0, 1.0, 3.0, 2.0, -1.0, 3.0, 0.5];
+    let params: Vec<f64> = (0..300_001u32)
+        .map(|j| f64::from(j) * f64::from(j) / 9e10)
+        .collect();
+    long.push_flat(2, &cubic, None, Sampling::Uniform(100))
+        .unwrap();
+    long.push_flat(3, &quintic, Some(&weights), Sampling::Uniform(400_000))
+        .unwrap();
+    long.push_flat(2, &cubic, None, Sampling::Uniform(7))
+        .unwrap();
+    long.push_flat(2, &cubic, None, Sampling::Params(&params))
+        .unwrap();
+    long.push_flat(3, &quintic, None, Sampling::Uniform(300_000))
+        .unwrap();
+    let mut pieces = CurveBatch::new();
+    for i in 0..long.len() {
+        let curve = long.curve(i);
+        let t: Vec<f64> = (0..long.samples(i)).map(|j| long.parameter(i, j)).collect();
+        for chunk in t.chunks(4_999) {
+            pieces
+                .push_flat(
+                    curve.dimension(),
+                    curve.coords(),
+                    curve.weights(),
+                    Sampling::Params(chunk),
+                )
+                .unwrap();
+        }
+    }
+    for method in [Method::DeCasteljau, Method::CompensatedDeCasteljau] {
+        let options = EvalOptions::new()
+            .with_derivatives(true)
+            .with_method(method);
+        compare::<f32>(&long, &pieces, &options);
+        compare::<f64>(&long, &pieces, &options);
+    }
+}
+
 #[test]
 fn empty_batches_and_single_samples() {
     let empty = CurveBatch::new();

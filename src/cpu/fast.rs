@@ -288,6 +288,62 @@ fn output_offset(batch: &CurveBatch, curve: usize) -> usize {
         .map_or(batch.total_scalars(), |e| e.output_scalar)
 }
 
+/// One task: a range of curves, or a range of the samples of one curve.
+type TaskPlan = (std::ops::Range<usize>, Option<std::ops::Range<usize>>);
+
+/// The tasks of [`fill_in`], in output order: runs of whole curves of at
+/// least [`TASK_SCALARS`] output scalars, and the ranges of samples a
+/// curve longer than two such tasks is cut into.
+fn plan_tasks(batch: &CurveBatch) -> Vec<TaskPlan> {
+    let entries = batch.entries();
+    // Task boundaries: curve indices where a task starts, each the first
+    // curve at least `TASK_SCALARS` output scalars past the last start
+    // (found by bisection: a serial pass over a million curves' entries
+    // cost more than the parallel evaluation of some of them).
+    let mut starts = vec![0];
+    if let Some(first) = entries.first() {
+        let mut target = first.output_scalar + TASK_SCALARS;
+        loop {
+            let last = starts[starts.len() - 1];
+            let next = last + 1 + entries[last + 1..].partition_point(|e| e.output_scalar < target);
+            if next >= entries.len() {
+                break;
+            }
+            starts.push(next);
+            target = entries[next].output_scalar + TASK_SCALARS;
+        }
+    }
+    starts.push(entries.len());
+    let offset = |curve: usize| output_offset(batch, curve);
+    // A curve with more than two tasks' output gets tasks of its own, each
+    // a range of its samples, so that it runs on every core and its basis
+    // table stays the size of one task's. Only the last curve of a task
+    // can be that long (a curve that long ends past the next target).
+    let long = |curve: usize| offset(curve + 1) - offset(curve) > 2 * TASK_SCALARS;
+    let mut pieces: Vec<TaskPlan> = Vec::new();
+    for w in starts.windows(2) {
+        let (first, end) = (w[0], w[1]);
+        if end == first {
+            continue;
+        }
+        if !long(end - 1) {
+            pieces.push((first..end, None));
+            continue;
+        }
+        if end - 1 > first {
+            pieces.push((first..end - 1, None));
+        }
+        let curve = end - 1;
+        let samples = batch.samples(curve);
+        let dimension = entries[curve].dimension as usize;
+        let per_piece = (TASK_SCALARS / dimension).next_multiple_of(LANES);
+        for start in (0..samples).step_by(per_piece) {
+            pieces.push((curve..end, Some(start..samples.min(start + per_piece))));
+        }
+    }
+    pieces
+}
+
 /// Splits the outputs into tasks of whole curves and evaluates them in
 /// parallel; returns whether any result may have overflowed, or the
 /// error of the first curve (in batch order) that `S` cannot take.
@@ -316,29 +372,15 @@ fn fill_in<S: FastScalar>(
     derivatives: Option<&mut [S]>,
 ) -> Result<bool, Error> {
     let entries = batch.entries();
-    // Task boundaries: curve indices where a task starts, each the first
-    // curve at least `TASK_SCALARS` output scalars past the last start
-    // (found by bisection: a serial pass over a million curves' entries
-    // cost more than the parallel evaluation of some of them).
-    let mut starts = vec![0];
-    if let Some(first) = entries.first() {
-        let mut target = first.output_scalar + TASK_SCALARS;
-        loop {
-            let last = starts[starts.len() - 1];
-            let next = last + 1 + entries[last + 1..].partition_point(|e| e.output_scalar < target);
-            if next >= entries.len() {
-                break;
-            }
-            starts.push(next);
-            target = entries[next].output_scalar + TASK_SCALARS;
-        }
-    }
-    starts.push(entries.len());
     let offset = |curve: usize| output_offset(batch, curve);
-    let mut tasks = Vec::with_capacity(starts.len());
+    let pieces = plan_tasks(batch);
+    let mut tasks = Vec::with_capacity(pieces.len());
     let (mut rest_p, mut rest_d) = (positions, derivatives);
-    for w in starts.windows(2) {
-        let len = offset(w[1]) - offset(w[0]);
+    for (curves, samples) in pieces {
+        let len = match &samples {
+            Some(range) => range.len() * entries[curves.start].dimension as usize,
+            None => offset(curves.end) - offset(curves.start),
+        };
         let (p, tail) = rest_p.split_at_mut(len);
         rest_p = tail;
         let d = match rest_d.take() {
@@ -349,11 +391,14 @@ fn fill_in<S: FastScalar>(
             }
             None => None,
         };
-        tasks.push((w[0]..w[1], p, d));
+        tasks.push((curves, samples, p, d));
     }
     let outcomes: Vec<Result<bool, Error>> = tasks
         .into_par_iter()
-        .map(|(curves, p, d)| evaluate_task_in(isa, batch, method, curves, p, d))
+        .map(|(curves, samples, p, d)| match samples {
+            Some(samples) => evaluate_piece_in(isa, batch, method, curves.start, samples, p, d),
+            None => evaluate_task_in(isa, batch, method, curves, p, d),
+        })
         .collect();
     let mut may_overflow = false;
     for outcome in outcomes {
@@ -506,6 +551,8 @@ struct CompensatedCurve<'a, 'b, S> {
     worker: &'a mut Worker<S>,
     batch: &'a CurveBatch,
     curve: usize,
+    /// The samples of the curve to evaluate.
+    samples: std::ops::Range<usize>,
     positions: &'b mut [S],
     derivatives: Option<&'b mut [S]>,
 }
@@ -517,6 +564,7 @@ impl<S: FastScalar> Kernel for CompensatedCurve<'_, '_, S> {
         self.worker.compensated_curve::<FUSED>(
             self.batch,
             self.curve,
+            self.samples,
             self.positions,
             self.derivatives,
         )
@@ -553,6 +601,7 @@ fn evaluate_task_in<S: FastScalar>(
                     worker: &mut worker,
                     batch,
                     curve: i,
+                    samples: 0..batch.samples(i),
                     positions: &mut p[start..end],
                     derivatives: d_curve,
                 },
@@ -570,11 +619,42 @@ fn evaluate_task_in<S: FastScalar>(
         } else {
             let end = offset(i + 1) - base;
             let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
-            may_overflow |= worker.explicit_curve(batch, i, &mut p[start..end], d_curve)?;
+            let samples = 0..batch.samples(i);
+            may_overflow |=
+                worker.explicit_curve(batch, i, samples, &mut p[start..end], d_curve)?;
             i += 1;
         }
     }
     Ok(may_overflow)
+}
+
+/// One task of [`fill_in`] that is a range of one long curve's samples,
+/// whose outputs fill `p` (and `d`).
+fn evaluate_piece_in<S: FastScalar>(
+    isa: InstructionSet,
+    batch: &CurveBatch,
+    method: Method,
+    curve: usize,
+    samples: std::ops::Range<usize>,
+    p: &mut [S],
+    d: Option<&mut [S]>,
+) -> Result<bool, Error> {
+    let mut worker = Worker::<S>::new(isa);
+    if method == Method::CompensatedDeCasteljau {
+        let kernel = CompensatedCurve {
+            worker: &mut worker,
+            batch,
+            curve,
+            samples,
+            positions: p,
+            derivatives: d,
+        };
+        run_in(isa, kernel)
+    } else if batch.entries()[curve].param_offset.is_none() {
+        worker.uniform_piece(batch, curve, samples, p, d)
+    } else {
+        worker.explicit_curve(batch, curve, samples, p, d)
+    }
 }
 
 /// One task's reusable state: the current basis table and the curve's
@@ -605,6 +685,7 @@ impl<S: FastScalar> Worker<S> {
         &mut self,
         batch: &CurveBatch,
         i: usize,
+        samples: std::ops::Range<usize>,
         positions: &mut [S],
         derivatives: Option<&mut [S]>,
     ) -> Result<bool, Error> {
@@ -616,6 +697,7 @@ impl<S: FastScalar> Worker<S> {
         let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
         check_limits::<S>(i, &curve, largest)?;
         let params = batch.explicit_params(i).unwrap_or(&[]);
+        let params = params.get(samples).unwrap_or(&[]);
         self.table
             .build(degree, dimension, params, derivatives.is_some())?;
         Ok(self
@@ -643,6 +725,29 @@ impl<S: FastScalar> Worker<S> {
             derivatives.is_some(),
         )?;
         self.curves_with_table(batch, curves, positions, derivatives)
+    }
+
+    /// Evaluates the uniform samples `samples` of curve `i` into
+    /// `positions` (and `derivatives`), with a table of just those.
+    fn uniform_piece(
+        &mut self,
+        batch: &CurveBatch,
+        i: usize,
+        samples: std::ops::Range<usize>,
+        positions: &mut [S],
+        derivatives: Option<&mut [S]>,
+    ) -> Result<bool, Error> {
+        let e = &batch.entries()[i];
+        self.table.build_uniform_range(
+            e.degree as usize,
+            e.dimension as usize,
+            e.samples as usize,
+            samples,
+            derivatives.is_some(),
+        )?;
+        Ok(self
+            .curves_with_table(batch, i..i + 1, positions, derivatives)?
+            .0)
     }
 
     /// [`Worker::uniform_run`] with the table held (which is the first
@@ -687,7 +792,9 @@ impl<S: FastScalar> Worker<S> {
         let coords = batch.raw_coords();
         let first = &entries[curves.start];
         let shape = (first.degree, first.dimension, first.samples);
-        let (points, per_curve) = (first.degree as usize + 1, first.samples as usize * D);
+        // The table's samples: the curve's, or the range of them a task
+        // of one long curve evaluates.
+        let (points, per_curve) = (first.degree as usize + 1, self.table.samples * D);
         let growth = (8 * first.degree.max(1)) as f64;
         let (low, high) = S::UNSCALED;
         let mut may_overflow = false;
@@ -758,6 +865,7 @@ impl<S: FastScalar> Worker<S> {
         &mut self,
         batch: &CurveBatch,
         i: usize,
+        samples: std::ops::Range<usize>,
         positions: &mut [S],
         mut derivatives: Option<&mut [S]>,
     ) -> Result<bool, Error> {
@@ -805,9 +913,8 @@ impl<S: FastScalar> Worker<S> {
         let mut slope = vec![zero; h];
         let one = S::from_f64(1.0);
         let degree = S::from_f64(n as f64);
-        let samples = batch.samples(i);
-        for first in (0..samples).step_by(LANES) {
-            let count = LANES.min(samples - first);
+        for first in samples.clone().step_by(LANES) {
+            let count = LANES.min(samples.end - first);
             let mut t = zero;
             for (lane, t) in t.iter_mut().enumerate().take(count) {
                 *t = S::from_f64(batch.parameter(i, first + lane));
@@ -856,7 +963,7 @@ impl<S: FastScalar> Worker<S> {
                 }
             }
             for lane in 0..count {
-                let at = (first + lane) * d;
+                let at = (first - samples.start + lane) * d;
                 let value = |c: usize| b[c][lane] + e[c][lane];
                 if rational {
                     let w = value(d);
@@ -974,9 +1081,9 @@ impl<S: FastScalar> Worker<S> {
 /// for `B'_{i,n}` when derivatives are wanted.
 #[derive(Default)]
 struct BasisTable<S> {
-    /// (degree, dimension, uniform sample count, derivatives) of the table
-    /// held, if it is of uniform parameters.
-    uniform_key: Option<(usize, usize, usize, bool)>,
+    /// (degree, dimension, uniform sample count, first and end sample,
+    /// derivatives) of the table held, if it is of uniform parameters.
+    uniform_key: Option<(usize, usize, usize, usize, usize, bool)>,
     /// (degree, dimension, derivatives) of the table held, if it is of
     /// the explicit parameters `explicit_params`.
     explicit_key: Option<(usize, usize, bool)>,
@@ -1000,15 +1107,34 @@ impl<S: FastScalar> BasisTable<S> {
         samples: usize,
         derivatives: bool,
     ) -> Result<(), Error> {
-        let key = (degree, dimension, samples, derivatives);
+        self.build_uniform_range(degree, dimension, samples, 0..samples, derivatives)
+    }
+
+    /// The table of samples `range` of `samples` uniform ones.
+    fn build_uniform_range(
+        &mut self,
+        degree: usize,
+        dimension: usize,
+        samples: usize,
+        range: std::ops::Range<usize>,
+        derivatives: bool,
+    ) -> Result<(), Error> {
+        let key = (
+            degree,
+            dimension,
+            samples,
+            range.start,
+            range.end,
+            derivatives,
+        );
         if self.uniform_key == Some(key) {
             return Ok(());
         }
         // Forgotten first: a failed fill leaves no valid table.
         self.uniform_key = None;
         self.explicit_key = None;
-        self.fill_with(degree, dimension, samples, derivatives, |j| {
-            crate::batch::uniform_parameter(j, samples)
+        self.fill_with(degree, dimension, range.len(), derivatives, |j| {
+            crate::batch::uniform_parameter(range.start + j, samples)
         })?;
         self.uniform_key = Some(key);
         Ok(())
@@ -1156,7 +1282,9 @@ fn accumulate<S: FastScalar, const D: usize, const W: usize, const POINTS: usize
     let points = if POINTS == 0 { points } else { POINTS };
     // Sliced once, so that no index in the loop needs a check.
     let (block, coordinates) = (&block[..points * W], &coordinates[..points * D]);
-    let mut acc = [S::default(); W];
+    // From -0, which adds to nothing: a sum of -0 terms stays -0, as the
+    // reference's triangle keeps it, where +0 would turn it to +0.
+    let mut acc = [S::from_f64(-0.0); W];
     for i in 0..points {
         // Plain slices: LLVM vectorises this shape reliably (fixed-size
         // chunk views measured 4x slower here).
@@ -1508,6 +1636,51 @@ mod tests {
             };
             assert_eq!(positions[last..last + 2], expected, "curve {i}");
         }
+    }
+
+    /// Tasks cover the output once, in order; a curve over two tasks'
+    /// output is cut into ranges of its samples of at most one task's
+    /// (plus a block), and no task of whole curves holds such a curve.
+    #[test]
+    fn long_curves_are_cut_into_ranges_of_samples() {
+        let mut batch = CurveBatch::new();
+        for (samples, dimension) in [(10, 2), (700_000, 3), (5, 2), (300_000, 2), (3, 1)] {
+            let coords = vec![0.5; 4 * dimension];
+            batch
+                .push_flat(dimension, &coords, None, Sampling::Uniform(samples))
+                .expect("a valid curve");
+        }
+        let plan = plan_tasks(&batch);
+        // Output scalars covered so far, and ranges per cut curve.
+        let mut covered = 0;
+        let mut ranges = vec![0; batch.len()];
+        for (curves, samples) in &plan {
+            let e = &batch.entries()[curves.start];
+            let d = e.dimension as usize;
+            let (start, len) = match samples {
+                None => {
+                    for i in curves.clone() {
+                        let entry = &batch.entries()[i];
+                        assert!(
+                            entry.samples as usize * entry.dimension as usize <= 2 * TASK_SCALARS
+                        );
+                    }
+                    let start = output_offset(&batch, curves.start);
+                    (start, output_offset(&batch, curves.end) - start)
+                }
+                Some(range) => {
+                    assert_eq!(curves.len(), 1);
+                    assert!(range.len() * d <= TASK_SCALARS + LANES * d);
+                    ranges[curves.start] += 1;
+                    (e.output_scalar + range.start * d, range.len() * d)
+                }
+            };
+            assert_eq!(start, covered, "{curves:?} {samples:?}");
+            covered += len;
+        }
+        assert_eq!(covered, batch.total_scalars());
+        assert_eq!(ranges, [0, 9, 0, 3, 0]);
+        assert!(plan_tasks(&CurveBatch::new()).is_empty());
     }
 
     /// Long runs of one shape mixing polynomial, rational and
