@@ -131,6 +131,9 @@ struct Triangle {
     step: fn(&str, &str) -> String,
     /// The jet from the last level's pair `last0`, `last1`.
     last: &'static str,
+    /// Levels written as one sweep ([`STRIP_LEVELS`], or 1: level by
+    /// level).
+    strip_levels: usize,
 }
 
 const PLAIN: Triangle = Triangle {
@@ -144,6 +147,7 @@ const PLAIN: Triangle = Triangle {
     prelude: "    let u = 1.0 - t;\n",
     step: |left, right| format!("blend({left}, {right}, t, u)"),
     last: "jet_from_last_level(last0, last1, t, u, f32(n))",
+    strip_levels: STRIP_LEVELS,
 };
 
 const COMPENSATED: Triangle = Triangle {
@@ -157,6 +161,10 @@ const COMPENSATED: Triangle = Triangle {
     prelude: "",
     step: |left, right| format!("compensated_step({left}, {right}, f)"),
     last: "compensated_last(last0, last1, f, f32(n))",
+    // Twice the values per point (and the error terms' temporaries): in
+    // sweeps of four the degree-32 kernel ran 5-20% slower than level by
+    // level, side by side.
+    strip_levels: 1,
 };
 
 /// The WGSL of `tier` for `method`, e.g. for [`HIGH`]: `HighDegreeControl`,
@@ -232,7 +240,8 @@ fn write_source(
 const STRIP_LEVELS: usize = 4;
 
 /// The triangle of the tier's top degree, each value a constant-named
-/// `let`, written in strips of [`STRIP_LEVELS`] levels: a strip sweeps
+/// `let`, written in strips of `triangle.strip_levels` levels (four for
+/// plain de Casteljau, [`STRIP_LEVELS`]): a strip sweeps
 /// along the level below it, each point of which yields one value of each
 /// level of the strip, so a value is used within a few lines of its
 /// definition and only the rows between strips outlive the registers
@@ -276,7 +285,7 @@ fn write_de_casteljau(
     )?;
     let mut first_level = 1;
     while first_level < top {
-        let last_level = (first_level + STRIP_LEVELS - 1).min(top - 1);
+        let last_level = (first_level + triangle.strip_levels - 1).min(top - 1);
         for j in 0..=top - first_level {
             for level in first_level..=last_level {
                 let Some(i) = j.checked_sub(level - first_level) else {
