@@ -142,13 +142,23 @@ fn compensated_step(left: Compensated, right: Compensated, f: StepFactors) -> Co
     return out;
 }
 
+// b + e, with b's sign where the error is zero (b + (+0) would turn a -0
+// point into +0, where the plain triangle keeps it).
+fn with_error(b: vec4<f32>, e: vec4<f32>) -> vec4<f32> {
+    return select(b + e, b, e == vec4<f32>(0.0));
+}
+
+fn with_weight_error(b: f32, e: f32) -> f32 {
+    return select(b + e, b, e == 0.0);
+}
+
 // The last step from level n - 1 (b0, b1): the point, and the derivative
 // n ((b_1 + e_1) - (b_0 + e_0)).
 fn compensated_last(b0: Compensated, b1: Compensated, f: StepFactors, degree: f32) -> HomogeneousJet {
     let slope = degree * ((b1.b + b1.e) - (b0.b + b0.e));
     let weight_slope = degree * ((b1.bw + b1.ew) - (b0.bw + b0.ew));
     let p = compensated_step(b0, b1, f);
-    return HomogeneousJet(p.b + p.e, p.bw + p.ew, slope, weight_slope);
+    return HomogeneousJet(with_error(p.b, p.e), with_weight_error(p.bw, p.ew), slope, weight_slope);
 }
 
 // A control point: w_i P_i from TwoProduct (its error starts the error
@@ -186,7 +196,7 @@ fn load_compensated_low_degree(w: TileWork) -> LowDegreeCompensated {
 fn compensated_low_degree(n: u32, c: LowDegreeCompensated, f: StepFactors) -> HomogeneousJet {
     switch n {
         case 0u: {
-            return HomogeneousJet(c.p0.b + c.p0.e, c.p0.bw + c.p0.ew, vec4<f32>(0.0), 0.0);
+            return HomogeneousJet(with_error(c.p0.b, c.p0.e), with_weight_error(c.p0.bw, c.p0.ew), vec4<f32>(0.0), 0.0);
         }
         case 1u: {
             return compensated_last(c.p0, c.p1, f, 1.0);
@@ -282,7 +292,7 @@ fn compensated_tile(index: u32) {
                 }
             }
         }
-        write_jet(w, k, HomogeneousJet(b[0] + e[0], bw[0] + ew[0], slope, weight_slope));
+        write_jet(w, k, HomogeneousJet(with_error(b[0], e[0]), with_weight_error(bw[0], ew[0]), slope, weight_slope));
     }
 }
 

@@ -245,17 +245,11 @@ impl RowSelection {
         S: Into<String>,
     {
         let patterns: Vec<String> = patterns.into_iter().map(Into::into).collect();
-        if let Some(unknown) = patterns
-            .iter()
-            .find(|p| *p != "all" && !ROW_IDS.iter().any(|id| matches_pattern(p, id)))
-        {
-            return Err(Error::InvalidOption {
+        for pattern in &patterns {
+            Self::check_pattern(pattern).map_err(|reason| Error::InvalidOption {
                 option: "--rows",
-                reason: format!(
-                    "`{unknown}` names no row; the rows are {}",
-                    ROW_IDS.join(", ")
-                ),
-            });
+                reason,
+            })?;
         }
         if patterns.iter().any(|p| p == "all") {
             return Ok(Self::all());
@@ -263,6 +257,37 @@ impl RowSelection {
         Ok(Self {
             patterns: Some(patterns),
         })
+    }
+
+    /// Whether `pattern` names a row (or is `all`); the reason if not.
+    ///
+    /// # Errors
+    /// What is wrong with `pattern`, with the list of ids.
+    pub fn check_pattern(pattern: &str) -> Result<(), String> {
+        if pattern == "all" || ROW_IDS.iter().any(|id| matches_pattern(pattern, id)) {
+            return Ok(());
+        }
+        let what = if pattern.is_empty() {
+            "an empty id names no row".to_owned()
+        } else {
+            format!("`{pattern}` names no row")
+        };
+        Err(format!("{what}; the rows are {}", ROW_IDS.join(", ")))
+    }
+
+    /// The selection's patterns that no row of `measured` matches (rows
+    /// that could not run: the GPU's without an adapter, the reference
+    /// with no CPU rounds).
+    #[must_use]
+    pub fn unmatched<'a>(&'a self, measured: &Measurements) -> Vec<&'a str> {
+        let Some(patterns) = &self.patterns else {
+            return Vec::new();
+        };
+        patterns
+            .iter()
+            .filter(|p| !measured.rows.iter().any(|r| matches_pattern(p, r.id)))
+            .map(String::as_str)
+            .collect()
     }
 
     /// Whether the row `id` is timed.
@@ -755,7 +780,7 @@ impl fmt::Display for Measurements {
         for row in &self.rows {
             write!(
                 f,
-                "  {:<24} {:<42} {:9.1} ms {:9.1} M points/s {:6.2} GB/s",
+                "  {:<31} {:<42} {:9.1} ms {:9.1} M points/s {:6.2} GB/s",
                 row.id,
                 row.label,
                 row.median * 1e3,

@@ -589,7 +589,7 @@ struct BenchArgs {
     #[arg(long, default_value_t = 1)]
     cpu_rounds: usize,
     /// Time only these rows (comma-separated ids, or prefixes ending in `*` such as `gpu-kernel*`), with the floors; `all` for every row.
-    #[arg(long, value_delimiter = ',', conflicts_with_all = ["teapot", "teapot_tolerance", "render"])]
+    #[arg(long, value_delimiter = ',', value_parser = parse_row_pattern, conflicts_with_all = ["teapot", "teapot_tolerance", "render"])]
     rows: Vec<String>,
     /// Time rendering the default scene (the teapot with its control net) at this size (`N` or `WxH`): the first frame, then the medians of warm frames split into prepare (tessellation), render, readback and PNG encoding.
     #[arg(long, value_parser = parse_grid, conflicts_with_all = ["teapot", "teapot_tolerance"])]
@@ -1231,6 +1231,14 @@ fn is_npy(output: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("npy"))
 }
 
+/// A `--rows` item, trimmed: an id or a prefix ending in `*` that names a
+/// row, or `all`.
+fn parse_row_pattern(item: &str) -> Result<String, String> {
+    let pattern = item.trim();
+    gputess::bench::RowSelection::check_pattern(pattern)?;
+    Ok(pattern.to_owned())
+}
+
 fn run_bench(args: &BenchArgs) -> Result<(), Error> {
     if let Some(size) = args.render {
         let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
@@ -1289,6 +1297,11 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
     let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
     let measured =
         gputess::bench::measure(engine.as_ref(), &batch, rounds, args.cpu_rounds, &rows)?;
+    for pattern in rows.unmatched(&measured) {
+        eprintln!(
+            "gputess: note: --rows {pattern} measured nothing (GPU rows need an adapter, the compensated kernels an exact self-test, and the CPU reference --cpu-rounds of at least 1)"
+        );
+    }
     if args.json {
         println!("{}", measured.to_json());
     } else {

@@ -241,7 +241,7 @@ fn bad_input_gets_typed_errors_naming_the_curve() {
 
 /// A curve whose coordinates are all -0 evaluates to -0, as the reference
 /// gives it, in both precisions, polynomial and rational, uniform and
-/// explicit; and +0 stays +0.
+/// explicit, plain and compensated; and +0 stays +0.
 #[test]
 fn signed_zeros_are_kept() {
     let mut batch = CurveBatch::new();
@@ -257,24 +257,53 @@ fn signed_zeros_are_kept() {
             .push_points(&points, None, Sampling::Params(&[0.0, 0.3, 1.0]))
             .unwrap();
     }
-    let options = EvalOptions::new();
-    let reference = cpu::evaluate(&batch, &options).unwrap();
-    let f32s = fast::evaluate::<f32>(&batch, &options).unwrap();
-    let f64s = fast::evaluate::<f64>(&batch, &options).unwrap();
-    for i in 0..batch.len() {
-        let negative = i < 3;
-        for (k, &r) in reference.curve_positions(i).iter().enumerate() {
-            assert_eq!(r.to_bits(), if negative { (-0.0f64).to_bits() } else { 0 });
-            let (a, b) = (f32s.curve_positions(i)[k], f64s.curve_positions(i)[k]);
-            assert!(a == 0.0 && b == 0.0, "curve {i}, scalar {k}: {a}, {b}");
-            assert_eq!(a.is_sign_negative(), negative, "f32, curve {i}, scalar {k}");
-            assert_eq!(b.is_sign_negative(), negative, "f64, curve {i}, scalar {k}");
+    for method in [Method::DeCasteljau, Method::CompensatedDeCasteljau] {
+        let options = EvalOptions::new().with_method(method);
+        let reference = cpu::evaluate(&batch, &options).unwrap();
+        let f32s = fast::evaluate::<f32>(&batch, &options).unwrap();
+        let f64s = fast::evaluate::<f64>(&batch, &options).unwrap();
+        for i in 0..batch.len() {
+            let negative = i < 3;
+            for (k, &r) in reference.curve_positions(i).iter().enumerate() {
+                assert_eq!(r.to_bits(), if negative { (-0.0f64).to_bits() } else { 0 });
+                let (a, b) = (f32s.curve_positions(i)[k], f64s.curve_positions(i)[k]);
+                let at = format!("{method:?}, curve {i}, scalar {k}");
+                assert!(a == 0.0 && b == 0.0, "{at}: {a}, {b}");
+                assert_eq!(a.is_sign_negative(), negative, "f32, {at}");
+                assert_eq!(b.is_sign_negative(), negative, "f64, {at}");
+            }
         }
+    }
+    // A degree-0 curve's derivative is +0, as the reference gives it,
+    // whatever the signs of its coordinates; its point keeps them.
+    let mut constant = CurveBatch::new();
+    constant
+        .push_flat(3, &[5.0, -0.0, -3.0], None, Sampling::Uniform(9))
+        .unwrap();
+    for method in [Method::DeCasteljau, Method::CompensatedDeCasteljau] {
+        let options = EvalOptions::new()
+            .with_derivatives(true)
+            .with_method(method);
+        let reference = cpu::evaluate(&constant, &options).unwrap();
+        let got = fast::evaluate::<f32>(&constant, &options).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let widened = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&widened(got.derivatives().unwrap())),
+            bits(reference.derivatives().unwrap()),
+            "{method:?}"
+        );
+        assert_eq!(
+            bits(&widened(got.positions())),
+            bits(reference.positions()),
+            "{method:?}"
+        );
     }
 }
 
 /// A curve with more samples than two tasks' output runs as tasks of
-/// sample ranges: its bits are those of the same curve pushed as short
+/// sample ranges, and one whose basis table would be that large runs in
+/// ranges within its task: its bits are those of the same curve pushed as short
 /// curves at explicit parameters covering the same ones in order, for
 /// uniform and explicit sampling, polynomial and rational, plain and
 /// compensated, positions and derivatives, in both precisions.
@@ -306,6 +335,15 @@ fn long_curves_split_into_sample_ranges_keep_their_bits() {
     long.push_flat(2, &cubic, None, Sampling::Params(&params))
         .unwrap();
     long.push_flat(3, &quintic, None, Sampling::Uniform(300_000))
+        .unwrap();
+    // Short outputs with tables (n + 1 values per scalar) over two tasks'
+    // output: evaluated in ranges within their task.
+    let high: Vec<f64> = (0..82).map(|k| f64::from(k * 5 % 13) / 13.0).collect();
+    long.push_flat(2, &high, None, Sampling::Uniform(20_000))
+        .unwrap();
+    long.push_flat(2, &cubic, None, Sampling::Uniform(3))
+        .unwrap();
+    long.push_flat(1, &high[..21], None, Sampling::Params(&params[..30_000]))
         .unwrap();
     let mut pieces = CurveBatch::new();
     for i in 0..long.len() {

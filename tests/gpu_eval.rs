@@ -486,6 +486,42 @@ fn endpoints_are_exact_on_the_gpu() {
     }
 }
 
+/// Points of -0 stay -0 on the GPU, as in the reference, for every method
+/// (the compensated kernel adds its error term only where it is not 0).
+#[test]
+fn signed_zeros_are_kept_on_the_gpu() {
+    let Some(engine) = engine() else { return };
+    let mut batch = CurveBatch::new();
+    for degree in [0, 1, 3, 6, 12] {
+        let coords = vec![-0.0; 2 * (degree + 1)];
+        batch
+            .push_flat(2, &coords, None, Sampling::Uniform(5))
+            .unwrap();
+        let weights = vec![2.0; degree + 1];
+        batch
+            .push_flat(2, &coords, Some(&weights), Sampling::Uniform(5))
+            .unwrap();
+    }
+    for method in [
+        Method::DeCasteljau,
+        Method::Bernstein,
+        Method::CompensatedDeCasteljau,
+    ] {
+        if method == Method::CompensatedDeCasteljau && engine.compensated_arithmetic().is_err() {
+            continue;
+        }
+        let gpu = engine
+            .evaluate(&batch, &EvalOptions::new().with_method(method))
+            .unwrap();
+        for (k, x) in gpu.positions().iter().enumerate() {
+            assert!(
+                *x == 0.0 && x.is_sign_negative(),
+                "{method:?}: scalar {k} is {x}"
+            );
+        }
+    }
+}
+
 #[test]
 fn rational_quarter_circle_on_the_gpu() {
     let Some(engine) = engine() else { return };

@@ -335,13 +335,30 @@ fn plan_tasks(batch: &CurveBatch) -> Vec<TaskPlan> {
         }
         let curve = end - 1;
         let samples = batch.samples(curve);
-        let dimension = entries[curve].dimension as usize;
-        let per_piece = (TASK_SCALARS / dimension).next_multiple_of(LANES);
+        let per_piece = piece_samples(&entries[curve]);
         for start in (0..samples).step_by(per_piece) {
             pieces.push((curve..end, Some(start..samples.min(start + per_piece))));
         }
     }
     pieces
+}
+
+/// Samples of a piece of a curve cut into ranges: as many as make a basis
+/// table (`n + 1` values per output scalar) of about one task's output
+/// scalars, in whole blocks.
+fn piece_samples(e: &crate::batch::CurveEntry) -> usize {
+    let per_sample = e.dimension as usize * (e.degree as usize + 1);
+    (TASK_SCALARS / per_sample)
+        .next_multiple_of(LANES)
+        .max(LANES)
+}
+
+/// Where a curve's basis table (`n + 1` values per output scalar, and as
+/// many again for derivatives) would exceed two tasks' output scalars:
+/// the samples of a piece ([`piece_samples`]) to evaluate it in.
+fn large_table_piece(e: &crate::batch::CurveEntry) -> Option<usize> {
+    let table = e.samples as usize * e.dimension as usize * (e.degree as usize + 1);
+    (table > 2 * TASK_SCALARS).then(|| piece_samples(e))
 }
 
 /// Splits the outputs into tasks of whole curves and evaluates them in
@@ -606,6 +623,22 @@ fn evaluate_task_in<S: FastScalar>(
                     derivatives: d_curve,
                 },
             )?;
+            i += 1;
+        } else if let Some(per_piece) = large_table_piece(e) {
+            // A curve whose basis table would be much larger than its
+            // output: evaluated a range of samples at a time, each with a
+            // table of just those.
+            let (samples, d_count) = (batch.samples(i), e.dimension as usize);
+            for first in (0..samples).step_by(per_piece) {
+                let range = first..samples.min(first + per_piece);
+                let at = start + first * d_count..start + range.end * d_count;
+                let d_piece = d.as_deref_mut().map(|d| &mut d[at.clone()]);
+                may_overflow |= if e.param_offset.is_none() {
+                    worker.uniform_piece(batch, i, range, &mut p[at], d_piece)?
+                } else {
+                    worker.explicit_curve(batch, i, range, &mut p[at], d_piece)?
+                };
+            }
             i += 1;
         } else if e.param_offset.is_none() {
             // A run of curves of one shape, uniformly sampled: one table,
@@ -964,7 +997,16 @@ impl<S: FastScalar> Worker<S> {
             }
             for lane in 0..count {
                 let at = (first - samples.start + lane) * d;
-                let value = |c: usize| b[c][lane] + e[c][lane];
+                // b + e, with b's sign where the error is zero (adding
+                // +0 would turn a -0 point into +0), as the kernel does.
+                let value = |c: usize| {
+                    let (b, e) = (b[c][lane], e[c][lane]);
+                    if e.to_f64() == 0.0 {
+                        b
+                    } else {
+                        b + e
+                    }
+                };
                 if rational {
                     let w = value(d);
                     let w_d = slope[d][lane];
@@ -1092,6 +1134,11 @@ struct BasisTable<S> {
     samples: usize,
     values: Vec<S>,
     derivatives: Vec<S>,
+    /// `C(n, i)` and `C(n - 1, i)` of the table's degree, formed once per
+    /// table: each costs O(i) exact integer steps, which per sample took
+    /// more than the evaluation of a long curve of high degree.
+    binomials: Vec<f64>,
+    binomials_lower: Vec<f64>,
     /// f64 scratch: rows of basis values and powers.
     row: Vec<f64>,
     row_lower: Vec<f64>,
@@ -1201,12 +1248,20 @@ impl<S: FastScalar> BasisTable<S> {
             reserve(&mut self.derivatives)?;
             self.derivatives.resize(len, S::default());
         }
+        self.binomials.clear();
+        self.binomials
+            .extend((0..=degree).map(|i| binomial(degree, i)));
+        self.binomials_lower.clear();
+        if degree > 0 {
+            self.binomials_lower
+                .extend((0..degree).map(|i| binomial(degree - 1, i)));
+        }
         for j in 0..samples {
             let t = parameter(j);
             let (block, lane) = (j / LANES, j % LANES);
             let first = |i: usize| (block * points + i) * slots + lane * dimension;
             basis_row(
-                degree,
+                &self.binomials,
                 t,
                 &mut self.row,
                 &mut self.powers_t,
@@ -1218,7 +1273,7 @@ impl<S: FastScalar> BasisTable<S> {
             }
             if derivatives && degree > 0 {
                 basis_row(
-                    degree - 1,
+                    &self.binomials_lower,
                     t,
                     &mut self.row_lower,
                     &mut self.powers_t,
@@ -1237,16 +1292,17 @@ impl<S: FastScalar> BasisTable<S> {
     }
 }
 
-/// `row[i] = C(n, i) t^i (1 - t)^(n - i)` for `i = 0..=n`, in f64 with at
-/// most `n + 3` roundings each (powers by repeated products, the binomial
-/// rounded once).
+/// `row[i] = C(n, i) t^i (1 - t)^(n - i)` for `i = 0..=n`, given
+/// `binomials[i] = C(n, i)`, in f64 with at most `n + 3` roundings each
+/// (powers by repeated products, the binomial rounded once).
 fn basis_row(
-    n: usize,
+    binomials: &[f64],
     t: f64,
     row: &mut Vec<f64>,
     powers_t: &mut Vec<f64>,
     powers_s: &mut Vec<f64>,
 ) {
+    let n = binomials.len().saturating_sub(1);
     let s = 1.0 - t;
     powers_t.clear();
     powers_s.clear();
@@ -1258,7 +1314,7 @@ fn basis_row(
         ps *= s;
     }
     row.clear();
-    row.extend((0..=n).map(|i| binomial(n, i) * powers_t[i] * powers_s[n - i]));
+    row.extend((0..=n).map(|i| binomials[i] * powers_t[i] * powers_s[n - i]));
 }
 
 /// One curve ready to run: its table, replicated coefficients and scale.
@@ -1270,21 +1326,27 @@ struct Work<'a, S> {
     scale: Option<S>,
 }
 
-/// `acc[k] = sum_i block[i][k] * points[i][k % D]` over one block's `W`
-/// interleaved slots (`D` coordinates per point, `W = LANES D`); `POINTS`
-/// is the number of control points, 0 for "any" (the general loop).
+/// Where position sums start: -0, which adds to nothing, so that a sum of
+/// -0 terms stays -0 as the reference's triangle keeps it (from +0 it
+/// would turn to +0). Derivative sums start from +0, as the reference's
+/// `n (b_1 - b_0)` of equal points is +0.
+const POSITION_START: f64 = -0.0;
+
+/// `acc[k] = start + sum_i block[i][k] * points[i][k % D]` over one
+/// block's `W` interleaved slots (`D` coordinates per point, `W = LANES
+/// D`); `POINTS` is the number of control points, 0 for "any" (the general
+/// loop). `start` is a zero: [`POSITION_START`] or `+0` for derivatives.
 #[inline(always)]
 fn accumulate<S: FastScalar, const D: usize, const W: usize, const POINTS: usize>(
     block: &[S],
     coordinates: &[S],
     points: usize,
+    start: S,
 ) -> [S; W] {
     let points = if POINTS == 0 { points } else { POINTS };
     // Sliced once, so that no index in the loop needs a check.
     let (block, coordinates) = (&block[..points * W], &coordinates[..points * D]);
-    // From -0, which adds to nothing: a sum of -0 terms stays -0, as the
-    // reference's triangle keeps it, where +0 would turn it to +0.
-    let mut acc = [S::from_f64(-0.0); W];
+    let mut acc = [start; W];
     for i in 0..points {
         // Plain slices: LLVM vectorises this shape reliably (fixed-size
         // chunk views measured 4x slower here).
@@ -1360,7 +1422,12 @@ impl<S: FastScalar> Work<'_, S> {
         block: &[S],
     ) -> [S; W] {
         let points = self.table.degree + 1;
-        let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
+        let mut value = accumulate::<S, D, W, POINTS>(
+            block,
+            self.coefficients,
+            points,
+            S::from_f64(POSITION_START),
+        );
         if RATIONAL {
             let weights = self.weights.unwrap_or(&[]);
             let w = accumulate_weights::<S, D, W, POINTS>(block, weights, points);
@@ -1441,8 +1508,14 @@ impl<S: FastScalar> Work<'_, S> {
         let block_len = points * W;
         let block = &table.values[b * block_len..(b + 1) * block_len];
         let block_d = &table.derivatives[b * block_len..(b + 1) * block_len];
-        let mut value = accumulate::<S, D, W, POINTS>(block, self.coefficients, points);
-        let mut slope = accumulate::<S, D, W, POINTS>(block_d, self.coefficients, points);
+        let mut value = accumulate::<S, D, W, POINTS>(
+            block,
+            self.coefficients,
+            points,
+            S::from_f64(POSITION_START),
+        );
+        let mut slope =
+            accumulate::<S, D, W, POINTS>(block_d, self.coefficients, points, S::default());
         if RATIONAL {
             // R = N / W and R' = (N' - R W') / W, slot by slot (every slot
             // of a sample holds the same W).
@@ -1639,8 +1712,8 @@ mod tests {
     }
 
     /// Tasks cover the output once, in order; a curve over two tasks'
-    /// output is cut into ranges of its samples of at most one task's
-    /// (plus a block), and no task of whole curves holds such a curve.
+    /// output is cut into ranges of its samples whose tables are about a
+    /// task's, and no task of whole curves holds such a curve.
     #[test]
     fn long_curves_are_cut_into_ranges_of_samples() {
         let mut batch = CurveBatch::new();
@@ -1679,7 +1752,8 @@ mod tests {
             covered += len;
         }
         assert_eq!(covered, batch.total_scalars());
-        assert_eq!(ranges, [0, 9, 0, 3, 0]);
+        // Pieces of tables of about a task: 262,144 / 12 and / 8 samples.
+        assert_eq!(ranges, [0, 33, 0, 10, 0]);
         assert!(plan_tasks(&CurveBatch::new()).is_empty());
     }
 
