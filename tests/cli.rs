@@ -475,6 +475,52 @@ fn npy_with_derivatives_writes_both_files_or_neither() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `bench --rows` times the rows named (trimmed; prefixes ending in `*`)
+/// and the floors, and says which selected rows measured nothing.
+#[test]
+fn bench_rows_selects_its_rows() {
+    let args = [
+        "bench",
+        "--curves",
+        "300",
+        "--rounds",
+        "1",
+        "--json",
+        "--cpu-rounds",
+        "0",
+        "--rows",
+        " cpu-f64-into, cpu-f32-rational* ,cpu-reference",
+    ];
+    let out = gputess(&args, None);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let ids: Vec<&str> = json["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["id"].as_str().unwrap())
+        .filter(|id| *id != "floor")
+        .collect();
+    assert_eq!(
+        ids,
+        [
+            "cpu-write-floor",
+            "cpu-f64-into",
+            "cpu-f32-rational",
+            "cpu-f32-rational-into"
+        ]
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--rows cpu-reference measured nothing"),
+        "{stderr}"
+    );
+}
+
 /// Unusable arguments are the parser's to refuse: exit status 2.
 #[test]
 fn unusable_arguments_exit_with_2() {
@@ -483,6 +529,9 @@ fn unusable_arguments_exit_with_2() {
         &["bench", "--samples", "0"],
         &["bench", "--rounds", "0"],
         &["bench", "--degree", "33"],
+        &["bench", "--rows", "nope"],
+        &["bench", "--rows", "cpu-f32,"],
+        &["bench", "--rows", "cpu-f32", "--teapot", "4"],
         &["eval", "-", "--samples", "0"],
         &["eval", "-", "--max-output", "12Q"],
     ] {
