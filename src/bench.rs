@@ -1059,3 +1059,67 @@ impl fmt::Display for TessellationMeasurements {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Seeded random `--rows` items built from pieces of real ids, stray
+    /// characters and `*`: each is accepted exactly when it names a row
+    /// (or is `all`), and an accepted item selects just the rows it names.
+    #[test]
+    fn random_row_patterns_are_accepted_exactly_when_they_name_rows() {
+        let pieces = [
+            "gpu",
+            "cpu",
+            "-",
+            "kernel",
+            "f32",
+            "f64",
+            "into",
+            "*",
+            "all",
+            "floor",
+            "rational",
+            "de-casteljau",
+            "x",
+            " ",
+            "",
+            "reference",
+            "-generic",
+        ];
+        let mut state = 0x9e37_79b9_u32;
+        let mut next = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as usize % n
+        };
+        let mut accepted = 0;
+        for _ in 0..20_000 {
+            let pattern: String = (0..1 + next(5))
+                .map(|_| pieces[next(pieces.len())])
+                .collect();
+            let names_a_row = pattern == "all"
+                || ROW_IDS.iter().any(|id| match pattern.strip_suffix('*') {
+                    Some(prefix) => id.starts_with(prefix),
+                    None => *id == pattern,
+                });
+            let checked = RowSelection::check_pattern(&pattern);
+            assert_eq!(checked.is_ok(), names_a_row, "{pattern:?}");
+            let selection = RowSelection::only([pattern.as_str()]);
+            assert_eq!(selection.is_ok(), names_a_row, "{pattern:?}");
+            if let Ok(selection) = selection {
+                accepted += 1;
+                for id in ROW_IDS {
+                    let floor = id == "floor" || id == "cpu-write-floor";
+                    let named = pattern == "all" || matches_pattern(&pattern, id);
+                    assert_eq!(selection.wants(id), floor || named, "{pattern:?} {id}");
+                }
+            } else if let Err(e) = checked {
+                assert!(e.contains("names no row"), "{e}");
+            }
+        }
+        assert!(accepted > 100, "only {accepted} accepted");
+    }
+}

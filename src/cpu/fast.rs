@@ -633,11 +633,7 @@ fn evaluate_task_in<S: FastScalar>(
                 let range = first..samples.min(first + per_piece);
                 let at = start + first * d_count..start + range.end * d_count;
                 let d_piece = d.as_deref_mut().map(|d| &mut d[at.clone()]);
-                may_overflow |= if e.param_offset.is_none() {
-                    worker.uniform_piece(batch, i, range, &mut p[at], d_piece)?
-                } else {
-                    worker.explicit_curve(batch, i, range, &mut p[at], d_piece)?
-                };
+                may_overflow |= worker.curve_range(batch, i, range, &mut p[at], d_piece)?;
             }
             i += 1;
         } else if e.param_offset.is_none() {
@@ -653,8 +649,7 @@ fn evaluate_task_in<S: FastScalar>(
             let end = offset(i + 1) - base;
             let d_curve = d.as_deref_mut().map(|d| &mut d[start..end]);
             let samples = 0..batch.samples(i);
-            may_overflow |=
-                worker.explicit_curve(batch, i, samples, &mut p[start..end], d_curve)?;
+            may_overflow |= worker.curve_range(batch, i, samples, &mut p[start..end], d_curve)?;
             i += 1;
         }
     }
@@ -683,10 +678,8 @@ fn evaluate_piece_in<S: FastScalar>(
             derivatives: d,
         };
         run_in(isa, kernel)
-    } else if batch.entries()[curve].param_offset.is_none() {
-        worker.uniform_piece(batch, curve, samples, p, d)
     } else {
-        worker.explicit_curve(batch, curve, samples, p, d)
+        worker.curve_range(batch, curve, samples, p, d)
     }
 }
 
@@ -712,9 +705,10 @@ impl<S: FastScalar> Worker<S> {
         }
     }
 
-    /// Evaluates curve `i`, which has explicit parameters, into
-    /// `positions` (and `derivatives`).
-    fn explicit_curve(
+    /// Evaluates samples `samples` of curve `i` (the whole curve, or a
+    /// range of a long one) into `positions` (and `derivatives`), with a
+    /// table of just those parameters: its explicit ones, or uniform ones.
+    fn curve_range(
         &mut self,
         batch: &CurveBatch,
         i: usize,
@@ -724,15 +718,27 @@ impl<S: FastScalar> Worker<S> {
     ) -> Result<bool, Error> {
         let e = &batch.entries()[i];
         let (degree, dimension) = (e.degree as usize, e.dimension as usize);
-        // The curve's own limits first, so that a curve the precision
-        // cannot take is named as such before its table is built.
-        let curve = batch.curve(i);
-        let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        check_limits::<S>(i, &curve, largest)?;
-        let params = batch.explicit_params(i).unwrap_or(&[]);
-        let params = params.get(samples).unwrap_or(&[]);
-        self.table
-            .build(degree, dimension, params, derivatives.is_some())?;
+        let with_derivatives = derivatives.is_some();
+        match batch.explicit_params(i) {
+            Some(params) => {
+                // The curve's own limits first, so that a curve the
+                // precision cannot take is named as such before its table
+                // is built.
+                let curve = batch.curve(i);
+                let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                check_limits::<S>(i, &curve, largest)?;
+                let params = params.get(samples).unwrap_or(&[]);
+                self.table
+                    .build(degree, dimension, params, with_derivatives)?;
+            }
+            None => self.table.build_uniform_range(
+                degree,
+                dimension,
+                e.samples as usize,
+                samples,
+                with_derivatives,
+            )?,
+        }
         Ok(self
             .curves_with_table(batch, i..i + 1, positions, derivatives)?
             .0)
@@ -758,29 +764,6 @@ impl<S: FastScalar> Worker<S> {
             derivatives.is_some(),
         )?;
         self.curves_with_table(batch, curves, positions, derivatives)
-    }
-
-    /// Evaluates the uniform samples `samples` of curve `i` into
-    /// `positions` (and `derivatives`), with a table of just those.
-    fn uniform_piece(
-        &mut self,
-        batch: &CurveBatch,
-        i: usize,
-        samples: std::ops::Range<usize>,
-        positions: &mut [S],
-        derivatives: Option<&mut [S]>,
-    ) -> Result<bool, Error> {
-        let e = &batch.entries()[i];
-        self.table.build_uniform_range(
-            e.degree as usize,
-            e.dimension as usize,
-            e.samples as usize,
-            samples,
-            derivatives.is_some(),
-        )?;
-        Ok(self
-            .curves_with_table(batch, i..i + 1, positions, derivatives)?
-            .0)
     }
 
     /// [`Worker::uniform_run`] with the table held (which is the first
