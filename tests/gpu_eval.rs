@@ -910,6 +910,63 @@ fn pipelines_are_built_only_for_tiers_with_tiles() {
     assert_eq!(built(&[7, 12, 31, 3]), 0, "every tier built");
 }
 
+/// An engine keeps at most `max_pipelines` pipelines: evaluating more
+/// shapes than that drops the least recently used, a dropped shape is
+/// built again when it returns, and every result keeps its bits.
+#[test]
+fn pipelines_past_the_cap_are_dropped_least_recent_first() {
+    let Some(shared) = engine() else { return };
+    let cap = 3;
+    let capped = engine_sharing(
+        shared,
+        &EngineOptions::new().with_max_pipelines(cap),
+        "capped engine",
+    );
+    let count = |e: &Engine| {
+        (
+            e.pipelines_built().expect("pipeline count"),
+            e.pipelines_kept().expect("pipeline count"),
+        )
+    };
+    let shapes = [
+        (2, 2, false, false),
+        (3, 3, true, false),
+        (5, 1, false, true),
+        (6, 2, true, true),
+        (1, 4, false, false),
+    ];
+    // Every tier of one shape: one specialised pipeline per batch.
+    let options = EvalOptions::new().with_specialise_from_work(0);
+    let bits =
+        |e: &Evaluated<f32>| -> Vec<u32> { e.positions().iter().map(|x| x.to_bits()).collect() };
+    let batches: Vec<CurveBatch> = shapes
+        .iter()
+        .enumerate()
+        .map(|(k, &shape)| one_shape_batch(0xcafe + k as u64, 20, 33, shape))
+        .collect();
+    let expected: Vec<Vec<u32>> = batches
+        .iter()
+        .map(|b| bits(&shared.evaluate(b, &options).expect("uncapped")))
+        .collect();
+    for (k, batch) in batches.iter().enumerate() {
+        let out = capped.evaluate(batch, &options).expect("capped");
+        assert_eq!(bits(&out), expected[k], "shape {k}");
+        assert_eq!(count(&capped), (k + 1, (k + 1).min(cap)), "after shape {k}");
+    }
+    // The last three are kept: the newest evaluates without a build, the
+    // first was dropped and is built again (dropping the least recent).
+    let last = batches.len() - 1;
+    capped.evaluate(&batches[last], &options).expect("kept");
+    assert_eq!(count(&capped), (batches.len(), cap));
+    let again = capped.evaluate(&batches[0], &options).expect("rebuilt");
+    assert_eq!(bits(&again), expected[0]);
+    assert_eq!(count(&capped), (batches.len() + 1, cap));
+    capped
+        .evaluate(&batches[last], &options)
+        .expect("still kept");
+    assert_eq!(count(&capped), (batches.len() + 1, cap));
+}
+
 /// `curves` random curves of one shape `(degree, dimension, rational,
 /// explicit parameters)` with `samples` uniform samples, or as many random
 /// explicit parameters.

@@ -94,6 +94,39 @@ fn sign_test_matches_the_reference_wherever_f32_decides_the_sign() {
     }
 }
 
+/// Each expression builds its own kernels; an engine keeps at most
+/// `max_pipelines` of them, dropping the least recently used, and a
+/// dropped expression is built again with the same results.
+#[test]
+fn implicit_kernels_past_the_cap_are_dropped() {
+    let Some(shared) = engine() else { return };
+    let cap = 2;
+    let capped = engine_with(shared, &EngineOptions::new().with_max_pipelines(cap));
+    let pts = points(17, 2_000, 4.0);
+    let circles: Vec<Expr> = (1..=5)
+        .map(|r| Expr::parse_2d(&format!("x^2 + y^2 - {r}")).unwrap())
+        .collect();
+    let expected: Vec<Vec<Class>> = circles
+        .iter()
+        .map(|f| shared.classify(f, &pts, 1e-3).unwrap())
+        .collect();
+    for round in 0..2 {
+        for (k, f) in circles.iter().enumerate() {
+            assert_eq!(
+                capped.classify(f, &pts, 1e-3).unwrap(),
+                expected[k],
+                "round {round}, circle {k}"
+            );
+            let kept = capped.implicit_pipelines_kept().unwrap();
+            assert_eq!(
+                kept,
+                (round * circles.len() + k + 1).min(cap),
+                "round {round}, circle {k}"
+            );
+        }
+    }
+}
+
 #[test]
 fn distance_band_of_the_sign_test_on_a_circle() {
     let Some(engine) = engine() else { return };

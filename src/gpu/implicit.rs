@@ -174,10 +174,10 @@ impl Engine {
             .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))?;
         let key = (source.to_string(), stage);
         if let Some(p) = cache.get(&key) {
-            return Ok(p.clone());
+            return Ok(p);
         }
         // Validated once per source, before its first pipeline.
-        if !cache.keys().any(|(known, _)| known == source) {
+        if !cache.any_key(|(known, _)| known == source) {
             wgsl::validate(source)?;
         }
         let device = self.device();

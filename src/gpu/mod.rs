@@ -15,6 +15,7 @@
 //! plus terms of the order of `2^-126` for results that underflow.
 
 pub mod accuracy;
+mod cache;
 mod curves;
 mod eval;
 mod implicit;
@@ -48,7 +49,7 @@ pub use surface::{DeviceMesh, MeshChunk, PATCH_MAX_DEGREE, PATCH_MAX_WEIGHT_RATI
 /// let options = gputess::gpu::EngineOptions::new().with_max_chunk_bytes(Some(1 << 20));
 /// assert_eq!(options.max_chunk_bytes, Some(1 << 20));
 /// ```
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 #[non_exhaustive]
 pub struct EngineOptions {
     /// Caps the bytes of every per-chunk array below the device's binding
@@ -63,7 +64,26 @@ pub struct EngineOptions {
     /// [`Engine::evaluate`] maps its output buffers directly instead of
     /// copying them into staging buffers first. On by default.
     pub zero_copy_readback: bool,
+    /// How many compute pipelines the engine keeps in each of its caches
+    /// (evaluation kernels, and implicit-curve kernels): past it, the least
+    /// recently used one is dropped and rebuilt if needed again. Each
+    /// specialised curve shape and each implicit expression builds its
+    /// own, about 5 MB each on lavapipe. [`DEFAULT_MAX_PIPELINES`] by
+    /// default; at least one is kept.
+    pub max_pipelines: usize,
 }
+
+impl Default for EngineOptions {
+    /// [`EngineOptions::new`].
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The default of [`EngineOptions::max_pipelines`]: the engine's 25
+/// generic kernels with room for specialised ones, about 0.6 GB at most on
+/// lavapipe.
+pub const DEFAULT_MAX_PIPELINES: usize = 128;
 
 impl EngineOptions {
     /// The defaults: chunks as large as the device allows.
@@ -73,6 +93,7 @@ impl EngineOptions {
             max_chunk_bytes: None,
             max_workgroups_per_dimension: None,
             zero_copy_readback: true,
+            max_pipelines: DEFAULT_MAX_PIPELINES,
         }
     }
 
@@ -94,6 +115,13 @@ impl EngineOptions {
     #[must_use]
     pub const fn with_zero_copy_readback(mut self, zero_copy: bool) -> Self {
         self.zero_copy_readback = zero_copy;
+        self
+    }
+
+    /// Sets [`EngineOptions::max_pipelines`].
+    #[must_use]
+    pub const fn with_max_pipelines(mut self, pipelines: usize) -> Self {
+        self.max_pipelines = pipelines;
         self
     }
 }
@@ -124,10 +152,10 @@ struct Inner {
     implicit_pipeline_layout: wgpu::PipelineLayout,
     /// Implicit-curve kernels, built on first use per expression: (the
     /// kernel's whole source, entry point).
-    implicit_pipelines: Mutex<HashMap<(String, implicit::ImplicitStage), wgpu::ComputePipeline>>,
+    implicit_pipelines: Mutex<cache::PipelineCache<(String, implicit::ImplicitStage)>>,
     /// Built on first use, then reused: (kernel, writes derivatives, the
     /// curve shape it is specialised to).
-    pipelines: Mutex<HashMap<PipelineKey, wgpu::ComputePipeline>>,
+    pipelines: Mutex<cache::PipelineCache<PipelineKey>>,
     /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
     binomials: wgpu::Buffer,
     max_chunk_bytes: u64,
@@ -302,8 +330,8 @@ impl Engine {
                 curves_pipeline_layout,
                 implicit_layout,
                 implicit_pipeline_layout,
-                implicit_pipelines: Mutex::new(HashMap::new()),
-                pipelines: Mutex::new(HashMap::new()),
+                implicit_pipelines: Mutex::new(cache::PipelineCache::new(options.max_pipelines)),
+                pipelines: Mutex::new(cache::PipelineCache::new(options.max_pipelines)),
                 binomials,
                 max_chunk_bytes,
                 max_workgroups_per_dimension,
@@ -410,19 +438,46 @@ impl Engine {
         })
     }
 
-    /// How many compute pipelines this engine has built so far: one per
-    /// kernel, derivative setting and curve shape it was specialised to
-    /// (see [`crate::EvalOptions::specialise_from_work`]); each is built on
-    /// first use and kept. Engines made by [`Engine::from_device`] keep
-    /// their own.
+    /// How many compute pipelines for curves, surfaces and the store floor
+    /// this engine has built so far: one per kernel, derivative setting and
+    /// curve shape it was specialised to (see
+    /// [`crate::EvalOptions::specialise_from_work`]), built on first use
+    /// and kept, up to [`EngineOptions::max_pipelines`]; one built again
+    /// after it was dropped counts again. Engines made by
+    /// [`Engine::from_device`] keep their own.
     ///
     /// # Errors
     /// [`Error::Device`] if a panic poisoned the cache.
     pub fn pipelines_built(&self) -> Result<usize, Error> {
-        self.inner
-            .pipelines
+        self.cache_count(&self.inner.pipelines, cache::PipelineCache::built)
+    }
+
+    /// How many of the pipelines counted by [`Engine::pipelines_built`] the
+    /// engine keeps now: at most [`EngineOptions::max_pipelines`].
+    ///
+    /// # Errors
+    /// [`Error::Device`] if a panic poisoned the cache.
+    pub fn pipelines_kept(&self) -> Result<usize, Error> {
+        self.cache_count(&self.inner.pipelines, cache::PipelineCache::kept)
+    }
+
+    /// How many implicit-curve pipelines (one per expression and stage)
+    /// the engine keeps now: at most [`EngineOptions::max_pipelines`].
+    ///
+    /// # Errors
+    /// [`Error::Device`] if a panic poisoned the cache.
+    pub fn implicit_pipelines_kept(&self) -> Result<usize, Error> {
+        self.cache_count(&self.inner.implicit_pipelines, cache::PipelineCache::kept)
+    }
+
+    fn cache_count<K>(
+        &self,
+        cache: &Mutex<cache::PipelineCache<K>>,
+        count: impl Fn(&cache::PipelineCache<K>) -> usize,
+    ) -> Result<usize, Error> {
+        cache
             .lock()
-            .map(|cache| cache.len())
+            .map(|cache| count(&cache))
             .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))
     }
 
@@ -447,7 +502,7 @@ impl Engine {
             .lock()
             .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))?;
         if let Some(p) = cache.get(&key) {
-            return Ok(p.clone());
+            return Ok(p);
         }
         let device = &self.inner.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
