@@ -21,7 +21,6 @@ device failure raises ``gputess.DeviceError``.
 
 from __future__ import annotations
 
-import functools
 import os
 import threading
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
@@ -338,38 +337,6 @@ def _offsets(counts: np.ndarray) -> np.ndarray:
 # The engine.
 
 
-def _borrow_conflicts_as_value_errors(method: Any) -> Any:
-    """``method`` of the native module, raising ``ValueError`` where
-    rust-numpy refuses to read an array argument because another call,
-    still running on another thread, is writing into it (its ``out=``):
-    the one way that check fails on arrays the wrapper hands over."""
-
-    @functools.wraps(method)
-    def call(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return method(*args, **kwargs)
-        except TypeError as e:
-            if "already borrowed" not in str(e):
-                raise
-            raise ValueError(
-                "an array argument is in use: another call still running writes into it (out=); "
-                "pass a copy, or wait for that call to return"
-            ) from None
-
-    return call
-
-
-class _NativeEngine:
-    """The native engine, its calls wrapped by
-    :func:`_borrow_conflicts_as_value_errors`."""
-
-    def __init__(self, backend: str, precision: Optional[str]) -> None:
-        self._engine = _native.Engine(backend, precision)
-
-    def __getattr__(self, name: str) -> Any:
-        return _borrow_conflicts_as_value_errors(getattr(self._engine, name))
-
-
 class Engine:
     """An engine opened once and reused for many calls.
 
@@ -396,7 +363,7 @@ class Engine:
             raise ValueError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
         if precision is not None and (not isinstance(precision, str) or precision not in ("f32", "f64")):
             raise ValueError(f"precision {precision!r}: expected None, 'f32' or 'f64'")
-        self._native = _NativeEngine(backend, precision)
+        self._native = _native.Engine(backend, precision)
         # The dtype of every result, fixed when the engine opens.
         self._dtype = np.dtype(np.float32 if self._native.info()["precision"] == "f32" else np.float64)
 
@@ -767,7 +734,7 @@ def error_bounds(points: Any, params: Any, weights: Any = None, *, kind: str = "
         raise ValueError("error_bounds takes a uniform batch of shape (curves, points, dimension)")
     p = _float_array(params, "params", "shape (samples,)")
     _check_rank(p, 1, "params", "(samples,)")
-    pos, der = _borrow_conflicts_as_value_errors(_native.error_bounds)(
+    pos, der = _native.error_bounds(
         curves.coords,
         curves.dimension,
         curves.layout["curves"],

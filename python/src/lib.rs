@@ -75,9 +75,30 @@ fn invalid(option: &'static str, reason: String) -> Error {
     Error::InvalidOption { option, reason }
 }
 
+/// A one-dimensional numpy array argument, borrowed for reading. An array
+/// that another call still running writes into (its `out=`) raises
+/// `ValueError`, where rust-numpy's own extraction raises `TypeError`; a
+/// wrong dtype or rank stays a `TypeError` (the Python package converts
+/// every input before it gets here).
+struct Input<'py, T: Element>(PyReadonlyArray1<'py, T>);
+
+impl<'a, 'py, T: Element + 'a> FromPyObject<'a, 'py> for Input<'py, T> {
+    type Error = PyErr;
+
+    fn extract(obj: pyo3::Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let array = obj.cast::<PyArray1<T>>()?;
+        array.try_readonly().map(Input).map_err(|_| {
+            PyValueError::new_err(
+                "an array argument is in use: another call still running writes into it (out=); \
+                 pass a copy, or wait for that call to return",
+            )
+        })
+    }
+}
+
 /// A contiguous view of a numpy array, or `ValueError` naming it.
-fn slice<'a, T: Element>(array: &'a PyReadonlyArray1<'_, T>, name: &str) -> PyResult<&'a [T]> {
-    array.as_slice().map_err(|_| {
+fn slice<'a, T: Element>(array: &'a Input<'_, T>, name: &str) -> PyResult<&'a [T]> {
+    array.0.as_slice().map_err(|_| {
         PyValueError::new_err(format!(
             "{name} must be a C-contiguous one-dimensional array"
         ))
@@ -85,7 +106,7 @@ fn slice<'a, T: Element>(array: &'a PyReadonlyArray1<'_, T>, name: &str) -> PyRe
 }
 
 fn optional_slice<'a, T: Element>(
-    array: &'a Option<PyReadonlyArray1<'_, T>>,
+    array: &'a Option<Input<'_, T>>,
     name: &str,
 ) -> PyResult<Option<&'a [T]>> {
     array.as_ref().map(|a| slice(a, name)).transpose()
@@ -159,8 +180,8 @@ fn with_writeable<T: Element>(
 /// `param_counts` for one list per curve).
 fn sampling_spec<'a>(
     samples: Option<u32>,
-    params: &'a Option<PyReadonlyArray1<'_, f64>>,
-    param_counts: &'a Option<PyReadonlyArray1<'_, u64>>,
+    params: &'a Option<Input<'_, f64>>,
+    param_counts: &'a Option<Input<'_, u64>>,
 ) -> PyResult<SamplingSpec<'a>> {
     let params = optional_slice(params, "params")?;
     let param_counts = optional_slice(param_counts, "param_counts")?;
@@ -288,12 +309,12 @@ impl<'a> FlatCurves<'a> {
     /// The views of the arrays, or `ValueError` for a non-contiguous one
     /// or a layout given both ways (or neither).
     fn new(
-        coords: &'a PyReadonlyArray1<'_, f64>,
+        coords: &'a Input<'_, f64>,
         dimension: usize,
         curves: Option<usize>,
         points_per_curve: Option<usize>,
-        counts: &'a Option<PyReadonlyArray1<'_, u64>>,
-        weights: &'a Option<PyReadonlyArray1<'_, f64>>,
+        counts: &'a Option<Input<'_, u64>>,
+        weights: &'a Option<Input<'_, f64>>,
     ) -> PyResult<Self> {
         let counts = optional_slice(counts, "counts")?;
         Ok(FlatCurves {
@@ -530,15 +551,15 @@ impl Engine {
     fn evaluate_flat(
         &self,
         py: Python<'_>,
-        coords: PyReadonlyArray1<'_, f64>,
+        coords: Input<'_, f64>,
         dimension: usize,
         curves: Option<usize>,
         points_per_curve: Option<usize>,
-        counts: Option<PyReadonlyArray1<'_, u64>>,
-        weights: Option<PyReadonlyArray1<'_, f64>>,
+        counts: Option<Input<'_, u64>>,
+        weights: Option<Input<'_, f64>>,
         samples: Option<u32>,
-        params: Option<PyReadonlyArray1<'_, f64>>,
-        param_counts: Option<PyReadonlyArray1<'_, u64>>,
+        params: Option<Input<'_, f64>>,
+        param_counts: Option<Input<'_, u64>>,
         method: &str,
         derivatives: bool,
         max_output_bytes: Option<u64>,
@@ -594,15 +615,15 @@ impl Engine {
         py: Python<'_>,
         out: &Bound<'_, PyAny>,
         derivatives_out: Option<&Bound<'_, PyAny>>,
-        coords: PyReadonlyArray1<'_, f64>,
+        coords: Input<'_, f64>,
         dimension: usize,
         curves: Option<usize>,
         points_per_curve: Option<usize>,
-        counts: Option<PyReadonlyArray1<'_, u64>>,
-        weights: Option<PyReadonlyArray1<'_, f64>>,
+        counts: Option<Input<'_, u64>>,
+        weights: Option<Input<'_, f64>>,
         samples: Option<u32>,
-        params: Option<PyReadonlyArray1<'_, f64>>,
-        param_counts: Option<PyReadonlyArray1<'_, u64>>,
+        params: Option<Input<'_, f64>>,
+        param_counts: Option<Input<'_, u64>>,
         method: &str,
         specialise_from_work: Option<u64>,
         names: (String, String),
@@ -652,12 +673,12 @@ impl Engine {
     fn arclength(
         &self,
         py: Python<'_>,
-        coords: PyReadonlyArray1<'_, f64>,
+        coords: Input<'_, f64>,
         dimension: usize,
         curves: Option<usize>,
         points_per_curve: Option<usize>,
-        counts: Option<PyReadonlyArray1<'_, u64>>,
-        weights: Option<PyReadonlyArray1<'_, f64>>,
+        counts: Option<Input<'_, u64>>,
+        weights: Option<Input<'_, f64>>,
         accuracy: f64,
     ) -> PyResult<Py<PyAny>> {
         let flat = FlatCurves::new(
@@ -694,12 +715,12 @@ impl Engine {
     fn flatten(
         &self,
         py: Python<'_>,
-        coords: PyReadonlyArray1<'_, f64>,
+        coords: Input<'_, f64>,
         dimension: usize,
         curves: Option<usize>,
         points_per_curve: Option<usize>,
-        counts: Option<PyReadonlyArray1<'_, u64>>,
-        weights: Option<PyReadonlyArray1<'_, f64>>,
+        counts: Option<Input<'_, u64>>,
+        weights: Option<Input<'_, f64>>,
         tolerance: f64,
         max_segments: Option<u64>,
     ) -> PyResult<(Py<PyAny>, Py<PyAny>, Py<PyAny>)> {
@@ -755,11 +776,11 @@ impl Engine {
     fn tessellate(
         &self,
         py: Python<'_>,
-        coords: PyReadonlyArray1<'_, f64>,
+        coords: Input<'_, f64>,
         patches: usize,
         degree_u: usize,
         degree_v: usize,
-        weights: Option<PyReadonlyArray1<'_, f64>>,
+        weights: Option<Input<'_, f64>>,
         grid: Option<(u32, u32)>,
         tolerance: Option<f64>,
         max_output_bytes: Option<u64>,
@@ -1000,12 +1021,12 @@ fn mesh_arrays<S: Element + bytemuck::Pod>(py: Python<'_>, mesh: Mesh<S>) -> Mes
 #[allow(clippy::too_many_arguments)]
 fn error_bounds(
     py: Python<'_>,
-    coords: PyReadonlyArray1<'_, f64>,
+    coords: Input<'_, f64>,
     dimension: usize,
     curves: usize,
     points_per_curve: usize,
-    params: PyReadonlyArray1<'_, f64>,
-    weights: Option<PyReadonlyArray1<'_, f64>>,
+    params: Input<'_, f64>,
+    weights: Option<Input<'_, f64>>,
     kind: &str,
 ) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
     use gputess::gpu::accuracy;

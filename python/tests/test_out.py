@@ -118,23 +118,55 @@ def unaligned(dtype, shape):
     return np.frombuffer(bytearray(count * dtype.itemsize + 1), dtype=dtype, offset=1, count=count).reshape(shape)
 
 
-def test_arrays_in_use_by_another_call_are_value_errors():
-    """rust-numpy refuses to read an array that another running call is
-    writing into (``out=``) with a TypeError; the package raises ValueError
-    for that one case and lets every other TypeError through."""
-    from gputess import _borrow_conflicts_as_value_errors as wrap
+def test_arrays_in_use_by_another_call_are_value_errors(cpu):
+    """An array that a call still running writes into (its ``out=``) is
+    refused as another call's input with ValueError, not rust-numpy's
+    TypeError: one thread writes a large result into ``out`` while another
+    keeps reading a few rows of it as control points."""
+    import threading
+    import time
 
-    def conflict():
-        raise TypeError("The given array is already borrowed")
+    rng = np.random.default_rng(11)
+    # Degree 32: tens of milliseconds of work with the GIL released.
+    points, _ = random_curves(rng, 100_000, 32, 2, False)
+    samples = 32
+    # Zeros: rows the reader gets before the writer starts are valid curves.
+    out = np.zeros((len(points), samples, 2))
+    reading, done = threading.Event(), threading.Event()
+    refusals, others = [], []
 
-    def other():
-        raise TypeError("unrelated")
+    def reader():
+        while not done.is_set():
+            try:
+                cpu.evaluate(out[:4], samples=3)
+            except ValueError as e:
+                refusals.append(str(e))
+            except Exception as e:  # noqa: BLE001 - anything else fails the test below
+                others.append(repr(e))
+            reading.set()
+            # Gaps between reads, so that the writer can take out first.
+            time.sleep(0.002)
 
-    with pytest.raises(ValueError, match="an array argument is in use: another call still running writes into it"):
-        wrap(conflict)()
-    with pytest.raises(TypeError, match="unrelated"):
-        wrap(other)()
-    assert wrap(lambda x, y=1: x + y)(2, y=3) == 5
+    for _ in range(10):
+        reading.clear()
+        done.clear()
+        thread = threading.Thread(target=reader)
+        thread.start()
+        reading.wait()
+        try:
+            cpu.evaluate(points, samples=samples, out=out)
+        except ValueError as e:
+            # The reader held rows of out first: the same refusal, the
+            # other way round.
+            assert "out is in use" in str(e), e
+        finally:
+            done.set()
+            thread.join()
+        if refusals:
+            break
+    assert not others, others[:3]
+    assert refusals, "the reader never overlapped the writing call"
+    assert all("an array argument is in use: another call still running writes into it" in r for r in refusals)
 
 
 def test_specialise_from_work_zero_specialises_small_batches(gpu, cpu):
