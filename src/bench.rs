@@ -796,6 +796,12 @@ impl fmt::Display for Measurements {
             }
         }
         match self.peak_host_bytes {
+            // A batch whose output fits pages the process already holds
+            // raises no peak that /proc can see.
+            Some(0) => write!(
+                f,
+                "  peak host memory of the GPU end-to-end call: no rise above the memory held before it"
+            ),
             Some(peak) => write!(
                 f,
                 "  peak host memory of the GPU end-to-end call: {:.1} MB = {:.2}x the output",

@@ -381,6 +381,19 @@ fn bench_render(width: u32, height: u32, rounds: usize) -> Result<(), Error> {
     Ok(())
 }
 
+/// `count` per `seconds` with an SI prefix that keeps the figure at or
+/// above 1 (`353.2 M points/s`, `2.83 GB/s`, `12.4 k points/s`), so a
+/// small job's rate does not print as 0.0.
+pub(crate) fn rate(count: f64, seconds: f64, unit: &str) -> String {
+    let value = count / seconds.max(1e-9);
+    let (scaled, prefix) = [(1e9, "G"), (1e6, "M"), (1e3, "k")]
+        .into_iter()
+        .find(|(scale, _)| value >= *scale)
+        .map_or((value, ""), |(scale, prefix)| (value / scale, prefix));
+    let decimals = if scaled < 10.0 { 2 } else { 1 };
+    format!("{scaled:.decimals$} {prefix}{unit}")
+}
+
 fn ms(d: std::time::Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
@@ -1060,14 +1073,14 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
         format!("; peak memory {:.0} MiB", b as f64 / 1048576.0)
     });
     eprintln!(
-        "{} curves x {} samples (dimension {}) in {} chunks, {:.3} s: {:.1} M points/s, {:.2} GB/s written{peak}; {} {} {}",
+        "{} curves x {} samples (dimension {}) in {} chunks, {:.3} s: {}, {} written{peak}; {} {} {}",
         done.curves,
         done.samples,
         done.dimension,
         done.chunks,
         done.seconds,
-        points / done.seconds.max(1e-9) / 1e6,
-        done.bytes_written as f64 / done.seconds.max(1e-9) / 1e9,
+        rate(points, done.seconds, "points/s"),
+        rate(done.bytes_written as f64, done.seconds, "B/s"),
         evaluator.backend(),
         evaluator.precision(),
         args.method.name(),

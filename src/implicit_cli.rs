@@ -547,9 +547,9 @@ fn classify(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
     }
     if args.timings {
         eprintln!(
-            "{} points in {elapsed:.1} ms ({:.1} M points/s) on {backend}",
+            "{} points in {elapsed:.1} ms ({}) on {backend}",
             points.len(),
-            points.len() as f64 / elapsed / 1e3
+            crate::cli::rate(points.len() as f64, elapsed / 1e3, "points/s")
         );
     }
     if extension(&args.output) == "npy" {

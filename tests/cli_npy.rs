@@ -204,6 +204,17 @@ fn npy_input_gives_the_bits_of_json_input() {
                 summary.contains("203 curves x 17 samples (dimension 3) in 21 chunks"),
                 "{summary}"
             );
+            // Rates carry an SI prefix that keeps their figure at 1 or
+            // more, however small the job ("12.3 k points/s", not "0.0 M").
+            for unit in ["points/s", "B/s written"] {
+                let figure = summary
+                    .split(" s: ")
+                    .nth(1)
+                    .and_then(|rates| rates.split(", ").find(|r| r.contains(unit)))
+                    .and_then(|r| r.split(' ').next())
+                    .and_then(|v| v.parse::<f64>().ok());
+                assert!(figure.is_some_and(|f| f >= 1.0), "{unit} in {summary}");
+            }
             let case = format!("{backend} {precision} {method} rational {rational}");
             assert_eq!(
                 std::fs::read(&from_json).unwrap(),

@@ -279,7 +279,9 @@ impl<'a> BezierView<'a> {
     pub(crate) fn jet_bernstein(&self, t: f64, order: u8) -> Jet {
         let n = self.degree();
         let h = |i: usize| self.homogeneous(i);
-        let mut position = [0.0; MAX_DIMENSION + 1];
+        // From -0, which adds to nothing: a sum of -0 terms stays -0, as
+        // de Casteljau's triangle keeps it (from +0 it would turn to +0).
+        let mut position = [-0.0; MAX_DIMENSION + 1];
         for i in 0..=n {
             let b = bernstein(i, n, t);
             position = lanes(|c| position[c] + b * h(i)[c]);

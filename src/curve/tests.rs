@@ -417,3 +417,30 @@ fn invalid_curves_get_typed_errors() {
         Err(DegreeTooHigh { degree, .. }) if degree == MAX_DEGREE + 1
     ));
 }
+
+/// A coordinate whose control values are all -0 evaluates to -0 by both
+/// methods, polynomial and rational, at every parameter (Bernstein's sum
+/// once started from +0 and turned them into +0).
+#[test]
+fn negative_zero_coordinates_stay_negative_zero_by_both_methods() {
+    for degree in 0..=6 {
+        let coords: Vec<f64> = (0..=degree).flat_map(|i| [-0.0, i as f64 - 2.5]).collect();
+        let polynomial = BezierCurve::new(2, coords).unwrap();
+        let rational = polynomial
+            .clone()
+            .with_weights((0..=degree).map(|i| 0.5 + i as f64).collect())
+            .unwrap();
+        for curve in [&polynomial, &rational] {
+            for t in [0.0, 0.125, 0.5, 0.7, 1.0] {
+                for method in [Method::DeCasteljau, Method::Bernstein] {
+                    let x = curve.view().eval_with(method, t)[0];
+                    assert!(
+                        x == 0.0 && x.is_sign_negative(),
+                        "degree {degree}, rational {}, {method:?} at {t}: {x:?}",
+                        curve.is_rational()
+                    );
+                }
+            }
+        }
+    }
+}
