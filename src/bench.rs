@@ -802,6 +802,13 @@ impl fmt::Display for Measurements {
                 f,
                 "  peak host memory of the GPU end-to-end call: no rise above the memory held before it"
             ),
+            // /proc counts in kB: a small rise reads in kB, not as 0.0 MB.
+            Some(peak) if peak < 100_000 => write!(
+                f,
+                "  peak host memory of the GPU end-to-end call: {} kB = {:.2}x the output",
+                peak / 1000,
+                peak as f64 / self.output_bytes as f64
+            ),
             Some(peak) => write!(
                 f,
                 "  peak host memory of the GPU end-to-end call: {:.1} MB = {:.2}x the output",

@@ -381,17 +381,33 @@ fn bench_render(width: u32, height: u32, rounds: usize) -> Result<(), Error> {
     Ok(())
 }
 
-/// `count` per `seconds` with an SI prefix that keeps the figure at or
-/// above 1 (`353.2 M points/s`, `2.83 GB/s`, `12.4 k points/s`), so a
-/// small job's rate does not print as 0.0.
-pub(crate) fn rate(count: f64, seconds: f64, unit: &str) -> String {
-    let value = count / seconds.max(1e-9);
-    let (scaled, prefix) = [(1e9, "G"), (1e6, "M"), (1e3, "k")]
+/// `points` per `seconds`, e.g. `353.2 M points/s`, `12.4 k points/s`.
+pub(crate) fn points_rate(points: f64, seconds: f64) -> String {
+    let (figure, prefix) = si_prefixed(points / seconds.max(1e-9));
+    let space = if prefix.is_empty() { "" } else { " " };
+    format!("{figure} {prefix}{space}points/s")
+}
+
+/// `bytes` per `seconds`, e.g. `2.83 GB/s`, `512.0 kB/s`.
+pub(crate) fn bytes_rate(bytes: f64, seconds: f64) -> String {
+    let (figure, prefix) = si_prefixed(bytes / seconds.max(1e-9));
+    format!("{figure} {prefix}B/s")
+}
+
+/// `value` with the SI prefix (none, k, M or G) that keeps any nonzero
+/// figure at or above 1 as printed, so that a small job's rate does not
+/// print as 0.0: two decimals below 10, one from there.
+fn si_prefixed(value: f64) -> (String, &'static str) {
+    const PREFIXES: [(f64, &str); 4] = [(1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, "")];
+    // A value just below a power of 1000 that rounds up to it as printed
+    // (999.96 k) takes the next prefix (1.00 M).
+    let (scale, prefix) = PREFIXES
         .into_iter()
-        .find(|(scale, _)| value >= *scale)
-        .map_or((value, ""), |(scale, prefix)| (value / scale, prefix));
-    let decimals = if scaled < 10.0 { 2 } else { 1 };
-    format!("{scaled:.decimals$} {prefix}{unit}")
+        .find(|(scale, _)| value >= scale * 0.99995)
+        .unwrap_or((1.0, ""));
+    let scaled = value / scale;
+    let decimals = if scaled < 9.995 { 2 } else { 1 };
+    (format!("{scaled:.decimals$}"), prefix)
 }
 
 fn ms(d: std::time::Duration) -> f64 {
@@ -1079,8 +1095,8 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
         done.dimension,
         done.chunks,
         done.seconds,
-        rate(points, done.seconds, "points/s"),
-        rate(done.bytes_written as f64, done.seconds, "B/s"),
+        points_rate(points, done.seconds),
+        bytes_rate(done.bytes_written as f64, done.seconds),
         evaluator.backend(),
         evaluator.precision(),
         args.method.name(),
@@ -1458,4 +1474,22 @@ fn max_difference(a: &[f32], b: &[f64]) -> f64 {
         .zip(b)
         .map(|(&x, &y)| (f64::from(x) - y).abs())
         .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{bytes_rate, points_rate};
+
+    #[test]
+    fn rates_keep_a_figure_of_one_or_more_with_a_spaced_prefix() {
+        assert_eq!(points_rate(353.2e6, 1.0), "353.2 M points/s");
+        assert_eq!(points_rate(12_400.0, 1.0), "12.4 k points/s");
+        assert_eq!(points_rate(3.0, 2.0), "1.50 points/s");
+        assert_eq!(points_rate(999.96e3, 1.0), "1.00 M points/s");
+        assert_eq!(points_rate(9.996e3, 1.0), "10.0 k points/s");
+        assert_eq!(points_rate(0.0, 1.0), "0.00 points/s");
+        assert_eq!(bytes_rate(2.834e9, 1.0), "2.83 GB/s");
+        assert_eq!(bytes_rate(512e3, 1.0), "512.0 kB/s");
+        assert_eq!(bytes_rate(5e12, 1.0), "5000.0 GB/s");
+    }
 }

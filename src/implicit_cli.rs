@@ -547,9 +547,9 @@ fn classify(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
     }
     if args.timings {
         eprintln!(
-            "{} points in {elapsed:.1} ms ({}) on {backend}",
+            "{} points in {elapsed:.3} ms ({}) on {backend}",
             points.len(),
-            crate::cli::rate(points.len() as f64, elapsed / 1e3, "points/s")
+            crate::cli::points_rate(points.len() as f64, elapsed / 1e3)
         );
     }
     if extension(&args.output) == "npy" {

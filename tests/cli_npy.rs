@@ -206,14 +206,23 @@ fn npy_input_gives_the_bits_of_json_input() {
             );
             // Rates carry an SI prefix that keeps their figure at 1 or
             // more, however small the job ("12.3 k points/s", not "0.0 M").
-            for unit in ["points/s", "B/s written"] {
-                let figure = summary
-                    .split(" s: ")
-                    .nth(1)
-                    .and_then(|rates| rates.split(", ").find(|r| r.contains(unit)))
-                    .and_then(|r| r.split(' ').next())
-                    .and_then(|v| v.parse::<f64>().ok());
-                assert!(figure.is_some_and(|f| f >= 1.0), "{unit} in {summary}");
+            let rates = summary.split(" s: ").nth(1).unwrap_or_default();
+            let (points, bytes) = rates.split_once(", ").unwrap_or_default();
+            for (rate, units) in [
+                (
+                    points,
+                    ["points/s", "k points/s", "M points/s", "G points/s"],
+                ),
+                (
+                    bytes.split(" written").next().unwrap_or_default(),
+                    ["B/s", "kB/s", "MB/s", "GB/s"],
+                ),
+            ] {
+                let (figure, unit) = rate.split_once(' ').unwrap_or_default();
+                assert!(
+                    figure.parse::<f64>().is_ok_and(|f| f >= 1.0) && units.contains(&unit),
+                    "rate '{rate}' in {summary}"
+                );
             }
             let case = format!("{backend} {precision} {method} rational {rational}");
             assert_eq!(

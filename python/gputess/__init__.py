@@ -133,7 +133,8 @@ def _float_array(value: Any, name: str, expected: str) -> np.ndarray:
             f"{name} must be an array of real numbers of {expected}; got dtype {array.dtype}"
             + (f" ({what[kind]})" if kind in what else "")
         )
-    return np.asarray(array, dtype=np.float64, order="C")
+    # Aligned too: the native module reads float64s in place.
+    return np.require(array, dtype=np.float64, requirements=["C_CONTIGUOUS", "ALIGNED"])
 
 
 def _check_rank(array: np.ndarray, rank: int, name: str, expected: str) -> None:
@@ -372,8 +373,9 @@ class Engine:
         sentence: why this backend), ``adapter`` (name, backend,
         device_type, driver of the GPU, or ``None`` when none is open) and
         ``pipelines_built`` (the compute pipelines the GPU engine has built
-        so far, one per kernel and curve shape it specialised to; ``None``
-        without a GPU)."""
+        so far, one per kernel and curve shape it specialised to, counted
+        again when one dropped from its cache of at most 128 is rebuilt;
+        ``None`` without a GPU)."""
         info = self._native.info()
         if info["reason"].startswith("--backend"):
             # The engine words it for the command line.

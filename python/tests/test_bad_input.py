@@ -83,6 +83,24 @@ def test_non_contiguous_arrays_are_handled(engine):
     assert np.array_equal(engine.evaluate(reversed_axes, samples=7), engine.evaluate(points, samples=7))
 
 
+def unaligned_copy(array):
+    """``array`` in a float64 buffer that starts one byte off alignment."""
+    raw = np.zeros(array.nbytes + 1, dtype=np.uint8)
+    out = np.ndarray(array.shape, dtype=np.float64, buffer=raw, offset=1)
+    out[...] = array
+    assert not out.flags.aligned and out.flags.c_contiguous
+    return out
+
+
+def test_unaligned_arrays_are_copied_not_refused(engine):
+    points = batch(5)
+    weights = np.linspace(0.5, 2.0, points.shape[0] * points.shape[1]).reshape(points.shape[:2])
+    params = np.linspace(0.0, 1.0, 9)
+    expected = engine.evaluate(points, weights, params=params)
+    got = engine.evaluate(unaligned_copy(points), unaligned_copy(weights), params=unaligned_copy(params))
+    assert np.array_equal(got, expected)
+
+
 def test_empty_batches(engine):
     out = engine.evaluate(np.zeros((0, 4, 2)), samples=5)
     assert out.shape == (0, 5, 2)

@@ -80,9 +80,9 @@ impl Default for EngineOptions {
     }
 }
 
-/// The default of [`EngineOptions::max_pipelines`]: the engine's 25
-/// generic kernels with room for specialised ones, about 0.6 GB at most on
-/// lavapipe.
+/// The default of [`EngineOptions::max_pipelines`], per cache: the
+/// engine's 25 generic kernels with room for specialised ones. On lavapipe
+/// a pipeline holds 1.4-5 MB, so a full cache holds a few hundred MB.
 pub const DEFAULT_MAX_PIPELINES: usize = 128;
 
 impl EngineOptions {
