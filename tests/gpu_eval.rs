@@ -967,6 +967,54 @@ fn pipelines_past_the_cap_are_dropped_least_recent_first() {
     assert_eq!(count(&capped), (batches.len() + 1, cap));
 }
 
+/// Threads sharing an engine whose cap is below the shapes they evaluate:
+/// pipelines are built with the cache unlocked, so threads that miss one
+/// key at once may both build it; each call must still get its own bits
+/// and the cache must stay within its cap.
+#[test]
+fn threads_sharing_a_capped_engine_get_their_own_bits() {
+    let Some(shared) = engine() else { return };
+    let cap = 4;
+    let capped = engine_sharing(
+        shared,
+        &EngineOptions::new().with_max_pipelines(cap),
+        "capped engine",
+    );
+    let options = EvalOptions::new().with_specialise_from_work(0);
+    let bits =
+        |e: &Evaluated<f32>| -> Vec<u32> { e.positions().iter().map(|x| x.to_bits()).collect() };
+    let batches: Vec<CurveBatch> = (0..9)
+        .map(|k| {
+            let shape = (k % 7, 1 + k % 4, k % 2 == 0, k % 3 == 0);
+            one_shape_batch(0xbeef + k as u64, 12, 21, shape)
+        })
+        .collect();
+    let expected: Vec<Vec<u32>> = batches
+        .iter()
+        .map(|b| bits(&shared.evaluate(b, &options).expect("uncapped")))
+        .collect();
+    std::thread::scope(|scope| {
+        for thread in 0..3 {
+            let (capped, batches, expected) = (&capped, &batches, &expected);
+            scope.spawn(move || {
+                for round in 0..2 {
+                    for k in (0..batches.len()).map(|i| (i + 3 * thread) % batches.len()) {
+                        let out = capped.evaluate(&batches[k], &options).expect("capped");
+                        assert_eq!(
+                            bits(&out),
+                            expected[k],
+                            "thread {thread}, round {round}, batch {k}"
+                        );
+                    }
+                }
+            });
+        }
+    });
+    let kept = capped.pipelines_kept().expect("pipeline count");
+    assert!(kept <= cap, "{kept} kept");
+    assert!(capped.pipelines_built().expect("pipeline count") >= batches.len());
+}
+
 /// `curves` random curves of one shape `(degree, dimension, rational,
 /// explicit parameters)` with `samples` uniform samples, or as many random
 /// explicit parameters.

@@ -12,7 +12,7 @@ pub(super) struct PipelineCache<K, P = wgpu::ComputePipeline> {
     capacity: usize,
     /// Counts uses; an entry's stamp is the count at its last use.
     clock: u64,
-    /// Pipelines built so far, dropped ones included.
+    /// Pipelines kept so far, dropped ones included.
     built: usize,
     entries: HashMap<K, (P, u64)>,
 }
@@ -58,6 +58,17 @@ impl<K: Eq + Hash + Clone, P: Clone> PipelineCache<K, P> {
         self.entries.insert(key, (pipeline, self.clock));
     }
 
+    /// The pipeline to use for `key` once `built` has been built with the
+    /// cache unlocked: one that another thread kept meanwhile (so that
+    /// every caller shares one), else `built`, now kept.
+    pub(super) fn keep(&mut self, key: K, built: P) -> P {
+        if let Some(kept) = self.get(&key) {
+            return kept;
+        }
+        self.insert(key, built.clone());
+        built
+    }
+
     /// Whether a pipeline is kept under a key that `matches`.
     pub(super) fn any_key(&self, matches: impl Fn(&K) -> bool) -> bool {
         self.entries.keys().any(matches)
@@ -68,7 +79,8 @@ impl<K: Eq + Hash + Clone, P: Clone> PipelineCache<K, P> {
         self.entries.len()
     }
 
-    /// Pipelines built so far, dropped ones included.
+    /// Pipelines kept so far, dropped ones included (a build that lost a
+    /// race to [`PipelineCache::keep`] is not counted).
     pub(super) fn built(&self) -> usize {
         self.built
     }
@@ -94,6 +106,13 @@ mod tests {
         assert_eq!(cache.get(&1), None);
         assert!(cache.any_key(|k| *k == 3) && cache.any_key(|k| *k == 4));
         assert_eq!((cache.kept(), cache.built()), (2, 4));
+        // A second build of a kept key gives the kept pipeline back.
+        assert_eq!(cache.keep(4, "another four"), "four");
+        assert_eq!(cache.keep(5, "five"), "five");
+        assert_eq!(
+            (cache.get(&5), cache.kept(), cache.built()),
+            (Some("five"), 2, 5)
+        );
     }
 
     #[test]

@@ -12,7 +12,7 @@
 
 use super::eval::{bytes_of_len, create_buffer, encode_dispatch, layout_entry, OUTPUT_USAGE};
 use super::pack::{workgroup_grid, WORKGROUP_SIZE};
-use super::Engine;
+use super::{lock_cache, Engine};
 use crate::error::Error;
 use crate::implicit::{
     self, wgsl, CellCrossing, Class, ContourOptions, Contours, Expr, Grid, ImplicitError,
@@ -167,17 +167,17 @@ impl Engine {
         source: &str,
         stage: ImplicitStage,
     ) -> Result<wgpu::ComputePipeline, Error> {
-        let mut cache = self
-            .inner
-            .implicit_pipelines
-            .lock()
-            .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))?;
         let key = (source.to_string(), stage);
-        if let Some(p) = cache.get(&key) {
-            return Ok(p);
-        }
-        // Validated once per source, before its first pipeline.
-        if !cache.any_key(|(known, _)| known == source) {
+        let validated = {
+            let mut cache = lock_cache(&self.inner.implicit_pipelines)?;
+            if let Some(p) = cache.get(&key) {
+                return Ok(p);
+            }
+            cache.any_key(|(known, _)| known == source)
+        };
+        // Validated once per source kept, before its first pipeline; built
+        // with the cache unlocked, as in `Engine::specialised_pipeline`.
+        if !validated {
             wgsl::validate(source)?;
         }
         let device = self.device();
@@ -200,8 +200,7 @@ impl Engine {
                 stage.entry_point()
             )));
         }
-        cache.insert(key, pipeline.clone());
-        Ok(pipeline)
+        Ok(lock_cache(&self.inner.implicit_pipelines)?.keep(key, pipeline))
     }
 
     /// Runs `pipeline` in `invocations` invocations with the given buffers

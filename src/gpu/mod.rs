@@ -475,10 +475,7 @@ impl Engine {
         cache: &Mutex<cache::PipelineCache<K>>,
         count: impl Fn(&cache::PipelineCache<K>) -> usize,
     ) -> Result<usize, Error> {
-        cache
-            .lock()
-            .map(|cache| count(&cache))
-            .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))
+        lock_cache(cache).map(|cache| count(&cache))
     }
 
     /// The pipeline for `kernel`, built once per engine.
@@ -496,14 +493,11 @@ impl Engine {
         shape: Option<u32>,
     ) -> Result<wgpu::ComputePipeline, Error> {
         let key = (kernel, derivatives, shape);
-        let mut cache = self
-            .inner
-            .pipelines
-            .lock()
-            .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))?;
-        if let Some(p) = cache.get(&key) {
+        if let Some(p) = lock_cache(&self.inner.pipelines)?.get(&key) {
             return Ok(p);
         }
+        // Built with the cache unlocked: a build takes up to seconds on
+        // lavapipe, and other threads' calls must not wait for it.
         let device = &self.inner.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let degree = shape
@@ -552,9 +546,17 @@ impl Engine {
                 kernel.entry_point()
             )));
         }
-        cache.insert(key, pipeline.clone());
-        Ok(pipeline)
+        Ok(lock_cache(&self.inner.pipelines)?.keep(key, pipeline))
     }
+}
+
+/// `cache`, locked.
+fn lock_cache<K>(
+    cache: &Mutex<cache::PipelineCache<K>>,
+) -> Result<std::sync::MutexGuard<'_, cache::PipelineCache<K>>, Error> {
+    cache
+        .lock()
+        .map_err(|_| Error::Device("pipeline cache poisoned by a panic".into()))
 }
 
 /// Keeps the first error reported by a callback.
