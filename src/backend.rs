@@ -15,7 +15,7 @@ use std::sync::OnceLock;
 use crate::batch::CurveBatch;
 use crate::error::Error;
 use crate::eval::{EvalOptions, Evaluated};
-use crate::gpu::Engine;
+use crate::gpu::{Engine, EngineOptions};
 
 /// Where an evaluation runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -230,6 +230,28 @@ impl Evaluator {
     /// [`Error::NoAdapter`] and [`Error::Device`] when [`Backend::Gpu`] (or
     /// `Auto` on a hardware adapter) cannot open its device.
     pub fn new(backend: Backend, precision: Option<Precision>) -> Result<Self, Error> {
+        Self::with_engine_options(backend, precision, &EngineOptions::new())
+    }
+
+    /// As [`Evaluator::new`], opening the GPU engine (when the backend
+    /// needs one) with `options`, e.g. a smaller pipeline cache:
+    ///
+    /// ```
+    /// use gputess::backend::{Backend, Evaluator};
+    /// use gputess::gpu::EngineOptions;
+    /// let options = EngineOptions::new().with_max_pipelines(16);
+    /// let cpu = Evaluator::with_engine_options(Backend::Cpu, None, &options)?;
+    /// assert!(cpu.engine().is_none());
+    /// # Ok::<(), gputess::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`Evaluator::new`].
+    pub fn with_engine_options(
+        backend: Backend,
+        precision: Option<Precision>,
+        options: &EngineOptions,
+    ) -> Result<Self, Error> {
         let (backend, reason) = match backend {
             Backend::Auto => {
                 let choice = auto_choice(probe_adapter().as_ref(), precision);
@@ -255,7 +277,7 @@ impl Evaluator {
             (_, None) => Precision::F64,
         };
         let engine = match backend {
-            Backend::Gpu => Some(Engine::new()?),
+            Backend::Gpu => Some(Engine::with_options(options)?),
             _ => None,
         };
         Ok(Evaluator {

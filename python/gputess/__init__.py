@@ -347,7 +347,10 @@ class Engine:
     ``"cpu"`` (the fast multi-threaded CPU backend, f64 unless
     ``precision="f32"``) or ``"cpu-reference"`` (the plain f64 reference,
     one thread). ``precision``: ``None`` (the backend's own: f32 on the
-    GPU, f64 on the CPU), ``"f32"`` or ``"f64"``.
+    GPU, f64 on the CPU), ``"f32"`` or ``"f64"``. ``max_pipelines``: how
+    many compute pipelines the GPU engine keeps (``None``: 128); past
+    that the least recently used is dropped and rebuilt when needed again
+    (a specialised curve shape builds one, about 2.5-5 MB on lavapipe).
 
     Tessellation, arc length, flattening and implicit curves run on the
     GPU when the engine has one (f32 results), else on the f64 reference
@@ -359,12 +362,15 @@ class Engine:
     'cpu'
     """
 
-    def __init__(self, backend: str = "auto", precision: Optional[str] = None) -> None:
+    def __init__(
+        self, backend: str = "auto", precision: Optional[str] = None, max_pipelines: Optional[int] = None
+    ) -> None:
         if not isinstance(backend, str) or backend not in BACKENDS:
             raise ValueError(f"backend {backend!r}: expected one of {', '.join(BACKENDS)}")
         if precision is not None and (not isinstance(precision, str) or precision not in ("f32", "f64")):
             raise ValueError(f"precision {precision!r}: expected None, 'f32' or 'f64'")
-        self._native = _native.Engine(backend, precision)
+        cap = _optional_integer(max_pipelines, "max_pipelines", 1, U32_MAX)
+        self._native = _native.Engine(backend, precision, cap)
         # The dtype of every result, fixed when the engine opens.
         self._dtype = np.dtype(np.float32 if self._native.info()["precision"] == "f32" else np.float64)
 
@@ -374,8 +380,9 @@ class Engine:
         device_type, driver of the GPU, or ``None`` when none is open) and
         ``pipelines_built`` (the compute pipelines the GPU engine has built
         so far, one per kernel and curve shape it specialised to, counted
-        again when one dropped from its cache of at most 128 is rebuilt;
-        ``None`` without a GPU)."""
+        again when one dropped from its cache of at most ``max_pipelines``
+        is rebuilt) and ``pipelines_kept`` (those the cache holds now);
+        both ``None`` without a GPU."""
         info = self._native.info()
         if info["reason"].startswith("--backend"):
             # The engine words it for the command line.

@@ -481,8 +481,13 @@ impl Engine {
 #[pymethods]
 impl Engine {
     #[new]
-    #[pyo3(signature = (backend = "auto", precision = None))]
-    fn new(py: Python<'_>, backend: &str, precision: Option<&str>) -> PyResult<Self> {
+    #[pyo3(signature = (backend = "auto", precision = None, max_pipelines = None))]
+    fn new(
+        py: Python<'_>,
+        backend: &str,
+        precision: Option<&str>,
+        max_pipelines: Option<usize>,
+    ) -> PyResult<Self> {
         let backend = parse_backend(backend)?;
         let precision = parse_precision(precision)?;
         match (backend, precision) {
@@ -498,8 +503,10 @@ impl Engine {
             }
             _ => {}
         }
+        let options = gputess::gpu::EngineOptions::new()
+            .with_max_pipelines(max_pipelines.unwrap_or(gputess::gpu::DEFAULT_MAX_PIPELINES));
         let evaluator = py
-            .detach(|| Evaluator::new(backend, precision))
+            .detach(|| Evaluator::with_engine_options(backend, precision, &options))
             .map_err(py_error)?;
         Ok(Engine {
             evaluator,
@@ -509,8 +516,9 @@ impl Engine {
     }
 
     /// `backend`, `precision`, `reason`, `adapter` (a dict, or `None`
-    /// when the backend opened no GPU) and `pipelines_built` (the GPU
-    /// engine's compute pipelines so far, or `None`).
+    /// when the backend opened no GPU), `pipelines_built` (the GPU
+    /// engine's compute pipeline builds so far, or `None`) and
+    /// `pipelines_kept` (those its cache holds now, or `None`).
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let info = PyDict::new(py);
         info.set_item("backend", self.evaluator.backend().to_string())?;
@@ -530,10 +538,12 @@ impl Engine {
                     "pipelines_built",
                     engine.pipelines_built().map_err(py_error)?,
                 )?;
+                info.set_item("pipelines_kept", engine.pipelines_kept().map_err(py_error)?)?;
             }
             None => {
                 info.set_item("adapter", py.None())?;
                 info.set_item("pipelines_built", py.None())?;
+                info.set_item("pipelines_kept", py.None())?;
             }
         }
         Ok(info)

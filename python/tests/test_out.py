@@ -6,6 +6,8 @@ before anything is written."""
 import numpy as np
 import pytest
 
+import gputess
+
 from conftest import random_curves, random_params
 
 BACKENDS = ["gpu", "cpu", "cpu32", "reference"]
@@ -167,6 +169,26 @@ def test_arrays_in_use_by_another_call_are_value_errors(cpu):
     assert not others, others[:3]
     assert refusals, "the reader never overlapped the writing call"
     assert all("an array argument is in use: another call still running writes into it" in r for r in refusals)
+
+
+def test_max_pipelines_caps_what_a_gpu_engine_keeps(gpu):
+    """An engine opened with ``max_pipelines=2`` keeps two pipelines: four
+    specialised shapes build four, the cache holds two, a dropped shape is
+    built again with the same bits; bad caps are refused by name."""
+    capped = gputess.Engine("gpu", max_pipelines=2)
+    rng = np.random.default_rng(21)
+    batches = [random_curves(rng, 5, degree, 2, False)[0] for degree in (1, 2, 4, 6)]
+    expected = [gpu.evaluate(b, samples=9, specialise_from_work=0) for b in batches]
+    for k, b in enumerate(batches):
+        np.testing.assert_array_equal(capped.evaluate(b, samples=9, specialise_from_work=0), expected[k])
+        info = capped.info()
+        assert (info["pipelines_built"], info["pipelines_kept"]) == (k + 1, min(k + 1, 2))
+    np.testing.assert_array_equal(capped.evaluate(batches[0], samples=9, specialise_from_work=0), expected[0])
+    assert (capped.info()["pipelines_built"], capped.info()["pipelines_kept"]) == (5, 2)
+    assert gputess.Engine("cpu", max_pipelines=1).info()["pipelines_kept"] is None
+    for bad in (0, -1, 1.5, "3", True, 2**40):
+        with pytest.raises(ValueError, match="max_pipelines"):
+            gputess.Engine("cpu", max_pipelines=bad)
 
 
 def test_specialise_from_work_zero_specialises_small_batches(gpu, cpu):
