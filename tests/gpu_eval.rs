@@ -917,11 +917,6 @@ fn pipelines_are_built_only_for_tiers_with_tiles() {
 fn pipelines_past_the_cap_are_dropped_least_recent_first() {
     let Some(shared) = engine() else { return };
     let cap = 3;
-    let capped = engine_sharing(
-        shared,
-        &EngineOptions::new().with_max_pipelines(cap),
-        "capped engine",
-    );
     let count = |e: &Engine| {
         (
             e.pipelines_built().expect("pipeline count"),
@@ -935,22 +930,16 @@ fn pipelines_past_the_cap_are_dropped_least_recent_first() {
         (6, 2, true, true),
         (1, 4, false, false),
     ];
-    // Every tier of one shape: one specialised pipeline per batch.
-    let options = EvalOptions::new().with_specialise_from_work(0);
-    let bits =
-        |e: &Evaluated<f32>| -> Vec<u32> { e.positions().iter().map(|x| x.to_bits()).collect() };
     let batches: Vec<CurveBatch> = shapes
         .iter()
         .enumerate()
         .map(|(k, &shape)| one_shape_batch(0xcafe + k as u64, 20, 33, shape))
         .collect();
-    let expected: Vec<Vec<u32>> = batches
-        .iter()
-        .map(|b| bits(&shared.evaluate(b, &options).expect("uncapped")))
-        .collect();
+    let (capped, expected) = capped_engine_and_expected_bits(shared, cap, &batches);
+    let options = EvalOptions::new().with_specialise_from_work(0);
     for (k, batch) in batches.iter().enumerate() {
         let out = capped.evaluate(batch, &options).expect("capped");
-        assert_eq!(bits(&out), expected[k], "shape {k}");
+        assert_eq!(position_bits(&out), expected[k], "shape {k}");
         assert_eq!(count(&capped), (k + 1, (k + 1).min(cap)), "after shape {k}");
     }
     // The last three are kept: the newest evaluates without a build, the
@@ -959,7 +948,7 @@ fn pipelines_past_the_cap_are_dropped_least_recent_first() {
     capped.evaluate(&batches[last], &options).expect("kept");
     assert_eq!(count(&capped), (batches.len(), cap));
     let again = capped.evaluate(&batches[0], &options).expect("rebuilt");
-    assert_eq!(bits(&again), expected[0]);
+    assert_eq!(position_bits(&again), expected[0]);
     assert_eq!(count(&capped), (batches.len() + 1, cap));
     capped
         .evaluate(&batches[last], &options)
@@ -975,24 +964,14 @@ fn pipelines_past_the_cap_are_dropped_least_recent_first() {
 fn threads_sharing_a_capped_engine_get_their_own_bits() {
     let Some(shared) = engine() else { return };
     let cap = 4;
-    let capped = engine_sharing(
-        shared,
-        &EngineOptions::new().with_max_pipelines(cap),
-        "capped engine",
-    );
-    let options = EvalOptions::new().with_specialise_from_work(0);
-    let bits =
-        |e: &Evaluated<f32>| -> Vec<u32> { e.positions().iter().map(|x| x.to_bits()).collect() };
     let batches: Vec<CurveBatch> = (0..9)
         .map(|k| {
             let shape = (k % 7, 1 + k % 4, k % 2 == 0, k % 3 == 0);
             one_shape_batch(0xbeef + k as u64, 12, 21, shape)
         })
         .collect();
-    let expected: Vec<Vec<u32>> = batches
-        .iter()
-        .map(|b| bits(&shared.evaluate(b, &options).expect("uncapped")))
-        .collect();
+    let (capped, expected) = capped_engine_and_expected_bits(shared, cap, &batches);
+    let options = EvalOptions::new().with_specialise_from_work(0);
     std::thread::scope(|scope| {
         for thread in 0..3 {
             let (capped, batches, expected) = (&capped, &batches, &expected);
@@ -1001,7 +980,7 @@ fn threads_sharing_a_capped_engine_get_their_own_bits() {
                     for k in (0..batches.len()).map(|i| (i + 3 * thread) % batches.len()) {
                         let out = capped.evaluate(&batches[k], &options).expect("capped");
                         assert_eq!(
-                            bits(&out),
+                            position_bits(&out),
                             expected[k],
                             "thread {thread}, round {round}, batch {k}"
                         );
@@ -1013,6 +992,31 @@ fn threads_sharing_a_capped_engine_get_their_own_bits() {
     let kept = capped.pipelines_kept().expect("pipeline count");
     assert!(kept <= cap, "{kept} kept");
     assert!(capped.pipelines_built().expect("pipeline count") >= batches.len());
+}
+
+/// An engine on `shared`'s device that keeps at most `cap` pipelines, and
+/// the position bits of each of `batches` from `shared` (uncapped), every
+/// tier specialised to the batch's shape.
+fn capped_engine_and_expected_bits(
+    shared: &Engine,
+    cap: usize,
+    batches: &[CurveBatch],
+) -> (Engine, Vec<Vec<u32>>) {
+    let capped = engine_sharing(
+        shared,
+        &EngineOptions::new().with_max_pipelines(cap),
+        "capped engine",
+    );
+    let options = EvalOptions::new().with_specialise_from_work(0);
+    let expected = batches
+        .iter()
+        .map(|b| position_bits(&shared.evaluate(b, &options).expect("uncapped")))
+        .collect();
+    (capped, expected)
+}
+
+fn position_bits(e: &Evaluated<f32>) -> Vec<u32> {
+    e.positions().iter().map(|x| x.to_bits()).collect()
 }
 
 /// `curves` random curves of one shape `(degree, dimension, rational,

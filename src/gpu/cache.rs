@@ -1,6 +1,6 @@
 //! Compute pipelines built on first use and kept, up to a capacity: past
 //! it, the least recently used one is dropped. A process that evaluates
-//! many curve shapes (each may get a specialised pipeline, about 5 MB on
+//! many curve shapes (each may get a specialised pipeline, 1.4-5 MB on
 //! lavapipe) or many implicit expressions (a kernel each) then holds a
 //! bounded set instead of every pipeline it ever built.
 

@@ -150,11 +150,12 @@ struct Inner {
     curves_pipeline_layout: wgpu::PipelineLayout,
     implicit_layout: wgpu::BindGroupLayout,
     implicit_pipeline_layout: wgpu::PipelineLayout,
-    /// Implicit-curve kernels, built on first use per expression: (the
-    /// kernel's whole source, entry point).
+    /// Implicit-curve kernels, built on first use per expression and kept
+    /// up to `max_pipelines`: (the kernel's whole source, entry point).
     implicit_pipelines: Mutex<cache::PipelineCache<(String, implicit::ImplicitStage)>>,
-    /// Built on first use, then reused: (kernel, writes derivatives, the
-    /// curve shape it is specialised to).
+    /// Built on first use, then reused while kept (at most
+    /// `max_pipelines`): (kernel, writes derivatives, the curve shape it
+    /// is specialised to).
     pipelines: Mutex<cache::PipelineCache<PipelineKey>>,
     /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
     binomials: wgpu::Buffer,
