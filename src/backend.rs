@@ -158,9 +158,12 @@ pub fn auto_choice(adapter: Option<&wgpu::AdapterInfo>, precision: Option<Precis
     };
     match adapter {
         None => cpu("no GPU adapter was found, so the fast CPU backend runs".into()),
-        Some(_) if precision == Some(Precision::F64) => {
-            cpu("f64 output was asked for and the GPU kernels compute in f32".into())
-        }
+        Some(_) if precision == Some(Precision::F64) => cpu(
+            "f64 output was asked for: the fast CPU backend computes it on every machine \
+                 (the GPU's f64 kernels run on adapters with SHADER_F64 when --backend gpu \
+                 asks, at whatever f64 rate the card has)"
+                .into(),
+        ),
         Some(info) if info.device_type == wgpu::DeviceType::Cpu => cpu(format!(
             "the only adapter, {} ({:?}), is a software rasteriser on the CPU \
              (wgpu reports DeviceType::Cpu), and the fast CPU backend is faster on the same cores",
@@ -225,8 +228,8 @@ impl Evaluator {
     /// backend's own: f32 on the GPU, f64 on the CPU backends.
     ///
     /// # Errors
-    /// [`Error::InvalidOption`] for a precision the backend does not
-    /// compute (f64 on the GPU, f32 from the f64 reference);
+    /// [`Error::InvalidOption`] for f32 from the f64 reference;
+    /// [`Error::F64Unavailable`] for f64 on a GPU without `SHADER_F64`;
     /// [`Error::NoAdapter`] and [`Error::Device`] when [`Backend::Gpu`] (or
     /// `Auto` on a hardware adapter) cannot open its device.
     pub fn new(backend: Backend, precision: Option<Precision>) -> Result<Self, Error> {
@@ -260,19 +263,13 @@ impl Evaluator {
             other => (other, format!("--backend {other} was asked for")),
         };
         let precision = match (backend, precision) {
-            (Backend::Gpu, Some(Precision::F64)) => {
-                return Err(Error::InvalidOption {
-                    option: "--precision",
-                    reason: "f64: the GPU kernels compute in f32; use --backend cpu for f64".into(),
-                })
-            }
             (Backend::CpuReference, Some(Precision::F32)) => {
                 return Err(Error::InvalidOption {
                     option: "--precision",
                     reason: "f32: the reference computes in f64; use --backend cpu for f32".into(),
                 })
             }
-            (Backend::Gpu, _) => Precision::F32,
+            (Backend::Gpu, p) => p.unwrap_or(Precision::F32),
             (_, Some(p)) => p,
             (_, None) => Precision::F64,
         };
@@ -280,6 +277,13 @@ impl Evaluator {
             Backend::Gpu => Some(Engine::with_options(options)?),
             _ => None,
         };
+        if let (Some(engine), Precision::F64) = (&engine, precision) {
+            if !engine.has_f64() {
+                return Err(Error::F64Unavailable {
+                    adapter: engine.describe(),
+                });
+            }
+        }
         Ok(Evaluator {
             backend,
             precision,
@@ -329,7 +333,10 @@ impl Evaluator {
     /// Whatever the backend's own entry point returns for the batch.
     pub fn evaluate(&self, batch: &CurveBatch, options: &EvalOptions) -> Result<Output, Error> {
         match (&self.engine, self.backend, self.precision) {
-            (Some(engine), _, _) => engine.evaluate(batch, options).map(Output::F32),
+            (Some(engine), _, Precision::F32) => engine.evaluate(batch, options).map(Output::F32),
+            (Some(engine), _, Precision::F64) => {
+                engine.evaluate_f64(batch, options).map(Output::F64)
+            }
             (None, Backend::CpuReference, _) => {
                 crate::cpu::evaluate(batch, options).map(Output::F64)
             }
@@ -427,7 +434,14 @@ impl Evaluator {
                     derivatives,
                 },
             ) => crate::cpu::fast::evaluate_into(batch, options.method, positions, derivatives),
-            (Some(_), _, out @ OutputInto::F64 { .. }) => Err(wrong_precision(&out)),
+            (
+                Some(engine),
+                _,
+                OutputInto::F64 {
+                    positions,
+                    derivatives,
+                },
+            ) => engine.evaluate_into_f64(batch, options, positions, derivatives),
         }
     }
 }

@@ -70,7 +70,9 @@ pub fn random_curves(curves: usize, degree: usize, samples: u32) -> Result<Curve
 pub struct Row {
     /// A stable identifier for scripts: `floor`, `gpu-kernel-de-casteljau`,
     /// `gpu-copy` (the device's copy bandwidth), `gpu-kernel-bernstein`,
-    /// `gpu-end-to-end`, `gpu-end-to-end-into`, `cpu-write-floor`,
+    /// `gpu-end-to-end`, `gpu-end-to-end-into`, `gpu-f64-into` and
+    /// `gpu-f64-bernstein-into` (where the device has `SHADER_F64`),
+    /// `cpu-write-floor`,
     /// `gpu-kernel-compensated` and `gpu-kernel-compensated-generic`
     /// (where the self-test passes), `cpu-f32`,
     /// `cpu-f32-from-array`, `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
@@ -183,7 +185,7 @@ pub fn huge_pages_requested() -> bool {
 /// seed), for the rational rows.
 /// Every row id [`measure`] knows, in the order it measures them (see
 /// [`Row::id`]).
-pub const ROW_IDS: [&str; 23] = [
+pub const ROW_IDS: [&str; 25] = [
     "floor",
     "gpu-copy",
     "gpu-kernel-de-casteljau",
@@ -194,6 +196,8 @@ pub const ROW_IDS: [&str; 23] = [
     "gpu-kernel-compensated-generic",
     "gpu-end-to-end",
     "gpu-end-to-end-into",
+    "gpu-f64-into",
+    "gpu-f64-bernstein-into",
     "cpu-write-floor",
     "cpu-f32",
     "cpu-f32-from-array",
@@ -476,6 +480,25 @@ pub fn measure(
                 f32_bytes,
                 || engine.evaluate_into(batch, &options, &mut buffer_f32, None),
             )?;
+            if engine.has_f64() {
+                for (id, label, method) in [
+                    (
+                        "gpu-f64-into",
+                        "GPU f64 kernels end to end (de Casteljau), into a reused buffer",
+                        Method::DeCasteljau,
+                    ),
+                    (
+                        "gpu-f64-bernstein-into",
+                        "GPU f64 kernels end to end (Bernstein), into a reused buffer",
+                        Method::Bernstein,
+                    ),
+                ] {
+                    let f64_options = options.with_method(method);
+                    table.time(id, label, 2 * f32_bytes, || {
+                        engine.evaluate_into_f64(batch, &f64_options, &mut buffer_f64, None)
+                    })?;
+                }
+            }
         }
         table.time(
             "cpu-write-floor",

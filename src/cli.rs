@@ -457,7 +457,7 @@ struct EvalArgs {
     /// Where to evaluate.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     backend: BackendArg,
-    /// Output precision: `f32` halves the bytes and is the GPU's own; `f64` is the CPU backends' default (the GPU refuses it, `auto` then picks the CPU).
+    /// Output precision: `f32` halves the bytes and is the GPU's own; `f64` is the CPU backends' default (on the GPU, the f64 kernels where the adapter has SHADER_F64; `auto` then picks the CPU).
     #[arg(long, value_enum)]
     precision: Option<PrecisionArg>,
     /// Also output first derivatives C'(t) (to `<name>.derivatives.npy` beside an NPY output).
@@ -1370,6 +1370,14 @@ fn info() -> Result<(), Error> {
             "yes (gputess bench reports device time)"
         } else {
             "no"
+        }
+    );
+    println!(
+        "f64 kernels:         {}",
+        if engine.has_f64() {
+            "yes (SHADER_F64; --backend gpu --precision f64)"
+        } else {
+            "no (the adapter has no SHADER_F64)"
         }
     );
     match engine.compensated_arithmetic() {

@@ -632,6 +632,13 @@ pub enum Error {
         /// What the self-test found.
         detail: String,
     },
+    /// f64 evaluation on the GPU was asked for where the device has no
+    /// `SHADER_F64` (see [`crate::gpu::Engine::has_f64`]).
+    #[error("f64 evaluation on the GPU needs SHADER_F64, which {adapter} does not offer; use the CPU backend (--backend cpu), which computes in f64")]
+    F64Unavailable {
+        /// The adapter, as [`crate::gpu::Engine::describe`] puts it.
+        adapter: String,
+    },
     /// A command-line or API option has an unusable value.
     #[error("invalid {option}: {reason}")]
     InvalidOption {

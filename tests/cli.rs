@@ -127,6 +127,27 @@ fn gpu_eval_matches_the_cpu() {
             }
         }
     }
+    // f64 from the GPU's f64 kernels, where the device has SHADER_F64.
+    let args = ["eval", "-", "--backend", "gpu", "--precision", "f64"];
+    if !common::engine().is_some_and(gputess::gpu::Engine::has_f64) {
+        refused(&args, Some(EXAMPLE), "needs SHADER_F64");
+        return;
+    }
+    let reference = json_output(&["eval", "-", "--backend", "cpu-reference"], Some(EXAMPLE));
+    let gpu_f64 = json_output(&args, Some(EXAMPLE));
+    for curve in 0..3 {
+        let got = points_of(&gpu_f64, curve, "points");
+        let expected = points_of(&reference, curve, "points");
+        assert_eq!(got.len(), expected.len());
+        for (g, e) in got.iter().flatten().zip(expected.iter().flatten()) {
+            // Coordinates within 100, degrees within 4: gamma_{3n+6} in f64
+            // times 1e3 covers the rounding of both.
+            assert!(
+                (g - e).abs() <= 1e-12 * (1.0 + e.abs()),
+                "curve {curve}: {g} vs {e}"
+            );
+        }
+    }
 }
 
 #[test]
@@ -1478,8 +1499,7 @@ fn implicit_classify_reads_and_writes_npy() {
 }
 
 /// Every backend of `eval` answers; the f64 ones agree to rounding, `cpu
-/// --precision f32` writes f32, and precisions a backend does not compute
-/// are refused. `info` says what `auto` picks and why.
+/// --precision f32` writes f32, and f32 from the reference is refused. `info` says what `auto` picks and why.
 #[test]
 fn eval_backends_and_precisions() {
     let reference = json_output(
@@ -1537,11 +1557,6 @@ fn eval_backends_and_precisions() {
         "{header}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
-    refused(
-        &["eval", "-", "--backend", "gpu", "--precision", "f64"],
-        Some(EXAMPLE),
-        "the GPU kernels compute in f32",
-    );
     refused(
         &[
             "eval",

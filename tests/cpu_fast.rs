@@ -513,18 +513,12 @@ fn check_into<S: Copy + PartialEq + std::fmt::Debug>(
 #[test]
 fn evaluators_refuse_precisions_their_backend_does_not_compute() {
     use gputess::backend::{Backend, Evaluator, Precision};
-    for (backend, precision, says) in [
-        (
-            Backend::Gpu,
-            Precision::F64,
-            "the GPU kernels compute in f32",
-        ),
-        (
-            Backend::CpuReference,
-            Precision::F32,
-            "the reference computes in f64",
-        ),
-    ] {
+    // (f64 on a GPU without SHADER_F64: tests/gpu_f64.rs.)
+    for (backend, precision, says) in [(
+        Backend::CpuReference,
+        Precision::F32,
+        "the reference computes in f64",
+    )] {
         match Evaluator::new(backend, Some(precision)) {
             Err(Error::InvalidOption { option, reason }) => {
                 assert_eq!(option, "--precision");

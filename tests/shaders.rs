@@ -27,17 +27,21 @@ fn parse_and_validate(kernel: Kernel) -> (naga::Module, String) {
 fn validate_source(kernel: Kernel, source: String) -> (naga::Module, String) {
     let module = naga::front::wgsl::parse_str(&source)
         .unwrap_or_else(|e| panic!("{kernel:?} does not parse:\n{}", e.emit_to_string(&source)));
-    naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
-    )
-    .validate(&module)
-    .unwrap_or_else(|e| {
-        panic!(
-            "{kernel:?} does not validate:\n{}",
-            e.emit_to_string(&source)
-        )
-    });
+    // The f64 kernels need what SHADER_F64 gives; every other kernel must
+    // validate without it.
+    let capabilities = if kernel.is_f64() {
+        naga::valid::Capabilities::default() | naga::valid::Capabilities::FLOAT64
+    } else {
+        naga::valid::Capabilities::default()
+    };
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), capabilities)
+        .validate(&module)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{kernel:?} does not validate:\n{}",
+                e.emit_to_string(&source)
+            )
+        });
     (module, source)
 }
 

@@ -85,8 +85,6 @@ def evaluate(
         raise ValueError(f"precision {precision!r}: expected None, 'f32' or 'f64'")
     if backend == "cpu-reference" and precision == "f32":
         raise ValueError('precision "f32": the reference computes in f64; use backend="cpu" for f32')
-    if backend == "gpu" and precision == "f64":
-        raise ValueError('precision "f64": the GPU kernels compute in f32; use backend="cpu" for f64')
     # The reference takes no precision of its own (f64 is all it computes).
     engine_precision = None if backend == "cpu-reference" else precision
     points = da.asarray(array)

@@ -58,6 +58,10 @@ fn py_error(e: Error) -> PyErr {
             "compensated evaluation is not available on {adapter}: its compiler does not keep \
              TwoSum and TwoProduct exact ({detail}); Engine(backend=\"cpu\") computes it"
         )),
+        Error::F64Unavailable { adapter } => PyValueError::new_err(format!(
+            "precision \"f64\" on the GPU needs SHADER_F64, which {adapter} does not offer; \
+             Engine(backend=\"cpu\") computes in f64"
+        )),
         Error::Device(_) | Error::DeviceOutOfMemory(_) | Error::DeviceLost(_) => {
             DeviceError::new_err(e.to_string())
         }
@@ -490,18 +494,10 @@ impl Engine {
     ) -> PyResult<Self> {
         let backend = parse_backend(backend)?;
         let precision = parse_precision(precision)?;
-        match (backend, precision) {
-            (Backend::Gpu, Some(Precision::F64)) => {
-                return Err(PyValueError::new_err(
-                    "precision \"f64\": the GPU kernels compute in f32; Engine(backend=\"cpu\") computes in f64",
-                ))
-            }
-            (Backend::CpuReference, Some(Precision::F32)) => {
-                return Err(PyValueError::new_err(
-                    "precision \"f32\": the reference computes in f64; Engine(backend=\"cpu\", precision=\"f32\") computes in f32",
-                ))
-            }
-            _ => {}
+        if let (Backend::CpuReference, Some(Precision::F32)) = (backend, precision) {
+            return Err(PyValueError::new_err(
+                "precision \"f32\": the reference computes in f64; Engine(backend=\"cpu\", precision=\"f32\") computes in f32",
+            ));
         }
         let options = gputess::gpu::EngineOptions::new()
             .with_max_pipelines(max_pipelines.unwrap_or(gputess::gpu::DEFAULT_MAX_PIPELINES));

@@ -51,6 +51,33 @@ def test_gpu_uniform_samples_at_the_kernel_parameters(gpu, reference):
         worst_ratio(got, exact, bound, "uniform samples")
 
 
+def test_gpu_f64_kernels_within_the_f64_bounds(gpu, reference):
+    """Engine("gpu", precision="f64") runs the f64 kernels where the
+    adapter has SHADER_F64 (lavapipe does), and says why not elsewhere."""
+    try:
+        gpu64 = gputess.Engine("gpu", precision="f64")
+    except ValueError as e:
+        assert 'SHADER_F64' in str(e) and 'Engine(backend="cpu") computes in f64' in str(e)
+        return
+    assert gpu64.info()["precision"] == "f64"
+    rng = np.random.default_rng(8)
+    f32_missed = False
+    for points, weights in cases(seed=14):
+        params = random_params(rng, 33)
+        got, slopes = gpu64.evaluate(points, weights, params=params, derivatives=True)
+        assert got.dtype == np.float64
+        exact, exact_slopes = reference.evaluate(points, weights, params=params, derivatives=True)
+        # The kernels' f64 bound plus the reference's own: twice the bound.
+        bound, bound_slopes = gputess.error_bounds(points, params, weights, kind="f64")
+        what = f"gpu f64 degree {points.shape[1] - 1} rational {weights is not None}"
+        worst_ratio(got, exact, 2 * bound, what + " positions")
+        worst_ratio(slopes, exact_slopes, 2 * bound_slopes, what + " derivatives")
+        f32_got = gpu.evaluate(points, weights, params=params)
+        f32_missed = f32_missed or bool(np.any(np.abs(f32_got - exact) > 2 * bound))
+    # f32 accuracy does not pass: the check tells the precisions apart.
+    assert f32_missed, "the f32 kernels met the f64 bound everywhere"
+
+
 def test_cpu_backend_in_f32_and_f64(cpu32, cpu, reference):
     rng = np.random.default_rng(5)
     for points, weights in cases(seed=13, max_degree=40):

@@ -168,8 +168,6 @@ def test_bad_names(engine):
         gputess.Engine("cpu", precision="f16")
     with pytest.raises(ValueError, match="method 'horner'"):
         engine.evaluate(batch(), method="horner")
-    with pytest.raises(ValueError, match="precision.*f64"):
-        gputess.Engine("gpu", precision="f64")
 
 
 def test_output_cap(engine):
@@ -268,8 +266,6 @@ def test_scalar_arguments_are_checked(engine, call, message):
 
 
 def test_precision_messages_speak_python():
-    with pytest.raises(ValueError, match=r'Engine\(backend="cpu"\) computes in f64'):
-        gputess.Engine("gpu", precision="f64")
     with pytest.raises(ValueError, match=r'Engine\(backend="cpu", precision="f32"\)'):
         gputess.Engine("cpu-reference", precision="f32")
 

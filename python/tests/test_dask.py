@@ -62,8 +62,6 @@ def test_the_reference_backend_and_default_precision():
     assert default.dtype == default.compute(scheduler="threads").dtype == np.float32
     with pytest.raises(ValueError, match="reference computes in f64"):
         gputess.dask.evaluate(da.zeros((10, 4, 2)), backend="cpu-reference", precision="f32")
-    with pytest.raises(ValueError, match="GPU kernels compute in f32"):
-        gputess.dask.evaluate(da.zeros((10, 4, 2)), backend="gpu", precision="f64")
 
 
 @pytest.mark.parametrize("weighted", [False, True])

@@ -11,9 +11,10 @@
 // once per tile.
 //
 // `binomials` holds rows 0..=MAX_DEGREE of Pascal's triangle (row n starts
-// at n (n + 1) / 2), rounded once to f32 on the host: exact for n <= 26.
+// at n (n + 1) / 2) in the kernel's precision: exact in f64; rounded once to
+// f32 on the host, exact for n <= 26.
 
-fn binomial(n: u32, i: u32) -> f32 {
+fn binomial(n: u32, i: u32) -> real {
     return binomials[n * (n + 1u) / 2u + i];
 }
 
@@ -33,7 +34,7 @@ struct MediumDegreeBernstein {
 
 // For degrees 4 to 7.
 fn bernstein_medium_coefficients(n: u32, c: MediumDegreeControl) -> MediumDegreeBernstein {
-    let z = Homogeneous(vec4<f32>(0.0), 0.0);
+    let z = Homogeneous(vec4<real>(0.0), 0.0);
     var q = MediumDegreeControl(c.p0, z, z, z, z, z, z, z);
     var e = MediumDegreeControl(z, z, z, z, z, z, z, z);
     q.p1 = scale(c.p1, binomial(n, 1u));
@@ -60,7 +61,7 @@ fn bernstein_medium_coefficients(n: u32, c: MediumDegreeControl) -> MediumDegree
 }
 
 // The nesting over registers r0..r_m for 3 <= m <= 7.
-fn nest_medium_degree(m: u32, r: MediumDegreeControl, t: f32, u: f32) -> Homogeneous {
+fn nest_medium_degree(m: u32, r: MediumDegreeControl, t: real, u: real) -> Homogeneous {
     let t2 = t * t;
     let t3 = t2 * t;
     var h = nest(nest(nest(r.p0, u, r.p1, t), u, r.p2, t2), u, r.p3, t3);
@@ -73,12 +74,12 @@ fn nest_medium_degree(m: u32, r: MediumDegreeControl, t: f32, u: f32) -> Homogen
 }
 
 // Degrees 4 to 7 with q and e in registers.
-fn bernstein_medium_degree(n: u32, b: MediumDegreeBernstein, t: f32) -> HomogeneousJet {
+fn bernstein_medium_degree(n: u32, b: MediumDegreeBernstein, t: real) -> HomogeneousJet {
     let u = 1.0 - t;
     let position = nest_medium_degree(n, b.q, t, u);
-    var derivative = Homogeneous(vec4<f32>(0.0), 0.0);
+    var derivative = Homogeneous(vec4<real>(0.0), 0.0);
     if (WITH_DERIVATIVES) {
-        derivative = scale(nest_medium_degree(n - 1u, b.e, t, u), f32(n));
+        derivative = scale(nest_medium_degree(n - 1u, b.e, t, u), real(n));
     }
     return jet_of(position, derivative);
 }
@@ -90,7 +91,7 @@ fn bernstein_low_coefficients(n: u32, c: LowDegreeControl) -> LowDegreeControl {
 
 // Degrees 0 to 3 with the control points in registers and the basis
 // written out: B = (u^3, 3 t u^2, 3 t^2 u, t^3) for the cubic, and so on.
-fn bernstein_low_degree(degree: u32, c: LowDegreeControl, t: f32) -> HomogeneousJet {
+fn bernstein_low_degree(degree: u32, c: LowDegreeControl, t: real) -> HomogeneousJet {
     let u = 1.0 - t;
     let p0 = c.p0;
     let p1 = c.p1;
@@ -98,7 +99,7 @@ fn bernstein_low_degree(degree: u32, c: LowDegreeControl, t: f32) -> Homogeneous
     let p3 = c.p3;
     switch degree {
         case 0u: {
-            return HomogeneousJet(p0.point, p0.weight, vec4<f32>(0.0), 0.0);
+            return HomogeneousJet(p0.point, p0.weight, vec4<real>(0.0), 0.0);
         }
         case 1u: {
             let position = add(scale(p0, u), scale(p1, t));

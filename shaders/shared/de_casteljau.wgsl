@@ -4,17 +4,17 @@
 // second-to-last level: C'(t) = n (b_1^{n-1} - b_0^{n-1}).
 
 // The last step from level n - 1 (b0, b1): the point and n (b1 - b0).
-fn jet_from_last_level(b0: Homogeneous, b1: Homogeneous, t: f32, u: f32, degree: f32) -> HomogeneousJet {
+fn jet_from_last_level(b0: Homogeneous, b1: Homogeneous, t: real, u: real, degree: real) -> HomogeneousJet {
     let p = blend(b0, b1, t, u);
     return HomogeneousJet(p.point, p.weight, degree * (b1.point - b0.point), degree * (b1.weight - b0.weight));
 }
 
 // Degrees 0 to 3 with the control points in registers, written out.
-fn de_casteljau_low_degree(n: u32, c: LowDegreeControl, t: f32) -> HomogeneousJet {
+fn de_casteljau_low_degree(n: u32, c: LowDegreeControl, t: real) -> HomogeneousJet {
     let u = 1.0 - t;
     switch n {
         case 0u: {
-            return HomogeneousJet(c.p0.point, c.p0.weight, vec4<f32>(0.0), 0.0);
+            return HomogeneousJet(c.p0.point, c.p0.weight, vec4<real>(0.0), 0.0);
         }
         case 1u: {
             return jet_from_last_level(c.p0, c.p1, t, u, 1.0);
@@ -35,7 +35,7 @@ fn de_casteljau_low_degree(n: u32, c: LowDegreeControl, t: f32) -> HomogeneousJe
 // place, b_i <- (1 - t) b_i + t b_{i+1}, in ascending order so that b_i still
 // reads the previous level's b_{i+1}. Blends past a level's last point only
 // touch unused registers; the arithmetic on the used ones is the triangle's.
-fn de_casteljau_medium_degree(n: u32, c: MediumDegreeControl, t: f32) -> HomogeneousJet {
+fn de_casteljau_medium_degree(n: u32, c: MediumDegreeControl, t: real) -> HomogeneousJet {
     let u = 1.0 - t;
     var b0 = c.p0;
     var b1 = c.p1;
@@ -53,5 +53,5 @@ fn de_casteljau_medium_degree(n: u32, c: MediumDegreeControl, t: f32) -> Homogen
         b5 = blend(b5, b6, t, u);
         b6 = blend(b6, c.p7, t, u);
     }
-    return jet_from_last_level(b0, b1, t, u, f32(n));
+    return jet_from_last_level(b0, b1, t, u, real(n));
 }

@@ -3,15 +3,15 @@
 
 // Position and first derivative of the homogeneous curve (N, W).
 struct HomogeneousJet {
-    position: vec4<f32>,
-    weight: f32,
-    derivative: vec4<f32>,
-    weight_derivative: f32,
+    position: vec4<real>,
+    weight: real,
+    derivative: vec4<real>,
+    weight_derivative: real,
 }
 
 struct Jet {
-    position: vec4<f32>,
-    derivative: vec4<f32>,
+    position: vec4<real>,
+    derivative: vec4<real>,
 }
 
 fn project_jet(rational: bool, h: HomogeneousJet) -> Jet {
@@ -30,7 +30,7 @@ fn write_jet(w: TileWork, k: u32, h: HomogeneousJet) {
         // pipeline constant, compilers may fold (0 - R 0) / W to -0.
         var derivative = jet.derivative * w.output_scale;
         if (w.degree == 0u) {
-            derivative = vec4<f32>(0.0);
+            derivative = vec4<real>(0.0);
         }
         store_derivative(w, k, derivative);
     }

@@ -75,6 +75,7 @@
 //! by `W` keeps them below `2^-60` of the curve's size.
 
 use super::pack::GPU_MAX_WEIGHT_RATIO;
+use crate::cpu::fast::FastScalar;
 use crate::curve::{bernstein, BezierView};
 use crate::scale::scale_by_power_of_two;
 
@@ -231,11 +232,31 @@ pub fn error_bounds(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
 /// `S = f32` gives the kernels' bounds, `S = f64` the fast CPU backend's
 /// f64 bounds.
 #[must_use]
-pub fn error_bounds_in<S: crate::cpu::fast::FastScalar>(
-    curve: &BezierView<'_>,
-    t: f64,
-) -> ErrorBounds {
+pub fn error_bounds_in<S: FastScalar>(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
     bounds_of::<S>(curve, t, Evaluation::Plain)
+}
+
+/// The bounds the GPU's f64 kernels ([`crate::gpu::Engine::evaluate_f64`])
+/// meet for `curve` at the f64 parameter `t`: the operations and roundings
+/// of the f32 kernels' general tier, in f64 (`u = 2^-53`, flushes below
+/// `2^-1022`), with the scaling exponent clamped to `[-126, 127]` as the
+/// kernels' headers hold it.
+///
+/// ```
+/// use gputess::{gpu::accuracy::{error_bounds, error_bounds_f64_kernels}, BezierCurve};
+/// let cubic = BezierCurve::new(1, vec![0.0, 1.0, 3.0, 2.0]).unwrap();
+/// let ratio = error_bounds(&cubic.view(), 0.5).position[0]
+///     / error_bounds_f64_kernels(&cubic.view(), 0.5).position[0];
+/// assert!((ratio / 2f64.powi(29) - 1.0).abs() < 1e-5); // 2^-24 against 2^-53
+/// ```
+#[must_use]
+pub fn error_bounds_f64_kernels(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
+    bounds_with::<f64>(
+        curve,
+        t,
+        Evaluation::Plain,
+        <f32 as FastScalar>::EXPONENT_RANGE,
+    )
 }
 
 /// The bounds of [`crate::Method::CompensatedDeCasteljau`] in f32 (GPU
@@ -258,14 +279,19 @@ pub fn compensated_bounds(curve: &BezierView<'_>, t: f64) -> ErrorBounds {
     bounds_of::<f32>(curve, t, Evaluation::Compensated)
 }
 
-fn bounds_of<S: crate::cpu::fast::FastScalar>(
+fn bounds_of<S: FastScalar>(curve: &BezierView<'_>, t: f64, evaluation: Evaluation) -> ErrorBounds {
+    bounds_with::<S>(curve, t, evaluation, S::EXPONENT_RANGE)
+}
+
+/// [`bounds_of`] with the scaling exponent clamped to `(lo, hi)`.
+fn bounds_with<S: FastScalar>(
     curve: &BezierView<'_>,
     t: f64,
     evaluation: Evaluation,
+    (lo, hi): (i32, i32),
 ) -> ErrorBounds {
     let n = curve.degree();
     let d = curve.dimension();
-    let (lo, hi) = S::EXPONENT_RANGE;
     let a = crate::scale::largest_exponent(curve.coords()).clamp(lo, hi);
     let b = curve.weights().map_or(0, crate::scale::largest_exponent);
     let rounded = |x: f64| S::from_f64(x).to_f64();

@@ -9,7 +9,8 @@ use wgpu::util::DeviceExt;
 
 use super::layout::FloorInfo;
 use super::pack::{
-    check_gpu_limits, workgroup_grid, ChunkPlanner, PackedChunk, GPU_MAX_DEGREE, TIERS,
+    check_gpu_limits, workgroup_grid, ChunkPlanner, KernelScalar, PackedChunk, GPU_MAX_DEGREE,
+    TIERS,
 };
 use super::shaders::{BindingKind, Kernel, Tier};
 use super::Engine;
@@ -92,6 +93,18 @@ pub(super) fn binomial_buffer(device: &wgpu::Device) -> wgpu::Buffer {
         .collect();
     device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("gputess binomials"),
+        contents: bytemuck::cast_slice(&table),
+        usage: wgpu::BufferUsages::STORAGE,
+    })
+}
+
+/// The same rows in f64, where every binomial up to row 32 is exact.
+pub(super) fn binomial_buffer_f64(device: &wgpu::Device) -> wgpu::Buffer {
+    let table: Vec<f64> = (0..=GPU_MAX_DEGREE)
+        .flat_map(|n| (0..=n).map(move |i| binomial(n, i)))
+        .collect();
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("gputess binomials f64"),
         contents: bytemuck::cast_slice(&table),
         usage: wgpu::BufferUsages::STORAGE,
     })
@@ -409,15 +422,25 @@ struct PendingReadback {
 
 /// Where streamed evaluation puts each chunk's results: appended to new
 /// vectors, or copied into the caller's arrays at the chunk's place.
-enum StreamOutput<'o> {
-    Append(Vec<f32>, Option<Vec<f32>>),
-    Into(&'o mut [f32], Option<&'o mut [f32]>),
+enum StreamOutput<'o, S> {
+    Append(Vec<S>, Option<Vec<S>>),
+    Into(&'o mut [S], Option<&'o mut [S]>),
 }
 
-impl StreamOutput<'_> {
+impl<S: Pod> StreamOutput<'_, S> {
+    /// Puts the values in `bytes`, output scalars from `first_scalar` on,
+    /// of the positions (`array` 0) or the derivatives (1).
+    fn put_bytes(&mut self, array: usize, first_scalar: usize, bytes: &[u8]) {
+        match bytemuck::try_cast_slice(bytes) {
+            Ok(values) => self.put(array, first_scalar, values),
+            // A mapping aligned to less than an f64: copy it first.
+            Err(_) => self.put(array, first_scalar, &bytemuck::pod_collect_to_vec(bytes)),
+        }
+    }
+
     /// Puts `values`, output scalars from `first_scalar` on, of the
     /// positions (`array` 0) or the derivatives (1).
-    fn put(&mut self, array: usize, first_scalar: usize, values: &[f32]) {
+    fn put(&mut self, array: usize, first_scalar: usize, values: &[S]) {
         match (self, array) {
             (StreamOutput::Append(positions, _), 0) => positions.extend_from_slice(values),
             (StreamOutput::Append(_, Some(derivatives)), _) => {
@@ -536,31 +559,127 @@ impl Engine {
         Ok(())
     }
 
-    /// Streams `batch` through the device chunk by chunk into `output`.
-    fn stream(
+    /// [`Engine::evaluate`] in f64, on devices with `SHADER_F64`
+    /// ([`Engine::has_f64`]): the same layout and sampling, every value
+    /// computed in f64 by the general tier's kernel of `options.method` (de
+    /// Casteljau or Bernstein; no register tiers, no specialised
+    /// pipelines). Uniform parameters are [`super::kernel_parameter_f64`];
+    /// curves are scaled by powers of two as for the f32 kernels, so the
+    /// bounds of [`super::accuracy::error_bounds_f64_kernels`] hold.
+    ///
+    /// ```no_run
+    /// use gputess::{gpu::Engine, CurveBatch, EvalOptions, Sampling};
+    /// let engine = Engine::new()?;
+    /// let mut batch = CurveBatch::new();
+    /// batch.push_points(&[[0.0, 0.0], [1.0, 3.0], [3.0, 0.0]], None, Sampling::Uniform(3))?;
+    /// if engine.has_f64() {
+    ///     let out = engine.evaluate_f64(&batch, &EvalOptions::new())?;
+    ///     assert_eq!(out.curve_positions(0), &[0.0, 0.0, 1.25, 1.5, 3.0, 0.0]);
+    /// }
+    /// # Ok::<(), gputess::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::F64Unavailable`] without `SHADER_F64`;
+    /// [`Error::InvalidOption`] for [`Method::CompensatedDeCasteljau`]
+    /// (f64 kernels are not compensated); otherwise as
+    /// [`Engine::evaluate`], with the same input limits (the f32 kernels':
+    /// degree, magnitude and weight ratio).
+    pub fn evaluate_f64(
         &self,
         batch: &CurveBatch,
         options: &EvalOptions,
-        output: &mut StreamOutput<'_>,
+    ) -> Result<Evaluated<f64>, Error> {
+        self.check_f64(batch, options)?;
+        options.check_output_size::<f64>(batch)?;
+        let total = batch.total_scalars();
+        let mut output = StreamOutput::Append(
+            allocate_output(total)?,
+            options
+                .derivatives
+                .then(|| allocate_output(total))
+                .transpose()?,
+        );
+        self.stream(batch, options, &mut output)?;
+        let StreamOutput::Append(positions, derivatives) = output else {
+            unreachable!("the output was built as appended vectors")
+        };
+        Ok(Evaluated::new(batch, positions, derivatives))
+    }
+
+    /// [`Engine::evaluate_f64`] into the caller's arrays, as
+    /// [`Engine::evaluate_into`] does for f32.
+    ///
+    /// # Errors
+    /// As [`Engine::evaluate_f64`], and [`Error::InvalidOption`] when an
+    /// array's length is not [`CurveBatch::total_scalars`].
+    pub fn evaluate_into_f64(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+        positions: &mut [f64],
+        derivatives: Option<&mut [f64]>,
+    ) -> Result<(), Error> {
+        crate::cpu::check_output_lengths(batch, positions, derivatives.as_deref())?;
+        let options = options.with_derivatives(derivatives.is_some());
+        self.check_f64(batch, &options)?;
+        let mut output = StreamOutput::Into(positions, derivatives);
+        self.stream(batch, &options, &mut output)
+    }
+
+    /// What the f64 kernels take: the f32 kernels' limits (results in f64
+    /// cannot overflow inside them: `|x| < 2^128`), a device with
+    /// `SHADER_F64`, and a method they have.
+    fn check_f64(&self, batch: &CurveBatch, options: &EvalOptions) -> Result<(), Error> {
+        if !self.has_f64() {
+            return Err(Error::F64Unavailable {
+                adapter: self.describe(),
+            });
+        }
+        if options.method == Method::CompensatedDeCasteljau {
+            return Err(Error::InvalidOption {
+                option: "--method",
+                reason: "compensated-de-casteljau: the GPU's f64 kernels are de-casteljau and \
+                         bernstein (plain f64 is about as accurate as compensated f32); \
+                         --backend cpu computes compensated f64"
+                    .into(),
+            });
+        }
+        check_gpu_limits(batch).map(|_| ())
+    }
+
+    /// Streams `batch` through the device chunk by chunk into `output`,
+    /// computing in `S` (the f32 kernels, or the f64 ones).
+    fn stream<S: KernelScalar>(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+        output: &mut StreamOutput<'_, S>,
     ) -> Result<(), Error> {
         let _exclusive = self.exclusive();
         let total = batch.total_scalars();
+        let scalar_bytes = std::mem::size_of::<S>() as u64;
         // Two sets of buffers: the host reads chunk k back while the device
         // evaluates chunk k + 1.
-        let chunk_bytes = (total as u64 * 4 / 8).clamp(MIN_STREAM_CHUNK_BYTES, STREAM_CHUNK_BYTES);
+        let chunk_bytes =
+            (total as u64 * scalar_bytes / 8).clamp(MIN_STREAM_CHUNK_BYTES, STREAM_CHUNK_BYTES);
         let mut slots = [StreamBuffers::default(), StreamBuffers::default()];
         let mut pending: Option<PendingReadback> = None;
-        let mut planner = self.planner(batch, chunk_bytes, options);
+        let mut planner = self.planner::<S>(batch, chunk_bytes, options);
         // One packing scratch for every chunk: its arrays are copied to
         // the device as soon as they are packed.
-        let mut chunk = PackedChunk::empty();
+        let mut chunk = PackedChunk::<S>::empty();
         let mut k = 0;
         while planner.pack_into(&mut chunk) {
             let slot = &mut slots[k % 2];
             k += 1;
-            let out_bytes = chunk.scalar_count as u64 * 4;
+            let out_bytes = chunk.scalar_count as u64 * scalar_bytes;
             // Built outside the error scopes, which must be popped in order.
-            let pipelines = self.eval_pipelines(options, &chunk.shapes, &chunk.grids)?;
+            let pipelines = if S::F64 {
+                self.f64_pipelines(options, &chunk.grids)?
+            } else {
+                self.eval_pipelines(options, &chunk.shapes, &chunk.grids)?
+            };
             let scope = self.push_scopes();
             let device = &self.inner.device;
             let inputs = self.stream_inputs(slot, &chunk);
@@ -580,7 +699,11 @@ impl Engine {
                 "positions",
             );
             // Bound but never written when WITH_DERIVATIVES is false.
-            let der_bytes = if options.derivatives { out_bytes } else { 4 };
+            let der_bytes = if options.derivatives {
+                out_bytes
+            } else {
+                scalar_bytes
+            };
             let der = grow(
                 device,
                 &mut slot.derivatives,
@@ -588,7 +711,11 @@ impl Engine {
                 output_usage,
                 "derivatives",
             );
-            let bind_group = self.eval_bind_group(&inputs, &pos, &der);
+            let binomials = match (S::F64, &self.inner.binomials_f64) {
+                (true, Some(table)) => table,
+                _ => &self.inner.binomials,
+            };
+            let bind_group = self.eval_bind_group(&inputs, binomials, &pos, &der);
             let mut encoder = device.create_command_encoder(&Default::default());
             encode_chunk(&mut encoder, &pipelines, &bind_group, chunk.grids);
             let (staging, staging_derivatives) = if zero_copy {
@@ -673,7 +800,7 @@ impl Engine {
         let scope = self.push_scopes();
         let device = &self.inner.device;
         let mut chunks = Vec::new();
-        for chunk in self.planner(batch, u64::MAX, options) {
+        for chunk in self.planner::<f32>(batch, u64::MAX, options) {
             let pipelines = match self.eval_pipelines(options, &chunk.shapes, &chunk.grids) {
                 Ok(pipelines) => pipelines,
                 Err(e) => {
@@ -702,7 +829,7 @@ impl Engine {
                     &unused
                 }
             };
-            let bind_group = self.eval_bind_group(&inputs, &positions, der);
+            let bind_group = self.eval_bind_group(&inputs, &self.inner.binomials, &positions, der);
             chunks.push(DeviceChunk {
                 first_point: chunk.first_point,
                 point_count: chunk.point_count,
@@ -835,7 +962,9 @@ impl Engine {
         batch: &CurveBatch,
         options: &EvalOptions,
     ) -> Result<(), Error> {
-        let shapes = self.planner(batch, u64::MAX, options).find_batch_shapes();
+        let shapes = self
+            .planner::<f32>(batch, u64::MAX, options)
+            .find_batch_shapes();
         let recorded = |key| {
             self.inner
                 .compensated_shapes
@@ -974,20 +1103,45 @@ impl Engine {
         Ok(pipelines)
     }
 
-    /// Chunks of at most `max_bytes` per array (and the engine's limit).
-    fn planner<'a>(
+    /// The pipelines of a chunk for the f64 kernels: the general tier's
+    /// alone, never specialised.
+    fn f64_pipelines(
+        &self,
+        options: &EvalOptions,
+        grids: &[(u32, u32); TIERS],
+    ) -> Result<[Option<wgpu::ComputePipeline>; TIERS], Error> {
+        let mut pipelines: [Option<wgpu::ComputePipeline>; TIERS] = Default::default();
+        let general = Tier::General.index();
+        let (x, y) = grids[general];
+        if x > 0 && y > 0 {
+            let kernel = Kernel::EvalF64 {
+                method: options.method,
+            };
+            pipelines[general] = Some(self.pipeline(kernel, options.derivatives)?);
+        }
+        Ok(pipelines)
+    }
+
+    /// Chunks of at most `max_bytes` per array (and the engine's limit),
+    /// laid out for the kernels in `S`.
+    fn planner<'a, S: KernelScalar>(
         &self,
         batch: &'a CurveBatch,
         max_bytes: u64,
         options: &EvalOptions,
     ) -> ChunkPlanner<'a> {
         let method = options.method;
+        // The planner counts 4-byte scalars.
+        let widening = std::mem::size_of::<S>() as u64 / 4;
         let planner = ChunkPlanner::new(
             batch,
-            self.inner.max_chunk_bytes.min(max_bytes),
+            self.inner.max_chunk_bytes.min(max_bytes) / widening,
             self.inner.max_workgroups_per_dimension,
-        )
-        .specialising(method, options.specialise_from_work);
+        );
+        if S::F64 {
+            return planner.for_f64_kernels();
+        }
+        let planner = planner.specialising(method, options.specialise_from_work);
         // The compensated kernels have a low and a medium tier in
         // registers, then the general one: a high tier in registers with a
         // run-time degree would run the degree-15 triangles for a curve of
@@ -1040,11 +1194,15 @@ impl Engine {
     }
 
     /// Writes a chunk's inputs into the reused buffers, growing them as needed.
-    fn stream_inputs(&self, buffers: &mut StreamBuffers, chunk: &PackedChunk) -> ChunkInputs {
+    fn stream_inputs<S: KernelScalar>(
+        &self,
+        buffers: &mut StreamBuffers,
+        chunk: &PackedChunk<S>,
+    ) -> ChunkInputs {
         let needed = [
             bytes_of_len::<super::layout::CurveHeader>(chunk.headers.len()),
-            bytes_of_len::<f32>(chunk.coords.len()),
-            bytes_of_len::<f32>(chunk.params.len()),
+            bytes_of_len::<S>(chunk.coords.len()),
+            bytes_of_len::<S>(chunk.params.len()),
             bytes_of_len::<super::layout::Tile>(chunk.tiles.len()),
         ];
         let fits = buffers
@@ -1089,6 +1247,7 @@ impl Engine {
     fn eval_bind_group(
         &self,
         inputs: &ChunkInputs,
+        binomials: &wgpu::Buffer,
         positions: &wgpu::Buffer,
         derivatives: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
@@ -1105,7 +1264,7 @@ impl Engine {
                 ("coords", &inputs.coords),
                 ("params", &inputs.params),
                 ("tiles", &inputs.tiles),
-                ("binomials", &self.inner.binomials),
+                ("binomials", binomials),
                 ("positions", positions),
                 ("derivatives", derivatives),
             ],
@@ -1113,10 +1272,10 @@ impl Engine {
     }
 
     /// Waits for `pending.submission` and puts its staging buffers into `output`.
-    fn finish_readback(
+    fn finish_readback<S: Pod>(
         &self,
         pending: PendingReadback,
-        output: &mut StreamOutput<'_>,
+        output: &mut StreamOutput<'_, S>,
     ) -> Result<(), Error> {
         let buffers: Vec<&wgpu::Buffer> = std::iter::once(&pending.staging)
             .chain(pending.staging_derivatives.as_ref())
@@ -1126,7 +1285,7 @@ impl Engine {
             pending.bytes,
             Some(pending.submission),
             |k, bytes| {
-                output.put(k, pending.first_scalar, bytemuck::cast_slice(bytes));
+                output.put_bytes(k, pending.first_scalar, bytes);
             },
         )
     }

@@ -36,9 +36,9 @@ pub use curves::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTO
 pub use eval::{CopyProbe, DeviceChunk, DeviceEvaluation, StoreFloor};
 pub use implicit::{implicit_kernel_source, IMPLICIT_WGSL};
 pub use pack::{
-    kernel_parameter, specialisation_work, to_kernel_f32, uniform_step, KernelScaling,
-    GPU_MAX_DEGREE, GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, HIGH_DEGREE_MAX, LOW_DEGREE_MAX,
-    MEDIUM_DEGREE_MAX, SPECIALISED_MIN_WORK, TILE_POINTS, WORKGROUP_SIZE,
+    kernel_parameter, kernel_parameter_f64, specialisation_work, to_kernel_f32, uniform_step,
+    KernelScaling, GPU_MAX_DEGREE, GPU_MAX_MAGNITUDE, GPU_MAX_WEIGHT_RATIO, HIGH_DEGREE_MAX,
+    LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, SPECIALISED_MIN_WORK, TILE_POINTS, WORKGROUP_SIZE,
 };
 pub(crate) use surface::VERTEX_FLOATS;
 pub use surface::{DeviceMesh, MeshChunk, PATCH_MAX_DEGREE, PATCH_MAX_WEIGHT_RATIO};
@@ -71,6 +71,10 @@ pub struct EngineOptions {
     /// own, about 5 MB each on lavapipe. [`DEFAULT_MAX_PIPELINES`] by
     /// default; at least one is kept.
     pub max_pipelines: usize,
+    /// Requests `SHADER_F64` where the adapter has it, for
+    /// [`Engine::evaluate_f64`]. On by default; off, the engine runs as on
+    /// an adapter without it.
+    pub shader_f64: bool,
 }
 
 impl Default for EngineOptions {
@@ -81,7 +85,7 @@ impl Default for EngineOptions {
 }
 
 /// The default of [`EngineOptions::max_pipelines`], per cache: the
-/// engine's 25 generic kernels with room for specialised ones. On lavapipe
+/// engine's 27 generic kernels with room for specialised ones. On lavapipe
 /// a pipeline holds 1.4-5 MB, so a full cache holds a few hundred MB.
 pub const DEFAULT_MAX_PIPELINES: usize = 128;
 
@@ -94,6 +98,7 @@ impl EngineOptions {
             max_workgroups_per_dimension: None,
             zero_copy_readback: true,
             max_pipelines: DEFAULT_MAX_PIPELINES,
+            shader_f64: true,
         }
     }
 
@@ -122,6 +127,13 @@ impl EngineOptions {
     #[must_use]
     pub const fn with_max_pipelines(mut self, pipelines: usize) -> Self {
         self.max_pipelines = pipelines;
+        self
+    }
+
+    /// Sets [`EngineOptions::shader_f64`].
+    #[must_use]
+    pub const fn with_shader_f64(mut self, shader_f64: bool) -> Self {
+        self.shader_f64 = shader_f64;
         self
     }
 }
@@ -159,6 +171,8 @@ struct Inner {
     pipelines: Mutex<cache::PipelineCache<PipelineKey>>,
     /// Pascal's triangle rows 0..=GPU_MAX_DEGREE as f32.
     binomials: wgpu::Buffer,
+    /// The same rows in f64 (exact), where the device has `SHADER_F64`.
+    binomials_f64: Option<wgpu::Buffer>,
     max_chunk_bytes: u64,
     max_workgroups_per_dimension: u32,
     zero_copy_readback: bool,
@@ -221,7 +235,8 @@ impl Engine {
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("gputess"),
                 required_features: zero_copy_features(&adapter)
-                    | (adapter.features() & wgpu::Features::TIMESTAMP_QUERY),
+                    | (adapter.features() & wgpu::Features::TIMESTAMP_QUERY)
+                    | f64_features(&adapter, options),
                 required_limits: adapter.limits(),
                 experimental_features: wgpu::ExperimentalFeatures::disabled(),
                 memory_hints: wgpu::MemoryHints::Performance,
@@ -299,6 +314,9 @@ impl Engine {
         let implicit_layout = implicit::implicit_bind_group_layout(&device);
         let implicit_pipeline_layout = pipeline_layout(&implicit_layout, "gputess implicit");
         let binomials = eval::binomial_buffer(&device);
+        let binomials_f64 = (options.shader_f64
+            && device.features().contains(wgpu::Features::SHADER_F64))
+        .then(|| eval::binomial_buffer_f64(&device));
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Device(format!(
                 "creating the engine's resources: {e}"
@@ -334,6 +352,7 @@ impl Engine {
                 implicit_pipelines: Mutex::new(cache::PipelineCache::new(options.max_pipelines)),
                 pipelines: Mutex::new(cache::PipelineCache::new(options.max_pipelines)),
                 binomials,
+                binomials_f64,
                 max_chunk_bytes,
                 max_workgroups_per_dimension,
                 zero_copy_readback: options.zero_copy_readback
@@ -402,6 +421,13 @@ impl Engine {
     #[must_use]
     pub fn zero_copy_readback(&self) -> bool {
         self.inner.zero_copy_readback
+    }
+
+    /// Whether the engine runs the f64 kernels ([`Engine::evaluate_f64`]):
+    /// the device has `SHADER_F64` and [`EngineOptions::shader_f64`] is on.
+    #[must_use]
+    pub fn has_f64(&self) -> bool {
+        self.inner.binomials_f64.is_some()
     }
 
     /// How many buffers this engine (and its clones) has copied from the
@@ -584,6 +610,15 @@ fn one_line(e: &wgpu::Error) -> String {
         .filter(|l| !l.is_empty())
         .collect();
     parts.join("; ")
+}
+
+/// `SHADER_F64` where the adapter has it and `options` ask for it.
+fn f64_features(adapter: &wgpu::Adapter, options: &EngineOptions) -> wgpu::Features {
+    if options.shader_f64 {
+        adapter.features() & wgpu::Features::SHADER_F64
+    } else {
+        wgpu::Features::empty()
+    }
 }
 
 /// `MAPPABLE_PRIMARY_BUFFERS` where the adapter has it and shares memory

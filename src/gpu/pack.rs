@@ -126,10 +126,81 @@ pub(crate) fn tier(degree: usize) -> usize {
 
 /// The tier whose kernel evaluates curve `e`: by its degree, with the
 /// high tier folded into the general one for kernels without it.
-fn kernel_tier(e: &CurveEntry, no_high_tier: bool) -> usize {
-    match tier(e.degree as usize) {
-        2 if no_high_tier => 3,
-        other => other,
+fn kernel_tier(e: &CurveEntry, routing: TierRouting) -> usize {
+    match (routing, tier(e.degree as usize)) {
+        (TierRouting::GeneralOnly, _) | (TierRouting::NoHighTier, 2) => 3,
+        (_, other) => other,
+    }
+}
+
+/// Which tiers a planner's kernels have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TierRouting {
+    /// All four.
+    All,
+    /// No high tier: its tiles go to the general one (the compensated kernels).
+    NoHighTier,
+    /// Only the general tier (the f64 kernels).
+    GeneralOnly,
+}
+
+/// A scalar the evaluation kernels compute in: `f32`, or `f64` on
+/// adapters with `SHADER_F64`.
+pub(crate) trait KernelScalar: bytemuck::Pod + Send + Sync {
+    /// The kernels in this precision have the general tier only and read
+    /// a uniform curve's step from `params` (see `gpu::shaders`).
+    const F64: bool;
+
+    /// `x` as the kernel sees it: rounded, and flushed to zero below the
+    /// normal range.
+    fn from_host(x: f64) -> Self;
+}
+
+impl KernelScalar for f32 {
+    const F64: bool = false;
+
+    fn from_host(x: f64) -> Self {
+        to_kernel_f32(x)
+    }
+}
+
+impl KernelScalar for f64 {
+    const F64: bool = true;
+
+    fn from_host(x: f64) -> Self {
+        if x.abs() < f64::MIN_POSITIVE {
+            0.0f64.copysign(x)
+        } else {
+            x
+        }
+    }
+}
+
+/// The f64 parameter the f64 kernels use for uniform sample `j` of `n`:
+/// `f64(j) * f64(1 / (n - 1))`, except exactly 1 at the last sample. It
+/// differs from `j / (n - 1)` by at most `2^-52 t` (two roundings).
+///
+/// ```
+/// use gputess::gpu::kernel_parameter_f64;
+/// assert_eq!(kernel_parameter_f64(0, 5), 0.0);
+/// assert_eq!(kernel_parameter_f64(1, 4), 1.0 / 3.0);
+/// assert_eq!(kernel_parameter_f64(3, 4), 1.0);
+/// ```
+#[must_use]
+pub fn kernel_parameter_f64(j: u32, samples: u32) -> f64 {
+    if samples > 1 && j + 1 == samples {
+        1.0
+    } else {
+        f64::from(j) * uniform_step_f64(samples)
+    }
+}
+
+/// `1 / (n - 1)` rounded to f64, the f64 kernels' step (0 for `n = 1`).
+fn uniform_step_f64(samples: u32) -> f64 {
+    if samples <= 1 {
+        0.0
+    } else {
+        1.0 / f64::from(samples - 1)
     }
 }
 
@@ -235,7 +306,12 @@ impl KernelScaling {
     /// A weight as the kernel sees it: `f32(w 2^-b)`.
     #[must_use]
     pub fn kernel_weight(&self, w: f64) -> f32 {
-        to_kernel_f32(scale_by_power_of_two(w, -self.weight_exponent))
+        to_kernel_f32(self.scaled_weight(w))
+    }
+
+    /// `w 2^-b`, exactly (before the rounding to the kernel's precision).
+    pub(crate) fn scaled_weight(&self, w: f64) -> f64 {
+        scale_by_power_of_two(w, -self.weight_exponent)
     }
 
     /// `2^a`, by which the kernel multiplies its results.
@@ -324,11 +400,12 @@ const SAFE_RESULT_MAGNITUDE: f64 = 1.7014118346046923e38;
 
 /// One chunk, packed for upload.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct PackedChunk {
+pub(crate) struct PackedChunk<S = f32> {
     pub info: ChunkInfo,
     pub headers: Vec<CurveHeader>,
-    pub coords: Vec<f32>,
-    pub params: Vec<f32>,
+    pub coords: Vec<S>,
+    /// Explicit parameters; in f64, also each uniform curve's step.
+    pub params: Vec<S>,
     /// Low-degree tiles first, then medium, high and general ones.
     pub tiles: Vec<Tile>,
     /// Workgroup grids of the low, medium, high and general dispatch.
@@ -344,7 +421,7 @@ pub(crate) struct PackedChunk {
     pub scalar_count: usize,
 }
 
-impl PackedChunk {
+impl<S> PackedChunk<S> {
     /// A chunk of nothing, to pack into ([`ChunkPlanner::pack_into`]).
     pub fn empty() -> Self {
         PackedChunk {
@@ -377,9 +454,8 @@ pub(crate) struct ChunkPlanner<'a> {
     sample: u32,
     next_point: usize,
     next_scalar: usize,
-    /// Puts medium- and high-degree tiles in the general tier (kernels
-    /// with no such tiers: fewer pipelines to build).
-    no_high_tier: bool,
+    /// Which tiers the kernels have; the others' tiles go to the general tier.
+    routing: TierRouting,
     /// Per tier, the shape of all the batch's curves in it, where they
     /// have enough points to run a specialised pipeline (found before the
     /// first chunk).
@@ -396,8 +472,24 @@ pub(crate) struct ChunkPlanner<'a> {
 impl<'a> ChunkPlanner<'a> {
     /// Routes high-degree tiles to the general tier.
     pub fn without_high_tier(mut self) -> Self {
-        self.no_high_tier = true;
+        self.routing = TierRouting::NoHighTier;
         self
+    }
+
+    /// Routes every tile to the general tier and keeps a slot in `params`
+    /// for each uniform curve's step: the layout of the f64 kernels.
+    pub fn for_f64_kernels(mut self) -> Self {
+        self.routing = TierRouting::GeneralOnly;
+        self
+    }
+
+    /// Whether a curve of `e`'s sampling takes `take` slots of `params`.
+    fn param_slots(&self, e: &CurveEntry, take: usize) -> usize {
+        match (e.param_offset, self.routing) {
+            (Some(_), _) => take,
+            (None, TierRouting::GeneralOnly) => 1,
+            (None, _) => 0,
+        }
     }
 
     pub fn new(
@@ -420,7 +512,7 @@ impl<'a> ChunkPlanner<'a> {
             sample: 0,
             next_point: 0,
             next_scalar: 0,
-            no_high_tier: false,
+            routing: TierRouting::All,
             batch_shapes: None,
             specialise: None,
             blocks: Vec::new(),
@@ -437,7 +529,7 @@ impl<'a> ChunkPlanner<'a> {
 
     /// The tier whose kernel evaluates curve `e`.
     fn tier_of(&self, e: &CurveEntry) -> usize {
-        kernel_tier(e, self.no_high_tier)
+        kernel_tier(e, self.routing)
     }
 
     /// Per tier, the shape shared by all the batch's curves in it, where
@@ -475,7 +567,8 @@ impl<'a> ChunkPlanner<'a> {
     /// where each block of [`PACK_BLOCK_CURVES`] curves starts in every
     /// array; then the blocks are filled in parallel, each into its own
     /// slices.
-    pub fn pack_into(&mut self, chunk: &mut PackedChunk) -> bool {
+    pub fn pack_into<S: KernelScalar>(&mut self, chunk: &mut PackedChunk<S>) -> bool {
+        debug_assert_eq!(S::F64, self.routing == TierRouting::GeneralOnly);
         if self.batch_shapes.is_none() {
             self.batch_shapes = Some(self.find_batch_shapes());
         }
@@ -491,8 +584,8 @@ impl<'a> ChunkPlanner<'a> {
             ends.curve - first_curve + usize::from(self.sample > 0),
             CurveHeader::zeroed(),
         );
-        chunk.coords.resize(ends.coords, 0.0);
-        chunk.params.resize(ends.params, 0.0);
+        chunk.coords.resize(ends.coords, S::zeroed());
+        chunk.params.resize(ends.params, S::zeroed());
         chunk.tiles.resize(tile_count, Tile::zeroed());
         // Each tier's tiles follow the previous tiers'.
         let mut tier_starts = [0usize; TIERS];
@@ -534,7 +627,7 @@ impl<'a> ChunkPlanner<'a> {
             first_curve,
             first_sample,
             chunk_points: ends.points,
-            no_high_tier: self.no_high_tier,
+            routing: self.routing,
         };
         if jobs.len() > 1 {
             use rayon::prelude::*;
@@ -589,6 +682,9 @@ impl<'a> ChunkPlanner<'a> {
             if e.param_offset.is_some() {
                 take = take.min(self.max_scalars - at.params);
             }
+            if self.param_slots(e, take) > self.max_scalars - at.params {
+                break;
+            }
             let tiles_so_far: usize = at.tiles.iter().sum();
             take = take.min((self.max_tiles - tiles_so_far) * TILE_POINTS);
             if take == 0 || at.coords + e.points() * stride > self.max_scalars {
@@ -600,9 +696,7 @@ impl<'a> ChunkPlanner<'a> {
             headers += 1;
             at.coords += e.points() * stride;
             at.tiles[self.tier_of(e)] += take.div_ceil(TILE_POINTS);
-            if e.param_offset.is_some() {
-                at.params += take;
-            }
+            at.params += self.param_slots(e, take);
             at.points += take;
             at.scalars += take * dimension;
             if take == remaining {
@@ -634,12 +728,12 @@ struct BlockStart {
 }
 
 /// One block's curves, and the parts of the chunk's arrays they fill.
-struct BlockJob<'c> {
+struct BlockJob<'c, S> {
     start: BlockStart,
     /// One per curve, from `start.curve` on.
     headers: &'c mut [CurveHeader],
-    coords: &'c mut [f32],
-    params: &'c mut [f32],
+    coords: &'c mut [S],
+    params: &'c mut [S],
     tiles: [&'c mut [Tile]; TIERS],
 }
 
@@ -650,11 +744,11 @@ struct BlockFiller<'a> {
     /// Where the chunk's first curve resumes.
     first_sample: u32,
     chunk_points: usize,
-    no_high_tier: bool,
+    routing: TierRouting,
 }
 
 impl BlockFiller<'_> {
-    fn fill(&self, job: BlockJob<'_>) {
+    fn fill<S: KernelScalar>(&self, job: BlockJob<'_, S>) {
         let batch = self.batch;
         let entries = batch.entries();
         let (coords_in, weights_in, params_in) =
@@ -696,7 +790,7 @@ impl BlockFiller<'_> {
                 None => {
                     let target = &mut coords[coord_in_block..coord_in_block + source.len()];
                     for (t, &x) in target.iter_mut().zip(source) {
-                        *t = to_kernel_f32(x * coordinate_factor);
+                        *t = S::from_host(x * coordinate_factor);
                     }
                     coord_in_block += source.len();
                 }
@@ -704,16 +798,16 @@ impl BlockFiller<'_> {
                     let weights = &weights_in[w..w + e.points()];
                     for (point, &weight) in source.chunks_exact(dimension).zip(weights) {
                         for &x in point {
-                            coords[coord_in_block] = to_kernel_f32(x * coordinate_factor);
+                            coords[coord_in_block] = S::from_host(x * coordinate_factor);
                             coord_in_block += 1;
                         }
-                        coords[coord_in_block] = scaling.kernel_weight(weight);
+                        coords[coord_in_block] = S::from_host(scaling.scaled_weight(weight));
                         coord_in_block += 1;
                     }
                 }
             }
             let header_index = (curve - self.first_curve) as u32;
-            let tier = kernel_tier(e, self.no_high_tier);
+            let tier = kernel_tier(e, self.routing);
             let tier_tiles = &mut tiles[tier];
             for first in (0..take).step_by(TILE_POINTS) {
                 let count = TILE_POINTS.min(take - first) as u32;
@@ -727,9 +821,12 @@ impl BlockFiller<'_> {
                 let first = p + sample_base as usize;
                 let target = &mut params[param_in_block..param_in_block + take];
                 for (t, &x) in target.iter_mut().zip(&params_in[first..first + take]) {
-                    *t = to_kernel_f32(x);
+                    *t = S::from_host(x);
                 }
                 param_in_block += take;
+            } else if self.routing == TierRouting::GeneralOnly {
+                params[param_in_block] = S::from_host(uniform_step_f64(e.samples));
+                param_in_block += 1;
             }
             at.points += take;
             at.scalars += take * dimension;

@@ -226,11 +226,18 @@ pub enum Kernel {
     /// TwoSum and TwoProduct on known pairs (`shaders/eval_compensated.wgsl`),
     /// the check of [`crate::gpu::Engine::compensated_arithmetic`].
     CompensationSelfTest,
+    /// Curve evaluation in f64 by `method` (de Casteljau or Bernstein): the
+    /// general tier's kernel with `real = f64`, which takes every tile, on
+    /// adapters with `SHADER_F64` ([`crate::gpu::Engine::evaluate_f64`]).
+    EvalF64 {
+        /// de Casteljau or Bernstein.
+        method: Method,
+    },
 }
 
 impl Kernel {
     /// All kernels, for tests and warm-up.
-    pub const ALL: [Kernel; 25] = [
+    pub const ALL: [Kernel; 27] = [
         Kernel::Eval {
             method: Method::DeCasteljau,
             tier: Tier::Low,
@@ -311,6 +318,12 @@ impl Kernel {
         Kernel::Curves(CurveStage::FlattenWrite),
         Kernel::Curves(CurveStage::Differential),
         Kernel::CompensationSelfTest,
+        Kernel::EvalF64 {
+            method: Method::DeCasteljau,
+        },
+        Kernel::EvalF64 {
+            method: Method::Bernstein,
+        },
     ];
 
     /// The entry point's name in the composed module.
@@ -334,6 +347,11 @@ impl Kernel {
                 (Method::CompensatedDeCasteljau, Tier::Medium) => "eval_compensated_medium_degree",
                 (Method::CompensatedDeCasteljau, Tier::Wide) => "eval_compensated_wide_degree",
                 (Method::CompensatedDeCasteljau, _) => "eval_compensated",
+            },
+            Kernel::EvalF64 { method } => match method {
+                Method::Bernstein => "eval_bernstein",
+                // The host refuses the compensated method in f64.
+                Method::DeCasteljau | Method::CompensatedDeCasteljau => "eval_de_casteljau",
             },
             Kernel::StoreFloor => "store_floor",
             Kernel::CompensationSelfTest => "compensation_self_test",
@@ -363,7 +381,14 @@ impl Kernel {
     /// overrides (the pipeline cache keys on both).
     #[must_use]
     pub fn has_derivatives_override(self) -> bool {
-        matches!(self, Kernel::Eval { .. })
+        matches!(self, Kernel::Eval { .. } | Kernel::EvalF64 { .. })
+    }
+
+    /// Whether the kernel computes in f64 (its module needs the adapter's
+    /// `SHADER_F64`, and naga's `FLOAT64` capability).
+    #[must_use]
+    pub fn is_f64(self) -> bool {
+        matches!(self, Kernel::EvalF64 { .. })
     }
 
     /// Invocations per workgroup (the `@workgroup_size` of the entry point).
@@ -389,6 +414,9 @@ impl Kernel {
             Kernel::Eval {
                 method: Method::DeCasteljau,
                 ..
+            }
+            | Kernel::EvalF64 {
+                method: Method::DeCasteljau | Method::CompensatedDeCasteljau,
             } => vec![
                 BATCH,
                 RATIONAL,
@@ -401,6 +429,9 @@ impl Kernel {
             Kernel::Eval {
                 method: Method::Bernstein,
                 ..
+            }
+            | Kernel::EvalF64 {
+                method: Method::Bernstein,
             } => vec![
                 BATCH,
                 RATIONAL,
@@ -490,6 +521,27 @@ pub fn shared_constants(kernel: Kernel) -> Vec<(&'static str, u32)> {
     }
 }
 
+/// The arithmetic type of the curve-evaluation kernels (`shared/batch.wgsl`)
+/// and their uniform step, in f32: `t_j = f32(j) * f32(1 / (n - 1))`, as
+/// [`super::kernel_parameter`] computes it.
+const F32_PRELUDE: &str = "// ---- the kernel's precision (gpu::shaders) ----
+alias real = f32;
+fn uniform_step(header: CurveHeader) -> real {
+    return header.step;
+}
+";
+
+/// The same in f64: the step `1 / (n - 1)`, rounded once to f64 on the
+/// host, is the first of the curve's `params` (the header's `step` is an
+/// f32), so that `t_j = f64(j) * step` is exactly
+/// [`super::kernel_parameter_f64`].
+const F64_PRELUDE: &str = "// ---- the kernel's precision (gpu::shaders) ----
+alias real = f64;
+fn uniform_step(header: CurveHeader) -> real {
+    return params[header.param_offset];
+}
+";
+
 /// The complete WGSL source of `kernel`: the constants it shares with the
 /// host ([`shared_constants`], generated here so that Rust is their one
 /// source), then its shared parts and its own file, each headed by a
@@ -513,6 +565,11 @@ pub fn compose_for_degree(kernel: Kernel, degree: Option<usize>) -> String {
         for (name, value) in super::curves::float_constants() {
             source.push_str(&format!("const {name}: f32 = {value:?};\n"));
         }
+    }
+    match kernel {
+        Kernel::Eval { .. } | Kernel::CompensationSelfTest => source.push_str(F32_PRELUDE),
+        Kernel::EvalF64 { .. } => source.push_str(F64_PRELUDE),
+        _ => {}
     }
     for (path, text) in kernel.parts() {
         source.push_str("// ---- shaders/");

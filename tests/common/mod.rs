@@ -143,6 +143,20 @@ pub fn at_kernel_parameters(batch: &CurveBatch) -> CurveBatch {
     with_parameters(batch, |i, j| kernel_t(batch, i, j))
 }
 
+/// The parameter the f64 kernels evaluate sample `j` of curve `i` at:
+/// the explicit value, or `gputess::gpu::kernel_parameter_f64`.
+pub fn kernel_t_f64(batch: &CurveBatch, i: usize, j: usize) -> f64 {
+    match batch.explicit_params(i) {
+        Some(p) => p[j],
+        None => gputess::gpu::kernel_parameter_f64(j as u32, batch.samples(i) as u32),
+    }
+}
+
+/// [`at_kernel_parameters`] for the f64 kernels.
+pub fn at_f64_kernel_parameters(batch: &CurveBatch) -> CurveBatch {
+    with_parameters(batch, |i, j| kernel_t_f64(batch, i, j))
+}
+
 /// `batch`'s curves at the explicit parameters `t(i, j)`, one per sample.
 fn with_parameters(batch: &CurveBatch, t: impl Fn(usize, usize) -> f64) -> CurveBatch {
     let mut out = CurveBatch::new();
