@@ -101,9 +101,9 @@ pub enum CurveError {
     },
     /// A coordinate that rounds to infinity in f32 (|x| of about 3.4e38
     /// or more): the GPU's f32 output could not hold the curve's end
-    /// points (see `gpu::GPU_MAX_MAGNITUDE`; the CPU backend takes any
-    /// finite value).
-    #[error("point {point} has coordinate {value:?}, which rounds to infinity in f32, the GPU's output type; use the CPU backend")]
+    /// points (see `gpu::GPU_MAX_MAGNITUDE`; the f64 kernels take the same
+    /// inputs; the CPU backend takes any finite value).
+    #[error("point {point} has coordinate {value:?}, which rounds to infinity in f32, the GPU's output type (the GPU's f64 kernels keep the same limit); use the CPU backend")]
     OutOfGpuRange {
         /// Index of the offending point.
         point: usize,

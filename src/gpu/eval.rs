@@ -561,9 +561,9 @@ impl Engine {
 
     /// [`Engine::evaluate`] in f64, on devices with `SHADER_F64`
     /// ([`Engine::has_f64`]): the same layout and sampling, every value
-    /// computed in f64 by the general tier's kernel of `options.method` (de
-    /// Casteljau or Bernstein; no register tiers, no specialised
-    /// pipelines). Uniform parameters are [`super::kernel_parameter_f64`];
+    /// computed in f64 by the kernels of `options.method` (de Casteljau or
+    /// Bernstein) of the low and medium tiers (registers) and the general
+    /// one (local arrays, degrees 8 to 32; no specialised pipelines). Uniform parameters are [`super::kernel_parameter_f64`];
     /// curves are scaled by powers of two as for the f32 kernels, so the
     /// bounds of [`super::accuracy::error_bounds_f64_kernels`] hold.
     ///
@@ -1103,21 +1103,24 @@ impl Engine {
         Ok(pipelines)
     }
 
-    /// The pipelines of a chunk for the f64 kernels: the general tier's
-    /// alone, never specialised.
+    /// The pipelines of a chunk for the f64 kernels, for tiers with tiles:
+    /// low, medium and general (the planner puts no tile in the high
+    /// tier), never specialised.
     fn f64_pipelines(
         &self,
         options: &EvalOptions,
         grids: &[(u32, u32); TIERS],
     ) -> Result<[Option<wgpu::ComputePipeline>; TIERS], Error> {
         let mut pipelines: [Option<wgpu::ComputePipeline>; TIERS] = Default::default();
-        let general = Tier::General.index();
-        let (x, y) = grids[general];
-        if x > 0 && y > 0 {
-            let kernel = Kernel::EvalF64 {
-                method: options.method,
-            };
-            pipelines[general] = Some(self.pipeline(kernel, options.derivatives)?);
+        for tier in [Tier::Low, Tier::Medium, Tier::General] {
+            let (x, y) = grids[tier.index()];
+            if x > 0 && y > 0 {
+                let kernel = Kernel::EvalF64 {
+                    method: options.method,
+                    tier,
+                };
+                pipelines[tier.index()] = Some(self.pipeline(kernel, options.derivatives)?);
+            }
         }
         Ok(pipelines)
     }

@@ -128,7 +128,7 @@ pub(crate) fn tier(degree: usize) -> usize {
 /// high tier folded into the general one for kernels without it.
 fn kernel_tier(e: &CurveEntry, routing: TierRouting) -> usize {
     match (routing, tier(e.degree as usize)) {
-        (TierRouting::GeneralOnly, _) | (TierRouting::NoHighTier, 2) => 3,
+        (TierRouting::NoHighTier, 2) => 3,
         (_, other) => other,
     }
 }
@@ -138,17 +138,16 @@ fn kernel_tier(e: &CurveEntry, routing: TierRouting) -> usize {
 enum TierRouting {
     /// All four.
     All,
-    /// No high tier: its tiles go to the general one (the compensated kernels).
+    /// No high tier: its tiles go to the general one (the compensated
+    /// kernels, and the f64 ones).
     NoHighTier,
-    /// Only the general tier (the f64 kernels).
-    GeneralOnly,
 }
 
 /// A scalar the evaluation kernels compute in: `f32`, or `f64` on
 /// adapters with `SHADER_F64`.
 pub(crate) trait KernelScalar: bytemuck::Pod + Send + Sync {
-    /// The kernels in this precision have the general tier only and read
-    /// a uniform curve's step from `params` (see `gpu::shaders`).
+    /// The kernels in this precision have no high tier and read a uniform
+    /// curve's step from `params` (see `gpu::shaders`).
     const F64: bool;
 
     /// `x` as the kernel sees it: rounded, and flushed to zero below the
@@ -456,6 +455,8 @@ pub(crate) struct ChunkPlanner<'a> {
     next_scalar: usize,
     /// Which tiers the kernels have; the others' tiles go to the general tier.
     routing: TierRouting,
+    /// Each uniform curve's step has a slot in `params` (the f64 kernels).
+    steps_in_params: bool,
     /// Per tier, the shape of all the batch's curves in it, where they
     /// have enough points to run a specialised pipeline (found before the
     /// first chunk).
@@ -476,19 +477,19 @@ impl<'a> ChunkPlanner<'a> {
         self
     }
 
-    /// Routes every tile to the general tier and keeps a slot in `params`
-    /// for each uniform curve's step: the layout of the f64 kernels.
+    /// Routes high-degree tiles to the general tier and keeps a slot in
+    /// `params` for each uniform curve's step: the layout of the f64 kernels.
     pub fn for_f64_kernels(mut self) -> Self {
-        self.routing = TierRouting::GeneralOnly;
+        self.routing = TierRouting::NoHighTier;
+        self.steps_in_params = true;
         self
     }
 
     /// Whether a curve of `e`'s sampling takes `take` slots of `params`.
     fn param_slots(&self, e: &CurveEntry, take: usize) -> usize {
-        match (e.param_offset, self.routing) {
-            (Some(_), _) => take,
-            (None, TierRouting::GeneralOnly) => 1,
-            (None, _) => 0,
+        match e.param_offset {
+            Some(_) => take,
+            None => usize::from(self.steps_in_params),
         }
     }
 
@@ -513,6 +514,7 @@ impl<'a> ChunkPlanner<'a> {
             next_point: 0,
             next_scalar: 0,
             routing: TierRouting::All,
+            steps_in_params: false,
             batch_shapes: None,
             specialise: None,
             blocks: Vec::new(),
@@ -568,7 +570,7 @@ impl<'a> ChunkPlanner<'a> {
     /// array; then the blocks are filled in parallel, each into its own
     /// slices.
     pub fn pack_into<S: KernelScalar>(&mut self, chunk: &mut PackedChunk<S>) -> bool {
-        debug_assert_eq!(S::F64, self.routing == TierRouting::GeneralOnly);
+        debug_assert_eq!(S::F64, self.steps_in_params);
         if self.batch_shapes.is_none() {
             self.batch_shapes = Some(self.find_batch_shapes());
         }
@@ -628,6 +630,7 @@ impl<'a> ChunkPlanner<'a> {
             first_sample,
             chunk_points: ends.points,
             routing: self.routing,
+            steps_in_params: self.steps_in_params,
         };
         if jobs.len() > 1 {
             use rayon::prelude::*;
@@ -745,6 +748,7 @@ struct BlockFiller<'a> {
     first_sample: u32,
     chunk_points: usize,
     routing: TierRouting,
+    steps_in_params: bool,
 }
 
 impl BlockFiller<'_> {
@@ -824,7 +828,7 @@ impl BlockFiller<'_> {
                     *t = S::from_host(x);
                 }
                 param_in_block += take;
-            } else if self.routing == TierRouting::GeneralOnly {
+            } else if self.steps_in_params {
                 params[param_in_block] = S::from_host(uniform_step_f64(e.samples));
                 param_in_block += 1;
             }
