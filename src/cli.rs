@@ -984,6 +984,14 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
     let evaluator =
         gputess::backend::Evaluator::new(args.backend.into(), args.precision.map(Into::into))?;
     if args.curvature {
+        if evaluator.engine().is_some() && evaluator.precision() == gputess::Precision::F64 {
+            return Err(Error::InvalidOption {
+                option: "--curvature",
+                reason: "the GPU computes frames and curvature in f32 only; drop --precision \
+                         f64, or use --backend cpu for f64"
+                    .into(),
+            });
+        }
         return run_eval_with_curvature(args, &parsed, &options, &evaluator);
     }
     if let Some(cap) = args.max_output {
@@ -1328,7 +1336,7 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
         gputess::bench::measure(engine.as_ref(), &batch, rounds, args.cpu_rounds, &rows)?;
     for pattern in rows.unmatched(&measured) {
         eprintln!(
-            "gputess: note: --rows {pattern} measured nothing (GPU rows need an adapter, the compensated kernels an exact self-test, and the CPU reference --cpu-rounds of at least 1)"
+            "gputess: note: --rows {pattern} measured nothing (GPU rows need an adapter, the compensated kernels an exact self-test, the gpu-f64 rows SHADER_F64, and the CPU reference --cpu-rounds of at least 1)"
         );
     }
     if args.json {

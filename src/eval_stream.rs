@@ -131,13 +131,11 @@ fn stream<S: Scalar + Send>(
             .unwrap_or(usize::MAX)
             .max(1)
     });
-    let on_gpu = evaluator.backend() == Backend::Gpu;
-    let parameter = move |j: usize| {
-        if on_gpu {
-            f64::from(gputess::gpu::kernel_parameter(j as u32, job.samples))
-        } else {
-            gputess::batch::uniform_parameter(j, samples)
-        }
+    let kernels = (evaluator.backend() == Backend::Gpu).then(|| evaluator.precision());
+    let parameter = move |j: usize| match kernels {
+        Some(Precision::F32) => f64::from(gputess::gpu::kernel_parameter(j as u32, job.samples)),
+        Some(Precision::F64) => gputess::gpu::kernel_parameter_f64(j as u32, job.samples),
+        None => gputess::batch::uniform_parameter(j, samples),
     };
     let shape = [count, samples, dimension];
     let mut writers = Writers {

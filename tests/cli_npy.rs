@@ -437,6 +437,12 @@ fn curves_with_millions_of_samples_run_in_pieces_with_the_same_bits() {
     let mut runs = vec![("cpu", "f64", "300000"), ("cpu", "f32", "600000")];
     if std::env::var_os("GPUTESS_REQUIRE_GPU").is_some() {
         runs.push(("gpu", "f32", "450000"));
+        // The f64 kernels too where the adapter has them: each piece must
+        // take their f64 parameters, not the f32 kernels'.
+        let info = String::from_utf8_lossy(&succeeds(&["info"]).stdout).into_owned();
+        if info.contains("f64 kernels:         yes") {
+            runs.push(("gpu", "f64", "300000"));
+        }
     }
     for (backend, precision, samples) in runs {
         let (a, b) = (dir.join("a.npy"), dir.join("b.npy"));

@@ -126,6 +126,128 @@ fn random_and_extreme_batches_meet_the_f64_bounds() {
     }
 }
 
+/// Batches of one shape run pipelines specialised to it (the wide tier's
+/// registers above degree 15): within the bounds, as the generic ones.
+#[test]
+fn kernels_specialised_to_one_shape_meet_the_f64_bounds() {
+    use rand::{rngs::StdRng, Rng, SeedableRng};
+    let Some(engine) = f64_engine() else { return };
+    let mut rng = StdRng::seed_from_u64(0x5be);
+    for (degree, dimension, rational) in
+        [(3, 2, false), (10, 3, true), (20, 2, false), (32, 1, true)]
+    {
+        let mut batch = CurveBatch::new();
+        for _ in 0..200 {
+            let coords: Vec<f64> = (0..(degree + 1) * dimension)
+                .map(|_| rng.random_range(-10.0..10.0))
+                .collect();
+            let weights: Vec<f64> = (0..=degree).map(|_| rng.random_range(0.2..5.0)).collect();
+            batch
+                .push_flat(
+                    dimension,
+                    &coords,
+                    rational.then_some(&weights[..]),
+                    Sampling::Uniform(37),
+                )
+                .unwrap();
+        }
+        for method in [Method::DeCasteljau, Method::Bernstein] {
+            let built = engine.pipelines_built().unwrap();
+            let specialised = with_derivatives(method).with_specialise_from_work(0);
+            let got = engine.evaluate_f64(&batch, &specialised).unwrap();
+            assert!(
+                engine.pipelines_built().unwrap() > built,
+                "degree {degree}: no specialised pipeline was built"
+            );
+            let worst = check_f64(&batch, &got, method);
+            let generic = with_derivatives(method).with_specialised_kernels(false);
+            let worst_generic = check_f64(
+                &batch,
+                &engine.evaluate_f64(&batch, &generic).unwrap(),
+                method,
+            );
+            eprintln!(
+                "degree {degree}, {method:?}: specialised {worst:?}, generic {worst_generic:?}"
+            );
+        }
+    }
+}
+
+/// Coordinates of any magnitude f64 holds (the f32 kernels refuse those
+/// past f32): curves whose largest coordinate is anywhere from 2^-1070 to
+/// 2^1000, other coordinates spread 40 orders of magnitude below it,
+/// polynomial and rational, within the f64 bounds.
+#[test]
+fn any_finite_magnitude_meets_the_f64_bounds() {
+    use rand::{rngs::StdRng, Rng, SeedableRng};
+    let Some(engine) = f64_engine() else { return };
+    let mut rng = StdRng::seed_from_u64(0xb16);
+    let mut batch = CurveBatch::new();
+    for _ in 0..3_000 {
+        let degree = rng.random_range(0..=GPU_MAX_DEGREE);
+        let dimension = rng.random_range(1..=4);
+        let top = rng.random_range(-1070..=1000);
+        let coords: Vec<f64> = (0..(degree + 1) * dimension)
+            .map(|_| {
+                let below = rng.random_range(0..=133);
+                let sign = if rng.random_bool(0.5) { -1.0 } else { 1.0 };
+                sign * rng.random_range(1.0..2.0) * 2f64.powi((top - below).max(-1074))
+            })
+            .collect();
+        let weights: Vec<f64> = (0..=degree)
+            .map(|_| 2f64.powi(rng.random_range(-5..=5)))
+            .collect();
+        let rational = rng.random_bool(0.5);
+        batch
+            .push_flat(
+                dimension,
+                &coords,
+                rational.then_some(&weights[..]),
+                Sampling::Uniform(rng.random_range(1..=9)),
+            )
+            .unwrap();
+    }
+    for method in [Method::DeCasteljau, Method::Bernstein] {
+        let got = engine
+            .evaluate_f64(&batch, &with_derivatives(method))
+            .expect("f64 evaluation");
+        let worst = check_f64(&batch, &got, method);
+        eprintln!("any magnitude, {method:?}: worst error/bound {worst:?}");
+    }
+    // The same curves are past what the f32 kernels take.
+    assert!(matches!(
+        engine.evaluate(&batch, &EvalOptions::new()),
+        Err(Error::InvalidCurve { .. })
+    ));
+}
+
+/// A result past f64 is a typed error naming the curve and sample, as on
+/// the CPU, not an infinity.
+#[test]
+fn results_past_f64_are_refused_by_curve_and_sample() {
+    let Some(engine) = f64_engine() else { return };
+    let mut batch = random_batch(0x0f, 3, 4, 3);
+    batch
+        .push_flat(1, &[1e308, -1e308], None, Sampling::Uniform(3))
+        .unwrap();
+    let options = EvalOptions::new().with_derivatives(true);
+    for got in [
+        engine.evaluate_f64(&batch, &options).map(drop),
+        cpu::evaluate(&batch, &options).map(drop),
+    ] {
+        match got {
+            Err(Error::InvalidCurve {
+                curve: 3,
+                problem: CurveError::ResultOverflow { sample: 0, .. },
+            }) => {}
+            other => panic!("a derivative of -4e308: {other:?}"),
+        }
+    }
+    // Positions alone are in range and exact at the ends.
+    let positions = engine.evaluate_f64(&batch, &EvalOptions::new()).unwrap();
+    assert_eq!(positions.curve_positions(3), &[1e308, 0.0, -1e308]);
+}
+
 /// The f32 kernels' results miss the f64 bound: the check can tell an f64
 /// evaluation from one that is only f32-accurate.
 #[test]

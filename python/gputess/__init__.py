@@ -343,7 +343,9 @@ class Engine:
 
     ``backend``: ``"auto"`` (the GPU on a hardware adapter, else every CPU
     core; :meth:`info` says which and why), ``"gpu"`` (the f32 WGSL
-    kernels on whatever adapter wgpu finds, software ones included),
+    kernels on whatever adapter wgpu finds, software ones included; the
+    f64 kernels with ``precision="f64"`` where the adapter has
+    SHADER_F64),
     ``"cpu"`` (the fast multi-threaded CPU backend, f64 unless
     ``precision="f32"``) or ``"cpu-reference"`` (the plain f64 reference,
     one thread). ``precision``: ``None`` (the backend's own: f32 on the

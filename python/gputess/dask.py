@@ -68,8 +68,8 @@ def evaluate(
     gathered into one chunk each (a curve is never split between
     workers); the curve axis keeps its chunks.
 
-    ``precision``: ``"f32"`` or ``"f64"`` (CPU backends only); ``None``
-    means f32, or f64 for ``backend="cpu-reference"`` (which computes in
+    ``precision``: ``"f32"`` or ``"f64"`` (on the GPU, f64 needs an adapter
+    with SHADER_F64); ``None`` means f32, or f64 for ``backend="cpu-reference"`` (which computes in
     f64 only). It is fixed here, not by the workers, so the declared dtype
     is the computed one.
     """

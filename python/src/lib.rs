@@ -58,6 +58,14 @@ fn py_error(e: Error) -> PyErr {
             "compensated evaluation is not available on {adapter}: its compiler does not keep \
              TwoSum and TwoProduct exact ({detail}); Engine(backend=\"cpu\") computes it"
         )),
+        Error::InvalidOption {
+            option: "--method",
+            reason,
+        } if reason.contains("f64 kernels") => PyValueError::new_err(
+            "method \"compensated-de-casteljau\": the GPU's f64 kernels are de-casteljau and \
+             bernstein (plain f64 is about as accurate as compensated f32); Engine(backend=\"cpu\") \
+             computes compensated f64",
+        ),
         Error::F64Unavailable { adapter } => PyValueError::new_err(format!(
             "precision \"f64\" on the GPU needs SHADER_F64, which {adapter} does not offer; \
              Engine(backend=\"cpu\") computes in f64"

@@ -9,8 +9,8 @@ use wgpu::util::DeviceExt;
 
 use super::layout::FloorInfo;
 use super::pack::{
-    check_gpu_limits, workgroup_grid, ChunkPlanner, KernelScalar, PackedChunk, GPU_MAX_DEGREE,
-    TIERS,
+    check_gpu_limits, check_gpu_limits_in, workgroup_grid, ChunkPlanner, KernelScalar, PackedChunk,
+    GPU_MAX_DEGREE, TIERS,
 };
 use super::shaders::{BindingKind, Kernel, Tier};
 use super::Engine;
@@ -562,8 +562,9 @@ impl Engine {
     /// [`Engine::evaluate`] in f64, on devices with `SHADER_F64`
     /// ([`Engine::has_f64`]): the same layout and sampling, every value
     /// computed in f64 by the kernels of `options.method` (de Casteljau or
-    /// Bernstein) of the low and medium tiers (registers) and the general
-    /// one (local arrays, degrees 8 to 32; no specialised pipelines). Uniform parameters are [`super::kernel_parameter_f64`];
+    /// Bernstein) of the low, medium and high tiers (registers, degrees 0
+    /// to 15) and the general one (local arrays, degrees 16 to 32; no
+    /// specialised pipelines). Uniform parameters are [`super::kernel_parameter_f64`];
     /// curves are scaled by powers of two as for the f32 kernels, so the
     /// bounds of [`super::accuracy::error_bounds_f64_kernels`] hold.
     ///
@@ -583,14 +584,15 @@ impl Engine {
     /// [`Error::F64Unavailable`] without `SHADER_F64`;
     /// [`Error::InvalidOption`] for [`Method::CompensatedDeCasteljau`]
     /// (f64 kernels are not compensated); otherwise as
-    /// [`Engine::evaluate`], with the same input limits (the f32 kernels':
-    /// degree, magnitude and weight ratio).
+    /// [`Engine::evaluate`], with the f32 kernels' limits on the degree and
+    /// the weight ratio but any finite coordinate, and
+    /// [`crate::CurveError::ResultOverflow`] for a result past f64.
     pub fn evaluate_f64(
         &self,
         batch: &CurveBatch,
         options: &EvalOptions,
     ) -> Result<Evaluated<f64>, Error> {
-        self.check_f64(batch, options)?;
+        let may_overflow = self.check_f64(batch, options)?;
         options.check_output_size::<f64>(batch)?;
         let total = batch.total_scalars();
         let mut output = StreamOutput::Append(
@@ -604,7 +606,12 @@ impl Engine {
         let StreamOutput::Append(positions, derivatives) = output else {
             unreachable!("the output was built as appended vectors")
         };
-        Ok(Evaluated::new(batch, positions, derivatives))
+        let result = Evaluated::new(batch, positions, derivatives);
+        if may_overflow {
+            result.check_finite(batch)
+        } else {
+            Ok(result)
+        }
     }
 
     /// [`Engine::evaluate_f64`] into the caller's arrays, as
@@ -622,15 +629,22 @@ impl Engine {
     ) -> Result<(), Error> {
         crate::cpu::check_output_lengths(batch, positions, derivatives.as_deref())?;
         let options = options.with_derivatives(derivatives.is_some());
-        self.check_f64(batch, &options)?;
+        let may_overflow = self.check_f64(batch, &options)?;
         let mut output = StreamOutput::Into(positions, derivatives);
-        self.stream(batch, &options, &mut output)
+        self.stream(batch, &options, &mut output)?;
+        if may_overflow {
+            let StreamOutput::Into(positions, derivatives) = output else {
+                unreachable!("the output was built as the caller's arrays")
+            };
+            clamp_or_refuse_non_finite(&spans_of(batch), positions, derivatives.as_deref(), batch)?;
+        }
+        Ok(())
     }
 
-    /// What the f64 kernels take: the f32 kernels' limits (results in f64
-    /// cannot overflow inside them: `|x| < 2^128`), a device with
-    /// `SHADER_F64`, and a method they have.
-    fn check_f64(&self, batch: &CurveBatch, options: &EvalOptions) -> Result<(), Error> {
+    /// What the f64 kernels take: a device with `SHADER_F64`, a method
+    /// they have, the f32 kernels' degree and weight-ratio limits (any
+    /// finite coordinate); whether a result may pass f64's range.
+    fn check_f64(&self, batch: &CurveBatch, options: &EvalOptions) -> Result<bool, Error> {
         if !self.has_f64() {
             return Err(Error::F64Unavailable {
                 adapter: self.describe(),
@@ -645,7 +659,7 @@ impl Engine {
                     .into(),
             });
         }
-        check_gpu_limits(batch).map(|_| ())
+        check_gpu_limits_in::<f64>(batch)
     }
 
     /// Streams `batch` through the device chunk by chunk into `output`,
@@ -675,11 +689,7 @@ impl Engine {
             k += 1;
             let out_bytes = chunk.scalar_count as u64 * scalar_bytes;
             // Built outside the error scopes, which must be popped in order.
-            let pipelines = if S::F64 {
-                self.f64_pipelines(options, &chunk.grids)?
-            } else {
-                self.eval_pipelines(options, &chunk.shapes, &chunk.grids)?
-            };
+            let pipelines = self.eval_pipelines(options, &chunk.shapes, &chunk.grids, S::F64)?;
             let scope = self.push_scopes();
             let device = &self.inner.device;
             let inputs = self.stream_inputs(slot, &chunk);
@@ -801,7 +811,7 @@ impl Engine {
         let device = &self.inner.device;
         let mut chunks = Vec::new();
         for chunk in self.planner::<f32>(batch, u64::MAX, options) {
-            let pipelines = match self.eval_pipelines(options, &chunk.shapes, &chunk.grids) {
+            let pipelines = match self.eval_pipelines(options, &chunk.shapes, &chunk.grids, false) {
                 Ok(pipelines) => pipelines,
                 Err(e) => {
                     // The scopes must be popped, in order, before leaving.
@@ -1063,12 +1073,14 @@ impl Engine {
     /// that out. A compensated
     /// kernel is specialised only to a shape whose check passed
     /// ([`Engine::check_compensated_shapes`]): its error terms rely on the
-    /// compiler keeping every operation, whatever constants it sees.
+    /// compiler keeping every operation, whatever constants it sees. With
+    /// `f64`, the f64 kernels of the same tiers.
     fn eval_pipelines(
         &self,
         options: &EvalOptions,
         shapes: &[Option<u32>; TIERS],
         grids: &[(u32, u32); TIERS],
+        f64: bool,
     ) -> Result<[Option<wgpu::ComputePipeline>; TIERS], Error> {
         let compensated = options.method == Method::CompensatedDeCasteljau;
         let mut pipelines: [Option<wgpu::ComputePipeline>; TIERS] = Default::default();
@@ -1093,34 +1105,20 @@ impl Engine {
                 Tier::High if compensated => Tier::General,
                 other => other,
             };
-            let kernel = Kernel::Eval {
-                method: options.method,
-                tier: kernel_tier,
+            let method = options.method;
+            let kernel = if f64 {
+                Kernel::EvalF64 {
+                    method,
+                    tier: kernel_tier,
+                }
+            } else {
+                Kernel::Eval {
+                    method,
+                    tier: kernel_tier,
+                }
             };
             pipelines[tier.index()] =
                 Some(self.specialised_pipeline(kernel, options.derivatives, shape)?);
-        }
-        Ok(pipelines)
-    }
-
-    /// The pipelines of a chunk for the f64 kernels, for tiers with tiles:
-    /// low, medium and general (the planner puts no tile in the high
-    /// tier), never specialised.
-    fn f64_pipelines(
-        &self,
-        options: &EvalOptions,
-        grids: &[(u32, u32); TIERS],
-    ) -> Result<[Option<wgpu::ComputePipeline>; TIERS], Error> {
-        let mut pipelines: [Option<wgpu::ComputePipeline>; TIERS] = Default::default();
-        for tier in [Tier::Low, Tier::Medium, Tier::General] {
-            let (x, y) = grids[tier.index()];
-            if x > 0 && y > 0 {
-                let kernel = Kernel::EvalF64 {
-                    method: options.method,
-                    tier,
-                };
-                pipelines[tier.index()] = Some(self.pipeline(kernel, options.derivatives)?);
-            }
         }
         Ok(pipelines)
     }
@@ -1140,11 +1138,11 @@ impl Engine {
             batch,
             self.inner.max_chunk_bytes.min(max_bytes) / widening,
             self.inner.max_workgroups_per_dimension,
-        );
+        )
+        .specialising(method, options.specialise_from_work);
         if S::F64 {
             return planner.for_f64_kernels();
         }
-        let planner = planner.specialising(method, options.specialise_from_work);
         // The compensated kernels have a low and a medium tier in
         // registers, then the general one: a high tier in registers with a
         // run-time degree would run the degree-15 triangles for a curve of

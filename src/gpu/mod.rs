@@ -85,7 +85,7 @@ impl Default for EngineOptions {
 }
 
 /// The default of [`EngineOptions::max_pipelines`], per cache: the
-/// engine's 31 generic kernels with room for specialised ones. On lavapipe
+/// engine's 33 generic kernels with room for specialised ones. On lavapipe
 /// a pipeline holds 1.4-5 MB, so a full cache holds a few hundred MB.
 pub const DEFAULT_MAX_PIPELINES: usize = 128;
 

@@ -139,15 +139,15 @@ enum TierRouting {
     /// All four.
     All,
     /// No high tier: its tiles go to the general one (the compensated
-    /// kernels, and the f64 ones).
+    /// kernels).
     NoHighTier,
 }
 
 /// A scalar the evaluation kernels compute in: `f32`, or `f64` on
 /// adapters with `SHADER_F64`.
 pub(crate) trait KernelScalar: bytemuck::Pod + Send + Sync {
-    /// The kernels in this precision have no high tier and read a uniform
-    /// curve's step from `params` (see `gpu::shaders`).
+    /// The kernels in this precision read a uniform curve's step from
+    /// `params` (see `gpu::shaders`).
     const F64: bool;
 
     /// `x` as the kernel sees it: rounded, and flushed to zero below the
@@ -331,6 +331,16 @@ impl KernelScaling {
 /// `|R'| <= 3n r M` (polynomial: `|C'| <= 2n M`); the factor 8 covers the
 /// rounding and the scaling.
 pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<bool, Error> {
+    check_gpu_limits_in::<f32>(batch)
+}
+
+/// [`check_gpu_limits`] for the kernels in `S`. The f64 kernels take any
+/// finite coordinate: scaled by at most `2^-127` (the header's f32 holds
+/// `2^a` for `a <= 127`), the largest is below `2^897`, far from f64's
+/// overflow through every sum and product of the kernels, and only
+/// results can pass `2^1024`: where `8 n r M` reaches `2^1023`, the
+/// returned flag asks for the finiteness check.
+pub(crate) fn check_gpu_limits_in<S: KernelScalar>(batch: &CurveBatch) -> Result<bool, Error> {
     use rayon::prelude::*;
     // In parallel blocks, whose results are combined in order so that the
     // error is the first curve's.
@@ -340,7 +350,7 @@ pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<bool, Error> {
         .map(|b| {
             let mut may_overflow = false;
             for i in b * BLOCK..(b * BLOCK + BLOCK).min(batch.len()) {
-                may_overflow |= check_curve_gpu_limits(batch, i)?;
+                may_overflow |= check_curve_gpu_limits::<S>(batch, i)?;
             }
             Ok(may_overflow)
         })
@@ -353,7 +363,7 @@ pub(crate) fn check_gpu_limits(batch: &CurveBatch) -> Result<bool, Error> {
 }
 
 /// [`check_gpu_limits`] for curve `i`.
-fn check_curve_gpu_limits(batch: &CurveBatch, i: usize) -> Result<bool, Error> {
+fn check_curve_gpu_limits<S: KernelScalar>(batch: &CurveBatch, i: usize) -> Result<bool, Error> {
     let curve = batch.curve(i);
     let fail = |problem| Err(Error::curve(i, problem));
     if curve.degree() > GPU_MAX_DEGREE {
@@ -367,7 +377,7 @@ fn check_curve_gpu_limits(batch: &CurveBatch, i: usize) -> Result<bool, Error> {
         .coords()
         .iter()
         .enumerate()
-        .find(|(_, v)| v.abs() >= GPU_MAX_MAGNITUDE)
+        .find(|(_, v)| !S::F64 && v.abs() >= GPU_MAX_MAGNITUDE)
     {
         return fail(CurveError::OutOfGpuRange {
             point: index / curve.dimension(),
@@ -390,8 +400,16 @@ fn check_curve_gpu_limits(batch: &CurveBatch, i: usize) -> Result<bool, Error> {
     }
     let largest = curve.coords().iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let growth = (8 * curve.degree().max(1)) as f64 * ratio;
-    Ok(largest * growth >= SAFE_RESULT_MAGNITUDE)
+    let safe = if S::F64 {
+        SAFE_RESULT_MAGNITUDE_F64
+    } else {
+        SAFE_RESULT_MAGNITUDE
+    };
+    Ok(largest * growth >= safe)
 }
+
+/// `2^1023`: results below it cannot reach f64's infinity.
+const SAFE_RESULT_MAGNITUDE_F64: f64 = 8.98846567431158e307;
 
 /// `2^127`: results below it cannot reach f32's infinity (see
 /// [`check_gpu_limits`]).
@@ -477,10 +495,9 @@ impl<'a> ChunkPlanner<'a> {
         self
     }
 
-    /// Routes high-degree tiles to the general tier and keeps a slot in
-    /// `params` for each uniform curve's step: the layout of the f64 kernels.
+    /// Keeps a slot in `params` for each uniform curve's step: the layout
+    /// of the f64 kernels.
     pub fn for_f64_kernels(mut self) -> Self {
-        self.routing = TierRouting::NoHighTier;
         self.steps_in_params = true;
         self
     }

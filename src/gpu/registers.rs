@@ -21,6 +21,9 @@
 //! ([`entry_point_source`]): the same skeleton for each, one invocation a
 //! tile, naming the tier's functions.
 //!
+//! The plain tiers compute in `real` (f32, or f64 in the f64 kernels; see
+//! `gpu::shaders::compose`); the compensated ones in f32.
+//!
 //! Each degree performs the operations of the general tier on the same
 //! values in the same order, so the rounding counts, and the error bounds
 //! of [`super::accuracy`], are those of every other tier.
@@ -138,15 +141,15 @@ struct Triangle {
 
 const PLAIN: Triangle = Triangle {
     point_type: "Homogeneous",
-    zero: "Homogeneous(vec4<f32>(0.0), 0.0)",
+    zero: "Homogeneous(vec4<real>(0.0), 0.0)",
     load: "load_homogeneous",
     registers: "Control",
     loader: "load",
     function: "de_casteljau",
-    parameter: "t: f32",
+    parameter: "t: real",
     prelude: "    let u = 1.0 - t;\n",
     step: |left, right| format!("blend({left}, {right}, t, u)"),
-    last: "jet_from_last_level(last0, last1, t, u, f32(n))",
+    last: "jet_from_last_level(last0, last1, t, u, real(n))",
     strip_levels: STRIP_LEVELS,
 };
 
@@ -334,7 +337,7 @@ fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::f
         out,
         "fn bernstein_{name}_coefficients(n: u32, c: {type_name}DegreeControl) -> {type_name}DegreeBernstein {{"
     )?;
-    writeln!(out, "    let z = Homogeneous(vec4<f32>(0.0), 0.0);")?;
+    writeln!(out, "    let z = Homogeneous(vec4<real>(0.0), 0.0);")?;
     let rest = vec!["z"; registers - 1].join(", ");
     writeln!(out, "    var q = {type_name}DegreeControl(c.p0, {rest});")?;
     writeln!(out, "    var e = {type_name}DegreeControl({zeros});")?;
@@ -362,9 +365,9 @@ fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::f
     )?;
     writeln!(
         out,
-        "fn nest_{name}_degree(m: u32, r: {type_name}DegreeControl, t: f32, u: f32) -> Homogeneous {{"
+        "fn nest_{name}_degree(m: u32, r: {type_name}DegreeControl, t: real, u: real) -> Homogeneous {{"
     )?;
-    writeln!(out, "    var h = r.p0;\n    var t_power = 1.0;")?;
+    writeln!(out, "    var h = r.p0;\n    var t_power: real = 1.0;")?;
     for i in 1..registers {
         let step = format!("t_power *= t; h = nest(h, u, r.p{i}, t_power);");
         if i < first {
@@ -376,17 +379,17 @@ fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::f
     writeln!(out, "    return h;\n}}\n")?;
     writeln!(
         out,
-        "fn bernstein_{name}_degree(n: u32, b: {type_name}DegreeBernstein, t: f32) -> HomogeneousJet {{"
+        "fn bernstein_{name}_degree(n: u32, b: {type_name}DegreeBernstein, t: real) -> HomogeneousJet {{"
     )?;
     writeln!(out, "    let u = 1.0 - t;")?;
     writeln!(out, "    let position = nest_{name}_degree(n, b.q, t, u);")?;
     writeln!(
         out,
-        "    var derivative = Homogeneous(vec4<f32>(0.0), 0.0);"
+        "    var derivative = Homogeneous(vec4<real>(0.0), 0.0);"
     )?;
     writeln!(
         out,
-        "    if (WITH_DERIVATIVES) {{\n        derivative = scale(nest_{name}_degree(n - 1u, b.e, t, u), f32(n));\n    }}"
+        "    if (WITH_DERIVATIVES) {{\n        derivative = scale(nest_{name}_degree(n - 1u, b.e, t, u), real(n));\n    }}"
     )?;
     writeln!(out, "    return jet_of(position, derivative);\n}}")
 }
