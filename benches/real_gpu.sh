@@ -19,7 +19,7 @@ if [ ! -x "$gputess" ]; then
 fi
 "$gputess" info | tee "$out/info.txt"
 if command -v cargo >/dev/null; then
-    GPUTESS_REQUIRE_GPU=1 cargo test --release --test gpu_eval 2>&1 | tail -3 | tee "$out/tests.txt"
+    GPUTESS_REQUIRE_GPU=1 cargo test --release --test gpu_eval --test gpu_f64 2>&1 | grep "test result" | tee "$out/tests.txt"
 fi
 "$gputess" bench --json --rounds 5 --cpu-rounds 0 >"$out/bench_cubic.json"
 "$gputess" bench --json --degree 10 --curves 100000 --rounds 5 --cpu-rounds 0 >"$out/bench_degree10.json"

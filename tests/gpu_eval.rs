@@ -367,7 +367,9 @@ fn device_time_comes_from_timestamp_queries() {
         );
     }
     assert!(measured.row("gpu-copy").is_some());
-    // Every known id but the reference (cpu_rounds 0) is a row, in order.
+    // Every known id but the reference (cpu_rounds 0) is a row, in order
+    // (the compensated rows where the self-test passes, the f64 ones where
+    // the device has SHADER_F64).
     let ids: Vec<&str> = measured.rows.iter().map(|r| r.id).collect();
     let expected: Vec<&str> = gputess::bench::ROW_IDS
         .into_iter()
@@ -375,6 +377,7 @@ fn device_time_comes_from_timestamp_queries() {
         .filter(|id| {
             engine.compensated_arithmetic().is_ok() || !id.starts_with("gpu-kernel-compensated")
         })
+        .filter(|id| engine.has_f64() || !id.starts_with("gpu-f64"))
         .collect();
     assert_eq!(ids, expected);
     // A selection times its rows and the floors, nothing else.

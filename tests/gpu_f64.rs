@@ -13,6 +13,13 @@ use gputess::{cpu, CurveBatch, CurveError, Error, EvalOptions, Evaluated, Method
 /// elsewhere, e.g. on GL's llvmpipe, which has no SHADER_F64.
 fn f64_engine() -> Option<&'static Engine> {
     let engine = engine()?;
+    let info = engine.adapter_info();
+    // Lavapipe (CI's adapter) has SHADER_F64: there these tests must run.
+    let lavapipe = info.backend == wgpu::Backend::Vulkan && info.name.contains("llvmpipe");
+    assert!(
+        engine.has_f64() || !lavapipe,
+        "lavapipe offers SHADER_F64, but the engine did not take it"
+    );
     if engine.has_f64() {
         Some(engine)
     } else {

@@ -18,7 +18,9 @@ use crate::batch::{uniform_parameter, CurveBatch};
 use crate::cpu::allocate_output;
 use crate::curve::{binomial, Method};
 use crate::error::Error;
-use crate::eval::{clamp_or_refuse_non_finite, spans_of, CurveSpan, EvalOptions, Evaluated};
+use crate::eval::{
+    clamp_or_refuse_non_finite, spans_of, CurveSpan, EvalOptions, Evaluated, OutputScalar,
+};
 
 /// The bind group layout of `kernel`, from its binding table.
 pub(super) fn bind_group_layout(device: &wgpu::Device, kernel: Kernel) -> wgpu::BindGroupLayout {
@@ -493,25 +495,7 @@ impl Engine {
     ) -> Result<Evaluated<f32>, Error> {
         let may_overflow = check_gpu_limits(batch)?;
         self.check_method(batch, options)?;
-        options.check_output_size::<f32>(batch)?;
-        let total = batch.total_scalars();
-        let mut output = StreamOutput::Append(
-            allocate_output(total)?,
-            options
-                .derivatives
-                .then(|| allocate_output(total))
-                .transpose()?,
-        );
-        self.stream(batch, options, &mut output)?;
-        let StreamOutput::Append(positions, derivatives) = output else {
-            unreachable!("the output was built as appended vectors")
-        };
-        let result = Evaluated::new(batch, positions, derivatives);
-        if may_overflow {
-            result.check_finite(batch)
-        } else {
-            Ok(result)
-        }
+        self.evaluate_new(batch, options, may_overflow)
     }
 
     /// [`Engine::evaluate`] into the caller's arrays, laid out as
@@ -548,8 +532,50 @@ impl Engine {
         let options = options.with_derivatives(derivatives.is_some());
         let may_overflow = check_gpu_limits(batch)?;
         self.check_method(batch, &options)?;
+        self.evaluate_into_arrays(batch, &options, may_overflow, positions, derivatives)
+    }
+
+    /// Streams `batch` into new arrays (within `options`' output cap),
+    /// then, where `may_overflow`, refuses results past `S`'s range.
+    fn evaluate_new<S: KernelScalar + OutputScalar>(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+        may_overflow: bool,
+    ) -> Result<Evaluated<S>, Error> {
+        options.check_output_size::<S>(batch)?;
+        let total = batch.total_scalars();
+        let mut output = StreamOutput::Append(
+            allocate_output(total)?,
+            options
+                .derivatives
+                .then(|| allocate_output(total))
+                .transpose()?,
+        );
+        self.stream(batch, options, &mut output)?;
+        let StreamOutput::Append(positions, derivatives) = output else {
+            unreachable!("the output was built as appended vectors")
+        };
+        let result = Evaluated::new(batch, positions, derivatives);
+        if may_overflow {
+            result.check_finite(batch)
+        } else {
+            Ok(result)
+        }
+    }
+
+    /// Streams `batch` into the caller's arrays, then, where
+    /// `may_overflow`, refuses results past `S`'s range.
+    fn evaluate_into_arrays<S: KernelScalar + OutputScalar>(
+        &self,
+        batch: &CurveBatch,
+        options: &EvalOptions,
+        may_overflow: bool,
+        positions: &mut [S],
+        derivatives: Option<&mut [S]>,
+    ) -> Result<(), Error> {
         let mut output = StreamOutput::Into(positions, derivatives);
-        self.stream(batch, &options, &mut output)?;
+        self.stream(batch, options, &mut output)?;
         if may_overflow {
             let StreamOutput::Into(positions, derivatives) = output else {
                 unreachable!("the output was built as the caller's arrays")
@@ -593,25 +619,7 @@ impl Engine {
         options: &EvalOptions,
     ) -> Result<Evaluated<f64>, Error> {
         let may_overflow = self.check_f64(batch, options)?;
-        options.check_output_size::<f64>(batch)?;
-        let total = batch.total_scalars();
-        let mut output = StreamOutput::Append(
-            allocate_output(total)?,
-            options
-                .derivatives
-                .then(|| allocate_output(total))
-                .transpose()?,
-        );
-        self.stream(batch, options, &mut output)?;
-        let StreamOutput::Append(positions, derivatives) = output else {
-            unreachable!("the output was built as appended vectors")
-        };
-        let result = Evaluated::new(batch, positions, derivatives);
-        if may_overflow {
-            result.check_finite(batch)
-        } else {
-            Ok(result)
-        }
+        self.evaluate_new(batch, options, may_overflow)
     }
 
     /// [`Engine::evaluate_f64`] into the caller's arrays, as
@@ -630,15 +638,7 @@ impl Engine {
         crate::cpu::check_output_lengths(batch, positions, derivatives.as_deref())?;
         let options = options.with_derivatives(derivatives.is_some());
         let may_overflow = self.check_f64(batch, &options)?;
-        let mut output = StreamOutput::Into(positions, derivatives);
-        self.stream(batch, &options, &mut output)?;
-        if may_overflow {
-            let StreamOutput::Into(positions, derivatives) = output else {
-                unreachable!("the output was built as the caller's arrays")
-            };
-            clamp_or_refuse_non_finite(&spans_of(batch), positions, derivatives.as_deref(), batch)?;
-        }
-        Ok(())
+        self.evaluate_into_arrays(batch, &options, may_overflow, positions, derivatives)
     }
 
     /// What the f64 kernels take: a device with `SHADER_F64`, a method
