@@ -597,7 +597,7 @@ pub fn compose(kernel: Kernel) -> String {
 /// [`compose`] for a pipeline whose curves all have degree `degree`: the
 /// same source, except that a [`Tier::Wide`] kernel's generated
 /// registers and triangle stop at that degree (see
-/// [`super::registers::RegisterTier::up_to`]).
+/// `gpu::registers::RegisterTier::up_to`).
 #[must_use]
 pub fn compose_for_degree(kernel: Kernel, degree: Option<usize>) -> String {
     let mut source = String::from("// ---- generated from gpu::shaders::shared_constants ----\n");
