@@ -3,7 +3,9 @@
 
 mod common;
 
-use common::{at_f64_kernel_parameters, engine, extreme_batch, kernel_t_f64, random_batch};
+use common::{
+    at_f64_kernel_parameters, engine, engine_with, extreme_batch, kernel_t_f64, random_batch,
+};
 use gputess::backend::{Backend, Evaluator, Output, OutputInto, Precision};
 use gputess::gpu::accuracy::{error_bounds_f64_kernels, error_bounds_in};
 use gputess::gpu::{Engine, EngineOptions, GPU_MAX_DEGREE};
@@ -29,17 +31,6 @@ fn f64_engine() -> Option<&'static Engine> {
         );
         None
     }
-}
-
-/// Another engine on `shared`'s device, with `options`.
-fn engine_sharing(shared: &Engine, options: &EngineOptions) -> Engine {
-    Engine::from_device(
-        shared.adapter_info().clone(),
-        shared.device().clone(),
-        shared.queue().clone(),
-        options,
-    )
-    .expect("engine on the shared device")
 }
 
 fn with_derivatives(method: Method) -> EvalOptions {
@@ -307,7 +298,7 @@ fn chunking_and_caller_arrays_give_identical_f64_results() {
             .with_max_workgroups_per_dimension(Some(3)),
         EngineOptions::new().with_zero_copy_readback(false),
     ] {
-        let other = engine_sharing(engine, &other);
+        let other = engine_with(engine, &other);
         assert_eq!(other.evaluate_f64(&batch, &options).unwrap(), whole);
         let total = batch.total_scalars();
         let (mut positions, mut derivatives) = (vec![f64::NAN; total], vec![f64::NAN; total]);
@@ -355,7 +346,7 @@ fn what_the_f64_kernels_cannot_do_is_refused() {
         Err(Error::InvalidOption { .. })
     ));
     // Without SHADER_F64 (here: not requested), a typed refusal.
-    let without = engine_sharing(engine, &EngineOptions::new().with_shader_f64(false));
+    let without = engine_with(engine, &EngineOptions::new().with_shader_f64(false));
     assert!(!without.has_f64());
     match without.evaluate_f64(&batch, &EvalOptions::new()) {
         Err(Error::F64Unavailable { adapter }) => assert_eq!(adapter, engine.describe()),
