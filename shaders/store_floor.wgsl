@@ -1,8 +1,11 @@
 // The floor for output-bound kernels: writes as many bytes as an
 // evaluation of `point_count` points of `dimension` scalars, in the
 // evaluation kernels' pattern (each invocation a tile of TILE_POINTS
-// consecutive points), computing nothing. Evaluation kernels are measured
-// against it.
+// consecutive points), computing nothing, in the fastest stores the
+// kernels use (`gpu::shaders::Stores`): vec4s in 2D and 4D, as the
+// low-degree kernels store them (store_floor_vec4.wgsl), scalars in 1D and
+// 3D (store_floor_scalars.wgsl). Evaluation kernels are measured against
+// it.
 
 // Mirrored by `gpu::layout::FloorInfo`.
 struct FloorInfo {
@@ -17,7 +20,7 @@ struct FloorInfo {
 override FLOOR_DIMENSION: u32 = 2u;
 
 @group(0) @binding(0) var<uniform> info: FloorInfo;
-@group(0) @binding(1) var<storage, read_write> output: array<f32>;
+// Binding 1, `output`, comes with `store_floor_tile`.
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn store_floor(
@@ -30,13 +33,5 @@ fn store_floor(
         return;
     }
     let count = min(TILE_POINTS, info.point_count - first);
-    for (var k = 0u; k < count; k++) {
-        let point = first + k;
-        let base = point * FLOOR_DIMENSION;
-        let value = f32(point);
-        output[base] = value;
-        if (FLOOR_DIMENSION > 1u) { output[base + 1u] = value; }
-        if (FLOOR_DIMENSION > 2u) { output[base + 2u] = value; }
-        if (FLOOR_DIMENSION > 3u) { output[base + 3u] = value; }
-    }
+    store_floor_tile(first, count);
 }

@@ -727,7 +727,9 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
     // An engine of its own, so that its pipeline count is this test's.
     let engine = &engine_sharing(shared, &EngineOptions::new(), "engine");
     // (degree, dimension, rational, explicit parameters): each tier, the
-    // ends of every tier, and every flag.
+    // ends of every tier, and every flag; 2D and 4D in the low tier store
+    // vec4s, and with 70 samples every other 2D curve starts inside one
+    // (its first point written alone, as its tiles' last).
     let shapes = [
         (0, 1, true, false),
         (0, 4, false, true),
@@ -736,6 +738,8 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
         (3, 2, false, false),
         (3, 4, true, true),
         (5, 1, true, false),
+        (2, 2, true, false),
+        (2, 4, false, true),
         (7, 3, false, true),
         (8, 2, true, false),
         (11, 2, true, false),

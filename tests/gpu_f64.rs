@@ -125,15 +125,21 @@ fn random_and_extreme_batches_meet_the_f64_bounds() {
 }
 
 /// Batches of one shape run pipelines specialised to it (the wide tier's
-/// registers above degree 15): within the bounds, as the generic ones.
+/// registers above degree 15; vec4 stores for 2D and 4D up to degree 3,
+/// 37 samples putting every other 2D curve's first point inside a vec4):
+/// within the bounds, as the generic ones.
 #[test]
 fn kernels_specialised_to_one_shape_meet_the_f64_bounds() {
     use rand::{rngs::StdRng, Rng, SeedableRng};
     let Some(engine) = f64_engine() else { return };
     let mut rng = StdRng::seed_from_u64(0x5be);
-    for (degree, dimension, rational) in
-        [(3, 2, false), (10, 3, true), (20, 2, false), (32, 1, true)]
-    {
+    for (degree, dimension, rational) in [
+        (3, 2, false),
+        (2, 4, true),
+        (10, 3, true),
+        (20, 2, false),
+        (32, 1, true),
+    ] {
         let mut batch = CurveBatch::new();
         for _ in 0..200 {
             let coords: Vec<f64> = (0..(degree + 1) * dimension)

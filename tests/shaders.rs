@@ -6,7 +6,8 @@ use gputess::gpu::layout::{
     ChunkInfo, CurveHeader, FloorInfo, PatchHeader, TessellationInfo, Tile,
 };
 use gputess::gpu::shaders::{
-    compose, compose_for_degree, BindingKind, Kernel, MeshLayout, MeshStage, Tier,
+    compose, compose_for_degree, compose_specialised, BindingKind, Kernel, MeshLayout, MeshStage,
+    Stores, Tier,
 };
 use naga::{AddressSpace, StorageAccess, TypeInner};
 use std::mem::{offset_of, size_of};
@@ -127,6 +128,66 @@ fn wide_kernels_composed_for_one_degree_stop_there() {
             assert!(source.contains(&format!("    p{GPU_MAX_DEGREE}: ")));
         }
     }
+}
+
+/// The kernels that store vec4s in pipelines specialised to 2D or 4D (the
+/// low tier's plain evaluation, f32 and f64, and the store floor) validate
+/// so composed, with the bindings of their scalar form and, for
+/// evaluation, the entry point that writes 2D points in pairs; no other
+/// kernel or dimension is composed so.
+#[test]
+fn vec4_stores_compose_where_pipelines_take_them() {
+    let mut vec4_kernels = 0;
+    for kernel in Kernel::ALL {
+        for dimension in [None, Some(1), Some(2), Some(3), Some(4)] {
+            let stores = Stores::for_pipeline(kernel, dimension);
+            let expected = matches!(dimension, Some(2 | 4))
+                && match kernel {
+                    Kernel::Eval { method, tier } | Kernel::EvalF64 { method, tier } => {
+                        method != Method::CompensatedDeCasteljau && tier == Tier::Low
+                    }
+                    Kernel::StoreFloor => true,
+                    _ => false,
+                };
+            assert_eq!(stores == Stores::Vec4, expected, "{kernel:?} {dimension:?}");
+        }
+        if Stores::for_pipeline(kernel, Some(2)) != Stores::Vec4 {
+            continue;
+        }
+        vec4_kernels += 1;
+        let scalars = validate_source(kernel, compose_specialised(kernel, None, Stores::Scalars)).0;
+        let (module, source) =
+            validate_source(kernel, compose_specialised(kernel, Some(3), Stores::Vec4));
+        let bindings = |m: &naga::Module| -> Vec<(u32, Option<String>)> {
+            let mut b: Vec<_> = m
+                .global_variables
+                .iter()
+                .filter_map(|(_, v)| Some((v.binding.as_ref()?.binding, v.name.clone())))
+                .collect();
+            b.sort();
+            b
+        };
+        assert_eq!(bindings(&module), bindings(&scalars), "{kernel:?}");
+        assert!(module
+            .entry_points
+            .iter()
+            .any(|e| e.name == kernel.entry_point()));
+        if kernel == Kernel::StoreFloor {
+            assert!(source.contains("shaders/store_floor_vec4.wgsl"));
+        } else {
+            assert!(
+                source.contains("shaders/shared/output_vec4.wgsl"),
+                "{kernel:?}"
+            );
+            assert!(source.contains("write_jet_pair(w, k, "), "{kernel:?}");
+            assert!(
+                !compose(kernel).contains("write_jet_pair(w, k, "),
+                "{kernel:?}"
+            );
+        }
+    }
+    // De Casteljau and Bernstein in f32 and f64, and the floor.
+    assert_eq!(vec4_kernels, 5);
 }
 
 #[test]

@@ -79,8 +79,9 @@ struct Tile {
 @group(0) @binding(3) var<storage, read> params: array<real>;
 @group(0) @binding(4) var<storage, read> tiles: array<Tile>;
 @group(0) @binding(5) var<storage, read> binomials: array<real>;
-@group(0) @binding(6) var<storage, read_write> positions: array<real>;
-@group(0) @binding(7) var<storage, read_write> derivatives: array<real>;
+// Bindings 6 and 7, `positions` and `derivatives`, with the functions that
+// store into them, come from shared/output_scalars.wgsl or, in pipelines
+// specialised to 2D or 4D curves of the low tier, shared/output_vec4.wgsl.
 
 // Set per pipeline: whether C'(t) is written to `derivatives`.
 override WITH_DERIVATIVES: bool = false;
@@ -277,20 +278,4 @@ fn nest(a: Homogeneous, u: real, b: Homogeneous, s: real) -> Homogeneous {
 // (1 - t) a + t b on both parts, with u = 1 - t computed once by the caller.
 fn blend(a: Homogeneous, b: Homogeneous, t: real, u: real) -> Homogeneous {
     return nest(a, u, b, t);
-}
-
-fn store_position(w: TileWork, k: u32, value: vec4<real>) {
-    let o = w.output + k * w.dimension;
-    positions[o] = value.x;
-    if (w.dimension > 1u) { positions[o + 1u] = value.y; }
-    if (w.dimension > 2u) { positions[o + 2u] = value.z; }
-    if (w.dimension > 3u) { positions[o + 3u] = value.w; }
-}
-
-fn store_derivative(w: TileWork, k: u32, value: vec4<real>) {
-    let o = w.output + k * w.dimension;
-    derivatives[o] = value.x;
-    if (w.dimension > 1u) { derivatives[o + 1u] = value.y; }
-    if (w.dimension > 2u) { derivatives[o + 2u] = value.z; }
-    if (w.dimension > 3u) { derivatives[o + 3u] = value.w; }
 }

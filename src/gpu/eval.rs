@@ -821,14 +821,7 @@ impl Engine {
             };
             let inputs = self.create_inputs(&chunk);
             let out_bytes = bytes_of_len::<f32>(chunk.scalar_count);
-            let output = |label| {
-                device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some(label),
-                    size: out_bytes,
-                    usage: OUTPUT_USAGE,
-                    mapped_at_creation: false,
-                })
-            };
+            let output = |label| create_buffer(device, out_bytes, OUTPUT_USAGE, label);
             let positions = output("gputess positions");
             let derivatives = options.derivatives.then(|| output("gputess derivatives"));
             let unused;
@@ -1574,6 +1567,10 @@ impl Engine {
     }
 }
 
+/// A buffer of at least `size` bytes, rounded up to a multiple of 32: the
+/// outputs of some evaluation kernels are arrays of `vec4<real>` (32 bytes
+/// in f64; see [`super::shaders::Stores`]), and a binding holds whole
+/// elements only.
 pub(super) fn create_buffer(
     device: &wgpu::Device,
     size: u64,
@@ -1582,7 +1579,7 @@ pub(super) fn create_buffer(
 ) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
-        size: size.max(MIN_BUFFER_BYTES).next_multiple_of(4),
+        size: size.max(MIN_BUFFER_BYTES).next_multiple_of(32),
         usage,
         mapped_at_creation: false,
     })

@@ -124,6 +124,17 @@ impl CurveHeader {
     pub fn shape_degree(shape: u32) -> usize {
         (shape & 0xff) as usize
     }
+
+    /// The dimension packed in a [`CurveHeader::shape`].
+    ///
+    /// ```
+    /// use gputess::gpu::layout::CurveHeader;
+    /// assert_eq!(CurveHeader::shape_dimension(CurveHeader::shape(10, 3, 1)), 3);
+    /// ```
+    #[must_use]
+    pub fn shape_dimension(shape: u32) -> usize {
+        ((shape >> 8) & 0xff) as usize
+    }
 }
 
 /// Mirrors `FloorInfo` in `shaders/store_floor.wgsl`.

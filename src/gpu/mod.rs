@@ -30,7 +30,7 @@ use std::sync::{Arc, Mutex};
 
 use crate::curve::Method;
 use crate::error::{Error, INSTALL_HINT};
-use shaders::{compose_for_degree, Kernel};
+use shaders::{compose_specialised, Kernel, Stores};
 
 pub use curves::{ARC_MAX_PIECES, ARC_MIN_SPEED_RATIO, ARC_PROBES, GL_PIECE_FACTOR};
 pub use eval::{CopyProbe, DeviceChunk, DeviceEvaluation, StoreFloor};
@@ -530,7 +530,15 @@ impl Engine {
         let degree = shape
             .filter(|_| kernel.has_derivatives_override())
             .map(layout::CurveHeader::shape_degree);
-        let source = compose_for_degree(kernel, degree);
+        // The store floor's `shape` is its dimension.
+        let dimension = match kernel {
+            Kernel::StoreFloor => shape.map(|d| d as usize),
+            _ => shape
+                .filter(|_| kernel.has_derivatives_override())
+                .map(layout::CurveHeader::shape_dimension),
+        };
+        let stores = Stores::for_pipeline(kernel, dimension);
+        let source = compose_specialised(kernel, degree, stores);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(kernel.entry_point()),
             source: wgpu::ShaderSource::Wgsl(source.into()),

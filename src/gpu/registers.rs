@@ -400,23 +400,54 @@ fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::f
 /// Bernstein, also turned into the sum's coefficients), then evaluates
 /// and writes every point. `tier` names the functions it calls, e.g. for
 /// de Casteljau and `high`: `load_high_degree`, `de_casteljau_high_degree`.
+///
+/// `in_pairs` (for `shared/output_vec4.wgsl`, see
+/// [`super::shaders::Stores`]): 2D points are evaluated two at a time
+/// and written with one vec4 store each (`write_jet_pair`), the values
+/// and bits of writing them one by one.
 #[must_use]
-pub fn entry_point_source(method: Method, tier: &str, tiles: &str, entry: &str) -> String {
-    let (prepare, evaluate) = match method {
-        Method::DeCasteljau => (
-            format!("load_{tier}_degree(w)"),
-            format!("de_casteljau_{tier}_degree(w.degree, control, tile_parameter(w, k))"),
-        ),
+pub fn entry_point_source(
+    method: Method,
+    tier: &str,
+    tiles: &str,
+    entry: &str,
+    in_pairs: bool,
+) -> String {
+    let (prepare, evaluate): (String, fn(&str, &str) -> String) = match method {
+        Method::DeCasteljau => (format!("load_{tier}_degree(w)"), |tier, k| {
+            format!("de_casteljau_{tier}_degree(w.degree, control, tile_parameter(w, {k}))")
+        }),
         Method::Bernstein => (
             format!("bernstein_{tier}_coefficients(w.degree, load_{tier}_degree(w))"),
-            format!("bernstein_{tier}_degree(w.degree, control, tile_parameter(w, k))"),
+            |tier, k| format!("bernstein_{tier}_degree(w.degree, control, tile_parameter(w, {k}))"),
         ),
-        Method::CompensatedDeCasteljau => (
-            format!("load_compensated_{tier}_degree(w)"),
-            format!(
-                "compensated_{tier}_degree(w.degree, control, step_factors(tile_parameter(w, k), w.rational))"
-            ),
-        ),
+        Method::CompensatedDeCasteljau => {
+            (format!("load_compensated_{tier}_degree(w)"), |tier, k| {
+                format!(
+                "compensated_{tier}_degree(w.degree, control, step_factors(tile_parameter(w, {k}), w.rational))"
+            )
+            })
+        }
+    };
+    let paired = if in_pairs {
+        format!(
+            "    if (w.dimension == 2u) {{
+        // A tile whose output starts inside a vec4 writes its first point alone.
+        if ((w.output & 2u) != 0u) {{
+            write_jet(w, 0u, {first});
+            k = 1u;
+        }}
+        for (; k + 1u < w.count; k += 2u) {{
+            write_jet_pair(w, k, {this}, {next});
+        }}
+    }}
+",
+            first = evaluate(tier, "0u"),
+            this = evaluate(tier, "k"),
+            next = evaluate(tier, "k + 1u"),
+        )
+    } else {
+        String::new()
     };
     format!(
         "@compute @workgroup_size(WORKGROUP_SIZE)
@@ -430,10 +461,12 @@ fn {entry}(
     }}
     let w = tile_work(index);
     let control = {prepare};
-    for (var k = 0u; k < w.count; k++) {{
-        write_jet(w, k, {evaluate});
+    var k = 0u;
+{paired}    for (; k < w.count; k++) {{
+        write_jet(w, k, {single});
     }}
 }}
-"
+",
+        single = evaluate(tier, "k"),
     )
 }

@@ -26,6 +26,65 @@ const BERNSTEIN: Part = (
     "shared/bernstein.wgsl",
     include_str!("../../shaders/shared/bernstein.wgsl"),
 );
+const OUTPUT_SCALARS: Part = (
+    "shared/output_scalars.wgsl",
+    include_str!("../../shaders/shared/output_scalars.wgsl"),
+);
+const OUTPUT_VEC4: Part = (
+    "shared/output_vec4.wgsl",
+    include_str!("../../shaders/shared/output_vec4.wgsl"),
+);
+const FLOOR_SCALARS: Part = (
+    "store_floor_scalars.wgsl",
+    include_str!("../../shaders/store_floor_scalars.wgsl"),
+);
+const FLOOR_VEC4: Part = (
+    "store_floor_vec4.wgsl",
+    include_str!("../../shaders/store_floor_vec4.wgsl"),
+);
+
+/// How a kernel stores its output points: the evaluation kernels and the
+/// store floor have both forms, every other kernel scalars.
+///
+/// Lavapipe runs one loop over a SIMD group's invocations for each store
+/// instruction, whatever its width, and those loops bound the kernels of
+/// low degree: storing 2D points in pairs and 4D points whole, one vec4
+/// each, ran the store-only floor for 1M 2D curves x 64 in a median of
+/// 111 ms against 161, and the cubic kernels in 172 and 156 ms against
+/// 209 and 204 (de Casteljau, Bernstein; lavapipe on a 2-core AMD EPYC,
+/// side by side).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Stores {
+    /// One store a coordinate (`shared/output_scalars.wgsl`).
+    Scalars,
+    /// vec4 stores (`shared/output_vec4.wgsl`): for pipelines specialised
+    /// to 2D or 4D curves of the low tier (degrees up to
+    /// [`super::LOW_DEGREE_MAX`]), whose arithmetic is lightest. 1D and
+    /// 3D points would need scalars within vec4s; at degree 7 (the medium
+    /// tier) pairs ran about 12% slower than scalars, side by side, the
+    /// arithmetic outweighing the stores saved.
+    Vec4,
+}
+
+impl Stores {
+    /// The stores of `kernel` in a pipeline specialised to points of
+    /// `dimension` coordinates (`None`: not specialised).
+    #[must_use]
+    pub fn for_pipeline(kernel: Kernel, dimension: Option<usize>) -> Stores {
+        let light = match kernel {
+            Kernel::Eval { method, tier } | Kernel::EvalF64 { method, tier } => {
+                method != Method::CompensatedDeCasteljau && tier == Tier::Low
+            }
+            Kernel::StoreFloor => true,
+            _ => false,
+        };
+        match dimension {
+            Some(2 | 4) if light => Stores::Vec4,
+            _ => Stores::Scalars,
+        }
+    }
+}
+
 const DE_CASTELJAU: Part = (
     "shared/de_casteljau.wgsl",
     include_str!("../../shaders/shared/de_casteljau.wgsl"),
@@ -591,7 +650,7 @@ fn uniform_step(header: CurveHeader) -> real {
 /// comment naming the file so that errors can be traced back.
 #[must_use]
 pub fn compose(kernel: Kernel) -> String {
-    compose_for_degree(kernel, None)
+    compose_specialised(kernel, None, Stores::Scalars)
 }
 
 /// [`compose`] for a pipeline whose curves all have degree `degree`: the
@@ -600,6 +659,14 @@ pub fn compose(kernel: Kernel) -> String {
 /// `gpu::registers::RegisterTier::up_to`).
 #[must_use]
 pub fn compose_for_degree(kernel: Kernel, degree: Option<usize>) -> String {
+    compose_specialised(kernel, degree, Stores::Scalars)
+}
+
+/// [`compose_for_degree`] with the output stores `stores` (see
+/// [`Stores::for_pipeline`]): the output part, and for [`Stores::Vec4`]
+/// register-tier entry points that write 2D points in pairs.
+#[must_use]
+pub fn compose_specialised(kernel: Kernel, degree: Option<usize>, stores: Stores) -> String {
     let mut source = String::from("// ---- generated from gpu::shaders::shared_constants ----\n");
     for (name, value) in shared_constants(kernel) {
         source.push_str(&format!("const {name}: u32 = {value}u;\n"));
@@ -614,7 +681,17 @@ pub fn compose_for_degree(kernel: Kernel, degree: Option<usize>) -> String {
         Kernel::EvalF64 { .. } => source.push_str(F64_PRELUDE),
         _ => {}
     }
-    for (path, text) in kernel.parts() {
+    let output = match (kernel, stores) {
+        (Kernel::StoreFloor, Stores::Scalars) => Some(FLOOR_SCALARS),
+        (Kernel::StoreFloor, Stores::Vec4) => Some(FLOOR_VEC4),
+        (
+            Kernel::Eval { .. } | Kernel::EvalF64 { .. } | Kernel::CompensationSelfTest,
+            Stores::Scalars,
+        ) => Some(OUTPUT_SCALARS),
+        (Kernel::Eval { .. } | Kernel::EvalF64 { .. }, Stores::Vec4) => Some(OUTPUT_VEC4),
+        _ => None,
+    };
+    for (path, text) in kernel.parts().into_iter().chain(output) {
         source.push_str("// ---- shaders/");
         source.push_str(path);
         source.push_str(" ----\n");
@@ -652,6 +729,7 @@ pub fn compose_for_degree(kernel: Kernel, degree: Option<usize>) -> String {
                 name,
                 tiles,
                 kernel.entry_point(),
+                stores == Stores::Vec4,
             ));
         }
     }
