@@ -2,10 +2,10 @@
 // evaluation of `point_count` points of `dimension` scalars, in the
 // evaluation kernels' pattern (each invocation a tile of TILE_POINTS
 // consecutive points), computing nothing, in the fastest stores the
-// kernels use (`gpu::shaders::Stores`): vec4s in 2D and 4D, as the
-// low-degree kernels store them (store_floor_vec4.wgsl), scalars in 1D and
-// 3D (store_floor_scalars.wgsl). Evaluation kernels are measured against
-// it.
+// kernels use (`gpu::shaders::Stores`): whole vec4s, as the low-degree
+// kernels store them (store_floor_vec4.wgsl; store_floor_scalars.wgsl
+// has the scalar stores of the others). Evaluation kernels are measured
+// against it.
 
 // Mirrored by `gpu::layout::FloorInfo`.
 struct FloorInfo {

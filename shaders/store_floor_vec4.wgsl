@@ -1,26 +1,42 @@
-// The store floor's output as vec4s, as shared/output_vec4.wgsl: 2D points
-// in pairs, 4D points whole, one vec4 store each.
+// The store floor's output as vec4s, as shared/output_vec4.wgsl: 4D points
+// whole, 2D points in pairs, 1D and 3D points in fours, one vec4 store a
+// vec4.
 
 @group(0) @binding(1) var<storage, read_write> output: array<vec4<f32>>;
 
 // Points first .. first + count. A tile starts at a multiple of
-// TILE_POINTS, so its pairs fill whole vec4s.
+// TILE_POINTS, so its groups fill whole vec4s; the last tile may end
+// with a part of a group, written a scalar at a time.
 fn store_floor_tile(first: u32, count: u32) {
+    let group = select(4u, 2u, FLOOR_DIMENSION == 2u);
+    let quads = select(1u, FLOOR_DIMENSION, FLOOR_DIMENSION != 2u);
+    var k = 0u;
     if (FLOOR_DIMENSION == 4u) {
-        for (var k = 0u; k < count; k++) {
+        for (; k < count; k++) {
             output[first + k] = vec4<f32>(f32(first + k));
         }
         return;
     }
-    var k = 0u;
-    for (; k + 1u < count; k += 2u) {
-        let value = f32(first + k);
-        output[(first + k) >> 1u] = vec4<f32>(value, value, value + 1.0, value + 1.0);
+    for (; k + group - 1u < count; k += group) {
+        let value = vec4<f32>(f32(first + k));
+        let quad = (first + k) * FLOOR_DIMENSION / 4u;
+        output[quad] = value;
+        if (quads > 1u) {
+            output[quad + 1u] = value;
+            output[quad + 2u] = value;
+        }
     }
-    if (k < count) {
+    for (; k < count; k++) {
+        let o = (first + k) * FLOOR_DIMENSION;
         let value = f32(first + k);
-        let quad = (first + k) >> 1u;
-        output[quad].x = value;
-        output[quad].y = value;
+        for (var c = 0u; c < FLOOR_DIMENSION; c++) {
+            let i = o + c;
+            switch i & 3u {
+                case 0u: { output[i >> 2u].x = value; }
+                case 1u: { output[i >> 2u].y = value; }
+                case 2u: { output[i >> 2u].z = value; }
+                default: { output[i >> 2u].w = value; }
+            }
+        }
     }
 }

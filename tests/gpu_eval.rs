@@ -727,9 +727,9 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
     // An engine of its own, so that its pipeline count is this test's.
     let engine = &engine_sharing(shared, &EngineOptions::new(), "engine");
     // (degree, dimension, rational, explicit parameters): each tier, the
-    // ends of every tier, and every flag; 2D and 4D in the low tier store
-    // vec4s, and with 70 samples every other 2D curve starts inside one
-    // (its first point written alone, as its tiles' last).
+    // ends of every tier, and every flag; the low tier stores vec4s, and
+    // with 70 samples every other 1D, 2D and 3D curve starts inside one
+    // (its first points written alone, as its tiles' last).
     let shapes = [
         (0, 1, true, false),
         (0, 4, false, true),

@@ -125,8 +125,8 @@ fn random_and_extreme_batches_meet_the_f64_bounds() {
 }
 
 /// Batches of one shape run pipelines specialised to it (the wide tier's
-/// registers above degree 15; vec4 stores for 2D and 4D up to degree 3,
-/// 37 samples putting every other 2D curve's first point inside a vec4):
+/// registers above degree 15; vec4 stores up to degree 3, 37 samples
+/// putting most curves' first point inside a vec4):
 /// within the bounds, as the generic ones.
 #[test]
 fn kernels_specialised_to_one_shape_meet_the_f64_bounds() {

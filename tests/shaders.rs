@@ -130,18 +130,18 @@ fn wide_kernels_composed_for_one_degree_stop_there() {
     }
 }
 
-/// The kernels that store vec4s in pipelines specialised to 2D or 4D (the
-/// low tier's plain evaluation, f32 and f64, and the store floor) validate
-/// so composed, with the bindings of their scalar form and, for
-/// evaluation, the entry point that writes 2D points in pairs; no other
-/// kernel or dimension is composed so.
+/// The kernels that store vec4s in pipelines specialised to one dimension
+/// (the low tier's plain evaluation, f32 and f64, and the store floor)
+/// validate so composed, with the bindings of their scalar form and, for
+/// evaluation, the entry point that writes points in groups; no other
+/// kernel, nor a pipeline for any dimension, is composed so.
 #[test]
 fn vec4_stores_compose_where_pipelines_take_them() {
     let mut vec4_kernels = 0;
     for kernel in Kernel::ALL {
         for dimension in [None, Some(1), Some(2), Some(3), Some(4)] {
             let stores = Stores::for_pipeline(kernel, dimension);
-            let expected = matches!(dimension, Some(2 | 4))
+            let expected = matches!(dimension, Some(1..=4))
                 && match kernel {
                     Kernel::Eval { method, tier } | Kernel::EvalF64 { method, tier } => {
                         method != Method::CompensatedDeCasteljau && tier == Tier::Low
@@ -180,6 +180,7 @@ fn vec4_stores_compose_where_pipelines_take_them() {
                 "{kernel:?}"
             );
             assert!(source.contains("write_jet_pair(w, k, "), "{kernel:?}");
+            assert!(source.contains("write_jet_quad(w, k, "), "{kernel:?}");
             assert!(
                 !compose(kernel).contains("write_jet_pair(w, k, "),
                 "{kernel:?}"

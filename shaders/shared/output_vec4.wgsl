@@ -1,10 +1,11 @@
 // The evaluation kernels' outputs as arrays of vec4s, for pipelines
-// specialised to 2D or 4D curves of the low tier (`gpu::shaders::Stores`),
-// whose kernels are bound by their stores. Lavapipe writes a stored
-// vector in one loop over the invocations of a SIMD group, whatever its
-// width, so a 4D point takes one store and 2D points go out in pairs, one
-// vec4 store each (`write_jet_pair`): a quarter and a half of the stores
-// of shared/output_scalars.wgsl.
+// specialised to curves of one dimension in the low tier
+// (`gpu::shaders::Stores`), whose kernels are bound by their stores.
+// Lavapipe writes a stored vector in one loop over the invocations of a
+// SIMD group, whatever its width, so points go out in whole vec4s: a 4D
+// point each, 2D points in pairs (`write_jet_pair`), 1D and 3D points in
+// fours (`write_jet_quad`), a quarter of the stores of
+// shared/output_scalars.wgsl in 1D, 3D and 4D, half in 2D.
 //
 // Single scalars are written through components named by constants:
 // lavapipe lost values written to dynamically indexed components of
@@ -65,9 +66,9 @@ fn store_scalar(to_derivatives: bool, i: u32, value: real) {
 }
 
 // A point of `dimension` coordinates from output scalar o (a multiple of
-// 4 in 4D, even in 2D). Only the point's own scalars are written, so
-// points never overlap. 1D and 3D points (which these pipelines do not
-// take) would be written a scalar at a time.
+// 4 in 4D, even in 2D), alone: the points before a tile's first whole
+// vec4 and after its last. Only the point's own scalars are written, so
+// points never overlap.
 fn store_point(to_derivatives: bool, o: u32, dimension: u32, value: vec4<real>) {
     switch dimension {
         case 4u: {
@@ -106,5 +107,37 @@ fn write_jet_pair(w: TileWork, k: u32, first: HomogeneousJet, second: Homogeneou
             derivative = vec4<real>(0.0);
         }
         store_quad(true, quad, derivative);
+    }
+}
+
+// Output vec4s quad .. from four consecutive points, d = `dimension`
+// (1 or 3) coordinates each: one vec4 in 1D, three in 3D.
+fn store_four_points(to_derivatives: bool, quad: u32, dimension: u32, a: vec4<real>, b: vec4<real>, c: vec4<real>, d: vec4<real>) {
+    if (dimension == 1u) {
+        store_quad(to_derivatives, quad, vec4<real>(a.x, b.x, c.x, d.x));
+        return;
+    }
+    store_quad(to_derivatives, quad, vec4<real>(a.xyz, b.x));
+    store_quad(to_derivatives, quad + 1u, vec4<real>(b.yz, c.xy));
+    store_quad(to_derivatives, quad + 2u, vec4<real>(c.z, d.xyz));
+}
+
+// Points k .. k + 3 of a 1D or 3D tile, point k at the start of an output
+// vec4 (w.output + k d a multiple of 4): `write_jet`'s values for each.
+fn write_jet_quad(w: TileWork, k: u32, h0: HomogeneousJet, h1: HomogeneousJet, h2: HomogeneousJet, h3: HomogeneousJet) {
+    let a = project_jet(w.rational, h0);
+    let b = project_jet(w.rational, h1);
+    let c = project_jet(w.rational, h2);
+    let d = project_jet(w.rational, h3);
+    let quad = (w.output + k * w.dimension) >> 2u;
+    let s = w.output_scale;
+    store_four_points(false, quad, w.dimension, a.position * s, b.position * s, c.position * s, d.position * s);
+    if (WITH_DERIVATIVES) {
+        if (w.degree == 0u) {
+            let zero = vec4<real>(0.0);
+            store_four_points(true, quad, w.dimension, zero, zero, zero, zero);
+        } else {
+            store_four_points(true, quad, w.dimension, a.derivative * s, b.derivative * s, c.derivative * s, d.derivative * s);
+        }
     }
 }

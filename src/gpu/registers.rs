@@ -401,17 +401,19 @@ fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::f
 /// and writes every point. `tier` names the functions it calls, e.g. for
 /// de Casteljau and `high`: `load_high_degree`, `de_casteljau_high_degree`.
 ///
-/// `in_pairs` (for `shared/output_vec4.wgsl`, see
-/// [`super::shaders::Stores`]): 2D points are evaluated two at a time
-/// and written with one vec4 store each (`write_jet_pair`), the values
-/// and bits of writing them one by one.
+/// `in_groups` (for `shared/output_vec4.wgsl`, see
+/// [`super::shaders::Stores`]): points are evaluated in groups that fill
+/// whole vec4s of the output, two 2D points or four 1D or 3D ones, and
+/// written with one vec4 store a vec4 (`write_jet_pair`,
+/// `write_jet_quad`), the values and bits of writing them one by one;
+/// 4D points are a vec4 each.
 #[must_use]
 pub fn entry_point_source(
     method: Method,
     tier: &str,
     tiles: &str,
     entry: &str,
-    in_pairs: bool,
+    in_groups: bool,
 ) -> String {
     let (prepare, evaluate): (String, fn(&str, &str) -> String) = match method {
         Method::DeCasteljau => (format!("load_{tier}_degree(w)"), |tier, k| {
@@ -429,7 +431,7 @@ pub fn entry_point_source(
             })
         }
     };
-    let paired = if in_pairs {
+    let grouped = if in_groups {
         format!(
             "    if (w.dimension == 2u) {{
         // A tile whose output starts inside a vec4 writes its first point alone.
@@ -438,13 +440,25 @@ pub fn entry_point_source(
             k = 1u;
         }}
         for (; k + 1u < w.count; k += 2u) {{
-            write_jet_pair(w, k, {this}, {next});
+            write_jet_pair(w, k, {p0}, {p1});
+        }}
+    }} else if (w.dimension != 4u) {{
+        // 1D and 3D points one by one up to the first that starts a vec4
+        // (the j-th point starts at w.output + j d), then four at a time.
+        let lead = min(w.count, select((4u - (w.output & 3u)) & 3u, w.output & 3u, w.dimension == 3u));
+        for (; k < lead; k++) {{
+            write_jet(w, k, {p0});
+        }}
+        for (; k + 3u < w.count; k += 4u) {{
+            write_jet_quad(w, k, {p0}, {p1}, {p2}, {p3});
         }}
     }}
 ",
             first = evaluate(tier, "0u"),
-            this = evaluate(tier, "k"),
-            next = evaluate(tier, "k + 1u"),
+            p0 = evaluate(tier, "k"),
+            p1 = evaluate(tier, "k + 1u"),
+            p2 = evaluate(tier, "k + 2u"),
+            p3 = evaluate(tier, "k + 3u"),
         )
     } else {
         String::new()
@@ -462,7 +476,7 @@ fn {entry}(
     let w = tile_work(index);
     let control = {prepare};
     var k = 0u;
-{paired}    for (; k < w.count; k++) {{
+{grouped}    for (; k < w.count; k++) {{
         write_jet(w, k, {single});
     }}
 }}

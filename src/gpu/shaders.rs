@@ -48,21 +48,21 @@ const FLOOR_VEC4: Part = (
 ///
 /// Lavapipe runs one loop over a SIMD group's invocations for each store
 /// instruction, whatever its width, and those loops bound the kernels of
-/// low degree: storing 2D points in pairs and 4D points whole, one vec4
-/// each, ran the store-only floor for 1M 2D curves x 64 in a median of
-/// 111 ms against 161, and the cubic kernels in 172 and 156 ms against
-/// 209 and 204 (de Casteljau, Bernstein; lavapipe on a 2-core AMD EPYC,
-/// side by side).
+/// low degree: storing whole vec4s (two 2D points, four 1D or 3D ones, or
+/// one 4D point each) ran the store-only floor for 1M 2D curves x 64 in a
+/// median of 111 ms against 161, and the cubic kernels in 172 and 156 ms
+/// against 209 and 204 (de Casteljau, Bernstein; lavapipe on a 2-core AMD
+/// EPYC, side by side).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stores {
     /// One store a coordinate (`shared/output_scalars.wgsl`).
     Scalars,
     /// vec4 stores (`shared/output_vec4.wgsl`): for pipelines specialised
-    /// to 2D or 4D curves of the low tier (degrees up to
-    /// [`super::LOW_DEGREE_MAX`]), whose arithmetic is lightest. 1D and
-    /// 3D points would need scalars within vec4s; at degree 7 (the medium
-    /// tier) pairs ran about 12% slower than scalars, side by side, the
-    /// arithmetic outweighing the stores saved.
+    /// to curves of one dimension in the low tier (degrees up to
+    /// [`super::LOW_DEGREE_MAX`]), whose arithmetic is lightest. At degree
+    /// 7 (the medium tier) 2D pairs ran about 12% slower than scalars,
+    /// side by side, the doubled arithmetic code outweighing the stores
+    /// saved; pipelines for any dimension would need scalars within vec4s.
     Vec4,
 }
 
@@ -79,7 +79,7 @@ impl Stores {
             _ => false,
         };
         match dimension {
-            Some(2 | 4) if light => Stores::Vec4,
+            Some(1..=4) if light => Stores::Vec4,
             _ => Stores::Scalars,
         }
     }
