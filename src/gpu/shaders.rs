@@ -49,10 +49,11 @@ const FLOOR_VEC4: Part = (
 /// Lavapipe runs one loop over a SIMD group's invocations for each store
 /// instruction, whatever its width, and those loops bound the kernels of
 /// low degree: storing whole vec4s (two 2D points, four 1D or 3D ones, or
-/// one 4D point each) ran the store-only floor for 1M 2D curves x 64 in a
-/// median of 111 ms against 161, and the cubic kernels in 172 and 156 ms
+/// one 4D point each) ran the store-only floor for 1M 2D curves x 64 in
+/// about 111 ms against 161, and the cubic kernels in 172 and 156 ms
 /// against 209 and 204 (de Casteljau, Bernstein; lavapipe on a 2-core AMD
-/// EPYC, side by side).
+/// EPYC, side by side, the mean of two medians; the README has the
+/// other dimensions).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stores {
     /// One store a coordinate (`shared/output_scalars.wgsl`).
