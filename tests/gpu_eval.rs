@@ -801,6 +801,82 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
     assert_eq!(engine.pipelines_built().expect("pipeline count"), built);
 }
 
+/// The tiers of a chunk are specialised separately, so a low tier of one
+/// shape may follow, in output order, curves of other tiers, dimensions
+/// and odd lengths: its curves' outputs then start at any scalar. The
+/// low tier's vec4 stores must still write exactly its own scalars:
+/// against the kernels for any shape (bit for bit on lavapipe) and the
+/// reference, for every dimension, with odd curves before and between the
+/// low-tier curves (2D ones at odd scalars, 4D ones off multiples of 4).
+#[test]
+fn vec4_stores_write_only_their_own_scalars_after_curves_of_odd_lengths() {
+    use rand::{Rng, SeedableRng};
+    let Some(shared) = engine() else { return };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(0x0dd5);
+    let mut push = |batch: &mut CurveBatch, degree: usize, dimension: usize, samples: u32| {
+        let coords: Vec<f64> = (0..(degree + 1) * dimension)
+            .map(|_| f64::from(rng.random_range(-1.0f32..1.0)))
+            .collect();
+        batch
+            .push_flat(dimension, &coords, None, Sampling::Uniform(samples))
+            .expect("generated curves are valid");
+    };
+    let options = EvalOptions::new()
+        .with_specialise_from_work(0)
+        .with_derivatives(true);
+    for low_dimension in 1..=4 {
+        // Degree-4 curves (the medium tier) of 3, 6 or 9 scalars.
+        for (odd_dimension, odd_samples) in [(1, 3), (3, 1), (2, 3), (3, 3)] {
+            // An engine of its own, whose pipeline count shows that the
+            // low tier was specialised.
+            let engine = &engine_sharing(shared, &EngineOptions::new(), "engine");
+            let mut batch = CurveBatch::new();
+            for k in 0..24u32 {
+                if k % 5 == 0 {
+                    push(&mut batch, 4, odd_dimension, odd_samples);
+                }
+                push(
+                    &mut batch,
+                    3,
+                    low_dimension,
+                    [8, 71, 5, 64, 2, 130][k as usize % 6],
+                );
+            }
+            for method in [Method::DeCasteljau, Method::Bernstein] {
+                let options = options.with_method(method);
+                let generic = engine
+                    .evaluate(&batch, &options.with_specialised_kernels(false))
+                    .expect("generic");
+                let built = engine.pipelines_built().expect("pipeline count");
+                let specialised = engine.evaluate(&batch, &options).expect("specialised");
+                let label = format!(
+                    "{low_dimension}D low tier after {odd_dimension}D x {odd_samples}, {method:?}"
+                );
+                assert!(
+                    engine.pipelines_built().expect("pipeline count") > built,
+                    "{label}: nothing was specialised"
+                );
+                check_against_reference(&batch, &specialised, method);
+                if engine.adapter_info().device_type == wgpu::DeviceType::Cpu {
+                    let bits = |e: &Evaluated<f32>| -> Vec<u32> {
+                        let derivatives = e.derivatives().unwrap_or_default();
+                        e.positions()
+                            .iter()
+                            .chain(derivatives)
+                            .map(|x| x.to_bits())
+                            .collect()
+                    };
+                    assert_eq!(
+                        bits(&specialised),
+                        bits(&generic),
+                        "{label}: specialised vs generic"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// Compensated kernels specialised to one curve shape, of the low tier and of the general one (in registers): each shape's check
 /// (curves of that shape near a root of multiplicity n, against the
 /// compensated bound) passes on llvmpipe, so the shape runs one pipeline

@@ -181,6 +181,7 @@ fn vec4_stores_compose_where_pipelines_take_them() {
             );
             assert!(source.contains("write_jet_pair(w, k, "), "{kernel:?}");
             assert!(source.contains("write_jet_quad(w, k, "), "{kernel:?}");
+            assert!(source.contains("write_jet_vec4(w, k, "), "{kernel:?}");
             assert!(
                 !compose(kernel).contains("write_jet_pair(w, k, "),
                 "{kernel:?}"

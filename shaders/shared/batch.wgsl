@@ -81,7 +81,7 @@ struct Tile {
 @group(0) @binding(5) var<storage, read> binomials: array<real>;
 // Bindings 6 and 7, `positions` and `derivatives`, with the functions that
 // store into them, come from shared/output_scalars.wgsl or, in pipelines
-// specialised to 2D or 4D curves of the low tier, shared/output_vec4.wgsl.
+// specialised to one shape of the low tier, shared/output_vec4.wgsl.
 
 // Set per pipeline: whether C'(t) is written to `derivatives`.
 override WITH_DERIVATIVES: bool = false;

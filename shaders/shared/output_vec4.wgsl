@@ -3,9 +3,11 @@
 // (`gpu::shaders::Stores`), whose kernels are bound by their stores.
 // Lavapipe writes a stored vector in one loop over the invocations of a
 // SIMD group, whatever its width, so points go out in whole vec4s: a 4D
-// point each, 2D points in pairs (`write_jet_pair`), 1D and 3D points in
-// fours (`write_jet_quad`), a quarter of the stores of
-// shared/output_scalars.wgsl in 1D, 3D and 4D, half in 2D.
+// point each (`write_jet_vec4`), 2D points in pairs (`write_jet_pair`),
+// 1D and 3D points in fours (`write_jet_quad`), a quarter of the stores
+// of shared/output_scalars.wgsl in 1D, 3D and 4D, half in 2D. The
+// generated entry points (`gpu::registers::entry_point_source`) group the
+// points of each tile where its output allows.
 //
 // Single scalars are written through components named by constants:
 // lavapipe lost values written to dynamically indexed components of
@@ -20,27 +22,6 @@ fn store_quad(to_derivatives: bool, quad: u32, value: vec4<real>) {
         derivatives[quad] = value;
     } else {
         positions[quad] = value;
-    }
-}
-
-// Output scalars 4 quad + 2 half and the next (half 0 or 1).
-fn store_half(to_derivatives: bool, quad: u32, half: u32, value: vec2<real>) {
-    if (to_derivatives) {
-        if (half == 0u) {
-            derivatives[quad].x = value.x;
-            derivatives[quad].y = value.y;
-        } else {
-            derivatives[quad].z = value.x;
-            derivatives[quad].w = value.y;
-        }
-    } else {
-        if (half == 0u) {
-            positions[quad].x = value.x;
-            positions[quad].y = value.y;
-        } else {
-            positions[quad].z = value.x;
-            positions[quad].w = value.y;
-        }
     }
 }
 
@@ -65,24 +46,17 @@ fn store_scalar(to_derivatives: bool, i: u32, value: real) {
     }
 }
 
-// A point of `dimension` coordinates from output scalar o (a multiple of
-// 4 in 4D, even in 2D), alone: the points before a tile's first whole
-// vec4 and after its last. Only the point's own scalars are written, so
-// points never overlap.
+// A point of `dimension` coordinates from output scalar o, alone: the
+// points before a tile's first whole vec4 and after its last, and every
+// point of a tile whose output is not aligned for its dimension (2D at an
+// odd scalar, 4D off a multiple of 4: a curve of another dimension and an
+// odd length before it in the chunk). A store a coordinate; only the
+// point's own scalars are written, so points never overlap.
 fn store_point(to_derivatives: bool, o: u32, dimension: u32, value: vec4<real>) {
-    switch dimension {
-        case 4u: {
-            store_quad(to_derivatives, o >> 2u, value);
-        }
-        case 2u: {
-            store_half(to_derivatives, o >> 2u, (o >> 1u) & 1u, value.xy);
-        }
-        default: {
-            store_scalar(to_derivatives, o, value.x);
-            if (dimension > 1u) { store_scalar(to_derivatives, o + 1u, value.y); }
-            if (dimension > 2u) { store_scalar(to_derivatives, o + 2u, value.z); }
-        }
-    }
+    store_scalar(to_derivatives, o, value.x);
+    if (dimension > 1u) { store_scalar(to_derivatives, o + 1u, value.y); }
+    if (dimension > 2u) { store_scalar(to_derivatives, o + 2u, value.z); }
+    if (dimension > 3u) { store_scalar(to_derivatives, o + 3u, value.w); }
 }
 
 fn store_position(w: TileWork, k: u32, value: vec4<real>) {
@@ -91,6 +65,21 @@ fn store_position(w: TileWork, k: u32, value: vec4<real>) {
 
 fn store_derivative(w: TileWork, k: u32, value: vec4<real>) {
     store_point(true, w.output + k * w.dimension, w.dimension, value);
+}
+
+// Point k of a 4D tile whose output starts a vec4 (w.output a multiple
+// of 4): `write_jet`'s values, in one vec4 store per output.
+fn write_jet_vec4(w: TileWork, k: u32, h: HomogeneousJet) {
+    let jet = project_jet(w.rational, h);
+    let quad = (w.output >> 2u) + k;
+    store_quad(false, quad, jet.position * w.output_scale);
+    if (WITH_DERIVATIVES) {
+        var derivative = jet.derivative * w.output_scale;
+        if (w.degree == 0u) {
+            derivative = vec4<real>(0.0);
+        }
+        store_quad(true, quad, derivative);
+    }
 }
 
 // Points k and k + 1 of a 2D tile, point k at the start of an output vec4

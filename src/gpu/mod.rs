@@ -326,9 +326,14 @@ impl Engine {
         let device_bytes = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
+        // A multiple of 32, so that the buffers, rounded up to whole
+        // vec4<f64>s (`eval::create_buffer`), stay within the limit (wgpu
+        // reports limits near 2^31 as 2^31 - 4).
         let max_chunk_bytes = options
             .max_chunk_bytes
-            .map_or(device_bytes, |cap| cap.clamp(1024, device_bytes));
+            .map_or(device_bytes, |cap| cap.clamp(1024, device_bytes))
+            / 32
+            * 32;
         let device_workgroups = limits.max_compute_workgroups_per_dimension.max(1);
         let device_features = device.features();
         let max_workgroups_per_dimension = options

@@ -405,8 +405,10 @@ fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::f
 /// [`super::shaders::Stores`]): points are evaluated in groups that fill
 /// whole vec4s of the output, two 2D points or four 1D or 3D ones, and
 /// written with one vec4 store a vec4 (`write_jet_pair`,
-/// `write_jet_quad`), the values and bits of writing them one by one;
-/// 4D points are a vec4 each.
+/// `write_jet_quad`; `write_jet_vec4` for a 4D point), the values and
+/// bits of writing them one by one. A tile whose output cannot be
+/// aligned for its dimension (2D from an odd scalar, 4D off a multiple of
+/// 4) writes its points one by one.
 #[must_use]
 pub fn entry_point_source(
     method: Method,
@@ -433,16 +435,27 @@ pub fn entry_point_source(
     };
     let grouped = if in_groups {
         format!(
-            "    if (w.dimension == 2u) {{
-        // A tile whose output starts inside a vec4 writes its first point alone.
-        if ((w.output & 2u) != 0u) {{
-            write_jet(w, 0u, {first});
-            k = 1u;
+            "    if (w.dimension == 4u) {{
+        // Whole points, where the tile's output is aligned (a curve of
+        // another dimension and an odd length may precede it in the chunk).
+        if ((w.output & 3u) == 0u) {{
+            for (; k < w.count; k++) {{
+                write_jet_vec4(w, k, {p0});
+            }}
         }}
-        for (; k + 1u < w.count; k += 2u) {{
-            write_jet_pair(w, k, {p0}, {p1});
+    }} else if (w.dimension == 2u) {{
+        // Pairs, where the output starts at an even scalar; a tile whose
+        // output starts inside a vec4 writes its first point alone.
+        if ((w.output & 1u) == 0u) {{
+            if ((w.output & 2u) != 0u) {{
+                write_jet(w, 0u, {first});
+                k = 1u;
+            }}
+            for (; k + 1u < w.count; k += 2u) {{
+                write_jet_pair(w, k, {p0}, {p1});
+            }}
         }}
-    }} else if (w.dimension != 4u) {{
+    }} else {{
         // 1D and 3D points one by one up to the first that starts a vec4
         // (the j-th point starts at w.output + j d), then four at a time.
         let lead = min(w.count, select((4u - (w.output & 3u)) & 3u, w.output & 3u, w.dimension == 3u));

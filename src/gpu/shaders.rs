@@ -665,7 +665,7 @@ pub fn compose_for_degree(kernel: Kernel, degree: Option<usize>) -> String {
 
 /// [`compose_for_degree`] with the output stores `stores` (see
 /// [`Stores::for_pipeline`]): the output part, and for [`Stores::Vec4`]
-/// register-tier entry points that write 2D points in pairs.
+/// register-tier entry points that write points in groups of whole vec4s.
 #[must_use]
 pub fn compose_specialised(kernel: Kernel, degree: Option<usize>, stores: Stores) -> String {
     let mut source = String::from("// ---- generated from gpu::shaders::shared_constants ----\n");
