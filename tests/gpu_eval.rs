@@ -764,15 +764,7 @@ fn pipelines_specialised_to_one_shape_match_the_reference() {
             assert_eq!(engine.pipelines_built().expect("pipeline count"), built + 1);
             let (worst, worst_d) = check_against_reference(&batch, &specialised, method);
             check_against_reference(&batch, &generic, method);
-            let bits = |e: &Evaluated<f32>| -> Vec<u32> {
-                let derivatives = e.derivatives().unwrap_or_default();
-                e.positions()
-                    .iter()
-                    .chain(derivatives)
-                    .map(|x| x.to_bits())
-                    .collect()
-            };
-            let (a, b) = (bits(&specialised), bits(&generic));
+            let (a, b) = (jet_bits(&specialised), jet_bits(&generic));
             let same = a.iter().zip(&b).filter(|(x, y)| x == y).count();
             println!(
                 "{shape:?}, {method:?}: worst error/bound {worst:.3} (derivatives {worst_d:.3}); {same} of {} values bit-identical to the generic kernels",
@@ -858,17 +850,9 @@ fn vec4_stores_write_only_their_own_scalars_after_curves_of_odd_lengths() {
                 );
                 check_against_reference(&batch, &specialised, method);
                 if engine.adapter_info().device_type == wgpu::DeviceType::Cpu {
-                    let bits = |e: &Evaluated<f32>| -> Vec<u32> {
-                        let derivatives = e.derivatives().unwrap_or_default();
-                        e.positions()
-                            .iter()
-                            .chain(derivatives)
-                            .map(|x| x.to_bits())
-                            .collect()
-                    };
                     assert_eq!(
-                        bits(&specialised),
-                        bits(&generic),
+                        jet_bits(&specialised),
+                        jet_bits(&generic),
                         "{label}: specialised vs generic"
                     );
                 }
@@ -1096,6 +1080,16 @@ fn capped_engine_and_expected_bits(
         .map(|b| position_bits(&shared.evaluate(b, &options).expect("uncapped")))
         .collect();
     (capped, expected)
+}
+
+/// The bits of every position, then of every derivative.
+fn jet_bits(e: &Evaluated<f32>) -> Vec<u32> {
+    let derivatives = e.derivatives().unwrap_or_default();
+    e.positions()
+        .iter()
+        .chain(derivatives)
+        .map(|x| x.to_bits())
+        .collect()
 }
 
 fn position_bits(e: &Evaluated<f32>) -> Vec<u32> {

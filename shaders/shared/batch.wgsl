@@ -79,9 +79,9 @@ struct Tile {
 @group(0) @binding(3) var<storage, read> params: array<real>;
 @group(0) @binding(4) var<storage, read> tiles: array<Tile>;
 @group(0) @binding(5) var<storage, read> binomials: array<real>;
-// Bindings 6 and 7, `positions` and `derivatives`, with the functions that
-// store into them, come from shared/output_scalars.wgsl or, in pipelines
-// specialised to one shape of the low tier, shared/output_vec4.wgsl.
+// Bindings 6 and 7, `positions` and `derivatives`, with `store_scalar`,
+// come from shared/output_scalars.wgsl or, in pipelines specialised to one
+// shape of the low tier, shared/output_vec4.wgsl.
 
 // Set per pipeline: whether C'(t) is written to `derivatives`.
 override WITH_DERIVATIVES: bool = false;
@@ -278,4 +278,26 @@ fn nest(a: Homogeneous, u: real, b: Homogeneous, s: real) -> Homogeneous {
 // (1 - t) a + t b on both parts, with u = 1 - t computed once by the caller.
 fn blend(a: Homogeneous, b: Homogeneous, t: real, u: real) -> Homogeneous {
     return nest(a, u, b, t);
+}
+
+// A point of `dimension` coordinates from output scalar o, a store a
+// coordinate (`store_scalar`). In vec4 outputs, the points alone: those
+// before a tile's first whole vec4 and after its last, and every point of
+// a tile whose output is not aligned for its dimension (2D at an odd
+// scalar, 4D off a multiple of 4: a curve of another dimension and an odd
+// length before it in the chunk). Only the point's own scalars are
+// written, so points never overlap.
+fn store_point(to_derivatives: bool, o: u32, dimension: u32, value: vec4<real>) {
+    store_scalar(to_derivatives, o, value.x);
+    if (dimension > 1u) { store_scalar(to_derivatives, o + 1u, value.y); }
+    if (dimension > 2u) { store_scalar(to_derivatives, o + 2u, value.z); }
+    if (dimension > 3u) { store_scalar(to_derivatives, o + 3u, value.w); }
+}
+
+fn store_position(w: TileWork, k: u32, value: vec4<real>) {
+    store_point(false, w.output + k * w.dimension, w.dimension, value);
+}
+
+fn store_derivative(w: TileWork, k: u32, value: vec4<real>) {
+    store_point(true, w.output + k * w.dimension, w.dimension, value);
 }

@@ -1,22 +1,15 @@
 // The evaluation kernels' outputs as arrays of scalars: a point of
-// `dimension` coordinates takes one store a coordinate. Every pipeline
-// but those of shared/output_vec4.wgsl.
+// `dimension` coordinates takes one store a coordinate (`store_point` of
+// shared/batch.wgsl). Every pipeline but those of shared/output_vec4.wgsl.
 
 @group(0) @binding(6) var<storage, read_write> positions: array<real>;
 @group(0) @binding(7) var<storage, read_write> derivatives: array<real>;
 
-fn store_position(w: TileWork, k: u32, value: vec4<real>) {
-    let o = w.output + k * w.dimension;
-    positions[o] = value.x;
-    if (w.dimension > 1u) { positions[o + 1u] = value.y; }
-    if (w.dimension > 2u) { positions[o + 2u] = value.z; }
-    if (w.dimension > 3u) { positions[o + 3u] = value.w; }
-}
-
-fn store_derivative(w: TileWork, k: u32, value: vec4<real>) {
-    let o = w.output + k * w.dimension;
-    derivatives[o] = value.x;
-    if (w.dimension > 1u) { derivatives[o + 1u] = value.y; }
-    if (w.dimension > 2u) { derivatives[o + 2u] = value.z; }
-    if (w.dimension > 3u) { derivatives[o + 3u] = value.w; }
+// Output scalar i of `positions`, or of `derivatives`.
+fn store_scalar(to_derivatives: bool, i: u32, value: real) {
+    if (to_derivatives) {
+        derivatives[i] = value;
+    } else {
+        positions[i] = value;
+    }
 }

@@ -46,39 +46,14 @@ fn store_scalar(to_derivatives: bool, i: u32, value: real) {
     }
 }
 
-// A point of `dimension` coordinates from output scalar o, alone: the
-// points before a tile's first whole vec4 and after its last, and every
-// point of a tile whose output is not aligned for its dimension (2D at an
-// odd scalar, 4D off a multiple of 4: a curve of another dimension and an
-// odd length before it in the chunk). A store a coordinate; only the
-// point's own scalars are written, so points never overlap.
-fn store_point(to_derivatives: bool, o: u32, dimension: u32, value: vec4<real>) {
-    store_scalar(to_derivatives, o, value.x);
-    if (dimension > 1u) { store_scalar(to_derivatives, o + 1u, value.y); }
-    if (dimension > 2u) { store_scalar(to_derivatives, o + 2u, value.z); }
-    if (dimension > 3u) { store_scalar(to_derivatives, o + 3u, value.w); }
-}
-
-fn store_position(w: TileWork, k: u32, value: vec4<real>) {
-    store_point(false, w.output + k * w.dimension, w.dimension, value);
-}
-
-fn store_derivative(w: TileWork, k: u32, value: vec4<real>) {
-    store_point(true, w.output + k * w.dimension, w.dimension, value);
-}
-
 // Point k of a 4D tile whose output starts a vec4 (w.output a multiple
 // of 4): `write_jet`'s values, in one vec4 store per output.
 fn write_jet_vec4(w: TileWork, k: u32, h: HomogeneousJet) {
-    let jet = project_jet(w.rational, h);
+    let jet = output_jet(w, h);
     let quad = (w.output >> 2u) + k;
-    store_quad(false, quad, jet.position * w.output_scale);
+    store_quad(false, quad, jet.position);
     if (WITH_DERIVATIVES) {
-        var derivative = jet.derivative * w.output_scale;
-        if (w.degree == 0u) {
-            derivative = vec4<real>(0.0);
-        }
-        store_quad(true, quad, derivative);
+        store_quad(true, quad, jet.derivative);
     }
 }
 
@@ -86,16 +61,12 @@ fn write_jet_vec4(w: TileWork, k: u32, h: HomogeneousJet) {
 // (w.output + 2k a multiple of 4): `write_jet`'s values for each, in one
 // vec4 store per output.
 fn write_jet_pair(w: TileWork, k: u32, first: HomogeneousJet, second: HomogeneousJet) {
-    let a = project_jet(w.rational, first);
-    let b = project_jet(w.rational, second);
+    let a = output_jet(w, first);
+    let b = output_jet(w, second);
     let quad = (w.output + 2u * k) >> 2u;
-    store_quad(false, quad, vec4<real>(a.position.xy, b.position.xy) * w.output_scale);
+    store_quad(false, quad, vec4<real>(a.position.xy, b.position.xy));
     if (WITH_DERIVATIVES) {
-        var derivative = vec4<real>(a.derivative.xy, b.derivative.xy) * w.output_scale;
-        if (w.degree == 0u) {
-            derivative = vec4<real>(0.0);
-        }
-        store_quad(true, quad, derivative);
+        store_quad(true, quad, vec4<real>(a.derivative.xy, b.derivative.xy));
     }
 }
 
@@ -114,19 +85,13 @@ fn store_four_points(to_derivatives: bool, quad: u32, dimension: u32, a: vec4<re
 // Points k .. k + 3 of a 1D or 3D tile, point k at the start of an output
 // vec4 (w.output + k d a multiple of 4): `write_jet`'s values for each.
 fn write_jet_quad(w: TileWork, k: u32, h0: HomogeneousJet, h1: HomogeneousJet, h2: HomogeneousJet, h3: HomogeneousJet) {
-    let a = project_jet(w.rational, h0);
-    let b = project_jet(w.rational, h1);
-    let c = project_jet(w.rational, h2);
-    let d = project_jet(w.rational, h3);
+    let a = output_jet(w, h0);
+    let b = output_jet(w, h1);
+    let c = output_jet(w, h2);
+    let d = output_jet(w, h3);
     let quad = (w.output + k * w.dimension) >> 2u;
-    let s = w.output_scale;
-    store_four_points(false, quad, w.dimension, a.position * s, b.position * s, c.position * s, d.position * s);
+    store_four_points(false, quad, w.dimension, a.position, b.position, c.position, d.position);
     if (WITH_DERIVATIVES) {
-        if (w.degree == 0u) {
-            let zero = vec4<real>(0.0);
-            store_four_points(true, quad, w.dimension, zero, zero, zero, zero);
-        } else {
-            store_four_points(true, quad, w.dimension, a.derivative * s, b.derivative * s, c.derivative * s, d.derivative * s);
-        }
+        store_four_points(true, quad, w.dimension, a.derivative, b.derivative, c.derivative, d.derivative);
     }
 }

@@ -22,16 +22,22 @@ fn project_jet(rational: bool, h: HomogeneousJet) -> Jet {
     return Jet(position, (h.derivative - position * h.weight_derivative) / h.weight);
 }
 
-fn write_jet(w: TileWork, k: u32, h: HomogeneousJet) {
+// What is stored of a jet: R and R' scaled back by w.output_scale, R' +0
+// exactly for a constant curve (with the degree a pipeline constant,
+// compilers may fold (0 - R 0) / W to -0).
+fn output_jet(w: TileWork, h: HomogeneousJet) -> Jet {
     let jet = project_jet(w.rational, h);
-    store_position(w, k, jet.position * w.output_scale);
+    var derivative = jet.derivative * w.output_scale;
+    if (w.degree == 0u) {
+        derivative = vec4<real>(0.0);
+    }
+    return Jet(jet.position * w.output_scale, derivative);
+}
+
+fn write_jet(w: TileWork, k: u32, h: HomogeneousJet) {
+    let jet = output_jet(w, h);
+    store_position(w, k, jet.position);
     if (WITH_DERIVATIVES) {
-        // A constant curve's derivative is +0 exactly: with the degree a
-        // pipeline constant, compilers may fold (0 - R 0) / W to -0.
-        var derivative = jet.derivative * w.output_scale;
-        if (w.degree == 0u) {
-            derivative = vec4<real>(0.0);
-        }
-        store_derivative(w, k, derivative);
+        store_derivative(w, k, jet.derivative);
     }
 }
