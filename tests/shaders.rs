@@ -141,50 +141,71 @@ fn vec4_stores_compose_where_pipelines_take_them() {
     for kernel in Kernel::ALL {
         for dimension in [None, Some(1), Some(2), Some(3), Some(4)] {
             let stores = Stores::for_pipeline(kernel, dimension);
-            let expected = matches!(dimension, Some(1..=4))
-                && match kernel {
-                    Kernel::Eval { method, tier } | Kernel::EvalF64 { method, tier } => {
-                        method != Method::CompensatedDeCasteljau && tier == Tier::Low
-                    }
-                    Kernel::StoreFloor => true,
-                    _ => false,
-                };
-            assert_eq!(stores == Stores::Vec4, expected, "{kernel:?} {dimension:?}");
+            let light = match kernel {
+                Kernel::Eval { method, tier } | Kernel::EvalF64 { method, tier } => {
+                    method != Method::CompensatedDeCasteljau && tier == Tier::Low
+                }
+                Kernel::StoreFloor => true,
+                _ => false,
+            };
+            let expected = match dimension {
+                Some(dimension) if light => Stores::Vec4 { dimension },
+                _ => Stores::Scalars,
+            };
+            assert_eq!(stores, expected, "{kernel:?} {dimension:?}");
         }
-        if Stores::for_pipeline(kernel, Some(2)) != Stores::Vec4 {
+        if Stores::for_pipeline(kernel, Some(2)) == Stores::Scalars {
             continue;
         }
         vec4_kernels += 1;
         let scalars = validate_source(kernel, compose_specialised(kernel, None, Stores::Scalars)).0;
-        let (module, source) =
-            validate_source(kernel, compose_specialised(kernel, Some(3), Stores::Vec4));
-        let bindings = |m: &naga::Module| -> Vec<(u32, Option<String>)> {
-            let mut b: Vec<_> = m
-                .global_variables
+        for dimension in 1..=4 {
+            let stores = Stores::Vec4 { dimension };
+            let (module, source) =
+                validate_source(kernel, compose_specialised(kernel, Some(3), stores));
+            let bindings = |m: &naga::Module| -> Vec<(u32, Option<String>)> {
+                let mut b: Vec<_> = m
+                    .global_variables
+                    .iter()
+                    .filter_map(|(_, v)| Some((v.binding.as_ref()?.binding, v.name.clone())))
+                    .collect();
+                b.sort();
+                b
+            };
+            assert_eq!(bindings(&module), bindings(&scalars), "{kernel:?}");
+            assert!(module
+                .entry_points
                 .iter()
-                .filter_map(|(_, v)| Some((v.binding.as_ref()?.binding, v.name.clone())))
-                .collect();
-            b.sort();
-            b
-        };
-        assert_eq!(bindings(&module), bindings(&scalars), "{kernel:?}");
-        assert!(module
-            .entry_points
-            .iter()
-            .any(|e| e.name == kernel.entry_point()));
-        if kernel == Kernel::StoreFloor {
-            assert!(source.contains("shaders/store_floor_vec4.wgsl"));
-        } else {
+                .any(|e| e.name == kernel.entry_point()));
+            if kernel == Kernel::StoreFloor {
+                assert!(source.contains("shaders/store_floor_vec4.wgsl"));
+                continue;
+            }
             assert!(
                 source.contains("shaders/shared/output_vec4.wgsl"),
                 "{kernel:?}"
             );
-            assert!(source.contains("write_jet_pair(w, k, "), "{kernel:?}");
-            assert!(source.contains("write_jet_quad(w, k, "), "{kernel:?}");
-            assert!(source.contains("write_jet_vec4(w, k, "), "{kernel:?}");
+            // The entry point groups this dimension's points, and no other's.
+            let writer = match dimension {
+                2 => "write_jet_pair(w, k, ",
+                4 => "write_jet_vec4(w, k, ",
+                _ => "write_jet_quad(w, k, ",
+            };
+            for other in [
+                "write_jet_pair(w, k, ",
+                "write_jet_vec4(w, k, ",
+                "write_jet_quad(w, k, ",
+            ] {
+                assert_eq!(
+                    source.contains(other),
+                    other == writer,
+                    "{kernel:?} {dimension}D: {other}"
+                );
+                assert!(!compose(kernel).contains(other), "{kernel:?}");
+            }
             assert!(
-                !compose(kernel).contains("write_jet_pair(w, k, "),
-                "{kernel:?}"
+                source.contains(&format!("w.dimension == {dimension}u")),
+                "{kernel:?} {dimension}D"
             );
         }
     }

@@ -401,10 +401,10 @@ fn write_bernstein(out: &mut String, tier: &RegisterTier, zeros: &str) -> std::f
 /// and writes every point. `tier` names the functions it calls, e.g. for
 /// de Casteljau and `high`: `load_high_degree`, `de_casteljau_high_degree`.
 ///
-/// `in_groups` (for `shared/output_vec4.wgsl`, see
-/// [`super::shaders::Stores`]): points are evaluated in groups that fill
-/// whole vec4s of the output, two 2D points or four 1D or 3D ones, and
-/// written with one vec4 store a vec4 (`write_jet_pair`,
+/// `grouped_dimension` (for `shared/output_vec4.wgsl`, see
+/// [`super::shaders::Stores`]): points of that dimension are evaluated in
+/// groups that fill whole vec4s of the output, two 2D points or four 1D
+/// or 3D ones, and written with one vec4 store a vec4 (`write_jet_pair`,
 /// `write_jet_quad`; `write_jet_vec4` for a 4D point), the values and
 /// bits of writing them one by one. A tile whose output cannot be
 /// aligned for its dimension (2D from an odd scalar, 4D off a multiple of
@@ -415,7 +415,7 @@ pub fn entry_point_source(
     tier: &str,
     tiles: &str,
     entry: &str,
-    in_groups: bool,
+    grouped_dimension: Option<usize>,
 ) -> String {
     let (prepare, evaluate): (String, fn(&str, &str) -> String) = match method {
         Method::DeCasteljau => (format!("load_{tier}_degree(w)"), |tier, k| {
@@ -433,32 +433,43 @@ pub fn entry_point_source(
             })
         }
     };
-    let grouped = if in_groups {
-        format!(
-            "    if (w.dimension == 4u) {{
-        // Whole points, where the tile's output is aligned (a curve of
-        // another dimension and an odd length may precede it in the chunk).
-        if ((w.output & 3u) == 0u) {{
-            for (; k < w.count; k++) {{
-                write_jet_vec4(w, k, {p0});
-            }}
+    let (first, p0, p1, p2, p3) = (
+        evaluate(tier, "0u"),
+        evaluate(tier, "k"),
+        evaluate(tier, "k + 1u"),
+        evaluate(tier, "k + 2u"),
+        evaluate(tier, "k + 3u"),
+    );
+    let grouped = match grouped_dimension {
+        Some(4) => format!(
+            "    // Whole points, where the tile's output is aligned (a curve of
+    // another dimension and an odd length may precede it in the chunk).
+    if (w.dimension == 4u && (w.output & 3u) == 0u) {{
+        for (; k < w.count; k++) {{
+            write_jet_vec4(w, k, {p0});
         }}
-    }} else if (w.dimension == 2u) {{
-        // Pairs, where the output starts at an even scalar; a tile whose
-        // output starts inside a vec4 writes its first point alone.
-        if ((w.output & 1u) == 0u) {{
-            if ((w.output & 2u) != 0u) {{
-                write_jet(w, 0u, {first});
-                k = 1u;
-            }}
-            for (; k + 1u < w.count; k += 2u) {{
-                write_jet_pair(w, k, {p0}, {p1});
-            }}
+    }}
+"
+        ),
+        Some(2) => format!(
+            "    // Pairs, where the output starts at an even scalar; a tile whose
+    // output starts inside a vec4 writes its first point alone.
+    if (w.dimension == 2u && (w.output & 1u) == 0u) {{
+        if ((w.output & 2u) != 0u) {{
+            write_jet(w, 0u, {first});
+            k = 1u;
         }}
-    }} else {{
-        // 1D and 3D points one by one up to the first that starts a vec4
-        // (the j-th point starts at w.output + j d), then four at a time.
-        let lead = min(w.count, select((4u - (w.output & 3u)) & 3u, w.output & 3u, w.dimension == 3u));
+        for (; k + 1u < w.count; k += 2u) {{
+            write_jet_pair(w, k, {p0}, {p1});
+        }}
+    }}
+"
+        ),
+        Some(dimension @ (1 | 3)) => format!(
+            "    // Points one by one up to the first that starts a vec4 (the j-th
+    // point starts at w.output + j d), then four at a time.
+    if (w.dimension == {dimension}u) {{
+        let lead = min(w.count, {lead});
         for (; k < lead; k++) {{
             write_jet(w, k, {p0});
         }}
@@ -467,14 +478,13 @@ pub fn entry_point_source(
         }}
     }}
 ",
-            first = evaluate(tier, "0u"),
-            p0 = evaluate(tier, "k"),
-            p1 = evaluate(tier, "k + 1u"),
-            p2 = evaluate(tier, "k + 2u"),
-            p3 = evaluate(tier, "k + 3u"),
-        )
-    } else {
-        String::new()
+            lead = if dimension == 3 {
+                "w.output & 3u"
+            } else {
+                "(4u - (w.output & 3u)) & 3u"
+            },
+        ),
+        _ => String::new(),
     };
     format!(
         "@compute @workgroup_size(WORKGROUP_SIZE)
@@ -494,6 +504,6 @@ fn {entry}(
     }}
 }}
 ",
-        single = evaluate(tier, "k"),
+        single = p0,
     )
 }

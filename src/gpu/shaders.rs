@@ -64,7 +64,14 @@ pub enum Stores {
     /// 7 (the medium tier) 2D pairs ran about 12% slower than scalars,
     /// side by side, the doubled arithmetic code outweighing the stores
     /// saved; pipelines for any dimension would need scalars within vec4s.
-    Vec4,
+    /// The entry point groups the points of this `dimension` only, so
+    /// that the compiler does not first build, then drop, the groups of
+    /// the others (the first call on 1M cubics, which builds the
+    /// pipeline, measured within the noise either way).
+    Vec4 {
+        /// Coordinates a point (1 to 4).
+        dimension: usize,
+    },
 }
 
 impl Stores {
@@ -80,7 +87,7 @@ impl Stores {
             _ => false,
         };
         match dimension {
-            Some(1..=4) if light => Stores::Vec4,
+            Some(dimension @ 1..=4) if light => Stores::Vec4 { dimension },
             _ => Stores::Scalars,
         }
     }
@@ -684,12 +691,12 @@ pub fn compose_specialised(kernel: Kernel, degree: Option<usize>, stores: Stores
     }
     let output = match (kernel, stores) {
         (Kernel::StoreFloor, Stores::Scalars) => Some(FLOOR_SCALARS),
-        (Kernel::StoreFloor, Stores::Vec4) => Some(FLOOR_VEC4),
+        (Kernel::StoreFloor, Stores::Vec4 { .. }) => Some(FLOOR_VEC4),
         (
             Kernel::Eval { .. } | Kernel::EvalF64 { .. } | Kernel::CompensationSelfTest,
             Stores::Scalars,
         ) => Some(OUTPUT_SCALARS),
-        (Kernel::Eval { .. } | Kernel::EvalF64 { .. }, Stores::Vec4) => Some(OUTPUT_VEC4),
+        (Kernel::Eval { .. } | Kernel::EvalF64 { .. }, Stores::Vec4 { .. }) => Some(OUTPUT_VEC4),
         _ => None,
     };
     for (path, text) in kernel.parts().into_iter().chain(output) {
@@ -730,7 +737,10 @@ pub fn compose_specialised(kernel: Kernel, degree: Option<usize>, stores: Stores
                 name,
                 tiles,
                 kernel.entry_point(),
-                stores == Stores::Vec4,
+                match stores {
+                    Stores::Vec4 { dimension } => Some(dimension),
+                    Stores::Scalars => None,
+                },
             ));
         }
     }
