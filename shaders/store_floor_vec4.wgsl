@@ -9,7 +9,6 @@
 // with a part of a group, written a scalar at a time.
 fn store_floor_tile(first: u32, count: u32) {
     let group = select(4u, 2u, FLOOR_DIMENSION == 2u);
-    let quads = select(1u, FLOOR_DIMENSION, FLOOR_DIMENSION != 2u);
     var k = 0u;
     if (FLOOR_DIMENSION == 4u) {
         for (; k < count; k++) {
@@ -21,7 +20,7 @@ fn store_floor_tile(first: u32, count: u32) {
         let value = vec4<f32>(f32(first + k));
         let quad = (first + k) * FLOOR_DIMENSION / 4u;
         output[quad] = value;
-        if (quads > 1u) {
+        if (FLOOR_DIMENSION == 3u) {
             output[quad + 1u] = value;
             output[quad + 2u] = value;
         }

@@ -532,15 +532,12 @@ impl Engine {
         // lavapipe, and other threads' calls must not wait for it.
         let device = &self.inner.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let degree = shape
-            .filter(|_| kernel.has_derivatives_override())
-            .map(layout::CurveHeader::shape_degree);
+        let curve_shape = shape.filter(|_| kernel.has_derivatives_override());
+        let degree = curve_shape.map(layout::CurveHeader::shape_degree);
         // The store floor's `shape` is its dimension.
         let dimension = match kernel {
             Kernel::StoreFloor => shape.map(|d| d as usize),
-            _ => shape
-                .filter(|_| kernel.has_derivatives_override())
-                .map(layout::CurveHeader::shape_dimension),
+            _ => curve_shape.map(layout::CurveHeader::shape_dimension),
         };
         let stores = Stores::for_pipeline(kernel, dimension);
         let source = compose_specialised(kernel, degree, stores);

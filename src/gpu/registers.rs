@@ -433,8 +433,7 @@ pub fn entry_point_source(
             })
         }
     };
-    let (first, p0, p1, p2, p3) = (
-        evaluate(tier, "0u"),
+    let (p0, p1, p2, p3) = (
         evaluate(tier, "k"),
         evaluate(tier, "k + 1u"),
         evaluate(tier, "k + 2u"),
@@ -456,7 +455,7 @@ pub fn entry_point_source(
     // output starts inside a vec4 writes its first point alone.
     if (w.dimension == 2u && (w.output & 1u) == 0u) {{
         if ((w.output & 2u) != 0u) {{
-            write_jet(w, 0u, {first});
+            write_jet(w, k, {p0});
             k = 1u;
         }}
         for (; k + 1u < w.count; k += 2u) {{

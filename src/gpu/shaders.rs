@@ -43,6 +43,11 @@ const FLOOR_VEC4: Part = (
     include_str!("../../shaders/store_floor_vec4.wgsl"),
 );
 
+const DE_CASTELJAU: Part = (
+    "shared/de_casteljau.wgsl",
+    include_str!("../../shaders/shared/de_casteljau.wgsl"),
+);
+
 /// How a kernel stores its output points: the evaluation kernels and the
 /// store floor have both forms, every other kernel scalars.
 ///
@@ -92,11 +97,6 @@ impl Stores {
         }
     }
 }
-
-const DE_CASTELJAU: Part = (
-    "shared/de_casteljau.wgsl",
-    include_str!("../../shaders/shared/de_casteljau.wgsl"),
-);
 
 /// How a kernel reads one binding of its bind group.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
