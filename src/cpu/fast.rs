@@ -220,7 +220,9 @@ pub fn evaluate_into<S: FastScalar>(
 /// address space first (it maps and unmaps without touching a page).
 fn zeroed<S: FastScalar>(scalars: usize) -> Result<Vec<S>, Error> {
     drop(super::allocate_output::<S>(scalars)?);
-    Ok(vec![S::default(); scalars])
+    let values = vec![S::default(); scalars];
+    super::advise_huge_pages(&values);
+    Ok(values)
 }
 
 /// Checks what the precision `S` limits for curve `i` (a coordinate `S`

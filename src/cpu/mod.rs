@@ -291,5 +291,118 @@ pub(crate) fn allocate_output<S>(scalars: usize) -> Result<Vec<S>, Error> {
             scalars.saturating_mul(std::mem::size_of::<S>())
         ))
     })?;
+    advise_huge_pages(&v);
     Ok(v)
+}
+
+/// The size of a transparent huge page on x86-64 and most aarch64 Linux
+/// kernels; only whole, aligned ones of these are advised.
+#[cfg(target_os = "linux")]
+const HUGE_PAGE_BYTES: usize = 2 << 20;
+
+/// Asks Linux to back the whole 2 MiB pages inside `values`' allocation
+/// with transparent huge pages, before anything touches them.
+///
+/// Why: a bulk output is hundreds of megabytes written once, and in 4 KiB
+/// pages its first-touch page faults cost several times the evaluation
+/// (1M cubics x 64 into a new f32 output: 162 ms with 4 KiB pages, 38 ms
+/// with huge ones, against 21 ms into a reused buffer, on the 2-core
+/// reference machine). The CLI gets the same through glibc's
+/// `glibc.malloc.hugetlb` tunable (see `src/main.rs`), which only a
+/// process's start can set; a library or Python caller gets it here. The
+/// advice changes no value and is skipped where the kernel does not take
+/// it (`never` mode, other systems); in `madvise` mode, the usual
+/// default, it is what turns huge pages on.
+pub(crate) fn advise_huge_pages<S>(values: &Vec<S>) {
+    #[cfg(target_os = "linux")]
+    {
+        let bytes = values.capacity().saturating_mul(std::mem::size_of::<S>());
+        let Some((first, last)) = whole_huge_pages(values.as_ptr() as usize, bytes) else {
+            return;
+        };
+        // SAFETY: [first, last) lies inside the allocation that `values`
+        // owns (`whole_huge_pages`), starts on a page boundary as madvise
+        // requires, and MADV_HUGEPAGE is advice about how to back those
+        // pages: it neither frees nor changes any byte. A refusal (EINVAL
+        // where THP is compiled out) changes nothing, so its result is
+        // not needed.
+        #[allow(unsafe_code)]
+        unsafe {
+            libc::madvise(
+                first as *mut libc::c_void,
+                last - first,
+                libc::MADV_HUGEPAGE,
+            );
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = values;
+}
+
+/// The whole, aligned huge pages `[first, last)` inside the `bytes` that
+/// start at address `start`, if there is one.
+#[cfg(target_os = "linux")]
+fn whole_huge_pages(start: usize, bytes: usize) -> Option<(usize, usize)> {
+    let end = start.checked_add(bytes)?;
+    let first = start.checked_next_multiple_of(HUGE_PAGE_BYTES)?;
+    let last = end - end % HUGE_PAGE_BYTES;
+    (first < last).then_some((first, last))
+}
+
+#[cfg(all(test, target_os = "linux"))]
+mod tests {
+    use super::{whole_huge_pages, HUGE_PAGE_BYTES};
+
+    /// The `VmFlags` of the mapping of this process that holds `address`,
+    /// from `/proc/self/smaps` (a mapping's header line starts with its
+    /// address range, `low-high` in hex; its `VmFlags:` line ends it).
+    fn vm_flags_at(address: usize) -> Option<String> {
+        let smaps = std::fs::read_to_string("/proc/self/smaps").ok()?;
+        let mut inside = false;
+        for line in smaps.lines() {
+            let first = line.split_whitespace().next().unwrap_or("");
+            if let Some((low, high)) = first.split_once('-') {
+                if let (Ok(low), Ok(high)) = (
+                    usize::from_str_radix(low, 16),
+                    usize::from_str_radix(high, 16),
+                ) {
+                    inside = (low..high).contains(&address);
+                    continue;
+                }
+            }
+            if let (true, Some(flags)) = (inside, line.strip_prefix("VmFlags:")) {
+                return Some(flags.trim().to_string());
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_large_output_is_advised_huge_pages_before_it_is_touched() {
+        if !std::path::Path::new("/sys/kernel/mm/transparent_hugepage/enabled").exists() {
+            eprintln!("skipped: this kernel has no transparent huge pages");
+            return;
+        }
+        let output = super::allocate_output::<f32>(4 << 20).expect("16 MiB");
+        let inside = (output.as_ptr() as usize).next_multiple_of(HUGE_PAGE_BYTES);
+        let flags = vm_flags_at(inside).expect("the output's mapping");
+        assert!(
+            flags.split_whitespace().any(|f| f == "hg"),
+            "no huge-page advice on a 16 MiB output: VmFlags {flags}"
+        );
+    }
+
+    #[test]
+    fn only_whole_aligned_huge_pages_inside_the_allocation_are_advised() {
+        const H: usize = HUGE_PAGE_BYTES;
+        // The start rounds up and the end down, to whole 2 MiB pages.
+        assert_eq!(whole_huge_pages(H + 16, 3 * H), Some((2 * H, 4 * H)));
+        assert_eq!(whole_huge_pages(2 * H, 2 * H), Some((2 * H, 4 * H)));
+        // No whole page inside: nothing is advised.
+        assert_eq!(whole_huge_pages(H + 16, 2 * H - 32), None);
+        assert_eq!(whole_huge_pages(2 * H, H - 1), None);
+        assert_eq!(whole_huge_pages(4096, 0), None);
+        // An end past the address space is no range at all.
+        assert_eq!(whole_huge_pages(usize::MAX - 8, 64), None);
+    }
 }
