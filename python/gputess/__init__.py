@@ -758,14 +758,23 @@ def error_bounds(points: Any, params: Any, weights: Any = None, *, kind: str = "
     return pos.reshape(shape), der.reshape(shape)
 
 
-def kernel_parameters(samples: int) -> np.ndarray:
-    """The f32 parameters at which the GPU kernels evaluate ``samples``
-    uniform samples: ``j * fl32(1 / (samples - 1))`` rounded to f32, the
-    last one exactly 1. The fast CPU backend evaluates de Casteljau and
-    Bernstein at ``j / (samples - 1)`` itself (its basis tables are
-    computed in f64; explicit ``params`` likewise as given), and the
-    compensated method at ``j / (samples - 1)`` (or ``params``) rounded to
-    the output precision; the f64 reference at ``j / (samples - 1)``.
-    Pass explicit ``params`` to compare backends at one set of
-    parameters."""
-    return _native.kernel_parameters(_sample_count(samples))
+def kernel_parameters(samples: int, precision: str = "f32") -> np.ndarray:
+    """The parameters at which the GPU kernels of ``precision`` evaluate
+    ``samples`` uniform samples: for ``"f32"``, ``j * fl32(1 / (samples -
+    1))`` rounded to f32 (a float32 array); for ``"f64"`` (the kernels of
+    ``Engine("gpu", precision="f64")``), ``j * fl64(1 / (samples - 1))``
+    rounded to f64 (a float64 array); the last one exactly 1 in both. The
+    fast CPU backend evaluates de Casteljau and Bernstein at ``j /
+    (samples - 1)`` itself (its basis tables are computed in f64; explicit
+    ``params`` likewise as given), and the compensated method at ``j /
+    (samples - 1)`` (or ``params``) rounded to the output precision; the
+    f64 reference at ``j / (samples - 1)``. Pass explicit ``params`` to
+    compare backends at one set of parameters.
+
+    >>> kernel_parameters(4).tolist() == [0.0, float(np.float32(1 / 3)), float(2 * np.float32(1 / 3)), 1.0]
+    True
+    >>> kernel_parameters(4, "f64").tolist() == [0.0, 1 / 3, 2 * (1 / 3), 1.0]
+    True"""
+    if not isinstance(precision, str) or precision not in ("f32", "f64"):
+        raise ValueError(f"precision {precision!r}: expected 'f32' or 'f64'")
+    return _native.kernel_parameters(_sample_count(samples), precision == "f64")

@@ -2,7 +2,7 @@
 ``gputess`` package, which checks shapes and dtypes and calls these with
 flat C-contiguous float64 arrays."""
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -111,4 +111,4 @@ def error_bounds(
     weights: Optional[Flat] = None,
     kind: str = "f32",
 ) -> Tuple[Flat, Flat]: ...
-def kernel_parameters(samples: int) -> npt.NDArray[np.float32]: ...
+def kernel_parameters(samples: int, f64: bool = False) -> Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]: ...

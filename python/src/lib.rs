@@ -1088,16 +1088,31 @@ fn error_bounds(
     Ok((owned(py, positions), owned(py, derivatives)))
 }
 
-/// The parameters at which the f32 kernels (and the fast CPU backend in
-/// f32) evaluate `samples` uniform samples: `j * fl32(1 / (samples - 1))`
-/// rounded to f32, the last one exactly 1.
+/// The parameters at which the f32 kernels evaluate `samples` uniform
+/// samples, `j * fl32(1 / (samples - 1))` rounded to f32, or with `f64`
+/// those of the f64 kernels, `j * fl64(1 / (samples - 1))` rounded to
+/// f64; the last one exactly 1 in both.
 #[pyfunction]
-fn kernel_parameters(py: Python<'_>, samples: u32) -> PyResult<Py<PyAny>> {
-    let mut t: Vec<f32> = Vec::new();
-    t.try_reserve_exact(samples as usize)
-        .map_err(|e| PyMemoryError::new_err(format!("{samples} parameters: {e}")))?;
-    t.extend((0..samples).map(|j| gputess::gpu::kernel_parameter(j, samples)));
-    Ok(owned(py, t))
+#[pyo3(signature = (samples, f64 = false))]
+fn kernel_parameters(py: Python<'_>, samples: u32, f64: bool) -> PyResult<Py<PyAny>> {
+    fn parameters<T: Element>(
+        py: Python<'_>,
+        samples: u32,
+        at: impl Fn(u32) -> T,
+    ) -> PyResult<Py<PyAny>> {
+        let mut t: Vec<T> = Vec::new();
+        t.try_reserve_exact(samples as usize)
+            .map_err(|e| PyMemoryError::new_err(format!("{samples} parameters: {e}")))?;
+        t.extend((0..samples).map(at));
+        Ok(owned(py, t))
+    }
+    if f64 {
+        parameters(py, samples, |j| {
+            gputess::gpu::kernel_parameter_f64(j, samples)
+        })
+    } else {
+        parameters(py, samples, |j| gputess::gpu::kernel_parameter(j, samples))
+    }
 }
 
 /// The extension module.

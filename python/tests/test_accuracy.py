@@ -78,6 +78,31 @@ def test_gpu_f64_kernels_within_the_f64_bounds(gpu, reference):
     assert f32_missed, "the f32 kernels met the f64 bound everywhere"
 
 
+def test_gpu_f64_uniform_samples_at_the_f64_kernel_parameters(reference):
+    """The f64 kernels sample at ``kernel_parameters(n, "f64")``: the
+    reference there is within the f64 bound, and the f32 parameters are
+    not the same points (they differ by up to 2^-23 t; 21 samples, whose
+    step 1/20 no binary float holds exactly)."""
+    try:
+        gpu64 = gputess.Engine("gpu", precision="f64")
+    except ValueError as e:
+        assert "SHADER_F64" in str(e)
+        return
+    t = gputess.kernel_parameters(21, "f64")
+    assert t.dtype == np.float64 and t[0] == 0.0 and t[-1] == 1.0
+    assert np.any(t != gputess.kernel_parameters(21).astype(np.float64))
+    for points, weights in cases(seed=15, groups=8):
+        got = gpu64.evaluate(points, weights, samples=21)
+        exact = reference.evaluate(points, weights, params=t)
+        bound, _ = gputess.error_bounds(points, t, weights, kind="f64")
+        worst_ratio(got, exact, 2 * bound, "f64 uniform samples")
+
+
+def test_kernel_parameters_name_their_precision():
+    with pytest.raises(ValueError, match="precision 'f16'"):
+        gputess.kernel_parameters(4, "f16")
+
+
 def test_cpu_backend_in_f32_and_f64(cpu32, cpu, reference):
     rng = np.random.default_rng(5)
     for points, weights in cases(seed=13, max_degree=40):
