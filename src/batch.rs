@@ -586,7 +586,7 @@ fn check_sampling(sampling: Sampling<'_>) -> Result<u32, CurveError> {
             Err(CurveError::InvalidSampleCount { samples: 0 })
         }
         Sampling::Uniform(n) | Sampling::ArcLength(n) => Ok(n),
-        Sampling::Params([]) => Err(CurveError::InvalidSampleCount { samples: 0 }),
+        Sampling::Params([]) => Err(CurveError::EmptyParams),
         Sampling::Params(params) => {
             if let Some((index, &value)) = params
                 .iter()
@@ -642,7 +642,7 @@ mod tests {
             ),
             (
                 batch.push_points(&[[0.0], [1.0]], None, Sampling::Params(&[])),
-                CurveError::InvalidSampleCount { samples: 0 },
+                CurveError::EmptyParams,
             ),
             (
                 batch.push_flat(2, &[], None, Sampling::Uniform(1)),

@@ -1047,8 +1047,17 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
             "go to NAME.derivatives.npy beside an output NAME.npy; name an output ending in .npy",
         );
     }
+    if std::fs::metadata(&args.output).is_ok_and(|m| m.is_dir()) {
+        return refuse(
+            "--output",
+            &format!(
+                "{} is a directory; name a file ending in .npy",
+                args.output.display()
+            ),
+        );
+    }
     let to_device = args.output == Path::new("-")
-        || std::fs::metadata(&args.output).is_ok_and(|m| !m.is_file() && !m.is_dir());
+        || std::fs::metadata(&args.output).is_ok_and(|m| !m.is_file());
     if !is_npy(&args.output) && !to_device {
         return refuse(
             "--output",
@@ -1262,10 +1271,14 @@ fn write_mesh<S: Scalar + Into<f64>>(
     })])
 }
 
-fn is_npy(output: &Path) -> bool {
-    output
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("npy"))
+/// Whether the file name ends in `.npy` (any case), `.npy` itself included
+/// (`Path::extension` sees no extension in a name that starts with its
+/// only dot).
+fn is_npy(path: &Path) -> bool {
+    path.file_name().is_some_and(|name| {
+        let name = name.as_encoded_bytes();
+        name.len() >= 4 && name[name.len() - 4..].eq_ignore_ascii_case(b".npy")
+    })
 }
 
 /// A `--rows` item, trimmed: an id or a prefix ending in `*` that names a

@@ -99,11 +99,14 @@ pub enum CurveError {
         /// The count given.
         samples: i64,
     },
+    /// Explicit parameters given as an empty list: no sample to evaluate.
+    #[error("has an empty list of parameters; give at least one t in [0, 1], or a sample count")]
+    EmptyParams,
     /// A coordinate that rounds to infinity in f32 (|x| of about 3.4e38
     /// or more): the GPU's f32 output could not hold the curve's end
-    /// points (see `gpu::GPU_MAX_MAGNITUDE`; the f64 kernels take the same
-    /// inputs; the CPU backend takes any finite value).
-    #[error("point {point} has coordinate {value:?}, which rounds to infinity in f32, the GPU's output type (the GPU's f64 kernels keep the same limit); use the CPU backend")]
+    /// points (see `gpu::GPU_MAX_MAGNITUDE`). The f64 kernels take any
+    /// finite coordinate, and so does the CPU backend.
+    #[error("point {point} has coordinate {value:?}, which rounds to infinity in f32, the output type of the GPU's f32 kernels; use f64 output (the GPU's f64 kernels, where the adapter has SHADER_F64, or the CPU backend)")]
     OutOfGpuRange {
         /// Index of the offending point.
         point: usize,
@@ -508,6 +511,20 @@ pub enum Error {
         patch: usize,
         /// What is wrong with it.
         problem: PatchError,
+    },
+    /// A mesh with more vertices, or index entries, than 32-bit indices
+    /// count (`u32::MAX`), whatever memory the host has: a limit of the
+    /// mesh format, so the grid asked for is unusable.
+    #[error("patch {patch}: the mesh reaches {count} {what} at this patch, more than 32-bit indices count ({max}); use a coarser grid")]
+    MeshIndexOverflow {
+        /// The first patch whose vertices (or entries) cross the limit.
+        patch: usize,
+        /// The count up to and including that patch.
+        count: u64,
+        /// `"vertices"` or `"index entries"`.
+        what: &'static str,
+        /// The limit, `u32::MAX`.
+        max: u64,
     },
     /// A mesh would exceed its size cap (or `u32` vertex indices).
     #[error(

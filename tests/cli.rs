@@ -232,6 +232,18 @@ fn bad_input_names_the_curve_and_writes_nothing() {
             "curve 0: asks for 0 samples",
         ),
         (
+            r#"{"samples": 0, "curves": [{"points": [[0], [1]]}]}"#,
+            "malformed JSON at line 1, column 14: the top-level `samples` is 0; it must be from 1",
+        ),
+        (
+            r#"{"samples": -1, "curves": [{"points": [[0], [1]]}]}"#,
+            "the top-level `samples` is -1",
+        ),
+        (
+            r#"{"curves": [{"points": [[0], [1]], "params": []}]}"#,
+            "curve 0: has an empty list of parameters",
+        ),
+        (
             r#"{"curves": [{"points": [], "samples": 3}]}"#,
             "curve 0: has no control points",
         ),
@@ -327,8 +339,16 @@ fn results_past_the_output_type_are_errors_not_numbers() {
         refused(
             &["eval", "-", "--backend", "gpu"],
             Some(input),
-            "curve 0: point 0 has coordinate 1e308, which rounds to infinity in f32",
+            "curve 0: point 0 has coordinate 1e308, which rounds to infinity in f32, the output type of the GPU's f32 kernels; use f64 output",
         );
+        // As the message says, f64 output takes it on the GPU too.
+        if common::engine().is_some_and(|engine| engine.has_f64()) {
+            let json = json_output(
+                &["eval", "-", "--backend", "gpu", "--precision", "f64"],
+                Some(input),
+            );
+            assert_eq!(points_of(&json, 0, "points"), [[1e308], [0.0], [-1e308]]);
+        }
         let input = r#"{"samples": 3, "curves": [{"points": [[3e38], [-3e38]]}]}"#;
         refused(
             &["eval", "-", "--backend", "gpu", "--derivatives"],

@@ -391,6 +391,11 @@ fn unusable_npy_input_is_refused_by_name_and_leaves_nothing() {
         ],
         "NPY input is written as NPY",
     );
+    // A directory is named as one, not as a name without .npy.
+    refused(
+        &["eval", s(&good), "--samples", "4", "-o", s(&dir)],
+        "is a directory; name a file ending in .npy",
+    );
     refused(
         &[
             "eval",
@@ -507,6 +512,11 @@ fn inputs_and_existing_files_are_safe_and_headers_follow_numpy() {
         refused(&args, message);
     };
     run(&with(&["-o", s(&input)]), "is the input");
+    // A file named just `.npy` ends in .npy.
+    let dot_npy = dir.join(".npy");
+    let args = with(&["-o", s(&dot_npy)]);
+    succeeds(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(std::fs::read(&dot_npy).unwrap().starts_with(b"\x93NUMPY"));
     run(
         &with(&["-o", s(&weights), "--weights", s(&weights)]),
         "is the input",

@@ -380,20 +380,23 @@ fn grids_and_caps_are_checked_before_work() {
     }
     // 2^64 vertices: past u32 indices, refused at once.
     match tessellate_uniform(&patches, Grid::square(u32::MAX), u64::MAX) {
-        Err(Error::TooLarge(message)) => {
-            assert!(
-                message.starts_with("patch 0: the mesh reaches"),
-                "{message}"
-            )
-        }
+        Err(Error::MeshIndexOverflow {
+            patch: 0,
+            what: "vertices",
+            max: 4_294_967_295,
+            ..
+        }) => {}
         other => panic!("{other:?}"),
     }
     // 9e8 vertices fit u32 indices, but their 5.4e9 index entries do not
     // fit the u32 counts of a PatchRange.
     match tessellate_uniform(&patches[..1], Grid::square(30_000), u64::MAX) {
-        Err(Error::TooLarge(message)) => {
-            assert!(message.contains("index entries"), "{message}")
-        }
+        Err(Error::MeshIndexOverflow {
+            patch: 0,
+            count: 5_400_000_000,
+            what: "index entries",
+            ..
+        }) => {}
         other => panic!("{other:?}"),
     }
 }

@@ -134,7 +134,28 @@ def _float_array(value: Any, name: str, expected: str) -> np.ndarray:
             + (f" ({what[kind]})" if kind in what else "")
         )
     # Aligned too: the native module reads float64s in place.
-    return np.require(array, dtype=np.float64, requirements=["C_CONTIGUOUS", "ALIGNED"])
+    converted = np.require(array, dtype=np.float64, requirements=["C_CONTIGUOUS", "ALIGNED"])
+    if kind in "iu" and array.dtype.itemsize >= 8:
+        _check_exact_integers(array, converted, name)
+    return converted
+
+
+def _check_exact_integers(integers: np.ndarray, floats: np.ndarray, name: str) -> None:
+    """Refuses 64-bit integers that float64 does not hold exactly (past
+    2^53, those with more than 53 significant bits), naming the first:
+    numpy's cast rounds them without a word."""
+    limit = 2.0**63 if integers.dtype.kind == "i" else 2.0**64
+    # A float at the limit came from a value just below it that rounded up,
+    # and has no integer of this dtype to compare with.
+    in_range = floats.reshape(integers.shape) < limit
+    back = np.where(in_range, floats.reshape(integers.shape), 0.0).astype(integers.dtype)
+    inexact = ~in_range | (back != integers)
+    if inexact.any():
+        index = tuple(int(i) for i in np.argwhere(inexact)[0])
+        raise ValueError(
+            f"{name}: entry {list(index)} is {int(integers[index])}, an integer that float64 "
+            "cannot hold exactly (more than 53 significant bits); pass floats if rounding it is intended"
+        )
 
 
 def _check_rank(array: np.ndarray, rank: int, name: str, expected: str) -> None:
@@ -758,7 +779,7 @@ def error_bounds(points: Any, params: Any, weights: Any = None, *, kind: str = "
     return pos.reshape(shape), der.reshape(shape)
 
 
-def kernel_parameters(samples: int, precision: str = "f32") -> np.ndarray:
+def kernel_parameters(samples: int, precision: str = "f32", *, max_output_bytes: Optional[int] = None) -> np.ndarray:
     """The parameters at which the GPU kernels of ``precision`` evaluate
     ``samples`` uniform samples: for ``"f32"``, ``j * fl32(1 / (samples -
     1))`` rounded to f32 (a float32 array); for ``"f64"`` (the kernels of
@@ -769,7 +790,10 @@ def kernel_parameters(samples: int, precision: str = "f32") -> np.ndarray:
     ``params`` likewise as given), and the compensated method at ``j /
     (samples - 1)`` (or ``params``) rounded to the output precision; the
     f64 reference at ``j / (samples - 1)``. Pass explicit ``params`` to
-    compare backends at one set of parameters.
+    compare backends at one set of parameters. An array over
+    ``max_output_bytes`` (by default the cap of ``evaluate``, half the
+    memory the process can get) raises ``ValueError`` before anything is
+    allocated.
 
     >>> kernel_parameters(4).tolist() == [0.0, float(np.float32(1 / 3)), float(2 * np.float32(1 / 3)), 1.0]
     True
@@ -777,4 +801,8 @@ def kernel_parameters(samples: int, precision: str = "f32") -> np.ndarray:
     True"""
     if not isinstance(precision, str) or precision not in ("f32", "f64"):
         raise ValueError(f"precision {precision!r}: expected 'f32' or 'f64'")
-    return _native.kernel_parameters(_sample_count(samples), precision == "f64")
+    return _native.kernel_parameters(
+        _sample_count(samples),
+        precision == "f64",
+        _optional_integer(max_output_bytes, "max_output_bytes", 0, U64_MAX),
+    )

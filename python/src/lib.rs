@@ -1091,27 +1091,45 @@ fn error_bounds(
 /// The parameters at which the f32 kernels evaluate `samples` uniform
 /// samples, `j * fl32(1 / (samples - 1))` rounded to f32, or with `f64`
 /// those of the f64 kernels, `j * fl64(1 / (samples - 1))` rounded to
-/// f64; the last one exactly 1 in both.
+/// f64; the last one exactly 1 in both. An array over `max_output_bytes`
+/// (by default the evaluations' cap, half the memory the process can get)
+/// raises `ValueError` before anything is allocated.
 #[pyfunction]
-#[pyo3(signature = (samples, f64 = false))]
-fn kernel_parameters(py: Python<'_>, samples: u32, f64: bool) -> PyResult<Py<PyAny>> {
+#[pyo3(signature = (samples, f64 = false, max_output_bytes = None))]
+fn kernel_parameters(
+    py: Python<'_>,
+    samples: u32,
+    f64: bool,
+    max_output_bytes: Option<u64>,
+) -> PyResult<Py<PyAny>> {
     fn parameters<T: Element>(
         py: Python<'_>,
         samples: u32,
+        cap: u64,
         at: impl Fn(u32) -> T,
     ) -> PyResult<Py<PyAny>> {
+        let bytes = u64::from(samples) * std::mem::size_of::<T>() as u64;
+        if bytes > cap {
+            return Err(PyValueError::new_err(format!(
+                "kernel_parameters: {samples} parameters take {bytes} bytes, over the cap of \
+                 {cap} bytes (raise it with max_output_bytes=)"
+            )));
+        }
         let mut t: Vec<T> = Vec::new();
         t.try_reserve_exact(samples as usize)
             .map_err(|e| PyMemoryError::new_err(format!("{samples} parameters: {e}")))?;
         t.extend((0..samples).map(at));
         Ok(owned(py, t))
     }
+    let cap = max_output_bytes.unwrap_or_else(default_max_output_bytes);
     if f64 {
-        parameters(py, samples, |j| {
+        parameters(py, samples, cap, |j| {
             gputess::gpu::kernel_parameter_f64(j, samples)
         })
     } else {
-        parameters(py, samples, |j| gputess::gpu::kernel_parameter(j, samples))
+        parameters(py, samples, cap, |j| {
+            gputess::gpu::kernel_parameter(j, samples)
+        })
     }
 }
 

@@ -72,6 +72,21 @@ def test_safe_dtypes_convert_and_give_the_same_result(engine):
     assert np.array_equal(engine.evaluate(batch().tolist(), samples=9).positions.reshape(expected.shape), expected)
 
 
+def test_integers_float64_cannot_hold_are_refused_by_entry(engine):
+    """int64 and uint64 values past 2^53 with more significant bits than
+    float64 holds would be rounded by numpy's cast without a word."""
+    for dtype, value in ((np.int64, 2**62 + 1), (np.uint64, 2**63 + 1), (np.int64, 2**63 - 1)):
+        points = batch().astype(dtype)
+        points[3, 2, 1] = value
+        with pytest.raises(ValueError, match=rf"points: entry \[3, 2, 1\] is {value}, .*cannot hold exactly"):
+            engine.evaluate(points)
+    with pytest.raises(ValueError, match=r"curve 1: entry \[0, 0\] is 9007199254740993"):
+        engine.evaluate([CUBIC, np.array([[2**53 + 1, 0], [1, 1]], dtype=np.int64)])
+    # Large integers that float64 holds exactly convert.
+    exact = np.array([[[2**62, -(2**63)], [2**53, 3]]], dtype=np.int64)
+    assert np.array_equal(engine.evaluate(exact, samples=2), exact.astype(np.float64))
+
+
 def test_non_contiguous_arrays_are_handled(engine):
     points = batch(6)
     expected = engine.evaluate(points[::2], samples=7)
@@ -185,6 +200,13 @@ def test_gpu_limits_name_the_curve(gpu):
         gpu.evaluate(huge)
 
 
+def test_a_grid_past_32_bit_indices_is_a_value_error(engine):
+    """A limit of the mesh format, not of the host's memory."""
+    patches = np.random.default_rng(2).uniform(-1, 1, (2, 4, 4, 3))
+    with pytest.raises(ValueError, match="patch 0: the mesh reaches 10000200001 vertices .* 32-bit indices"):
+        engine.tessellate(patches, grid=100000)
+
+
 def test_bad_patches(engine):
     with pytest.raises(ValueError, match=r"shape \(patches, degree_u \+ 1, degree_v \+ 1, 3\)"):
         engine.tessellate(np.zeros((2, 4, 4)))
@@ -265,6 +287,16 @@ def test_scalar_arguments_are_checked(engine, call, message):
         call(engine)
 
 
+def test_kernel_parameters_are_capped_before_allocating():
+    assert gputess.kernel_parameters(1000, max_output_bytes=4000).shape == (1000,)
+    with pytest.raises(ValueError, match="1000 parameters take 4000 bytes, over the cap of 3999 bytes"):
+        gputess.kernel_parameters(1000, max_output_bytes=3999)
+    with pytest.raises(ValueError, match="1000 parameters take 8000 bytes, over the cap of 7999 bytes"):
+        gputess.kernel_parameters(1000, "f64", max_output_bytes=7999)
+    with pytest.raises(ValueError, match="max_output_bytes"):
+        gputess.kernel_parameters(10, max_output_bytes=-1)
+
+
 def test_precision_messages_speak_python():
     with pytest.raises(ValueError, match=r'Engine\(backend="cpu", precision="f32"\)'):
         gputess.Engine("cpu-reference", precision="f32")
@@ -282,7 +314,7 @@ def test_allocations_past_the_memory_raise_memory_error(tmp_path):
         "import resource, numpy as np, gputess\n"
         "resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))\n"
         "e = gputess.Engine('cpu')\n"
-        "calls = [lambda: gputess.kernel_parameters(2**32 - 1),\n"
+        "calls = [lambda: gputess.kernel_parameters(2**32 - 1, max_output_bytes=2**62),\n"
         "         lambda: gputess.error_bounds(np.zeros((4000, 4, 4)), np.linspace(0, 1, 100000)),\n"
         "         lambda: e.evaluate(np.zeros((1, 4, 4)), samples=2**32 - 1, max_output_bytes=2**62)]\n"
         "for k, call in enumerate(calls):\n"

@@ -529,7 +529,15 @@ impl<'de> Visitor<'de> for DocumentSeed<'_> {
             match key.0.as_str() {
                 "samples" if !seen_samples => {
                     seen_samples = true;
-                    self.0.top_samples = map.next_value::<Option<SampleCount>>()?.map(|c| c.0);
+                    let top = map.next_value::<Option<SampleCount>>()?.map(|c| c.0);
+                    // The document's own count, not any curve's: refused
+                    // here, where the parser can say where it is.
+                    if let Some(n) = top.filter(|&n| u32::try_from(n).map_or(true, |n| n == 0)) {
+                        return Err(de::Error::custom(format!(
+                            "the top-level `samples` is {n}; it must be from 1 to 4294967295 (1 sample means t = 0)"
+                        )));
+                    }
+                    self.0.top_samples = top;
                 }
                 "curves" if !seen_curves => {
                     seen_curves = true;
@@ -1098,7 +1106,7 @@ fn typed_curve(kind: Kind, coords: &[f64], f: &CurveFields) -> Result<TypedCurve
 
 fn check_params(params: &[f64]) -> Result<(), CurveError> {
     if params.is_empty() {
-        return Err(CurveError::InvalidSampleCount { samples: 0 });
+        return Err(CurveError::EmptyParams);
     }
     match params
         .iter()
@@ -1403,7 +1411,7 @@ mod tests {
         );
         assert_eq!(
             case(r#"{"points": [[0], [1]], "params": []}"#),
-            (1, CurveError::InvalidSampleCount { samples: 0 })
+            (1, CurveError::EmptyParams)
         );
         assert_eq!(
             case(r#"{"points": [[0], [1]], "samples": 0}"#),

@@ -1113,6 +1113,10 @@ fn in_item(e: Error, item: &str) -> Error {
             item: item.to_string(),
             reason: format!("too large: {reason}"),
         },
+        Error::MeshIndexOverflow { .. } => Error::InvalidScene {
+            item: item.to_string(),
+            reason: e.to_string(),
+        },
         Error::MeshTooLarge { patch, bytes, cap } => Error::InvalidScene {
             item: item.to_string(),
             reason: format!(

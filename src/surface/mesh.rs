@@ -173,16 +173,16 @@ pub(crate) fn check_mesh_sizes(
     for (k, (patch_vertices, patch_entries)) in sizes.enumerate() {
         vertices = vertices.saturating_add(patch_vertices);
         entries = entries.saturating_add(patch_entries);
-        if vertices > MAX_VERTICES {
-            return Err(Error::TooLarge(format!(
-                "patch {k}: the mesh reaches {vertices} vertices at this patch, more than u32 indices address ({MAX_VERTICES}); use a coarser grid"
-            )));
-        }
         // `PatchRange` counts index entries in u32 too.
-        if entries > MAX_VERTICES {
-            return Err(Error::TooLarge(format!(
-                "patch {k}: the mesh reaches {entries} index entries at this patch, more than a u32 counts ({MAX_VERTICES}); use a coarser grid"
-            )));
+        for (count, what) in [(vertices, "vertices"), (entries, "index entries")] {
+            if count > MAX_VERTICES {
+                return Err(Error::MeshIndexOverflow {
+                    patch: k,
+                    count,
+                    what,
+                    max: MAX_VERTICES,
+                });
+            }
         }
         bytes = bytes
             .saturating_add(patch_vertices.saturating_mul(vertex_bytes))
