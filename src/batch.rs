@@ -407,11 +407,15 @@ impl CurveBatch {
                 );
                 let params = match table {
                     Ok(table) => table.equal_length_params(n as usize),
-                    // The default accuracy is always valid; uniform
-                    // parameters keep this arm total.
-                    Err(_) => (0..n as usize)
-                        .map(|j| uniform_parameter(j, n as usize))
-                        .collect(),
+                    // The default accuracy is always valid: what fails is
+                    // the curve (a speed peak too narrow to integrate).
+                    Err(e) => {
+                        self.coords.truncate(start);
+                        if let Some(offset) = weight_offset {
+                            self.weights.truncate(offset);
+                        }
+                        return Err(e.at_curve(index));
+                    }
                 };
                 let offset = self.params.len();
                 self.params.extend_from_slice(&params);

@@ -745,7 +745,9 @@ fn run_arclength(args: &ArclengthArgs) -> Result<(), Error> {
             .into_iter()
             .map(f64::from)
             .collect(),
-        None => cpu::arc_lengths(&parsed.batch, args.accuracy)?,
+        None => {
+            cpu::arc_lengths(&parsed.batch, args.accuracy).map_err(|e| parsed.group_error(e))?
+        }
     };
     let lengths: Vec<f64> = parsed
         .groups
@@ -755,6 +757,30 @@ fn run_arclength(args: &ArclengthArgs) -> Result<(), Error> {
             _ => pieces[g.pieces.clone()].iter().sum(),
         })
         .collect();
+    // A spline's pieces, or a closed form (a circle of radius 1e308), can
+    // each be finite and still sum past the output type: an error, where
+    // JSON would print `null`.
+    let output = if engine.is_some() { "f32" } else { "f64" };
+    let limit = if engine.is_some() {
+        f64::from(f32::MAX)
+    } else {
+        f64::MAX
+    };
+    if let Some((curve, &value)) = lengths
+        .iter()
+        .enumerate()
+        .find(|(_, l)| l.is_nan() || l.abs() > limit)
+    {
+        return Err(Error::curve(
+            curve,
+            gputess::CurveError::ResultOutOfRange {
+                quantity: "arc length",
+                value,
+                output,
+                hint: "",
+            },
+        ));
+    }
     let mut out = std::io::stdout().lock();
     let text = serde_json::json!({ "lengths": lengths }).to_string();
     writeln!(out, "{text}").map_err(|e| io_error("-", &e))

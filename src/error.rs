@@ -99,6 +99,20 @@ pub enum CurveError {
         /// The count given.
         samples: i64,
     },
+    /// A rational curve whose speed peaks in a stretch of `t` too narrow
+    /// for the adaptive quadrature to resolve (see
+    /// [`crate::curve::arclength::ArcLengthTable::new`]).
+    #[error("its arc length cannot be integrated to the accuracy asked: between t = {from:e} and t = {to:e} the speed peaks too narrowly for f64 parameters to resolve (the integral found there is {integral:e}, the chord {chord:e}); weights spanning a very large ratio do this")]
+    ArcLengthUnresolved {
+        /// Start of the unresolved interval.
+        from: f64,
+        /// Its end.
+        to: f64,
+        /// The quadrature's value on it.
+        integral: f64,
+        /// The chord, a lower bound of the true length on it.
+        chord: f64,
+    },
     /// Explicit parameters given as an empty list: no sample to evaluate.
     #[error("has an empty list of parameters; give at least one t in [0, 1], or a sample count")]
     EmptyParams,
@@ -670,6 +684,15 @@ impl Error {
     /// Wraps a [`CurveError`] with the index of the curve it concerns.
     pub fn curve(curve: usize, problem: CurveError) -> Self {
         Error::InvalidCurve { curve, problem }
+    }
+
+    /// The error of a one-curve function, reported for curve `curve` of a
+    /// batch (other errors unchanged).
+    pub(crate) fn at_curve(self, curve: usize) -> Self {
+        match self {
+            Error::InvalidCurve { problem, .. } => Error::curve(curve, problem),
+            other => other,
+        }
     }
 
     pub(crate) fn io(path: impl fmt::Display, err: impl fmt::Display) -> Self {

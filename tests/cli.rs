@@ -1603,3 +1603,27 @@ fn eval_backends_and_precisions() {
         assert!(auto.contains("DeviceType::Cpu"), "{text}");
     }
 }
+
+/// Lengths that the output type cannot hold, or that the quadrature
+/// cannot resolve, are errors naming the document's curve, never `null`
+/// or a wrong number.
+#[test]
+fn arc_lengths_past_the_output_or_unresolvable_are_errors() {
+    let huge = r#"{"curves": [{"points": [[0, 0], [1, 0]]}, {"type": "circle", "center": [0, 0], "radius": 1e308}]}"#;
+    refused(
+        &["arclength", "-", "--backend", "cpu"],
+        Some(huge),
+        "curve 1: its arc length (inf) is outside the range of f64",
+    );
+    let squeezed = r#"{"curves": [{"points": [[0, 0], [1, 0]]}, {"points": [[0, 0], [1, 1], [2, 0]], "weights": [1, 1e20, 1]}]}"#;
+    refused(
+        &["arclength", "-", "--backend", "cpu"],
+        Some(squeezed),
+        "curve 1: its arc length cannot be integrated to the accuracy asked",
+    );
+    // Weights 1e10 apart, which the rules used to step over (1.41 for 2.83).
+    let far = r#"{"curves": [{"points": [[0, 0], [1, 1], [2, 0]], "weights": [1, 1e10, 1]}]}"#;
+    let json = json_output(&["arclength", "-", "--backend", "cpu"], Some(far));
+    let length = json["lengths"][0].as_f64().unwrap();
+    assert!((length - 8f64.sqrt()).abs() < 1e-8, "{length}");
+}

@@ -212,14 +212,17 @@ pub fn evaluate_into<S: FastScalar>(
 /// A zero-filled output array, or [`Error::TooLarge`] where the process
 /// cannot get the memory.
 ///
-/// Zeroed memory comes straight from the operating system, untouched, so
-/// the evaluation's parallel writes are the first to touch it; an
-/// allocation that filled it here would fault every page on one thread.
-/// Rust's zeroed allocation aborts on failure instead of returning an
-/// error, so an ordinary fallible allocation of the same size probes the
-/// address space first (it maps and unmaps without touching a page).
+/// A large zeroed allocation (past glibc's mmap threshold, 32 MiB at
+/// most) comes straight from the operating system, untouched, so the
+/// advice for huge pages comes before any fault and the evaluation's
+/// parallel writes are the first to touch it; an allocation that filled
+/// it here would fault every page on one thread. (A smaller one may be
+/// cleared by the allocator first; it is small.) Rust's zeroed allocation
+/// aborts on failure instead of returning an error, so an ordinary
+/// fallible allocation of the same size probes the address space first
+/// (it maps and unmaps without touching a page).
 fn zeroed<S: FastScalar>(scalars: usize) -> Result<Vec<S>, Error> {
-    drop(super::allocate_output::<S>(scalars)?);
+    drop(super::reserve_output::<S>(scalars)?);
     let values = vec![S::default(); scalars];
     super::advise_huge_pages(&values);
     Ok(values)

@@ -81,7 +81,8 @@ pub fn arc_lengths(batch: &CurveBatch, accuracy: f64) -> Result<Vec<f64>, Error>
     crate::curve::arclength::check_accuracy(accuracy)?;
     (0..batch.len())
         .map(|i| {
-            let length = crate::curve::arclength::arc_length(batch.curve(i), accuracy)?;
+            let length = crate::curve::arclength::arc_length(batch.curve(i), accuracy)
+                .map_err(|e| e.at_curve(i))?;
             if length.is_finite() {
                 Ok(length)
             } else {
@@ -281,9 +282,18 @@ pub(crate) fn check_output_lengths<S>(
     Ok(())
 }
 
-/// An empty vector with room for `scalars` values, or an error naming the
-/// size when the host cannot provide it.
+/// An empty vector with room for `scalars` values, its whole huge pages
+/// advised ([`advise_huge_pages`]), or an error naming the size when the
+/// host cannot provide it.
 pub(crate) fn allocate_output<S>(scalars: usize) -> Result<Vec<S>, Error> {
+    let v = reserve_output(scalars)?;
+    advise_huge_pages(&v);
+    Ok(v)
+}
+
+/// [`allocate_output`] without the advice: for a probe of the address
+/// space that is freed at once.
+pub(crate) fn reserve_output<S>(scalars: usize) -> Result<Vec<S>, Error> {
     let mut v = Vec::new();
     v.try_reserve_exact(scalars).map_err(|_| {
         Error::TooLarge(format!(
@@ -291,12 +301,13 @@ pub(crate) fn allocate_output<S>(scalars: usize) -> Result<Vec<S>, Error> {
             scalars.saturating_mul(std::mem::size_of::<S>())
         ))
     })?;
-    advise_huge_pages(&v);
     Ok(v)
 }
 
-/// The size of a transparent huge page on x86-64 and most aarch64 Linux
-/// kernels; only whole, aligned ones of these are advised.
+/// The size of a transparent huge page on x86-64 and on aarch64 kernels
+/// with 4 KiB base pages; only whole, aligned ones of these are advised.
+/// (With 16 or 64 KiB base pages a huge page is 32 or 512 MiB, and the
+/// advice, though harmless, backs fewer of them.)
 #[cfg(target_os = "linux")]
 const HUGE_PAGE_BYTES: usize = 2 << 20;
 

@@ -23,16 +23,83 @@ use super::bezier::{BezierView, Lanes};
 use crate::error::Error;
 use crate::scale::{largest_exponent, scale_by_power_of_two};
 
-/// An interval to integrate: `(a, b, depth, its value and error estimate if known)`.
-type Interval = (f64, f64, u32, Option<(f64, f64)>);
+/// One interval of [`ArcLengthTable::new`]'s quadrature.
+#[derive(Debug, Clone, Copy)]
+struct Piece {
+    a: f64,
+    b: f64,
+    depth: u32,
+    /// The Kronrod value and its error estimate.
+    k: f64,
+    error: f64,
+    /// The chord `|C(b) - C(a)|` (rational curves; 0 otherwise).
+    chord: f64,
+    /// Below the chord even with its error estimate and rounding added:
+    /// a peak of the speed between the nodes.
+    short: bool,
+    /// What it adds to the errors' sum: its estimate, or what it surely
+    /// misses of its chord, whichever is larger.
+    priority: f64,
+    /// Whether halving can improve it: not at [`MAX_DEPTH`], and short or
+    /// above a few ulps of its own value (below, no split helps, and a
+    /// budget under f64's resolution would otherwise split forever).
+    splittable: bool,
+}
+
+impl Piece {
+    fn measure(speed: &mut Speed, a: f64, b: f64, depth: u32, known: Option<(f64, f64)>) -> Piece {
+        let (k, error) = known.unwrap_or_else(|| speed.kronrod(a, b));
+        let chord = speed.rational_chord(a, b);
+        // Both sides carry rounding: the chord's points (absolute,
+        // `chord_rounding`), and the speed's values in the rule
+        // (relative, a few ulps a level of de Casteljau's triangle).
+        let rounding = speed.chord_rounding + speed.speed_rounding * (k.abs() + chord);
+        let deficit = chord - (k + rounding);
+        let short = deficit > error;
+        let resolved = error <= 16.0 * f64::EPSILON * k.abs();
+        Piece {
+            a,
+            b,
+            depth,
+            k,
+            error,
+            chord,
+            short,
+            priority: error.max(deficit),
+            splittable: depth < MAX_DEPTH && (short || !resolved),
+        }
+    }
+}
+
+/// A splittable piece in the queue: its priority and its index.
+struct Queued(f64, usize);
+
+impl PartialEq for Queued {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.total_cmp(&other.0).is_eq()
+    }
+}
+impl Eq for Queued {}
+impl PartialOrd for Queued {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Queued {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
 
 /// The relative accuracy used when none is given: `1e-12`.
 pub const DEFAULT_ACCURACY: f64 = 1e-12;
 
 /// Halvings of `[0, 1]` after which an interval is accepted whatever its
-/// estimate (an interval of `2^-40`: only a cusp, where the speed has a
-/// kink, gets near it).
-const MAX_DEPTH: u32 = 40;
+/// estimate (an interval of `2^-60`: a cusp, where the speed has a kink,
+/// or the peak of a rational curve whose weights span a ratio of about
+/// 10^15, next to `t = 0`; next to `t = 1`, f64 parameters stop halving
+/// at `2^-53`).
+const MAX_DEPTH: u32 = 60;
 
 /// Intervals after which every remaining one is accepted as it is (its
 /// estimate still counts in [`ArcLengthTable::error_estimate`]): rounding
@@ -111,6 +178,13 @@ pub(crate) struct Speed {
     scratch: Vec<[f64; 4]>,
     /// Lengths of the scaled curve are multiplied by `2^exponent`.
     exponent: i32,
+    /// A bound on the rounding error of [`Speed::rational_chord`]: its two
+    /// points are convex combinations (positive weights) of the control
+    /// points, each within `(3n + 2) eps max_i |P_i - P_0|` of exact.
+    chord_rounding: f64,
+    /// A relative bound on the rounding of [`Speed::at`] and of a rule's
+    /// sum of its values: `16 (n + 2) eps`.
+    speed_rounding: f64,
 }
 
 impl Speed {
@@ -138,6 +212,8 @@ impl Speed {
             power: None,
             scratch: Vec::with_capacity(n + 1),
             exponent,
+            chord_rounding: 0.0,
+            speed_rounding: 16.0 * (n + 2) as f64 * f64::EPSILON,
         };
         if curve.is_rational() {
             let points = (0..=n)
@@ -151,6 +227,10 @@ impl Speed {
                     h
                 })
                 .collect();
+            let extent = (0..=n)
+                .map(|i| (0..d).map(|c| scaled(i, c).powi(2)).sum::<f64>().sqrt())
+                .fold(0.0, f64::max);
+            speed.chord_rounding = 2.0 * (3 * n + 2) as f64 * f64::EPSILON * extent;
             speed.homogeneous = Some(points);
         } else {
             speed.hodograph = (0..n)
@@ -185,7 +265,12 @@ impl Speed {
 
     /// `|C'(t)|` of the scaled curve.
     pub(crate) fn at(&mut self, t: f64) -> f64 {
-        let s = 1.0 - t;
+        self.at_pair(t, 1.0 - t)
+    }
+
+    /// `|C'(t)|` with `s = 1 - t` given: near `t = 1`, where f64 spaces
+    /// `t` 1.1e-16 apart, a parameter known as `s` keeps its digits.
+    fn at_pair(&mut self, t: f64, s: f64) -> f64 {
         let d = self.dimension;
         match &self.homogeneous {
             None => {
@@ -229,18 +314,59 @@ impl Speed {
                         }
                     }
                 }
-                // Level 1: N = (1-t) b0 + t b1, N' = n (b1 - b0).
+                // Level 1: b0 = (w0 Q0, w0), b1 = (w1 Q1, w1) and
+                // C = ((1-t) w0 Q0 + t w1 Q1) / w, w = (1-t) w0 + t w1, so
+                // C' = n w0 w1 (Q1 - Q0) / w^2. The textbook
+                // (n (b1 - b0) - C N'_w) / w cancels where the weights are
+                // far apart: at a ratio of 1e10 its speed was noisy in the
+                // twelfth digit, and the noise used up the intervals.
                 let (b0, b1) = (self.work[0], self.work[1]);
                 let w = s * b0[4] + t * b1[4];
-                let w1 = n as f64 * (b1[4] - b0[4]);
+                let factor = n as f64 * (b0[4] / w) * (b1[4] / w);
                 let mut sum = 0.0;
                 for c in 0..d {
-                    let p = (s * b0[c] + t * b1[c]) / w;
-                    let dp = (n as f64 * (b1[c] - b0[c]) - p * w1) / w;
-                    sum += dp * dp;
+                    let dq = b1[c] / b1[4] - b0[c] / b0[4];
+                    sum += dq * dq;
                 }
-                sum.sqrt()
+                factor * sum.sqrt()
             }
+        }
+    }
+
+    /// The point at `t` of the scaled rational curve (in the units of
+    /// [`Speed::at`]), or `None` for a polynomial curve, whose speed has no
+    /// narrow peaks that the quadrature could step over.
+    fn rational_position(&mut self, t: f64) -> Option<[f64; 4]> {
+        let points = self.homogeneous.as_ref()?;
+        let s = 1.0 - t;
+        self.work.clear();
+        self.work.extend_from_slice(points);
+        for level in (1..self.work.len()).rev() {
+            for i in 0..level {
+                for c in 0..5 {
+                    self.work[i][c] = s * self.work[i][c] + t * self.work[i + 1][c];
+                }
+            }
+        }
+        let h = self.work[0];
+        let mut p = [0.0; 4];
+        for (c, slot) in p.iter_mut().enumerate().take(self.dimension) {
+            *slot = h[c] / h[4];
+        }
+        Some(p)
+    }
+
+    /// The chord `|C(b) - C(a)|` of the scaled rational curve, a lower
+    /// bound of its length on `[a, b]`; 0 for a polynomial curve.
+    fn rational_chord(&mut self, a: f64, b: f64) -> f64 {
+        match (self.rational_position(a), self.rational_position(b)) {
+            (Some(p), Some(q)) => p
+                .iter()
+                .zip(q)
+                .map(|(x, y)| (y - x) * (y - x))
+                .sum::<f64>()
+                .sqrt(),
+            _ => 0.0,
         }
     }
 
@@ -280,13 +406,26 @@ impl Speed {
     /// value is far more accurate than that).
     fn kronrod(&mut self, a: f64, b: f64) -> (f64, f64) {
         let half = 0.5 * (b - a);
-        let mid = 0.5 * (a + b);
         let mut values = [0.0; 15];
-        values[14] = self.at(mid);
-        for j in 0..7 {
-            let x = half * KRONROD_NODES[j];
-            values[2 * j] = self.at(mid - x);
-            values[2 * j + 1] = self.at(mid + x);
+        if a >= 0.5 {
+            // The nodes placed in s = 1 - t (exact here, by Sterbenz's
+            // lemma), where a peak of the speed next to t = 1 is resolved
+            // as finely as one next to t = 0.
+            let mid = 0.5 * ((1.0 - b) + (1.0 - a));
+            values[14] = self.at_pair(1.0 - mid, mid);
+            for j in 0..7 {
+                let x = half * KRONROD_NODES[j];
+                values[2 * j] = self.at_pair(1.0 - (mid + x), mid + x);
+                values[2 * j + 1] = self.at_pair(1.0 - (mid - x), mid - x);
+            }
+        } else {
+            let mid = 0.5 * (a + b);
+            values[14] = self.at(mid);
+            for j in 0..7 {
+                let x = half * KRONROD_NODES[j];
+                values[2 * j] = self.at(mid - x);
+                values[2 * j + 1] = self.at(mid + x);
+            }
         }
         let mut k = KRONROD_WEIGHTS[7] * values[14];
         let mut g = GAUSS_7_WEIGHTS[3] * values[14];
@@ -330,8 +469,19 @@ pub struct ArcLengthTable {
 impl ArcLengthTable {
     /// Integrates `curve`'s speed to the relative `accuracy`.
     ///
+    /// A rational curve's length on each interval must also reach its
+    /// chord `|C(b) - C(a)|` (a lower bound): weights far apart squeeze
+    /// most of the curve into a short stretch of `t`, a peak of the speed
+    /// that both quadrature rules can step over and agree on nothing, and
+    /// such an interval is split until the peak is found.
+    ///
     /// # Errors
-    /// [`Error::InvalidOption`] for an accuracy outside `(0, 1)`.
+    /// [`Error::InvalidOption`] for an accuracy outside `(0, 1)`;
+    /// [`Error::InvalidCurve`] (as curve 0) with
+    /// [`crate::CurveError::ArcLengthUnresolved`] where such a peak is
+    /// narrower than the halvings can reach (weights spanning a ratio of
+    /// about 10^12 or more, or a peak next to `t = 1`, where f64 parameters
+    /// are 1.1e-16 apart).
     pub fn new(curve: BezierView<'_>, accuracy: f64) -> Result<Self, Error> {
         check_accuracy(accuracy)?;
         let mut speed = Speed::new(curve);
@@ -341,46 +491,97 @@ impl ArcLengthTable {
         // the chord, a lower bound) stands in for it.
         let scale = speed.unscale(1.0);
         let budget = accuracy * whole.max(chord / scale).max(f64::MIN_POSITIVE);
-        let mut knots = vec![0.0];
-        let mut cumulative = vec![0.0];
-        let mut error_estimate = 0.0;
-        let mut evaluations = 0u32;
-        // Depth-first, left interval first, so that knots come out sorted.
-        // Intervals start at the speed's kinks, where both rules can agree
-        // and still be wrong.
+        // Globally adaptive: the interval whose error is largest is split
+        // next, until the errors sum to within the budget, so that a peak
+        // of the speed (a short stretch of t holding much of the length)
+        // gets the intervals it needs and smooth stretches few. Intervals
+        // start at the speed's kinks, where both rules can agree and
+        // still be wrong.
         let breaks = speed.kinks();
-        let mut stack: Vec<Interval> = Vec::new();
-        if breaks.is_empty() {
-            stack.push((0.0, 1.0, 0, Some((whole, whole_error))));
-        } else {
-            let mut ends = vec![1.0];
-            ends.extend(breaks.iter().rev());
-            ends.push(0.0);
-            for w in ends.windows(2) {
-                stack.push((w[1], w[0], 0, None));
+        let mut ends = vec![0.0];
+        ends.extend(breaks.iter());
+        ends.push(1.0);
+        let mut evaluations = 0u32;
+        let mut pieces: Vec<Piece> = Vec::new();
+        let mut queue = std::collections::BinaryHeap::new();
+        let mut total = 0.0;
+        let place = |piece: Piece,
+                     total: &mut f64,
+                     pieces: &mut Vec<Piece>,
+                     queue: &mut std::collections::BinaryHeap<Queued>| {
+            *total += piece.priority;
+            let index = pieces.len();
+            if piece.splittable {
+                queue.push(Queued(piece.priority, index));
             }
-        }
-        while let Some((a, b, depth, known)) = stack.pop() {
-            let (k, error) = known.unwrap_or_else(|| speed.kronrod(a, b));
-            // Below a few ulps of the interval's own length no split can
-            // help: accept (a budget under f64's resolution would otherwise
-            // split forever).
-            let resolved = error <= 16.0 * f64::EPSILON * k.abs();
+            pieces.push(piece);
+        };
+        for w in ends.windows(2) {
+            let known = (breaks.is_empty()).then_some((whole, whole_error));
             evaluations += 1;
-            if error <= budget * (b - a)
-                || resolved
-                || depth >= MAX_DEPTH
-                || evaluations > MAX_INTERVALS
-            {
-                let total = cumulative.last().copied().unwrap_or(0.0) + k;
-                knots.push(b);
-                cumulative.push(total);
-                error_estimate += error;
-            } else {
-                let mid = 0.5 * (a + b);
-                stack.push((mid, b, depth + 1, None));
-                stack.push((a, mid, depth + 1, None));
+            let piece = Piece::measure(&mut speed, w[0], w[1], 0, known);
+            place(piece, &mut total, &mut pieces, &mut queue);
+        }
+        while total > budget && evaluations < MAX_INTERVALS {
+            let Some(Queued(_, index)) = queue.pop() else {
+                break;
+            };
+            let Piece {
+                a,
+                b,
+                depth,
+                priority,
+                ..
+            } = pieces[index];
+            total -= priority;
+            let mid = 0.5 * (a + b);
+            evaluations += 2;
+            pieces[index] = Piece::measure(&mut speed, a, mid, depth + 1, None);
+            total += pieces[index].priority;
+            if pieces[index].splittable {
+                queue.push(Queued(pieces[index].priority, index));
             }
+            let right = Piece::measure(&mut speed, mid, b, depth + 1, None);
+            place(right, &mut total, &mut pieces, &mut queue);
+        }
+        // A length still short of its chord (a peak narrower than the
+        // halvings reach, or next to t = 1 past f64's resolution) is not
+        // an estimate at all: refused, never returned.
+        // So is one whose estimated error stayed far above the budget (the
+        // halvings stopped at MAX_DEPTH, or at MAX_INTERVALS): past a
+        // relative 1e-6, the worst piece is named.
+        let length: f64 = pieces.iter().map(|p| p.k).sum();
+        let unresolved = pieces.iter().find(|p| p.short).or_else(|| {
+            (total > budget.max(1e-6 * length))
+                .then(|| {
+                    pieces
+                        .iter()
+                        .max_by(|p, q| p.priority.total_cmp(&q.priority))
+                })
+                .flatten()
+        });
+        if let Some(piece) = unresolved {
+            return Err(Error::curve(
+                0,
+                crate::CurveError::ArcLengthUnresolved {
+                    from: piece.a,
+                    to: piece.b,
+                    integral: speed.unscale(piece.k),
+                    chord: speed.unscale(piece.chord),
+                },
+            ));
+        }
+        pieces.sort_by(|p, q| p.a.total_cmp(&q.a));
+        let mut knots = Vec::with_capacity(pieces.len() + 1);
+        let mut cumulative = Vec::with_capacity(pieces.len() + 1);
+        knots.push(0.0);
+        cumulative.push(0.0);
+        let mut error_estimate = 0.0;
+        for piece in &pieces {
+            let sum = cumulative.last().copied().unwrap_or(0.0) + piece.k;
+            knots.push(piece.b);
+            cumulative.push(sum);
+            error_estimate += piece.error;
         }
         let exponent = speed.exponent;
         for c in &mut cumulative {
@@ -903,6 +1104,80 @@ mod tests {
                 (s - exact).abs() <= 1e-12 * exact * 4.0,
                 "theta {theta} r {r}: {s} vs {exact}"
             );
+        }
+    }
+
+    /// The length of a rational quadratic by an independent route: split
+    /// at t = 1/2 (homogeneous de Casteljau), and reparametrise each half
+    /// so that its end weights are equal (w_i -> w_i r^i, the same point
+    /// set), until every piece's weights are within a ratio of 4; then
+    /// integrate those benign pieces.
+    fn length_by_balanced_halves(p: [[f64; 2]; 3], w: [f64; 3]) -> f64 {
+        let ratio =
+            w.iter().fold(0.0f64, |m, &x| m.max(x)) / w.iter().fold(f64::MAX, |m, &x| m.min(x));
+        if ratio <= 4.0 {
+            let c = BezierCurve::from_points(&p)
+                .unwrap()
+                .with_weights(w.to_vec())
+                .unwrap();
+            return ArcLengthTable::new(c.view(), 1e-13).unwrap().length();
+        }
+        let h: Vec<[f64; 3]> = (0..3)
+            .map(|i| [w[i] * p[i][0], w[i] * p[i][1], w[i]])
+            .collect();
+        let mix = |a: [f64; 3], b: [f64; 3]| {
+            [
+                0.5 * (a[0] + b[0]),
+                0.5 * (a[1] + b[1]),
+                0.5 * (a[2] + b[2]),
+            ]
+        };
+        let (h01, h12) = (mix(h[0], h[1]), mix(h[1], h[2]));
+        let h012 = mix(h01, h12);
+        let balanced = |q: [[f64; 3]; 3]| {
+            // r = sqrt(w0 / w2) makes both ends w0.
+            let r = (q[0][2] / q[2][2]).sqrt();
+            let weights = [q[0][2], q[1][2] * r, q[2][2] * r * r];
+            let points = [0, 1, 2].map(|i| [q[i][0] / q[i][2], q[i][1] / q[i][2]]);
+            length_by_balanced_halves(points, weights)
+        };
+        balanced([h[0], h01, h012]) + balanced([h012, h12, h[2]])
+    }
+
+    #[test]
+    fn rational_curves_with_weights_far_apart_find_their_peaks() {
+        // Weights W in the middle squeeze the curve's run from P0 to P1
+        // into t < ~1/W, and back to P2 into t > 1 - 1/W; W at an end
+        // squeezes the run to P2 into t ~ 1/sqrt(W). Before, the rules
+        // agreed on missing the run (W = 1e10 gave 1.41 for 2.83).
+        let p = [[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]];
+        for exponent in [2, 4, 6, 8, 10, 12, 14] {
+            let big = 10f64.powi(exponent);
+            for w in [[1.0, big, 1.0], [1.0, 1.0, big], [big, 1.0, 1.0]] {
+                let c = BezierCurve::from_points(&p)
+                    .unwrap()
+                    .with_weights(w.to_vec())
+                    .unwrap();
+                let s = ArcLengthTable::new(c.view(), 1e-12).unwrap().length();
+                let reference = length_by_balanced_halves(p, w);
+                assert!(
+                    (s - reference).abs() <= 1e-10 * reference,
+                    "weights {w:?}: {s} against {reference}"
+                );
+            }
+        }
+        // Past what f64 parameters resolve next to t = 1: refused, not
+        // a number.
+        let c = BezierCurve::from_points(&p)
+            .unwrap()
+            .with_weights(vec![1.0, 1e20, 1.0])
+            .unwrap();
+        match ArcLengthTable::new(c.view(), 1e-12) {
+            Err(Error::InvalidCurve {
+                problem: crate::CurveError::ArcLengthUnresolved { to, .. },
+                ..
+            }) => assert_eq!(to, 1.0),
+            other => panic!("{other:?}"),
         }
     }
 

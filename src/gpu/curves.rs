@@ -502,7 +502,8 @@ impl Engine {
                     let sum: f64 = local[next..next + m].iter().map(|&l| f64::from(l)).sum();
                     next += m;
                     let length = if pieces[i] >= ARC_MAX_PIECES {
-                        crate::curve::arclength::arc_length(batch.curve(i), 1e-9)?
+                        crate::curve::arclength::arc_length(batch.curve(i), 1e-9)
+                            .map_err(|e| e.at_curve(i))?
                     } else {
                         scale_by_power_of_two(sum, packed.exponents[i])
                     };
@@ -582,7 +583,8 @@ impl Engine {
                     let n = samples(i) as usize;
                     if pieces[i] >= ARC_MAX_PIECES {
                         let table =
-                            crate::curve::arclength::ArcLengthTable::new(batch.curve(i), 1e-9)?;
+                            crate::curve::arclength::ArcLengthTable::new(batch.curve(i), 1e-9)
+                                .map_err(|e| e.at_curve(i))?;
                         result.push(
                             table
                                 .equal_length_params(n)
