@@ -788,6 +788,20 @@ fn run_arclength(args: &ArclengthArgs) -> Result<(), Error> {
 
 fn run_flatten(args: &FlattenArgs) -> Result<(), Error> {
     gputess::curve::flatten::check_tolerance(args.tolerance)?;
+    // JSON or SVG: any other name would get JSON under a misleading one.
+    let named = args.output.extension().map(|e| e.to_ascii_lowercase());
+    if !matches!(
+        named.as_deref().and_then(|e| e.to_str()),
+        None | Some("json" | "svg")
+    ) {
+        return Err(Error::InvalidOption {
+            option: "--output",
+            reason: format!(
+                "{}: flatten writes JSON (*.json, a name without an extension, or -) or SVG (*.svg)",
+                args.output.display()
+            ),
+        });
+    }
     let parsed = io::read_batch(&args.input, Some(2))?;
     // Widened to f64 so both backends share one writer.
     let (points, spans): (Vec<f64>, Vec<gputess::CurveSpan>) = match engine_for(args.backend)? {

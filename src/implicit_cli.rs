@@ -485,10 +485,11 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
             if bytes.starts_with(b"\x93NUMPY") {
                 let (values, d) = io::read_points_npy(&bytes, &name)?;
                 if d != 2 {
-                    return Err(Error::Format {
-                        format: "NPY",
-                        reason: format!(
-                            "{name}: classify takes points of 2 coordinates, the array has {d}"
+                    // The input is wrong, not an output: no "cannot write".
+                    return Err(Error::Io {
+                        path: name.clone(),
+                        message: format!(
+                            "classify takes points of 2 coordinates, the array has {d}"
                         ),
                     });
                 }

@@ -1627,3 +1627,76 @@ fn arc_lengths_past_the_output_or_unresolvable_are_errors() {
     let length = json["lengths"][0].as_f64().unwrap();
     assert!((length - 8f64.sqrt()).abs() < 1e-8, "{length}");
 }
+
+#[test]
+fn flatten_refuses_outputs_it_does_not_write() {
+    let dir = temp_dir("flatten-names");
+    let input = r#"{"curves": [{"points": [[0, 0], [1, 2], [2, 0]]}]}"#;
+    let png = dir.join("f.png");
+    refused(
+        &[
+            "flatten",
+            "-",
+            "--tolerance",
+            "0.1",
+            "-o",
+            png.to_str().unwrap(),
+        ],
+        Some(input),
+        "flatten writes JSON (*.json, a name without an extension, or -) or SVG (*.svg)",
+    );
+    assert!(!png.exists());
+    for name in ["f.json", "f.SVG", "f"] {
+        let out = dir.join(name);
+        let run = gputess(
+            &[
+                "flatten",
+                "-",
+                "--tolerance",
+                "0.1",
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            Some(input),
+        );
+        assert!(
+            run.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert_eq!(
+            text.starts_with("<svg") || text.starts_with("<?xml"),
+            name == "f.SVG",
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn classify_names_a_points_file_of_the_wrong_shape_as_input() {
+    let dir = temp_dir("classify-shape");
+    // A (4, 3) float64 NPY array, written by hand.
+    let dict = "{'descr': '<f8', 'fortran_order': False, 'shape': (4, 3), }";
+    let mut header = format!("{dict:<117}\n").into_bytes();
+    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    bytes.append(&mut header);
+    bytes.extend((0..12).flat_map(|k| f64::from(k).to_le_bytes()));
+    let input = dir.join("p3.npy");
+    std::fs::write(&input, bytes).unwrap();
+    let stderr = refused(
+        &[
+            "implicit",
+            "classify",
+            "x^2 + y^2 - 1",
+            "--points",
+            input.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ],
+        None,
+        "p3.npy: classify takes points of 2 coordinates, the array has 3",
+    );
+    assert!(!stderr.contains("cannot write"), "{stderr}");
+}
