@@ -1648,12 +1648,15 @@ fn flatten_refuses_outputs_it_does_not_write() {
     assert!(!png.exists());
     for name in ["f.json", "f.SVG", "f"] {
         let out = dir.join(name);
+        // The CPU backend: flattening has no GPU kernel on GL adapters.
         let run = gputess(
             &[
                 "flatten",
                 "-",
                 "--tolerance",
                 "0.1",
+                "--backend",
+                "cpu",
                 "-o",
                 out.to_str().unwrap(),
             ],
