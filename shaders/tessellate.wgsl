@@ -37,13 +37,15 @@ struct PatchHeader {
     first_cell: u32,
     // 2^a, by which positions are multiplied back.
     output_scale: f32,
-    // Below this length (scaled units) a partial derivative counts as
-    // vanished: a degenerate boundary.
-    degenerate_length: f32,
+    _padding: u32,
     // Adaptive layout only: segments of edges 0 to 3 (grid_u, grid_v are
     // then the interior counts K_u, K_v, and first_cell the first
     // triangle).
     edges: vec4<u32>,
+    // Per axis (scaled units): a partial derivative whose every component
+    // is at most this has vanished (a degenerate boundary); it is also the
+    // components' rounding noise. w: how much larger the twist's noise is.
+    partial_noise: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> info: TessellationInfo;
@@ -221,55 +223,109 @@ struct Shaded {
 
 // The position at (u, v) and the unit normal, with the limit
 // sign(v - v0) S_uv x S_v (or sign(u - u0) S_u x S_uv) where a boundary row
-// (column) collapses, and a step into the patch where both partials
-// vanish. surface_point has a single call site, in the loop: software
-// drivers compile every inlined copy of it, and each copy costs seconds
-// of compilation on lavapipe.
+// (column) collapses, and a step into the patch where it is not resolved
+// (both partials vanish, or rounding could move the cross product by half
+// its length); where neither is resolved, the better of the two.
+// surface_point has a single call site, in the loop: software drivers
+// compile every inlined copy of it, and each copy costs seconds of
+// compilation on lavapipe.
 fn shade(header: PatchHeader, u: f32, v: f32) -> Shaded {
     var out = Shaded(vec3<f32>(0.0), vec3<f32>(0.0, 0.0, 1.0));
     var at_u = u;
     var at_v = v;
+    var best_confidence = 0.0;
     for (var attempt = 0u; attempt < 2u; attempt++) {
         let p = surface_point(header, at_u, at_v);
         if (attempt == 0u) {
             out.position = p.position;
         }
-        let n = normal_or_zero(header, p, at_u, at_v);
-        if (any(n != vec3<f32>(0.0))) {
-            out.normal = n;
+        let candidate = normal_candidate(header, p, at_u, at_v);
+        if (candidate.w > best_confidence) {
+            best_confidence = candidate.w;
+            out.normal = candidate.xyz;
+        }
+        if (best_confidence > 2.0) {
             return out;
         }
-        // Both partials vanish: take the normal a step into the patch.
         at_u = u + 1e-3 * sign(0.5 - u);
         at_v = v + 1e-3 * sign(0.5 - v);
     }
     return out;
 }
 
-// The unit normal from the partials, or zero where it cannot be formed.
-// A partial vanishes on a collapsed boundary (known exactly from the
-// host's flags), or where it is shorter than `tiny`, the rounding noise of
-// an f32 de Casteljau on scaled coordinates.
-fn normal_or_zero(header: PatchHeader, p: SurfacePoint, u: f32, v: f32) -> vec3<f32> {
-    let tiny = header.degenerate_length;
+// The unit normal from the partials (xyz) and its confidence (w: the cross
+// product's length over its rounding; above 2 it is resolved), or zero
+// where it cannot be formed. A partial vanishes on a collapsed boundary
+// (known exactly from the host's flags), or where every component is
+// within the rounding noise of an f32 de Casteljau on its axis (each axis
+// on its own scale, so that a patch stretched along one axis keeps the
+// normals its short axes give).
+fn normal_candidate(header: PatchHeader, p: SurfacePoint, u: f32, v: f32) -> vec4<f32> {
+    let noise = header.partial_noise.xyz;
+    let twist_noise = header.partial_noise.w * noise;
     let collapsed = (header.shape >> SHAPE_COLLAPSED_SHIFT) & 0xfu;
     let on_collapsed_row = (v == 0.0 && (collapsed & 1u) != 0u) || (v == 1.0 && (collapsed & 4u) != 0u);
     let on_collapsed_column = (u == 1.0 && (collapsed & 2u) != 0u) || (u == 0.0 && (collapsed & 8u) != 0u);
-    let u_vanishes = on_collapsed_row || length(p.du) <= tiny;
-    let v_vanishes = on_collapsed_column || length(p.dv) <= tiny;
-    var n = cross(p.du, p.dv);
+    let u_vanishes = on_collapsed_row || all(abs(p.du) <= noise);
+    let v_vanishes = on_collapsed_column || all(abs(p.dv) <= noise);
     if (u_vanishes && v_vanishes) {
-        return vec3<f32>(0.0);
+        return vec4<f32>(0.0);
     } else if (u_vanishes) {
-        n = select(-1.0, 1.0, v < 0.5) * cross(p.duv, p.dv);
+        let side = select(-1.0, 1.0, v < 0.5);
+        return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.duv, twist_noise, p.dv, noise);
     } else if (v_vanishes) {
-        n = select(-1.0, 1.0, u < 0.5) * cross(p.du, p.duv);
+        let side = select(-1.0, 1.0, u < 0.5);
+        return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.du, noise, p.duv, twist_noise);
     }
-    let ln = length(n);
-    if (ln > tiny * tiny) {
-        return n / ln;
+    return resolved_cross(p.du, noise, p.dv, noise);
+}
+
+// (|a_y b_z| + |a_z b_y|, ...): the cross product with every subtraction
+// made an addition of magnitudes.
+fn cross_magnitudes(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    let p = abs(a);
+    let q = abs(b);
+    return vec3<f32>(p.y * q.z + p.z * q.y, p.z * q.x + p.x * q.z, p.x * q.y + p.y * q.x);
+}
+
+fn largest_magnitude(a: vec3<f32>) -> f32 {
+    return max(max(abs(a.x), abs(a.y)), abs(a.z));
+}
+
+// The unit vector along a x b (xyz) and its confidence (w): its length
+// over the bound on what the errors e_a, e_b of the components (and the
+// cross product's own rounding) move it by; zero where the product is
+// zero. Each vector is first scaled to its largest component, and so is
+// the product: squares of components near 1e-30 (the short axes of a
+// patch 1e30 long) would flush to zero.
+fn resolved_cross(a: vec3<f32>, e_a: vec3<f32>, b: vec3<f32>, e_b: vec3<f32>) -> vec4<f32> {
+    let size_a = largest_magnitude(a);
+    let size_b = largest_magnitude(b);
+    if (!(size_a > 0.0 && size_b > 0.0)) {
+        return vec4<f32>(0.0);
     }
-    return vec3<f32>(0.0);
+    // By powers of two (exact): lavapipe's divisions with results near
+    // 1e-30 keep only about 12 bits.
+    let to_a = vec3<i32>(-frexp(size_a).exp);
+    let to_b = vec3<i32>(-frexp(size_b).exp);
+    let a1 = ldexp(a, to_a);
+    let b1 = ldexp(b, to_b);
+    // Relative errors past 1e15 are unresolved anyway; clamped, their
+    // products stay finite.
+    let ea1 = min(ldexp(e_a, to_a), vec3<f32>(1e15));
+    let eb1 = min(ldexp(e_b, to_b), vec3<f32>(1e15));
+    let error = cross_magnitudes(a1, eb1) + cross_magnitudes(ea1, b1) + cross_magnitudes(ea1, eb1)
+        + cross_magnitudes(a1, b1) * 2.4e-7;
+    let n = cross(a1, b1);
+    let size_n = largest_magnitude(n);
+    if (!(size_n > 0.0)) {
+        return vec4<f32>(0.0);
+    }
+    // Lengths are within sqrt(3) of the largest components; the floor
+    // keeps the quotient finite.
+    let largest_error = max(1.7320508 * largest_magnitude(error), 1e-30);
+    let direction = ldexp(n, vec3<i32>(-frexp(size_n).exp));
+    return vec4<f32>(direction / length(direction), size_n / largest_error);
 }
 
 // Control point q of boundary edge e, counted in the edge's orientation.

@@ -480,3 +480,80 @@ fn thin_patches_and_large_nets_are_handled() {
         }
     }
 }
+
+/// The patch `S(u, v) = (u, v, Z u v)` of `surfaces::stretched_patches_keep_their_normals`,
+/// on the GPU, up to `Z = 1e30`: each axis is judged on its own scale, so
+/// the short axes keep giving the normal `(-Z v, -Z u, 1) / |...|`.
+///
+/// The bound: the partials are exactly `(1, 0, Z v)` and `(0, 1, Z u)`,
+/// each component computed to within `e = 2 gamma_{10} M` of its axis'
+/// largest coordinate `M` (1, 1, `Z`; the rows' `n (b_1 - b_0)` and the
+/// column's convex combination, as in `patch_bounds`) and `gamma_2` of
+/// itself (the division by the weight). The cross product then moves by
+/// at most `E = |a| x e + e x |b| + e x e + 2u |a| x |b|` (with `x` the
+/// cross product of magnitudes, every sign made `+`), and the unit normal
+/// by `2 |E| / |a x b| + 8u`. At the corner `(0, 0)` past `Z ~ 1e6` the
+/// bound exceeds 2: there the normal is only asserted to be a unit vector.
+#[test]
+fn stretched_patches_keep_their_normals() {
+    let Some(shared) = engine() else { return };
+    let magnitudes = |p: DVec3, q: DVec3| {
+        let (p, q) = (p.abs(), q.abs());
+        DVec3::new(
+            p.y * q.z + p.z * q.y,
+            p.z * q.x + p.x * q.z,
+            p.x * q.y + p.y * q.x,
+        )
+    };
+    let u_r = gputess::gpu::accuracy::UNIT_ROUNDOFF;
+    let g = gputess::gpu::accuracy::gamma(10);
+    for turn in 0..3 {
+        let axes = |p: [f64; 3]| {
+            let mut q = p;
+            q.rotate_right(turn);
+            DVec3::from_array(q)
+        };
+        for stretch in [1.0, 1e3, 1e6, 1e10, 1e20, 1e30] {
+            let corners = [
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [1.0, 1.0, stretch],
+            ];
+            let patch =
+                [BezierPatch::new(1, 1, corners.map(|p| axes(p).to_array()).to_vec()).unwrap()];
+            let mesh = shared
+                .tessellate(&patch, Grid::square(4), u64::MAX)
+                .unwrap();
+            let mut asserted = 0;
+            for (i, n) in mesh.normals.iter().enumerate() {
+                let [u, v] = mesh.uvs[i].map(f64::from);
+                let got = DVec3::from_array(n.map(f64::from));
+                assert!((got.length() - 1.0).abs() < 1e-5, "{got:?}");
+                let (du, dv) = (axes([1.0, 0.0, stretch * v]), axes([0.0, 1.0, stretch * u]));
+                let e = |d: DVec3| 2.0 * g * axes([1.0, 1.0, stretch]) + gamma_2(u_r) * d.abs();
+                let (e_u, e_v) = (e(du), e(dv));
+                let error = magnitudes(du, e_v)
+                    + magnitudes(e_u, dv)
+                    + magnitudes(e_u, e_v)
+                    + 2.0 * u_r * magnitudes(du, dv);
+                let cross = du.cross(dv);
+                let bound = 2.0 * error.length() / cross.length() + 8.0 * u_r;
+                if bound >= 2.0 {
+                    continue;
+                }
+                asserted += 1;
+                let expected = cross.normalize();
+                assert!(
+                    (got - expected).length() <= bound,
+                    "axes turned {turn}, stretch {stretch:e} at ({u}, {v}): {got:?} vs {expected:?} (bound {bound:e})"
+                );
+            }
+            assert!(asserted >= 24, "{asserted} of 25 normals asserted");
+        }
+    }
+}
+
+fn gamma_2(u_r: f64) -> f64 {
+    2.0 * u_r / (1.0 - 2.0 * u_r)
+}

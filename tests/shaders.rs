@@ -351,8 +351,9 @@ fn host_structs_match_the_wgsl_layouts() {
             first_vertex,
             first_cell,
             output_scale,
-            degenerate_length,
-            edges
+            _padding,
+            edges,
+            partial_noise
         ]
     );
     let (module, _) = parse_and_validate(Kernel::StoreFloor);

@@ -542,3 +542,45 @@ fn tiny_weights_keep_normals_finite() {
         io::check_glb(&mesh).unwrap();
     }
 }
+
+/// `S(u, v) = (u, v, Z u v)` (a bilinear net with one corner raised by
+/// `Z`), with its axes turned so that each one in turn is the long one:
+/// the normal is `(-Z v, -Z u, 1) / |...|` however long the patch, also on
+/// its boundaries, where one partial is `Z` times shorter than the other.
+/// At the corner `(0, 0)` the partials are `(1, 0, 0)` and `(0, 1, 0)`,
+/// and in general the long axis' rounding (`Z eps`) tilts them by as much:
+/// the normal there, `+z`, is asserted while `Z eps` is far below 1, and
+/// past it only to be a unit vector.
+#[test]
+fn stretched_patches_keep_their_normals() {
+    for turn in 0..3 {
+        let axes = |p: [f64; 3]| {
+            let mut q = p;
+            q.rotate_right(turn);
+            q
+        };
+        for stretch in [1.0, 1e3, 1e8, 1e12, 1e20, 1e30, 1e100, 1e300] {
+            let corners = [
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [1.0, 1.0, stretch],
+            ];
+            let patch = BezierPatch::new(1, 1, corners.map(axes).to_vec()).unwrap();
+            for (u, v) in grid_points() {
+                let n = patch.normal(u, v);
+                assert!((n.length() - 1.0).abs() < 1e-15, "{n:?}");
+                if (u, v) == (0.0, 0.0) && stretch * f64::EPSILON > 1e-3 {
+                    continue;
+                }
+                // (-v, -u, 1/Z) / |...|: the same direction, nothing overflows.
+                let expected = DVec3::from_array(axes([-v, -u, 1.0 / stretch]));
+                let expected = (expected / expected.abs().max_element()).normalize();
+                assert!(
+                    (n - expected).length() < 1e-12,
+                    "axes turned {turn}, stretch {stretch:e} at ({u}, {v}): {n:?} vs {expected:?}"
+                );
+            }
+        }
+    }
+}

@@ -185,10 +185,14 @@ pub struct PatchHeader {
     pub first_cell: u32,
     /// `2^a`, by which positions are multiplied back.
     pub output_scale: f32,
-    /// Partial derivatives shorter than this (scaled units) count as
-    /// vanished, as on boundaries flagged collapsed.
-    pub degenerate_length: f32,
+    /// Keeps `edges` at a multiple of 16 bytes, as WGSL aligns it.
+    pub _padding: u32,
     /// Adaptive layout: segments of edges 0 to 3 (`grid_u`, `grid_v` are
     /// then the interior counts and `first_cell` the first triangle).
     pub edges: [u32; 4],
+    /// Per axis (`x`, `y`, `z`; scaled units): a partial derivative whose
+    /// every component is at most this has vanished, as on boundaries
+    /// flagged collapsed; it is also the components' rounding noise. `w`:
+    /// by how much the twist `S_uv`'s noise is larger.
+    pub partial_noise: [f32; 4],
 }

@@ -268,17 +268,37 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
             first_vertex: 0,
             first_cell: 0,
             output_scale: scale_by_power_of_two(1.0, a) as f32,
-            // Above the partials' rounding noise in scaled units
-            // (coordinates at most 1; along a nearly collapsed row de
-            // Casteljau leaves about 4nu): a partial below it has vanished.
-            // Exactly collapsed rows are flagged in `shape`.
-            degenerate_length: (4.0 * (n + m + 1) as f64 * f64::from(f32::EPSILON)) as f32,
+            _padding: 0,
+            partial_noise: partial_noise(patch, a),
         },
         net,
         vertices: layout.vertices(),
         items: layout.index_items(),
         entries: layout.index_entries(),
     })
+}
+
+/// `PatchHeader::partial_noise` for `patch` scaled by `2^-a`: per axis,
+/// the rounding noise of the partials' components, above which they have
+/// not vanished. Along a nearly collapsed row de Casteljau leaves about
+/// `4nu` of the axis' largest coordinate (exactly collapsed rows are
+/// flagged in `shape`); an axis of tiny coordinates keeps, as its floor,
+/// the error of results flushed to zero.
+fn partial_noise(patch: &BezierPatch, a: i32) -> [f32; 4] {
+    let (n, m) = patch.degrees();
+    let relative = 4.0 * (n + m + 1) as f64 * f64::from(f32::EPSILON);
+    let flush = (3.0 * (n + m) as f64 + 8.0) * f64::from(f32::MIN_POSITIVE);
+    let mut noise = [0.0f32; 4];
+    for (axis, noise) in noise.iter_mut().take(3).enumerate() {
+        let largest = patch
+            .points()
+            .iter()
+            .fold(0.0f64, |l, p| l.max(p[axis].abs()));
+        *noise = (relative * scale_by_power_of_two(largest, -a)).max(flush) as f32;
+    }
+    // `S_uv` carries one more difference quotient.
+    noise[3] = (n.max(m) + 1) as f32;
+    noise
 }
 
 impl Engine {

@@ -265,10 +265,18 @@ impl BezierPatch {
     /// `v = v0`, `S_u(u, v) = (v - v0) S_uv(u, v0) + O((v - v0)^2)`, so the
     /// normal's direction is the limit `sign(v - v0) S_uv x S_v`; likewise
     /// `sign(u - u0) S_u x S_uv` for a collapsed column. Where even that
-    /// vanishes (both partials zero, a pole of higher order), the normal is
-    /// taken a step `1e-6` into the patch, towards its centre. It is never
-    /// NaN and never zero unless the whole patch is a point or a line
-    /// (then `+z`).
+    /// cannot be resolved (both partials zero, a pole of higher order, or
+    /// partials parallel within their rounding), the normal is taken a
+    /// step `1e-6` into the patch, towards its centre. It is never NaN and
+    /// never zero unless the whole patch is a point or a line (then `+z`).
+    ///
+    /// Each axis is judged on its own scale: a partial vanishes when every
+    /// component is below `1e-10` of the net's extent along that axis (or
+    /// below its rounding, from the net's largest coordinate on that axis),
+    /// and a cross product is used only when its rounding, carried from
+    /// the partials' components, is under `1/64` of it. So a patch
+    /// stretched `1e30` times along one axis keeps the normals that its
+    /// short axes give it.
     ///
     /// ```
     /// use gputess::surface::BezierPatch;
@@ -285,68 +293,73 @@ impl BezierPatch {
     /// ```
     #[must_use]
     pub fn normal(&self, u: f64, v: f64) -> DVec3 {
-        // In units of the net's magnitude (a power of two, exact), so that
-        // squared lengths neither overflow nor underflow at any scale.
-        let flat: Vec<f64> = self.points.iter().flatten().copied().collect();
-        let exponent = crate::scale::largest_exponent(&flat);
-        let unit = |d: DVec3| d.map(|x| crate::scale::scale_by_power_of_two(x, -exponent));
-        let scale = unit(self.extent_vector()).length().max(f64::MIN_POSITIVE);
-        self.normal_at(u, v, scale, &unit, true)
+        let noise = self.partial_noise();
+        let here = self.normal_candidate(u, v, &noise);
+        if let Some(found) = here.filter(|c| c.confidence > 2.0) {
+            return found.normal;
+        }
+        let step = |t: f64| t + 1e-6 * (0.5 - t).signum();
+        let inside = self.normal_candidate(step(u), step(v), &noise);
+        // Neither resolved: the better of the two, as noisy as it may be.
+        [here, inside]
+            .into_iter()
+            .flatten()
+            .max_by(|a, b| a.confidence.total_cmp(&b.confidence))
+            .map_or(DVec3::Z, |c| c.normal)
     }
 
-    fn normal_at(
-        &self,
-        u: f64,
-        v: f64,
-        scale: f64,
-        unit: &dyn Fn(DVec3) -> DVec3,
-        may_step: bool,
-    ) -> DVec3 {
+    /// The normal at `(u, v)` from the partials, or from the limit next to
+    /// a collapsed boundary; `None` where both partials vanish.
+    fn normal_candidate(&self, u: f64, v: f64, noise: &PartialNoise) -> Option<NormalCandidate> {
         let jet = self.jet(u, v);
-        let (du, dv) = (unit(jet.du), unit(jet.dv));
-        let tiny = 1e-10 * scale;
-        // Directions only: each partial in units of its own magnitude (a
-        // power of two), so that a tiny weight's huge partials cannot
-        // overflow the cross product.
-        let (u_dir, v_dir, uv_dir) = (direction(jet.du), direction(jet.dv), direction(jet.duv));
-        // NaN lengths (overflowed partials) count as long: the cross
-        // product's finiteness test below catches them.
-        let long = |d: DVec3| d.length() > tiny || d.length().is_nan();
-        let (u_long, v_long) = (long(du), long(dv));
-        let cross = u_dir.cross(v_dir);
-        if u_long && v_long && cross.length() > 1e-30 && cross.is_finite() {
-            return cross.normalize();
+        // NaN or infinite (overflowed) components count as present: the
+        // cross product refuses them.
+        let vanishes = |d: DVec3| d.abs().cmple(noise.vanish).all();
+        let (rounding, twist) = (noise.rounding, noise.twist);
+        match (vanishes(jet.du), vanishes(jet.dv)) {
+            (false, false) => resolved_cross(jet.du, rounding, jet.dv, rounding),
+            (true, false) => {
+                let side = if v < 0.5 { 1.0 } else { -1.0 };
+                resolved_cross(jet.duv, twist, jet.dv, rounding).map(|c| c.turned(side))
+            }
+            (false, true) => {
+                let side = if u < 0.5 { 1.0 } else { -1.0 };
+                resolved_cross(jet.du, rounding, jet.duv, twist).map(|c| c.turned(side))
+            }
+            (true, true) => None,
         }
-        let limit = if !u_long && v_long {
-            let side = if v < 0.5 { 1.0 } else { -1.0 };
-            side * uv_dir.cross(v_dir)
-        } else if !v_long && u_long {
-            let side = if u < 0.5 { 1.0 } else { -1.0 };
-            side * u_dir.cross(uv_dir)
-        } else {
-            DVec3::ZERO
-        };
-        if limit.length() > 1e-30 && limit.is_finite() {
-            return limit.normalize();
-        }
-        if may_step {
-            let step = |t: f64| t + 1e-6 * (0.5 - t).signum();
-            return self.normal_at(step(u), step(v), scale, unit, false);
-        }
-        DVec3::Z
     }
 
-    /// The sides of the net's bounding box.
-    fn extent_vector(&self) -> DVec3 {
-        let (lo, hi) = self.points.iter().fold(
-            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-            |(lo, hi), p| {
+    /// Per axis: below what a partial derivative's component counts as
+    /// zero, and its rounding error (see [`BezierPatch::normal`]).
+    fn partial_noise(&self) -> PartialNoise {
+        let (n, m) = self.degrees();
+        let (lo, hi, largest) = self.points.iter().fold(
+            (
+                DVec3::splat(f64::INFINITY),
+                DVec3::splat(f64::NEG_INFINITY),
+                DVec3::ZERO,
+            ),
+            |(lo, hi, largest), p| {
                 let p = DVec3::from_array(*p);
-                (lo.min(p), hi.max(p))
+                (lo.min(p), hi.max(p), largest.max(p.abs()))
             },
         );
+        // De Casteljau's rounding on coordinates up to `largest`, with a
+        // wide margin (`gamma_{n+m+2}` would do for the partials' sums), and
+        // the absolute error of subnormal results as its floor.
+        let steps = 16.0 * (n + m + 2) as f64;
+        let smallest_subnormal = f64::MIN_POSITIVE * f64::EPSILON;
+        let rounding =
+            (largest * (steps * f64::EPSILON)).max(DVec3::splat(steps * smallest_subnormal));
         // Halves first: the difference of two huge values may overflow.
-        (hi * 0.5 - lo * 0.5) * 2.0
+        let half_extent = hi * 0.5 - lo * 0.5;
+        PartialNoise {
+            vanish: (half_extent * 2e-10).max(rounding),
+            rounding,
+            // `S_uv` carries one more difference quotient.
+            twist: rounding * (n.max(m) + 1) as f64,
+        }
     }
 
     /// The diagonal of the net's bounding box: the patch's size.
@@ -484,6 +497,88 @@ impl BezierPatch {
 fn direction(d: DVec3) -> DVec3 {
     let exponent = crate::scale::largest_exponent(&d.to_array());
     d.map(|x| crate::scale::scale_by_power_of_two(x, -exponent))
+}
+
+/// Per axis, thresholds on the partial derivatives of one patch (see
+/// [`BezierPatch::normal`]).
+struct PartialNoise {
+    /// A partial whose every component is at most this has vanished.
+    vanish: DVec3,
+    /// The rounding error of `S_u` and `S_v`, per component.
+    rounding: DVec3,
+    /// The rounding error of `S_uv`, per component.
+    twist: DVec3,
+}
+
+/// A unit normal and how well rounding determines it.
+#[derive(Clone, Copy)]
+struct NormalCandidate {
+    normal: DVec3,
+    /// The cross product's length over the bound on its rounding error:
+    /// above 2, rounding moves it by less than half its length.
+    confidence: f64,
+}
+
+impl NormalCandidate {
+    fn turned(self, side: f64) -> Self {
+        NormalCandidate {
+            normal: side * self.normal,
+            ..self
+        }
+    }
+}
+
+/// The unit vector along `a x b`, with its confidence from the errors
+/// `e_a`, `e_b` of the components of `a` and `b` (and the cross product's
+/// own rounding); `None` where the product is zero or not finite.
+///
+/// To first order `|fl(a x b) - a x b|_x <= |a_y| e_bz + e_ay |b_z| + |a_z|
+/// e_by + e_az |b_y| + 2u (|a_y b_z| + |a_z b_y|)`, and likewise for `y`
+/// and `z`. Each vector is first divided by the power of two of its
+/// largest component, with its errors, so that nothing overflows.
+fn resolved_cross(a: DVec3, e_a: DVec3, b: DVec3, e_b: DVec3) -> Option<NormalCandidate> {
+    if !(a.is_finite() && b.is_finite()) {
+        return None;
+    }
+    let scaled = |d: DVec3, e: DVec3| {
+        let exponent = crate::scale::largest_exponent(&d.to_array());
+        let by = |x: f64| crate::scale::scale_by_power_of_two(x, -exponent);
+        (d.map(by), e.map(by))
+    };
+    let ((a, e_a), (b, e_b)) = (scaled(a, e_a), scaled(b, e_b));
+    // |p_y q_z| + |p_z q_y|, and so on: the cross product with every
+    // subtraction made an addition of magnitudes.
+    let magnitudes = |p: DVec3, q: DVec3| {
+        let (p, q) = (p.abs(), q.abs());
+        DVec3::new(
+            p.y * q.z + p.z * q.y,
+            p.z * q.x + p.x * q.z,
+            p.x * q.y + p.y * q.x,
+        )
+    };
+    let error = magnitudes(a, e_b)
+        + magnitudes(e_a, b)
+        + magnitudes(e_a, e_b)
+        + magnitudes(a, b) * f64::EPSILON;
+    let cross = a.cross(b);
+    let largest = cross.abs().max_element();
+    if !(largest > 0.0 && largest.is_finite()) {
+        return None;
+    }
+    // Lengths are within sqrt(3) of the largest components: compared as
+    // such, nothing is squared, so nothing underflows. An error that
+    // overflowed (a partial far below another axis' noise) leaves the
+    // direction unknown: confidence 0.
+    let error = 3f64.sqrt() * error.max_element();
+    let confidence = if error.is_finite() {
+        largest / error
+    } else {
+        0.0
+    };
+    Some(NormalCandidate {
+        normal: direction(cross).normalize(),
+        confidence,
+    })
 }
 
 fn lanes(p: &[f64]) -> Homogeneous {
