@@ -156,52 +156,6 @@ fn parse_camera(text: &str) -> Result<[f64; 3], String> {
     Ok([az, el, fov])
 }
 
-/// The scene `render` draws: a scene file, patches shown like the
-/// teapot, or the default scene.
-/// What `render` draws, read from `input`: a scene, patches shown like the
-/// teapot, or the default scene. JSON (by its first character, `{`) with a
-/// `patches` field is a patches file, other JSON a scene, anything else
-/// BPT; `-` is standard input.
-fn render_input(input: Option<&Path>) -> Result<(render::Scene, bool), Error> {
-    let Some(path) = input else {
-        return Ok((render::default_scene(), false));
-    };
-    let text = render::scene::read_text(path)?;
-    // Errors of the file's contents are prefixed with its name.
-    let in_file = |e: Error| match e {
-        Error::Io { .. } => e,
-        other => Error::Io {
-            path: path.display().to_string(),
-            message: other.to_string(),
-        },
-    };
-    let is_json = text.trim_start().starts_with(['{', '['])
-        || path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    let patches = if is_json {
-        let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| in_file(io::json_error(&e)))?;
-        if value.get("patches").is_some() && value.as_object().is_some_and(|o| o.len() > 1) {
-            return Err(in_file(Error::InvalidScene {
-                item: "(the document)".into(),
-                reason: "a patches file holds only `patches`; a scene lists its patches in `surfaces[].patches`".into(),
-            }));
-        }
-        if value.get("patches").is_none() {
-            let base = path.parent().unwrap_or(Path::new("."));
-            let scene = render::parse_scene(&text, base).map_err(in_file)?;
-            return Ok((scene, false));
-        }
-        io::parse_patches_json(&text).map_err(in_file)?
-    } else {
-        io::parse_bpt(&text).map_err(in_file)?
-    };
-    let mut scene = render::default_scene();
-    scene.surfaces[0].patches = patches;
-    Ok((scene, true))
-}
-
 /// A GPU error of rendering, with the install hint that offers no CPU
 /// backend.
 fn without_cpu_fallback(e: Error) -> Error {
@@ -229,7 +183,14 @@ fn run_render(args: &RenderArgs) -> Result<(), Error> {
             });
         }
     }
-    let (mut scene, is_model) = render_input(args.input.as_deref())?;
+    let input = args
+        .input
+        .as_deref()
+        .map(render::scene::RenderInput::read)
+        .transpose()?;
+    let mut scene = input
+        .as_ref()
+        .map_or_else(render::default_scene, |i| i.scene.clone());
     for surface in &mut scene.surfaces {
         if args.wireframe && surface.wireframe.is_none() {
             surface.wireframe = Some(render::LineStyle::new(
@@ -275,26 +236,12 @@ fn run_render(args: &RenderArgs) -> Result<(), Error> {
     options.max_tile = args.tile;
     let engine = Engine::new().map_err(without_cpu_fallback)?;
     let renderer = render::Renderer::new(&engine)?;
-    let input_name = || {
-        args.input
-            .as_deref()
-            .unwrap_or(Path::new("-"))
-            .display()
-            .to_string()
-    };
-    let frame = renderer.render(&scene, &options).map_err(|e| match e {
-        // A model's problems are the file's, not a scene's.
-        Error::InvalidScene { item, reason } if is_model && item == "surfaces[0]" => Error::Io {
-            path: input_name(),
-            message: reason,
-        },
-        // A scene file's problems name the file.
-        e @ Error::InvalidScene { .. } if args.input.is_some() => Error::Io {
-            path: input_name(),
-            message: e.to_string(),
-        },
-        other => other,
-    })?;
+    let frame = renderer
+        .render(&scene, &options)
+        .map_err(|e| match &input {
+            Some(input) => input.name_error(e),
+            None => e,
+        })?;
     let encode_start = Instant::now();
     frame.image.save_png(&args.output)?;
     let encode = encode_start.elapsed();

@@ -239,7 +239,8 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
     let max_crossings = args
         .max_crossings
         .unwrap_or(implicit::DEFAULT_MAX_CROSSINGS);
-    let (contours, unresolved, proved_empty, backend) =
+    // Subdivision's counts: boxes proved empty, and boxes evaluated.
+    let (contours, unresolved, box_counts, backend) =
         match (args.method, args.backend.unwrap_or(BackendArg::Gpu)) {
             (MethodArg::Grid, BackendArg::Gpu) => {
                 let engine = Engine::new()?;
@@ -268,7 +269,7 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
                 (
                     s.contours,
                     s.unresolved,
-                    Some(s.proved_empty),
+                    Some((s.proved_empty, s.boxes)),
                     "CPU reference (f64 intervals)".to_string(),
                 )
             }
@@ -319,7 +320,9 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
                     .iter()
                     .map(|c| serde_json::json!({ "bounds": c.bounds, "zero_found": c.zero_found }))
                     .collect();
-                doc["proved_empty"] = proved_empty.unwrap_or(0).into();
+                let (proved_empty, boxes) = box_counts.unwrap_or_default();
+                doc["proved_empty"] = proved_empty.into();
+                doc["boxes"] = boxes.into();
             }
             let mut text = doc.to_string();
             text.push('\n');

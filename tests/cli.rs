@@ -28,14 +28,19 @@ fn gputess(args: &[&str], stdin: Option<&str>) -> Output {
     child.wait_with_output().unwrap()
 }
 
-/// Runs a command that must succeed and parses its standard output as JSON.
-fn json_output(args: &[&str], stdin: Option<&str>) -> serde_json::Value {
-    let out = gputess(args, stdin);
+/// Fails with the command's standard error unless it succeeded.
+fn assert_success(out: &Output) {
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// Runs a command that must succeed and parses its standard output as JSON.
+fn json_output(args: &[&str], stdin: Option<&str>) -> serde_json::Value {
+    let out = gputess(args, stdin);
+    assert_success(&out);
     serde_json::from_slice(&out.stdout).expect("JSON on standard output")
 }
 
@@ -168,11 +173,7 @@ fn npy_output_has_the_batch_shape() {
         ],
         None,
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let bytes = std::fs::read(&output).unwrap();
     let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
     let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
@@ -533,11 +534,7 @@ fn bench_rows_selects_its_rows() {
         " cpu-f64-into, cpu-f32-rational* ,cpu-reference",
     ];
     let out = gputess(&args, None);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let ids: Vec<&str> = json["rows"]
         .as_array()
@@ -722,11 +719,7 @@ fn output_paths_that_are_not_plain_files_are_respected() {
         &["eval", "-", "--backend", "cpu", "-o", "/dev/null"],
         Some(EXAMPLE),
     );
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
+    assert_success(&ok);
     use std::os::unix::fs::FileTypeExt;
     assert!(std::fs::metadata("/dev/null")
         .unwrap()
@@ -750,11 +743,7 @@ fn output_paths_that_are_not_plain_files_are_respected() {
         ],
         Some(EXAMPLE),
     );
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
+    assert_success(&ok);
     assert!(std::fs::symlink_metadata(&link)
         .unwrap()
         .file_type()
@@ -763,6 +752,28 @@ fn output_paths_that_are_not_plain_files_are_respected() {
         serde_json::from_slice(&std::fs::read(&target).unwrap()).unwrap();
     assert_eq!(written["curves"].as_array().unwrap().len(), 3);
     assert_eq!(std::fs::read(&keep).unwrap(), b"mine");
+    // A link to a file not made yet (relative to the link's folder): the
+    // file is made there, and the link stays.
+    let dangling = dir.join("dangling.json");
+    std::os::unix::fs::symlink("made.json", &dangling).unwrap();
+    assert_success(&gputess(
+        &[
+            "eval",
+            "-",
+            "--backend",
+            "cpu",
+            "-o",
+            dangling.to_str().unwrap(),
+        ],
+        Some(EXAMPLE),
+    ));
+    assert!(std::fs::symlink_metadata(&dangling)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    let made: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("made.json")).unwrap()).unwrap();
+    assert_eq!(made["curves"].as_array().unwrap().len(), 3);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -965,11 +976,7 @@ fn tessellate_writes_to_devices() {
         ],
         None,
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     use std::os::unix::fs::FileTypeExt;
     assert!(std::fs::metadata("/dev/null")
         .unwrap()
@@ -998,11 +1005,7 @@ fn outputs_keep_their_permissions_and_read_only_files_stay() {
         ],
         None,
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let meta = std::fs::metadata(&private).unwrap();
     assert_eq!(meta.permissions().mode() & 0o777, 0o600);
     assert!(std::fs::read_to_string(&private)
@@ -1045,11 +1048,7 @@ fn no_arguments_render_the_teapot_and_say_where_it_went() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     assert!(
         stdout.starts_with("wrote teapot.png (1024x1024"),
         "{stdout}"
@@ -1141,11 +1140,7 @@ fn gallery_writes_every_figure_and_an_index() {
         ],
         None,
     );
-    assert!(
-        result.status.success(),
-        "{}",
-        String::from_utf8_lossy(&result.stderr)
-    );
+    assert_success(&result);
     let index = std::fs::read_to_string(dir.join("index.html")).unwrap();
     let drawn: Vec<_> = gputess::render::gallery::figures()
         .into_iter()
@@ -1219,11 +1214,7 @@ fn render_names_the_input_file_in_its_errors_and_never_overwrites_it() {
             ],
             Some(r#"{"curves": [{"points": [[0, 0], [1, 1]]}]}"#),
         );
-        assert!(
-            result.status.success(),
-            "{}",
-            String::from_utf8_lossy(&result.stderr)
-        );
+        assert_success(&result);
         assert_eq!(png_size(&png), (40, 30));
         // A model's GPU limits are the file's problem, not a scene item's.
         let degree_20 = dir.join("deg20.json");
@@ -1302,11 +1293,7 @@ fn eval_expands_typed_curves_into_one_output_curve_each() {
         ],
         Some(rectangular),
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     assert!(output.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -1387,6 +1374,31 @@ fn implicit_writes_polylines_and_names_bad_input() {
     );
     assert!(json["polylines"].as_array().unwrap().is_empty());
     assert!(json["unresolved"].as_array().unwrap().len() > 10);
+    // Counts in the grid's cells, the work in boxes.
+    assert_eq!(json["cells"], 32 * 32);
+    assert!(json["boxes"].as_u64().unwrap() > json["proved_empty"].as_u64().unwrap());
+    // Undefined everywhere: one box, every cell skipped, and a note.
+    let out = gputess(
+        &[
+            "implicit",
+            "1/0",
+            "--bounds",
+            "-1,-1,1,1",
+            "--resolution",
+            "16",
+            "--method",
+            "subdivision",
+        ],
+        None,
+    );
+    assert!(out.status.success());
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (json["cells"].as_u64(), json["skipped_cells"].as_u64()),
+        (Some(256), Some(256))
+    );
+    assert_eq!(json["boxes"], 1);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("every cell was skipped"));
     // A space curve.
     let json = json_output(
         &[
@@ -1471,11 +1483,7 @@ fn implicit_classify_reads_and_writes_npy() {
             ],
             None,
         );
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert_success(&out);
         let bytes = std::fs::read(&output).unwrap();
         // Codes: inside 0, outside 1, on 2.
         assert_eq!(&bytes[bytes.len() - 4..], &[0, 1, 2, 0], "{backend}");
@@ -1564,11 +1572,7 @@ fn eval_backends_and_precisions() {
         ],
         Some(r#"{"curves": [{"points": [[0, 0], [1, 1]]}, {"points": [[1, 1], [2, 3]]}]}"#),
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let bytes = std::fs::read(&output).unwrap();
     let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
     let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();

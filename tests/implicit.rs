@@ -137,7 +137,8 @@ fn ovals_of_cassini_split_below_the_lemniscate() {
                 .fold(f64::INFINITY, f64::min);
             assert!(nearest < 1.5 * g.cell_size(), "b = {b}: {cell:?}");
         }
-        assert!(s.contours.cells < c.cells / 4, "{} boxes", s.contours.cells);
+        assert_eq!(s.contours.cells, c.cells);
+        assert!(s.boxes < c.cells / 4, "{} boxes", s.boxes);
     }
 }
 
@@ -236,11 +237,7 @@ fn subdivision_finds_a_thin_feature_that_a_coarse_grid_misses() {
         "{}",
         speck.length()
     );
-    assert!(
-        s.contours.cells < 4096 * 4096 / 50,
-        "{} boxes",
-        s.contours.cells
-    );
+    assert!(s.boxes < 4096 * 4096 / 50, "{} boxes", s.boxes);
 }
 
 #[test]

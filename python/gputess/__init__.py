@@ -22,6 +22,7 @@ device failure raises ``gputess.DeviceError``.
 from __future__ import annotations
 
 import os
+import stat
 import threading
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
@@ -338,12 +339,13 @@ def _patches(patches: Any, weights: Any) -> Tuple[np.ndarray, int, int, int, Opt
     w = None
     if weights is not None:
         w = _float_array(weights, "weights", f"shape (patches, {rows}, {columns})")
+        given = w.shape
         if w.ndim == 2:
             w = w[np.newaxis]
         if w.shape != (count, rows, columns):
             raise ValueError(
                 f"weights must have shape (patches, degree_u + 1, degree_v + 1) = ({count}, {rows}, {columns}); "
-                f"got shape {w.shape}"
+                f"got shape {given}"
             )
         w = np.ascontiguousarray(w.transpose(0, 2, 1)).reshape(-1)
     return flat, count, rows - 1, columns - 1, w
@@ -606,11 +608,12 @@ class Engine:
             _offsets(index_counts // 3),
         )
 
-    def arclength(self, points: Any, weights: Any = None, *, accuracy: float = 1e-9) -> np.ndarray:
+    def arclength(self, points: Any, weights: Any = None, *, accuracy: float = 1e-12) -> np.ndarray:
         """The arc length ``s(1) = integral_0^1 |C'(t)| dt`` of every curve
         (same ``points``/``weights`` forms as :meth:`evaluate`), to a
-        relative ``accuracy`` on the CPU reference; the GPU computes it in
-        f32 by fixed-order Gauss-Legendre pieces."""
+        relative ``accuracy`` (by default ``1e-12``, as the CLI's) on the
+        CPU reference; the GPU computes it in f32 by fixed-order
+        Gauss-Legendre pieces."""
         curves = _curves(points, weights)
         return self._native.arclength(
             curves.coords,
@@ -671,11 +674,14 @@ class Engine:
         height: int = 600,
         path: Union[str, os.PathLike, None] = None,
     ) -> Optional[np.ndarray]:
-        """Renders a scene on the GPU: ``scene`` is a JSON scene file's
-        path, JSON text (starting with ``{``), or ``None`` for the default
-        (the Utah teapot with its control net). Returns an (height, width,
-        4) uint8 RGBA array, rows top to bottom; with ``path``, writes a
-        PNG there instead and returns ``None``."""
+        """Renders a scene on the GPU: ``scene`` is the path of a JSON
+        scene or of Bézier patches (BPT, or JSON with only ``patches``,
+        drawn like the teapot), JSON scene text (starting with ``{``), or
+        ``None`` for the default (the Utah teapot with its control net).
+        Returns an (height, width, 4) uint8 RGBA array, rows top to
+        bottom; with ``path`` (``*.png``, or a device such as
+        ``/dev/null``), writes a PNG there instead and returns ``None``.
+        Errors in a file name it (``OSError``)."""
         text, file = None, None
         if isinstance(scene, str) and scene.lstrip().startswith("{"):
             text = scene
@@ -684,8 +690,22 @@ class Engine:
         width = _integer(width, "width", 1, U32_MAX)
         height = _integer(height, "height", 1, U32_MAX)
         png = None if path is None else os.fspath(path)
+        if png is not None and not _is_png_output(png):
+            raise ValueError(f"path {png!r}: images are written as PNG (*.png)")
         pixels = self._native.render(text, file, width, height, png)
         return None if pixels is None else pixels.reshape(height, width, 4)
+
+
+def _is_png_output(path: Union[str, bytes]) -> bool:
+    """A ``*.png`` name, or an existing device (not a file or folder)."""
+    suffix = os.path.splitext(path)[1]
+    if suffix.lower() in (".png", b".png"):
+        return True
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
 
 
 def _samples_of(sampling: Dict[str, Any]) -> int:

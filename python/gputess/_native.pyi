@@ -62,7 +62,7 @@ class Engine:
         points_per_curve: Optional[int] = None,
         counts: Optional[Counts] = None,
         weights: Optional[Flat] = None,
-        accuracy: float = 1e-9,
+        accuracy: float = 1e-12,
     ) -> np.ndarray: ...
     def flatten(
         self,

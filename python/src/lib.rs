@@ -20,6 +20,7 @@ use std::sync::{Mutex, OnceLock};
 use gputess::backend::{Backend, Evaluator, Output, OutputInto, Precision};
 use gputess::eval::default_max_output_bytes;
 use gputess::gpu::Engine as GpuEngine;
+use gputess::render::scene::RenderInput;
 use gputess::surface::{BezierPatch, Grid, Mesh};
 use gputess::{cpu, CurveBatch, Error, EvalOptions, Method, Sampling};
 use numpy::{Element, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadwriteArray1};
@@ -682,7 +683,7 @@ impl Engine {
 
     /// Arc lengths of curves given as flat arrays (the f64 reference on
     /// the CPU backends, the f32 kernels on the GPU).
-    #[pyo3(signature = (coords, dimension, curves = None, points_per_curve = None, counts = None, weights = None, accuracy = 1e-9))]
+    #[pyo3(signature = (coords, dimension, curves = None, points_per_curve = None, counts = None, weights = None, accuracy = gputess::curve::arclength::DEFAULT_ACCURACY))]
     #[allow(clippy::too_many_arguments)]
     fn arclength(
         &self,
@@ -905,16 +906,20 @@ impl Engine {
     ) -> PyResult<Option<Py<PyAny>>> {
         let image = py
             .detach(|| {
-                let scene = match (scene_json, scene_path) {
-                    (Some(text), None) => gputess::render::parse_scene(text, Path::new("."))?,
-                    (None, Some(path)) => gputess::render::read_scene(Path::new(path))?,
-                    (None, None) => gputess::render::default_scene(),
+                let input = match (scene_json, scene_path) {
                     (Some(_), Some(_)) => {
                         return Err(invalid(
                             "scene",
                             "give JSON text or a path, not both".into(),
                         ))
                     }
+                    (_, Some(path)) => Some(RenderInput::read(Path::new(path))?),
+                    _ => None,
+                };
+                let scene = match (&input, scene_json) {
+                    (Some(input), _) => input.scene.clone(),
+                    (None, Some(text)) => gputess::render::parse_scene(text, Path::new("."))?,
+                    (None, None) => gputess::render::default_scene(),
                 };
                 let engine = self.render_engine().map_err(|e| match e {
                     // Rendering has no CPU fallback to suggest.
@@ -926,8 +931,12 @@ impl Engine {
                     other => other,
                 })?;
                 let renderer = gputess::render::Renderer::new(engine)?;
-                let frame =
-                    renderer.render(&scene, &gputess::render::RenderOptions::new(width, height))?;
+                let frame = renderer
+                    .render(&scene, &gputess::render::RenderOptions::new(width, height))
+                    .map_err(|e| match &input {
+                        Some(input) => input.name_error(e),
+                        None => e,
+                    })?;
                 match png_path {
                     Some(path) => frame.image.save_png(Path::new(path)).map(|()| None),
                     None => Ok(Some(frame.image.pixels)),

@@ -222,6 +222,9 @@ def test_bad_patches(engine):
         engine.tessellate(np.zeros((3, 2, 2, 3)), weights, grid=2)
     with pytest.raises(ValueError, match="grid"):
         engine.tessellate(np.zeros((1, 2, 2, 3)), grid=0)
+    # The shape named is the one given, not the one it was promoted to.
+    with pytest.raises(ValueError, match=r"got shape \(8, 4\)$"):
+        engine.tessellate(np.zeros((1, 2, 2, 3)), np.ones((8, 4)), grid=2)
     with pytest.raises(ValueError, match="not both"):
         engine.tessellate(np.zeros((1, 2, 2, 3)), grid=2, tolerance=0.1)
     with pytest.raises(ValueError, match="tolerance"):
@@ -239,6 +242,26 @@ def test_bad_implicit_and_render_arguments(engine):
         engine.render(width=0)
     with pytest.raises(OSError, match="no-such-scene.json"):
         engine.render("/nonexistent/no-such-scene.json", width=8, height=8)
+    # Only PNG is written: a .jpg name is refused before anything renders.
+    with pytest.raises(ValueError, match=r"x\.jpg.*PNG"):
+        engine.render(width=8, height=8, path="x.jpg")
+
+
+def test_render_reads_patches_and_names_the_file_of_a_bad_one(gpu, tmp_path):
+    """A BPT or patches-JSON path renders like the teapot, as in the CLI;
+    what is wrong in a file names the file."""
+    bpt = tmp_path / "quad.bpt"
+    bpt.write_text("1\n1 1\n0 0 0\n1 0 0\n0 1 0\n1 1 1\n")
+    image = gpu.render(bpt, width=32, height=32)
+    assert image.shape == (32, 32, 4) and len(np.unique(image.reshape(-1, 4), axis=0)) > 2
+    broken = tmp_path / "broken.bpt"
+    broken.write_text("1\n1 1\n0 0 0\n1 0 0\n0 1 0\n")
+    with pytest.raises(OSError, match=r"broken\.bpt"):
+        gpu.render(broken, width=8, height=8)
+    scene = tmp_path / "scene.json"
+    scene.write_text('{"curves": [{"points": [[0, 0], [1, 1]], "color": "nope"}]}')
+    with pytest.raises(OSError, match=r"scene\.json.*curves\[0\]"):
+        gpu.render(scene, width=8, height=8)
 
 
 def test_bad_flatten_and_arclength_arguments(engine):

@@ -66,6 +66,12 @@ def test_arc_length(cpu, gpu):
     quarter = np.array([[[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]])
     weights = np.array([[1.0, 2**-0.5, 1.0]])
     assert abs(cpu.arclength(quarter, weights, accuracy=1e-12)[0] - np.pi / 2) <= 1e-12 * np.pi / 2
+    # The default is the CLI's 1e-12: on this cubic, folded back on itself
+    # near a cusp, 1e-9 is 2e-10 off.
+    folded = np.array([[[0.0, 0.0], [100.0, 0.0], [-99.0, 0.01], [1.0, 0.01]]])
+    tight = cpu.arclength(folded, accuracy=1e-14)[0]
+    assert abs(cpu.arclength(folded)[0] - tight) <= 1e-12 * tight
+    assert abs(cpu.arclength(folded, accuracy=1e-9)[0] - tight) > 1e-12 * tight
     straight = np.array([[[0.0, 0.0], [1.5, 2.0], [3.0, 4.0]]])
     assert abs(cpu.arclength(straight)[0] - 5.0) <= 1e-9 * 5
     assert abs(gpu.arclength(line)[0] - cpu.arclength(line)[0]) <= 1e-5 * cpu.arclength(line)[0]

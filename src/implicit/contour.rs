@@ -88,7 +88,8 @@ pub struct Contours {
     pub skipped_cells: u64,
     /// Cells the curve crosses.
     pub crossing_cells: u64,
-    /// Cells examined.
+    /// Cells of the grid: `skipped_cells` and `crossing_cells` are among
+    /// them.
     pub cells: u64,
 }
 

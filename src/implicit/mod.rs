@@ -97,9 +97,12 @@ pub enum ImplicitError {
         /// What is wrong.
         reason: String,
     },
-    /// A grid resolution outside 1..=[`MAX_RESOLUTION`].
-    #[error("resolution {resolution}: must be 1 to {max}")]
+    /// A grid resolution outside 1..=[`MAX_RESOLUTION`] (plane curves) or
+    /// 1..=256 (the seed search of space curves).
+    #[error("resolution {resolution}: must be 1 to {max} {what}")]
     InvalidResolution {
+        /// What it counts, e.g. `cells along the longer side`.
+        what: &'static str,
         /// The resolution given.
         resolution: u64,
         /// The largest accepted.
@@ -124,7 +127,7 @@ pub enum ImplicitError {
         value: f64,
     },
     /// A parameter (band, step, turn) outside its range.
-    #[error("{name} is {value:?}; it must be {expected}{}", limits.map(|[a, b]| format!(" ({a:e} to {b:e} here)")).unwrap_or_default())]
+    #[error("{name} is {value:?}; it must be {expected}{}", limits.map(|[a, b]| format!(" ({a:.4e} to {b:.4e} here)")).unwrap_or_default())]
     InvalidParameter {
         /// The parameter.
         name: &'static str,
@@ -288,6 +291,7 @@ impl Grid {
     pub fn new(bounds: Bounds, resolution: u32) -> Result<Self, ImplicitError> {
         if resolution == 0 || resolution > MAX_RESOLUTION {
             return Err(ImplicitError::InvalidResolution {
+                what: "cells along the longer side of the bounds",
                 resolution: u64::from(resolution),
                 max: MAX_RESOLUTION,
             });

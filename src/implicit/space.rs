@@ -287,6 +287,7 @@ pub fn trace_space_curve(
 ) -> Result<SpaceCurves, ImplicitError> {
     if options.resolution == 0 || options.resolution > 256 {
         return Err(ImplicitError::InvalidResolution {
+            what: "seed cells along the longer side of a space curve's bounds",
             resolution: u64::from(options.resolution),
             max: 256,
         });
@@ -320,7 +321,7 @@ pub fn trace_space_curve(
         return Err(ImplicitError::InvalidParameter {
             name: "step",
             value: max_step,
-            expected: "between 1e-6 and 1/4 of the bounds' diagonal",
+            expected: "from a millionth to a quarter of the bounds' diagonal",
             limits: Some([1e-6 * diagonal, 0.25 * diagonal]),
         });
     }

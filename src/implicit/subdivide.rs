@@ -58,8 +58,12 @@ pub struct UnresolvedCell {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Subdivision {
     /// Polylines through the cells whose corners change sign, with the
-    /// grid's counts (`cells` is the number of boxes evaluated).
+    /// grid's counts (`cells`: every cell of the grid, each settled by a
+    /// box proved empty or skipped, or examined itself).
     pub contours: Contours,
+    /// Boxes evaluated (cells examined one by one among them): the work
+    /// done, against the grid's `cells`.
+    pub boxes: u64,
     /// Cells that may hold a zero the polylines miss.
     pub unresolved: Vec<UnresolvedCell>,
     /// Boxes proved to hold no zero (dropped).
@@ -182,8 +186,9 @@ pub fn subdivide(
             polylines: link_segments(grid, &crossings),
             skipped_cells: skipped,
             crossing_cells: crossings.len() as u64,
-            cells: visited,
+            cells: u64::from(grid.nx) * u64::from(grid.ny),
         },
+        boxes: visited,
         unresolved,
         proved_empty,
         empty_boxes,

@@ -881,9 +881,13 @@ fn color(item: &str, doc: Option<&ColorDoc>, default: Color) -> Result<Color, Er
         ColorDoc::Channels(_) => None,
     };
     let parsed = parsed.ok_or_else(|| {
+        let given = match doc {
+            ColorDoc::Hex(text) => format!("{text:?}"),
+            ColorDoc::Channels(c) => format!("{} channels", c.len()),
+        };
         scene_error(
             item,
-            "colours are \"#rrggbb\", \"#rrggbbaa\" or [r, g, b] / [r, g, b, a] in 0..1".into(),
+            format!("colour {given}: colours are \"#rrggbb\", \"#rrggbbaa\" or [r, g, b] / [r, g, b, a] in 0..1"),
         )
     })?;
     check_color(item, parsed)?;
@@ -1110,6 +1114,98 @@ pub fn read_model(path: &Path) -> Result<Vec<BezierPatch>, Error> {
         crate::io::parse_patches_json(&text)
     } else {
         crate::io::parse_bpt(&text)
+    }
+}
+
+/// A file given to `render`: a scene, or Bézier patches drawn like the
+/// teapot (the default scene with these patches as its surface).
+///
+/// ```no_run
+/// use gputess::render::scene::RenderInput;
+/// let input = RenderInput::read(std::path::Path::new("data/teapot.bpt"))?;
+/// assert!(input.is_model);
+/// # Ok::<(), gputess::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct RenderInput {
+    /// What to draw.
+    pub scene: Scene,
+    /// Whether the file held patches (BPT, or JSON with only `patches`).
+    pub is_model: bool,
+    path: std::path::PathBuf,
+}
+
+impl RenderInput {
+    /// Reads `path` (`-`: standard input). JSON (by its first character,
+    /// `{` or `[`, or a `.json` name) with a `patches` field is a patches
+    /// file, other JSON a scene, anything else BPT.
+    ///
+    /// # Errors
+    /// [`Error::Io`] naming the file, for an unreadable file or for what
+    /// is wrong in it (the line of BPT, the position of malformed JSON, the
+    /// scene's item).
+    pub fn read(path: &Path) -> Result<RenderInput, Error> {
+        let text = read_text(path)?;
+        let in_file = |e: Error| match e {
+            Error::Io { .. } => e,
+            other => Error::Io {
+                path: path.display().to_string(),
+                message: other.to_string(),
+            },
+        };
+        let is_json = text.trim_start().starts_with(['{', '['])
+            || path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let patches = if is_json {
+            let value: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| in_file(crate::io::json_error(&e)))?;
+            if value.get("patches").is_some() && value.as_object().is_some_and(|o| o.len() > 1) {
+                return Err(in_file(Error::InvalidScene {
+                    item: "(the document)".into(),
+                    reason: "a patches file holds only `patches`; a scene lists its patches in `surfaces[].patches`".into(),
+                }));
+            }
+            if value.get("patches").is_none() {
+                let base = path.parent().unwrap_or(Path::new("."));
+                return Ok(RenderInput {
+                    scene: parse_scene(&text, base).map_err(in_file)?,
+                    is_model: false,
+                    path: path.to_path_buf(),
+                });
+            }
+            crate::io::parse_patches_json(&text).map_err(in_file)?
+        } else {
+            crate::io::parse_bpt(&text).map_err(in_file)?
+        };
+        let mut scene = super::default_scene();
+        scene.surfaces[0].patches = patches;
+        Ok(RenderInput {
+            scene,
+            is_model: true,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// An error of rendering this input, named after its file: a scene's
+    /// item becomes [`Error::Io`] on the file, and so does a patch of a
+    /// model (without the `surfaces[0]` it only has in the default scene).
+    #[must_use]
+    pub fn name_error(&self, e: Error) -> Error {
+        let path = self.path.display().to_string();
+        match e {
+            Error::InvalidScene { item, reason } if self.is_model && item == "surfaces[0]" => {
+                Error::Io {
+                    path,
+                    message: reason,
+                }
+            }
+            e @ Error::InvalidScene { .. } => Error::Io {
+                path,
+                message: e.to_string(),
+            },
+            other => other,
+        }
     }
 }
 
