@@ -91,6 +91,42 @@ impl Ord for Queued {
     }
 }
 
+/// The pieces of [`ArcLengthTable::new`] so far, the splittable ones
+/// queued by priority, and the sum of their priorities.
+#[derive(Default)]
+struct Pieces {
+    all: Vec<Piece>,
+    queue: std::collections::BinaryHeap<Queued>,
+    total: f64,
+}
+
+impl Pieces {
+    /// Puts `piece` at `index`, in place of the one taken there by
+    /// [`Pieces::take_worst`], or at the end.
+    fn put(&mut self, index: usize, piece: Piece) {
+        self.total += piece.priority;
+        if piece.splittable {
+            self.queue.push(Queued(piece.priority, index));
+        }
+        match self.all.get_mut(index) {
+            Some(slot) => *slot = piece,
+            None => self.all.push(piece),
+        }
+    }
+
+    fn push(&mut self, piece: Piece) {
+        self.put(self.all.len(), piece);
+    }
+
+    /// The splittable piece of largest priority, taken out of the sum.
+    fn take_worst(&mut self) -> Option<(usize, Piece)> {
+        let Queued(_, index) = self.queue.pop()?;
+        let piece = self.all[index];
+        self.total -= piece.priority;
+        Some((index, piece))
+    }
+}
+
 /// The relative accuracy used when none is given: `1e-12`.
 pub const DEFAULT_ACCURACY: f64 = 1e-12;
 
@@ -502,48 +538,26 @@ impl ArcLengthTable {
         ends.extend(breaks.iter());
         ends.push(1.0);
         let mut evaluations = 0u32;
-        let mut pieces: Vec<Piece> = Vec::new();
-        let mut queue = std::collections::BinaryHeap::new();
-        let mut total = 0.0;
-        let place = |piece: Piece,
-                     total: &mut f64,
-                     pieces: &mut Vec<Piece>,
-                     queue: &mut std::collections::BinaryHeap<Queued>| {
-            *total += piece.priority;
-            let index = pieces.len();
-            if piece.splittable {
-                queue.push(Queued(piece.priority, index));
-            }
-            pieces.push(piece);
-        };
+        let mut pieces = Pieces::default();
         for w in ends.windows(2) {
             let known = (breaks.is_empty()).then_some((whole, whole_error));
             evaluations += 1;
-            let piece = Piece::measure(&mut speed, w[0], w[1], 0, known);
-            place(piece, &mut total, &mut pieces, &mut queue);
+            pieces.push(Piece::measure(&mut speed, w[0], w[1], 0, known));
         }
-        while total > budget && evaluations < MAX_INTERVALS {
-            let Some(Queued(_, index)) = queue.pop() else {
+        while pieces.total > budget && evaluations < MAX_INTERVALS {
+            let Some((index, Piece { a, b, depth, .. })) = pieces.take_worst() else {
                 break;
             };
-            let Piece {
-                a,
-                b,
-                depth,
-                priority,
-                ..
-            } = pieces[index];
-            total -= priority;
             let mid = 0.5 * (a + b);
             evaluations += 2;
-            pieces[index] = Piece::measure(&mut speed, a, mid, depth + 1, None);
-            total += pieces[index].priority;
-            if pieces[index].splittable {
-                queue.push(Queued(pieces[index].priority, index));
-            }
-            let right = Piece::measure(&mut speed, mid, b, depth + 1, None);
-            place(right, &mut total, &mut pieces, &mut queue);
+            pieces.put(index, Piece::measure(&mut speed, a, mid, depth + 1, None));
+            pieces.push(Piece::measure(&mut speed, mid, b, depth + 1, None));
         }
+        let Pieces {
+            all: mut pieces,
+            total,
+            ..
+        } = pieces;
         // A length still short of its chord (a peak narrower than the
         // halvings reach, or next to t = 1 past f64's resolution) is not
         // an estimate at all: refused, never returned.
