@@ -269,7 +269,12 @@ fn normal_candidate(header: PatchHeader, p: SurfacePoint, u: f32, v: f32) -> vec
     let u_vanishes = on_collapsed_row || all(abs(p.du) <= noise);
     let v_vanishes = on_collapsed_column || all(abs(p.dv) <= noise);
     if (u_vanishes && v_vanishes) {
-        return vec4<f32>(0.0);
+        // As noisy as it is (a patch small beside its distance from the
+        // origin), a better fallback than +z; zero on a collapsed corner.
+        if (on_collapsed_row || on_collapsed_column) {
+            return vec4<f32>(0.0);
+        }
+        return resolved_cross(p.du, noise, p.dv, noise);
     } else if (u_vanishes) {
         let side = select(-1.0, 1.0, v < 0.5);
         return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.duv, twist_noise, p.dv, noise);

@@ -774,6 +774,31 @@ fn output_paths_that_are_not_plain_files_are_respected() {
     let made: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("made.json")).unwrap()).unwrap();
     assert_eq!(made["curves"].as_array().unwrap().len(), 3);
+    // A loop of links is refused, and stays a loop.
+    let (first, second) = (dir.join("loop1.json"), dir.join("loop2.json"));
+    std::os::unix::fs::symlink("loop2.json", &first).unwrap();
+    std::os::unix::fs::symlink("loop1.json", &second).unwrap();
+    let refused = gputess(
+        &[
+            "eval",
+            "-",
+            "--backend",
+            "cpu",
+            "-o",
+            first.to_str().unwrap(),
+        ],
+        Some(EXAMPLE),
+    );
+    assert!(!refused.status.success());
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("too many levels of symbolic links"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
+    assert!(std::fs::symlink_metadata(&first)
+        .unwrap()
+        .file_type()
+        .is_symlink());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -557,3 +557,38 @@ fn stretched_patches_keep_their_normals() {
 fn gamma_2(u_r: f64) -> f64 {
     2.0 * u_r / (1.0 - 2.0 * u_r)
 }
+
+/// A unit square standing upright at `2^20` from the origin: its partials
+/// are within f32's rounding of its coordinates (about 1/8 here), so they
+/// count as noise; but at the corners de Casteljau multiplies only by 0
+/// and 1, the partials come out exact, and the normal must be the
+/// plane's `(-1, -1, 0) / sqrt(2)` (the noisy estimate, not `+z`).
+#[test]
+fn small_patches_far_from_the_origin_keep_their_normals() {
+    let Some(shared) = engine() else { return };
+    let far = 1_048_576.0;
+    let wall = [BezierPatch::new(
+        1,
+        1,
+        vec![
+            [far, far, far],
+            [far + 1.0, far - 1.0, far],
+            [far, far, far + 1.0],
+            [far + 1.0, far - 1.0, far + 1.0],
+        ],
+    )
+    .unwrap()];
+    let expected = DVec3::new(-1.0, -1.0, 0.0).normalize();
+    let cpu = tessellate_uniform(&wall, Grid::square(1), u64::MAX).unwrap();
+    let gpu = shared.tessellate(&wall, Grid::square(1), u64::MAX).unwrap();
+    for n in &cpu.normals {
+        assert!(
+            (DVec3::from_array(*n) - expected).length() < 1e-15,
+            "CPU {n:?}"
+        );
+    }
+    for n in &gpu.normals {
+        let n = DVec3::from_array(n.map(f64::from));
+        assert!((n - expected).length() < 1e-6, "GPU {n:?}");
+    }
+}

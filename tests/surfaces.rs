@@ -584,3 +584,30 @@ fn stretched_patches_keep_their_normals() {
         }
     }
 }
+
+/// A square 1e-3 wide at 1e12 from the origin: its partials are below the
+/// rounding of its coordinates, but at the corners de Casteljau multiplies
+/// only by 0 and 1, so they are exact, and so must be the normal (the
+/// noisy estimate is kept, not replaced by `+z`).
+#[test]
+fn small_patches_far_from_the_origin_keep_their_normals() {
+    let (far, side) = (1e12, 1.0 / 1024.0);
+    let patch = BezierPatch::new(
+        1,
+        1,
+        vec![
+            [far, far, far],
+            [far + side, far, far],
+            [far, far, far + side],
+            [far + side, far, far + side],
+        ],
+    )
+    .unwrap();
+    for (u, v) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+        let n = patch.normal(u, v);
+        assert!(
+            (n - DVec3::new(0.0, -1.0, 0.0)).length() < 1e-15,
+            "({u}, {v}): {n:?}"
+        );
+    }
+}

@@ -686,20 +686,22 @@ class Engine:
         if isinstance(scene, str) and scene.lstrip().startswith("{"):
             text = scene
         elif scene is not None:
-            file = os.fspath(scene)
+            file = os.fsdecode(scene)
+            # A file named "-", not standard input (as for the CLI).
+            if file == "-":
+                file = os.path.join(".", "-")
         width = _integer(width, "width", 1, U32_MAX)
         height = _integer(height, "height", 1, U32_MAX)
-        png = None if path is None else os.fspath(path)
+        png = None if path is None else os.fsdecode(path)
         if png is not None and not _is_png_output(png):
             raise ValueError(f"path {png!r}: images are written as PNG (*.png)")
         pixels = self._native.render(text, file, width, height, png)
         return None if pixels is None else pixels.reshape(height, width, 4)
 
 
-def _is_png_output(path: Union[str, bytes]) -> bool:
+def _is_png_output(path: str) -> bool:
     """A ``*.png`` name, or an existing device (not a file or folder)."""
-    suffix = os.path.splitext(path)[1]
-    if suffix.lower() in (".png", b".png"):
+    if os.path.splitext(path)[1].lower() == ".png":
         return True
     try:
         mode = os.stat(path).st_mode

@@ -2,6 +2,8 @@
 message says what was expected and, for a bad value, which curve or patch
 holds it; what can be converted exactly is converted; nothing crashes."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -258,6 +260,17 @@ def test_render_reads_patches_and_names_the_file_of_a_bad_one(gpu, tmp_path):
     broken.write_text("1\n1 1\n0 0 0\n1 0 0\n0 1 0\n")
     with pytest.raises(OSError, match=r"broken\.bpt"):
         gpu.render(broken, width=8, height=8)
+    # Paths as bytes, and a file named "-" (not standard input).
+    png = tmp_path / "quad.png"
+    assert gpu.render(os.fsencode(bpt), width=8, height=8, path=os.fsencode(png)) is None
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    (tmp_path / "-").write_text(bpt.read_text())
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        assert gpu.render("-", width=8, height=8).shape == (8, 8, 4)
+    finally:
+        os.chdir(cwd)
     scene = tmp_path / "scene.json"
     scene.write_text('{"curves": [{"points": [[0, 0], [1, 1]], "color": "nope"}]}')
     with pytest.raises(OSError, match=r"scene\.json.*curves\[0\]"):

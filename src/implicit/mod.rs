@@ -127,7 +127,7 @@ pub enum ImplicitError {
         value: f64,
     },
     /// A parameter (band, step, turn) outside its range.
-    #[error("{name} is {value:?}; it must be {expected}{}", limits.map(|[a, b]| format!(" ({a:.4e} to {b:.4e} here)")).unwrap_or_default())]
+    #[error("{name} is {value:?}; it must be {expected}{}", limits.map(|[a, b]| format!(" ({a:e} to {b:e} here)")).unwrap_or_default())]
     InvalidParameter {
         /// The parameter.
         name: &'static str,

@@ -70,24 +70,25 @@ pub struct OutputFile {
 /// Where `path` leads when it is a symbolic link whose target does not
 /// exist yet (`canonicalize` refuses such a link): the target, so that the
 /// output is created there and the link kept, as a shell's `>` does.
-/// Anything else, or a chain of more than 40 links, is `path` itself.
-fn link_target(path: &Path) -> PathBuf {
+/// Anything else is `path` itself; a chain of more than 40 links (a loop)
+/// is an error, as it is for the shell.
+fn link_target(path: &Path) -> std::io::Result<PathBuf> {
     let mut at = path.to_path_buf();
     for _ in 0..40 {
         let is_link = std::fs::symlink_metadata(&at).is_ok_and(|m| m.file_type().is_symlink());
         if !is_link {
-            return at;
+            return Ok(at);
         }
-        let Ok(next) = std::fs::read_link(&at) else {
-            return at;
-        };
+        let next = std::fs::read_link(&at)?;
         // A relative target is relative to the link's folder.
         at = match at.parent() {
             Some(folder) => folder.join(next),
             None => next,
         };
     }
-    path.to_path_buf()
+    Err(std::io::Error::other(
+        "too many levels of symbolic links; not replaced",
+    ))
 }
 
 /// An [`OutputFile`] written in full, waiting for [`persist`].
@@ -108,7 +109,10 @@ impl OutputFile {
         let sink = if path == Path::new("-") {
             Sink::Stdout(std::io::stdout())
         } else {
-            let target = std::fs::canonicalize(path).unwrap_or_else(|_| link_target(path));
+            let target = match std::fs::canonicalize(path) {
+                Ok(target) => target,
+                Err(_) => link_target(path).map_err(fail)?,
+            };
             let existing = std::fs::metadata(&target).ok();
             match existing {
                 // Refused now: found only at the rename, after a sibling

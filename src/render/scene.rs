@@ -883,7 +883,7 @@ fn color(item: &str, doc: Option<&ColorDoc>, default: Color) -> Result<Color, Er
     let parsed = parsed.ok_or_else(|| {
         let given = match doc {
             ColorDoc::Hex(text) => format!("{text:?}"),
-            ColorDoc::Channels(c) => format!("{} channels", c.len()),
+            ColorDoc::Channels(c) => format!("{c:?}"),
         };
         scene_error(
             item,

@@ -309,7 +309,7 @@ impl BezierPatch {
     }
 
     /// The normal at `(u, v)` from the partials, or from the limit next to
-    /// a collapsed boundary; `None` where both partials vanish.
+    /// a collapsed boundary; `None` where the cross product is zero.
     fn normal_candidate(&self, u: f64, v: f64, noise: &PartialNoise) -> Option<NormalCandidate> {
         let jet = self.jet(u, v);
         // NaN or infinite (overflowed) components count as present: the
@@ -326,7 +326,10 @@ impl BezierPatch {
                 let side = if u < 0.5 { 1.0 } else { -1.0 };
                 resolved_cross(jet.du, rounding, jet.duv, twist).map(|c| c.turned(side))
             }
-            (true, true) => None,
+            // Both within their noise: as noisy as it is, the cross
+            // product is still a better fallback than +z (a patch small
+            // beside its distance from the origin).
+            (true, true) => resolved_cross(jet.du, rounding, jet.dv, rounding),
         }
     }
 
@@ -549,12 +552,9 @@ fn resolved_cross(a: DVec3, e_a: DVec3, b: DVec3, e_b: DVec3) -> Option<NormalCa
     // |p_y q_z| + |p_z q_y|, and so on: the cross product with every
     // subtraction made an addition of magnitudes.
     let magnitudes = |p: DVec3, q: DVec3| {
+        use glam::Vec3Swizzles;
         let (p, q) = (p.abs(), q.abs());
-        DVec3::new(
-            p.y * q.z + p.z * q.y,
-            p.z * q.x + p.x * q.z,
-            p.x * q.y + p.y * q.x,
-        )
+        p.yzx() * q.zxy() + p.zxy() * q.yzx()
     };
     let error = magnitudes(a, e_b)
         + magnitudes(e_a, b)
