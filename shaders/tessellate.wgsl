@@ -136,49 +136,107 @@ fn cubic_jet(n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>, p3: vec4<f32>,
     }
 }
 
-// Row j of a patch of degree n <= 3 in u, at u.
-fn cubic_row(header: PatchHeader, n: u32, j: u32, u: f32) -> Jet4 {
+// The last two homogeneous points of de Casteljau (level n - 1): their
+// blend at t is the value, n times their difference the derivative. For
+// n = 0, the one point twice.
+struct Pair4 {
+    lo: vec4<f32>,
+    hi: vec4<f32>,
+}
+
+// The pair of degree n <= 3 on points in registers (see cubic_jet).
+fn cubic_pair(n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>, p3: vec4<f32>, t: f32) -> Pair4 {
+    let s = 1.0 - t;
+    switch n {
+        case 0u: {
+            return Pair4(p0, p0);
+        }
+        case 1u: {
+            return Pair4(p0, p1);
+        }
+        case 2u: {
+            return Pair4(s * p0 + t * p1, s * p1 + t * p2);
+        }
+        default: {
+            let a0 = s * p0 + t * p1;
+            let a1 = s * p1 + t * p2;
+            let a2 = s * p2 + t * p3;
+            return Pair4(s * a0 + t * a1, s * a1 + t * a2);
+        }
+    }
+}
+
+// Row j of a patch of degree n <= 3 in u: its pair at u.
+fn cubic_row_pair(header: PatchHeader, n: u32, j: u32, u: f32) -> Pair4 {
     let z = vec4<f32>(0.0);
     let p0 = control(header, 0u, j);
     let p1 = select(z, control(header, min(1u, n), j), n >= 1u);
     let p2 = select(z, control(header, min(2u, n), j), n >= 2u);
     let p3 = select(z, control(header, min(3u, n), j), n >= 3u);
-    return cubic_jet(n, p0, p1, p2, p3, u);
+    return cubic_pair(n, p0, p1, p2, p3, u);
 }
 
-// The quotient rule on the homogeneous value H, its partials H_u, H_v and
-// the twist H_uv.
-fn project_surface(h: vec4<f32>, h_u: vec4<f32>, h_v: vec4<f32>, h_uv: vec4<f32>) -> SurfacePoint {
-    let position = h.xyz / h.w;
-    let du = (h_u.xyz - position * h_u.w) / h.w;
-    let dv = (h_v.xyz - position * h_v.w) / h.w;
-    let duv = (h_uv.xyz - du * h_v.w - dv * h_u.w - position * h_uv.w) / h.w;
-    return SurfacePoint(position, du, dv, duv);
+// The surface at (u, v) from the rows' pairs at u carried along v to
+// their own pairs: `a` from the rows' low points, `b` from their high
+// ones. So `low = a at v` and `high = b at v` are the pair in u of the
+// point, `near`, `far` (a and b blended at u) its pair in v, and
+// H = (1 - u) low + u high.
+//
+// A rational partial is n w_lo w_hi (Q_hi - Q_lo) / w^2 (Q the projected
+// pair), not the quotient rule's (H_u - S H_u^w) / w, which next to a
+// heavy corner cancels about log2 of the weight ratio in bits. Divisions
+// are multiplications by reciprocals: lavapipe's quotients near 1e-30
+// keep only about 12 bits.
+fn compose_surface(n: u32, m: u32, a: Pair4, b: Pair4, u: f32, v: f32) -> SurfacePoint {
+    let su = 1.0 - u;
+    let sv = 1.0 - v;
+    let low = sv * a.lo + v * a.hi;
+    let high = sv * b.lo + v * b.hi;
+    let near = su * a.lo + u * b.lo;
+    let far = su * a.hi + u * b.hi;
+    let h = su * low + u * high;
+    let inv_w = 1.0 / h.w;
+    let position = h.xyz * inv_w;
+    let du_scale = (low.w * inv_w) * (high.w * inv_w);
+    let dv_scale = (near.w * inv_w) * (far.w * inv_w);
+    let du = (f32(n) * du_scale) * (high.xyz * (1.0 / high.w) - low.xyz * (1.0 / low.w));
+    let dv = (f32(m) * dv_scale) * (far.xyz * (1.0 / far.w) - near.xyz * (1.0 / near.w));
+    // The twist only serves the limits next to collapsed boundaries.
+    let h_u = f32(n) * (high - low);
+    let h_v = f32(m) * (far - near);
+    let h_uv = f32(n * m) * ((b.hi - b.lo) - (a.hi - a.lo));
+    let duv = (h_uv.xyz - du * h_v.w - dv * h_u.w - position * h_uv.w) * inv_w;
+    return SurfacePoint(position, du, dv, duv, du_scale, dv_scale);
 }
 
 // Degrees up to 3 in both directions, in registers.
 fn surface_point_low_degree(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
     let n = header.shape & 0xffu;
     let m = (header.shape >> 8u) & 0xffu;
-    let z = Jet4(vec4<f32>(0.0), vec4<f32>(0.0));
-    let r0 = cubic_row(header, n, 0u, u);
+    let z = Pair4(vec4<f32>(0.0), vec4<f32>(0.0));
+    let r0 = cubic_row_pair(header, n, 0u, u);
     var r1 = z;
     var r2 = z;
     var r3 = z;
-    if (m >= 1u) { r1 = cubic_row(header, n, 1u, u); }
-    if (m >= 2u) { r2 = cubic_row(header, n, 2u, u); }
-    if (m >= 3u) { r3 = cubic_row(header, n, 3u, u); }
-    let along = cubic_jet(m, r0.value, r1.value, r2.value, r3.value, v);
-    let across = cubic_jet(m, r0.slope, r1.slope, r2.slope, r3.slope, v);
-    return project_surface(along.value, across.value, along.slope, across.slope);
+    if (m >= 1u) { r1 = cubic_row_pair(header, n, 1u, u); }
+    if (m >= 2u) { r2 = cubic_row_pair(header, n, 2u, u); }
+    if (m >= 3u) { r3 = cubic_row_pair(header, n, 3u, u); }
+    let a = cubic_pair(m, r0.lo, r1.lo, r2.lo, r3.lo, v);
+    let b = cubic_pair(m, r0.hi, r1.hi, r2.hi, r3.hi, v);
+    return compose_surface(n, m, a, b, u, v);
 }
 
-// Position and partials of the scaled patch at (u, v).
+// Position and partials of the scaled patch at (u, v), and by how much
+// the partials' rounding is smaller than that of the coordinates
+// (w_lo w_hi / w^2 of their pairs: 1 for polynomial patches, as small as
+// the weight ratio next to a heavy corner, where the partials are short).
 struct SurfacePoint {
     position: vec3<f32>,
     du: vec3<f32>,
     dv: vec3<f32>,
     duv: vec3<f32>,
+    du_scale: f32,
+    dv_scale: f32,
 }
 
 fn surface_point(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
@@ -187,32 +245,35 @@ fn surface_point(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
     if (n <= 3u && m <= 3u) {
         return surface_point_low_degree(header, u, v);
     }
-    var values: array<vec4<f32>, PATCH_MAX_POINTS>;
-    var slopes: array<vec4<f32>, PATCH_MAX_POINTS>;
+    // Each row's pair at u: its low points, and its high ones.
+    var lows: array<vec4<f32>, PATCH_MAX_POINTS>;
+    var highs: array<vec4<f32>, PATCH_MAX_POINTS>;
     var row: array<vec4<f32>, PATCH_MAX_POINTS>;
+    let su = 1.0 - u;
     for (var j = 0u; j <= m; j++) {
         for (var i = 0u; i <= n; i++) {
             row[i] = control(header, i, j);
         }
-        let jet = de_casteljau(&row, n + 1u, u);
-        values[j] = jet.value;
-        slopes[j] = jet.slope;
+        for (var level = n; level > 1u; level--) {
+            for (var i = 0u; i < level; i++) {
+                row[i] = su * row[i] + u * row[i + 1u];
+            }
+        }
+        lows[j] = row[0];
+        highs[j] = select(row[0], row[1], n >= 1u);
     }
-    // Both columns in one recursion (one inlined copy, see shade).
+    // Both columns to their pairs in one recursion (one inlined copy, see
+    // shade).
     let sv = 1.0 - v;
-    var along_slope = vec4<f32>(0.0);
-    var across_slope = vec4<f32>(0.0);
-    for (var level = m; level > 0u; level--) {
-        if (level == 1u) {
-            along_slope = f32(m) * (values[1] - values[0]);
-            across_slope = f32(m) * (slopes[1] - slopes[0]);
-        }
+    for (var level = m; level > 1u; level--) {
         for (var i = 0u; i < level; i++) {
-            values[i] = sv * values[i] + v * values[i + 1u];
-            slopes[i] = sv * slopes[i] + v * slopes[i + 1u];
+            lows[i] = sv * lows[i] + v * lows[i + 1u];
+            highs[i] = sv * highs[i] + v * highs[i + 1u];
         }
     }
-    return project_surface(values[0], slopes[0], along_slope, across_slope);
+    let a = Pair4(lows[0], select(lows[0], lows[1], m >= 1u));
+    let b = Pair4(highs[0], select(highs[0], highs[1], m >= 1u));
+    return compose_surface(n, m, a, b, u, v);
 }
 
 // A point of the patch and its unit normal.
@@ -261,28 +322,31 @@ fn shade(header: PatchHeader, u: f32, v: f32) -> Shaded {
 // on its own scale, so that a patch stretched along one axis keeps the
 // normals its short axes give).
 fn normal_candidate(header: PatchHeader, p: SurfacePoint, u: f32, v: f32) -> vec4<f32> {
-    let noise = header.partial_noise.xyz;
-    let twist_noise = header.partial_noise.w * noise;
+    // The projected pair's rounding, on the coordinates' scale, shrinks
+    // with the partials by w_lo w_hi / w^2.
+    let u_noise = p.du_scale * header.partial_noise.xyz;
+    let v_noise = p.dv_scale * header.partial_noise.xyz;
+    let twist_noise = header.partial_noise.w * header.partial_noise.xyz;
     let collapsed = (header.shape >> SHAPE_COLLAPSED_SHIFT) & 0xfu;
     let on_collapsed_row = (v == 0.0 && (collapsed & 1u) != 0u) || (v == 1.0 && (collapsed & 4u) != 0u);
     let on_collapsed_column = (u == 1.0 && (collapsed & 2u) != 0u) || (u == 0.0 && (collapsed & 8u) != 0u);
-    let u_vanishes = on_collapsed_row || all(abs(p.du) <= noise);
-    let v_vanishes = on_collapsed_column || all(abs(p.dv) <= noise);
+    let u_vanishes = on_collapsed_row || all(abs(p.du) <= u_noise);
+    let v_vanishes = on_collapsed_column || all(abs(p.dv) <= v_noise);
     if (u_vanishes && v_vanishes) {
         // As noisy as it is (a patch small beside its distance from the
         // origin), a better fallback than +z; zero on a collapsed corner.
         if (on_collapsed_row || on_collapsed_column) {
             return vec4<f32>(0.0);
         }
-        return resolved_cross(p.du, noise, p.dv, noise);
+        return resolved_cross(p.du, u_noise, p.dv, v_noise);
     } else if (u_vanishes) {
         let side = select(-1.0, 1.0, v < 0.5);
-        return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.duv, twist_noise, p.dv, noise);
+        return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.duv, twist_noise, p.dv, v_noise);
     } else if (v_vanishes) {
         let side = select(-1.0, 1.0, u < 0.5);
-        return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.du, noise, p.duv, twist_noise);
+        return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.du, u_noise, p.duv, twist_noise);
     }
-    return resolved_cross(p.du, noise, p.dv, noise);
+    return resolved_cross(p.du, u_noise, p.dv, v_noise);
 }
 
 // (|a_y b_z| + |a_z b_y|, ...): the cross product with every subtraction

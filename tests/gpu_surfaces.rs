@@ -6,7 +6,7 @@ use common::engine;
 use common::surface::{edge_vertices, mesh_error, shared_edges};
 use glam::DVec3;
 use gputess::gpu::accuracy::patch_bounds;
-use gputess::gpu::{Engine, EngineOptions, PATCH_MAX_DEGREE};
+use gputess::gpu::{Engine, EngineOptions, PATCH_MAX_DEGREE, PATCH_MAX_WEIGHT_RATIO};
 use gputess::surface::{
     adaptive_rates, tessellate_adaptive, tessellate_uniform, BezierPatch, CurvatureBounds, Grid,
     Mesh, PatchError, PatchRates,
@@ -591,4 +591,61 @@ fn small_patches_far_from_the_origin_keep_their_normals() {
         let n = DVec3::from_array(n.map(f64::from));
         assert!((n - expected).length() < 1e-6, "GPU {n:?}");
     }
+}
+
+/// Next to a heavy corner the partials are short and the quotient rule
+/// `(H_u - S H_u^w) / w` cancels about `log2(ratio)` bits: normals came
+/// out up to 151 degrees off. The kernels take the partials from the
+/// projected de Casteljau pair instead, `n w_lo w_hi (Q_hi - Q_lo) / w^2`.
+/// A bicubic with each corner in turn at the weight limit, and degree-1x4
+/// patches with weights spread up to `2^17`: every normal within its bound
+/// where `patch_bounds` gives one, and within `acos(0.9)` of the CPU's
+/// elsewhere (see `check_mesh`).
+#[test]
+fn heavy_corners_keep_their_normals() {
+    let Some(engine) = engine() else { return };
+    let mut patches = Vec::new();
+    let heights = [
+        0.0, 0.4, 0.8, 0.2, 0.6, 0.0, 0.4, 0.8, 0.2, 0.6, 0.0, 0.4, 0.8, 0.2, 0.6, 0.0,
+    ];
+    let points: Vec<[f64; 3]> = (0..16)
+        .map(|k| [(k % 4) as f64, (k / 4) as f64, heights[k]])
+        .collect();
+    for corner in [0, 3, 12, 15] {
+        let mut weights = vec![1.0; 16];
+        weights[corner] = PATCH_MAX_WEIGHT_RATIO;
+        patches.push(
+            BezierPatch::new(3, 3, points.clone())
+                .unwrap()
+                .with_weights(weights)
+                .unwrap(),
+        );
+    }
+    let mut rng = StdRng::seed_from_u64(0x4ea7);
+    for _ in 0..40 {
+        let points = (0..10)
+            .map(|k| {
+                let (i, j) = ((k % 2) as f64, (k / 2) as f64);
+                [
+                    i + rng.random_range(-0.1..0.1),
+                    0.25 * j + rng.random_range(-0.1..0.1),
+                    rng.random_range(-3.0..3.0),
+                ]
+            })
+            .collect();
+        let weights = (0..10)
+            .map(|_| 2f64.powf(rng.random_range(0.0..17.0)))
+            .collect();
+        patches.push(
+            BezierPatch::new(1, 4, points)
+                .unwrap()
+                .with_weights(weights)
+                .unwrap(),
+        );
+    }
+    let grid = Grid::square(5);
+    let gpu = engine.tessellate(&patches, grid, u64::MAX).unwrap();
+    let cpu = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
+    let (positions, normals) = check_mesh(&patches, &gpu, &cpu);
+    eprintln!("heavy corners: worst error/bound positions {positions:.3}, normals {normals:.3}");
 }
