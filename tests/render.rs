@@ -598,6 +598,11 @@ fn scene_files_are_checked_field_by_field() {
             r#"{"curves": [{"points": [[0, 0], [1, 1]], "color": "blue"}]}"#,
             "#rrggbb",
         ),
+        // The line's field is named, and the colour as given.
+        (
+            r#"{"surfaces": [{"builtin": "teapot", "control_net": {"color": "nope"}}]}"#,
+            r#"surfaces[0].control_net: colour "nope""#,
+        ),
         (
             r#"{"fills": [{"points": [[0, 0], [2, 0], [1, 0.2], [1, 2]]}]}"#,
             "convex",

@@ -894,12 +894,23 @@ fn color(item: &str, doc: Option<&ColorDoc>, default: Color) -> Result<Color, Er
     Ok(parsed)
 }
 
-fn line(item: &str, doc: Option<&LineDoc>, default: LineStyle) -> Result<Option<LineStyle>, Error> {
+/// The style of `item`'s line `field` (e.g. `surfaces[0]`, `wireframe`);
+/// errors name both.
+fn line(
+    item: &str,
+    field: &str,
+    doc: Option<&LineDoc>,
+    default: LineStyle,
+) -> Result<Option<LineStyle>, Error> {
     match doc {
         None | Some(LineDoc::On(false)) => Ok(None),
         Some(LineDoc::On(true)) => Ok(Some(default)),
         Some(LineDoc::Style(style)) => Ok(Some(LineStyle {
-            color: color(item, style.color.as_ref(), default.color)?,
+            color: color(
+                &format!("{item}.{field}"),
+                style.color.as_ref(),
+                default.color,
+            )?,
             width: style.width.unwrap_or(default.width),
         })),
     }
@@ -984,11 +995,13 @@ pub fn parse_scene(text: &str, base: &Path) -> Result<Scene, Error> {
             join: join(c.join),
             control_polygon: line(
                 &item,
+                "control_polygon",
                 c.control_polygon.as_ref(),
                 LineStyle::new(DEFAULT_CONTROL_COLOR, 1.5),
             )?,
             control_points: line(
                 &item,
+                "control_points",
                 c.control_points.as_ref(),
                 LineStyle::new(DEFAULT_CONTROL_COLOR, 7.0),
             )?,
@@ -1014,11 +1027,13 @@ pub fn parse_scene(text: &str, base: &Path) -> Result<Scene, Error> {
             tessellation,
             wireframe: line(
                 &item,
+                "wireframe",
                 s.wireframe.as_ref(),
                 LineStyle::new(DEFAULT_WIREFRAME_COLOR, 1.0),
             )?,
             control_net: line(
                 &item,
+                "control_net",
                 s.control_net.as_ref(),
                 LineStyle::new(DEFAULT_CONTROL_COLOR, 1.5),
             )?,
