@@ -27,7 +27,8 @@ struct PatchHeader {
     // First scalar of the net in `net` (4 per point).
     net_offset: u32,
     // degree_u | degree_v << 8 | reversed edges << SHAPE_REVERSED_SHIFT |
-    // collapsed edges << SHAPE_COLLAPSED_SHIFT (bit e: edge e; a collapsed
+    // collapsed edges << SHAPE_COLLAPSED_SHIFT | edges of equal points (not
+    // weights) << SHAPE_POINT_COLLAPSED_SHIFT (bit e: edge e; a collapsed
     // edge's points are all equal).
     shape: u32,
     grid_u: u32,
@@ -285,8 +286,8 @@ struct Shaded {
 // The position at (u, v) and the unit normal, with the limit
 // sign(v - v0) S_uv x S_v (or sign(u - u0) S_u x S_uv) where a boundary row
 // (column) collapses, and a step into the patch where it is not resolved
-// (both partials vanish, or rounding could move the cross product by half
-// its length); where neither is resolved, the better of the two.
+// (both partials vanish, or rounding could make the cross product pure
+// noise); where neither is resolved, the better of the two.
 // surface_point has a single call site, in the loop: software drivers
 // compile every inlined copy of it, and each copy costs seconds of
 // compilation on lavapipe.
@@ -305,7 +306,11 @@ fn shade(header: PatchHeader, u: f32, v: f32) -> Shaded {
             best_confidence = candidate.w;
             out.normal = candidate.xyz;
         }
-        if (best_confidence > 2.0) {
+        // The noise thresholds are about 4 times the partials' first-order
+        // rounding: only below 1/4 may the candidate be noise, and only
+        // then is a point 1e-3 away (where the normal may have turned) a
+        // better guess.
+        if (best_confidence >= 0.25) {
             return out;
         }
         at_u = u + 1e-3 * sign(0.5 - u);
@@ -315,7 +320,7 @@ fn shade(header: PatchHeader, u: f32, v: f32) -> Shaded {
 }
 
 // The unit normal from the partials (xyz) and its confidence (w: the cross
-// product's length over its rounding; above 2 it is resolved), or zero
+// product's length over its rounding bound), or zero
 // where it cannot be formed. A partial vanishes on a collapsed boundary
 // (known exactly from the host's flags), or where every component is
 // within the rounding noise of an f32 de Casteljau on its axis (each axis
@@ -327,7 +332,8 @@ fn normal_candidate(header: PatchHeader, p: SurfacePoint, u: f32, v: f32) -> vec
     let u_noise = p.du_scale * header.partial_noise.xyz;
     let v_noise = p.dv_scale * header.partial_noise.xyz;
     let twist_noise = header.partial_noise.w * header.partial_noise.xyz;
-    let collapsed = (header.shape >> SHAPE_COLLAPSED_SHIFT) & 0xfu;
+    // Edges whose points are equal (their weights may differ).
+    let collapsed = (header.shape >> SHAPE_POINT_COLLAPSED_SHIFT) & 0xfu;
     let on_collapsed_row = (v == 0.0 && (collapsed & 1u) != 0u) || (v == 1.0 && (collapsed & 4u) != 0u);
     let on_collapsed_column = (u == 1.0 && (collapsed & 2u) != 0u) || (u == 0.0 && (collapsed & 8u) != 0u);
     let u_vanishes = on_collapsed_row || all(abs(p.du) <= u_noise);
@@ -339,10 +345,13 @@ fn normal_candidate(header: PatchHeader, p: SurfacePoint, u: f32, v: f32) -> vec
             return vec4<f32>(0.0);
         }
         return resolved_cross(p.du, u_noise, p.dv, v_noise);
-    } else if (u_vanishes) {
+    } else if (on_collapsed_row) {
+        // The limit holds on a collapsed boundary only: a partial merely
+        // short elsewhere (around a heavy weight) still gives its cross
+        // product, at its own confidence.
         let side = select(-1.0, 1.0, v < 0.5);
         return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.duv, twist_noise, p.dv, v_noise);
-    } else if (v_vanishes) {
+    } else if (on_collapsed_column) {
         let side = select(-1.0, 1.0, u < 0.5);
         return vec4<f32>(side, side, side, 1.0) * resolved_cross(p.du, u_noise, p.duv, twist_noise);
     }

@@ -597,8 +597,9 @@ fn small_patches_far_from_the_origin_keep_their_normals() {
 /// `(H_u - S H_u^w) / w` cancels about `log2(ratio)` bits: normals came
 /// out up to 151 degrees off. The kernels take the partials from the
 /// projected de Casteljau pair instead, `n w_lo w_hi (Q_hi - Q_lo) / w^2`.
-/// A bicubic with each corner in turn at the weight limit, and degree-1x4
-/// patches with weights spread up to `2^17`: every normal within its bound
+/// A bicubic with each corner in turn at the weight limit, degree-1x4
+/// patches with weights spread up to `2^17`, and 5x6 nets with one heavy
+/// interior point: every normal within its bound
 /// where `patch_bounds` gives one, and within `acos(0.9)` of the CPU's
 /// elsewhere (see `check_mesh`).
 #[test]
@@ -643,7 +644,29 @@ fn heavy_corners_keep_their_normals() {
                 .unwrap(),
         );
     }
-    let grid = Grid::square(5);
+    // One heavy interior point of a 5x6 net: around it the partials are
+    // short inside the patch, where no collapsed-edge limit applies.
+    for _ in 0..20 {
+        let points = (0..42)
+            .map(|k| {
+                let (i, j) = ((k % 6) as f64, (k / 6) as f64);
+                [
+                    i + rng.random_range(-0.3..0.3),
+                    j + rng.random_range(-0.3..0.3),
+                    rng.random_range(-2.0..2.0),
+                ]
+            })
+            .collect();
+        let mut weights = vec![1.0; 42];
+        weights[6 * rng.random_range(1..6) + rng.random_range(1..5)] = PATCH_MAX_WEIGHT_RATIO;
+        patches.push(
+            BezierPatch::new(5, 6, points)
+                .unwrap()
+                .with_weights(weights)
+                .unwrap(),
+        );
+    }
+    let grid = Grid::square(16);
     let gpu = engine.tessellate(&patches, grid, u64::MAX).unwrap();
     let cpu = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
     let (positions, normals) = check_mesh(&patches, &gpu, &cpu);

@@ -20,8 +20,13 @@ pub const NO_FIXED_SHAPE: u32 = u32::MAX;
 /// Bit of [`PatchHeader::shape`] where the reversed-edge flags start (bit
 /// `SHAPE_REVERSED_SHIFT + e` for edge `e`).
 pub const SHAPE_REVERSED_SHIFT: u32 = 16;
-/// Bit of [`PatchHeader::shape`] where the collapsed-edge flags start.
+/// Bit of [`PatchHeader::shape`] where the collapsed-edge flags start
+/// (the edge's homogeneous points all equal: its vertices are that point).
 pub const SHAPE_COLLAPSED_SHIFT: u32 = 20;
+/// Bit of [`PatchHeader::shape`] where the flags of edges whose points
+/// (not their weights) are all equal start: there the normal is the limit
+/// next to the collapsed edge.
+pub const SHAPE_POINT_COLLAPSED_SHIFT: u32 = 24;
 
 /// Mirrors `ChunkInfo` in `shaders/shared/batch.wgsl`.
 #[repr(C)]
@@ -173,7 +178,8 @@ pub struct PatchHeader {
     /// First scalar of the homogeneous net (4 per point).
     pub net_offset: u32,
     /// `degree_u | degree_v << 8 | reversed edges << SHAPE_REVERSED_SHIFT |
-    /// collapsed edges << SHAPE_COLLAPSED_SHIFT` (bit `e` for edge `e`).
+    /// collapsed edges << SHAPE_COLLAPSED_SHIFT | edges of equal points <<
+    /// SHAPE_POINT_COLLAPSED_SHIFT` (bit `e` for edge `e`).
     pub shape: u32,
     /// Segments along `u`.
     pub grid_u: u32,

@@ -582,7 +582,7 @@ impl Kernel {
 pub fn shared_constants(kernel: Kernel) -> Vec<(&'static str, u32)> {
     use super::layout::{
         FLAG_EXPLICIT_PARAMS, FLAG_RATIONAL, NO_FIXED_SHAPE, SHAPE_COLLAPSED_SHIFT,
-        SHAPE_REVERSED_SHIFT, TILE_COUNT_SHIFT,
+        SHAPE_POINT_COLLAPSED_SHIFT, SHAPE_REVERSED_SHIFT, TILE_COUNT_SHIFT,
     };
     use super::pack::{
         GPU_MAX_DEGREE, HIGH_DEGREE_MAX, LOW_DEGREE_MAX, MEDIUM_DEGREE_MAX, TILE_POINTS,
@@ -614,6 +614,7 @@ pub fn shared_constants(kernel: Kernel) -> Vec<(&'static str, u32)> {
             ("VERTEX_FLOATS", VERTEX_FLOATS as u32),
             ("SHAPE_REVERSED_SHIFT", SHAPE_REVERSED_SHIFT),
             ("SHAPE_COLLAPSED_SHIFT", SHAPE_COLLAPSED_SHIFT),
+            ("SHAPE_POINT_COLLAPSED_SHIFT", SHAPE_POINT_COLLAPSED_SHIFT),
         ],
         _ => vec![
             ("WORKGROUP_SIZE", workgroup),

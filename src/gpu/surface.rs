@@ -9,7 +9,10 @@
 //! CPU reference, in f32.
 
 use super::eval::{bind_group, bytes_of_len, create_buffer, encode_dispatch, OUTPUT_USAGE};
-use super::layout::{PatchHeader, TessellationInfo, SHAPE_COLLAPSED_SHIFT, SHAPE_REVERSED_SHIFT};
+use super::layout::{
+    PatchHeader, TessellationInfo, SHAPE_COLLAPSED_SHIFT, SHAPE_POINT_COLLAPSED_SHIFT,
+    SHAPE_REVERSED_SHIFT,
+};
 use super::pack::{to_kernel_f32, workgroup_grid, GPU_MAX_MAGNITUDE};
 use super::shaders::{Kernel, MeshLayout, MeshStage};
 use super::Engine;
@@ -251,6 +254,19 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
     let collapsed = (0..4)
         .filter(|&e| edge_is_collapsed(&patch.edge_curve(e)))
         .fold(0u32, |bits, e| bits | 1 << e);
+    // Edge e's points (0: v = 0, 1: u = 1, 2: v = 1, 3: u = 0).
+    let edge_point = |e: usize, k: usize| match e {
+        0 => patch.point(k, 0),
+        1 => patch.point(n, k),
+        2 => patch.point(k, m),
+        _ => patch.point(0, k),
+    };
+    let point_collapsed = (0..4)
+        .filter(|&e| {
+            let count = if e % 2 == 0 { n } else { m };
+            (1..=count).all(|k| edge_point(e, k) == edge_point(e, 0))
+        })
+        .fold(0u32, |bits, e| bits | 1 << e);
     let (grid, edges) = match layout {
         Layout::Uniform(grid) => (grid, [grid.u, grid.v, grid.u, grid.v]),
         Layout::Adaptive(rates) => (rates.inner, rates.edges),
@@ -261,7 +277,8 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
             shape: n as u32
                 | (m as u32) << 8
                 | reversed << SHAPE_REVERSED_SHIFT
-                | collapsed << SHAPE_COLLAPSED_SHIFT,
+                | collapsed << SHAPE_COLLAPSED_SHIFT
+                | point_collapsed << SHAPE_POINT_COLLAPSED_SHIFT,
             grid_u: grid.u,
             grid_v: grid.v,
             edges,

@@ -264,17 +264,20 @@ impl BezierPatch {
     /// boundary and the cross product with it. Near a collapsed row at
     /// `v = v0`, `S_u(u, v) = (v - v0) S_uv(u, v0) + O((v - v0)^2)`, so the
     /// normal's direction is the limit `sign(v - v0) S_uv x S_v`; likewise
-    /// `sign(u - u0) S_u x S_uv` for a collapsed column. Where even that
-    /// cannot be resolved (both partials zero, a pole of higher order, or
-    /// partials parallel within their rounding), the normal is taken a
-    /// step `1e-6` into the patch, towards its centre. It is never NaN and
-    /// never zero unless the whole patch is a point or a line (then `+z`).
+    /// `sign(u - u0) S_u x S_uv` for a collapsed column (on the boundary
+    /// only: inside the patch a short partial gives its cross product).
+    /// Where even that cannot be resolved (both partials zero, a pole of
+    /// higher order, or partials parallel within their rounding), the
+    /// normal is taken a step `1e-6` into the patch, towards its centre.
+    /// It is never NaN and never zero unless the whole patch is a point or
+    /// a line (then `+z`).
     ///
     /// Each axis is judged on its own scale: a partial vanishes when every
     /// component is below `1e-10` of the net's extent along that axis (or
     /// below its rounding, from the net's largest coordinate on that axis),
-    /// and a cross product is used only when its rounding, carried from
-    /// the partials' components, is under `1/64` of it. So a patch
+    /// and a cross product is used unless its rounding bound, carried from
+    /// the partials' components with a margin of 16, exceeds 16 times its
+    /// length (it could be pure noise). So a patch
     /// stretched `1e30` times along one axis keeps the normals that its
     /// short axes give it.
     ///
@@ -295,7 +298,10 @@ impl BezierPatch {
     pub fn normal(&self, u: f64, v: f64) -> DVec3 {
         let noise = self.partial_noise();
         let here = self.normal_candidate(u, v, &noise);
-        if let Some(found) = here.filter(|c| c.confidence > 2.0) {
+        // The rounding bounds carry a margin of 16: only below 1/16 may the
+        // candidate be noise, and only then is a point a step away (where
+        // the normal may have turned) a better guess.
+        if let Some(found) = here.filter(|c| c.confidence >= 1.0 / 16.0) {
             return found.normal;
         }
         let step = |t: f64| t + 1e-6 * (0.5 - t).signum();
@@ -316,20 +322,23 @@ impl BezierPatch {
         // cross product refuses them.
         let vanishes = |d: DVec3| d.abs().cmple(noise.vanish).all();
         let (rounding, twist) = (noise.rounding, noise.twist);
+        // The limits hold on a collapsed boundary only: a partial merely
+        // short inside the patch still gives its cross product.
+        let on_edge = |t: f64| t == 0.0 || t == 1.0;
         match (vanishes(jet.du), vanishes(jet.dv)) {
             (false, false) => resolved_cross(jet.du, rounding, jet.dv, rounding),
-            (true, false) => {
+            (true, false) if on_edge(v) => {
                 let side = if v < 0.5 { 1.0 } else { -1.0 };
                 resolved_cross(jet.duv, twist, jet.dv, rounding).map(|c| c.turned(side))
             }
-            (false, true) => {
+            (false, true) if on_edge(u) => {
                 let side = if u < 0.5 { 1.0 } else { -1.0 };
                 resolved_cross(jet.du, rounding, jet.duv, twist).map(|c| c.turned(side))
             }
-            // Both within their noise: as noisy as it is, the cross
-            // product is still a better fallback than +z (a patch small
-            // beside its distance from the origin).
-            (true, true) => resolved_cross(jet.du, rounding, jet.dv, rounding),
+            // Both within their noise, or one short inside the patch: as
+            // noisy as it is, the cross product is still a better fallback
+            // than +z (a patch small beside its distance from the origin).
+            _ => resolved_cross(jet.du, rounding, jet.dv, rounding),
         }
     }
 
@@ -517,8 +526,8 @@ struct PartialNoise {
 #[derive(Clone, Copy)]
 struct NormalCandidate {
     normal: DVec3,
-    /// The cross product's length over the bound on its rounding error:
-    /// above 2, rounding moves it by less than half its length.
+    /// The cross product's length over the bound on its rounding error
+    /// (above 2, rounding moves it by less than half its length).
     confidence: f64,
 }
 
