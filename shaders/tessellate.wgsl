@@ -84,47 +84,34 @@ fn grid_parameter(k: u32, segments: u32) -> f32 {
     return f32(k) / f32(segments);
 }
 
-// A homogeneous curve value and derivative.
-struct Jet4 {
-    value: vec4<f32>,
-    slope: vec4<f32>,
-}
-
-// De Casteljau on `count` homogeneous points held in `points`.
-fn de_casteljau(points: ptr<function, array<vec4<f32>, PATCH_MAX_POINTS>>, count: u32, t: f32) -> Jet4 {
+// De Casteljau on `count` homogeneous points held in `points` (boundary
+// curves: the value only).
+fn de_casteljau(points: ptr<function, array<vec4<f32>, PATCH_MAX_POINTS>>, count: u32, t: f32) -> vec4<f32> {
     let s = 1.0 - t;
-    let n = count - 1u;
-    if (n == 0u) {
-        return Jet4((*points)[0], vec4<f32>(0.0));
-    }
-    var slope = vec4<f32>(0.0);
-    for (var level = n; level > 0u; level--) {
-        if (level == 1u) {
-            slope = f32(n) * ((*points)[1] - (*points)[0]);
-        }
+    for (var level = count - 1u; level > 0u; level--) {
         for (var i = 0u; i < level; i++) {
             (*points)[i] = s * (*points)[i] + t * (*points)[i + 1u];
         }
     }
-    return Jet4((*points)[0], slope);
+    return (*points)[0];
 }
 
 // De Casteljau of degree n <= 3 on points in registers (the unused ones
 // are ignored), written out: software rasterisers keep local arrays in
 // memory, so the common bicubic patch avoids them.
-fn cubic_jet(n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>, p3: vec4<f32>, t: f32) -> Jet4 {
+fn cubic_value(n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>, p3: vec4<f32>, t: f32) -> vec4<f32> {
     let s = 1.0 - t;
     switch n {
         case 0u: {
-            return Jet4(p0, vec4<f32>(0.0));
+            return p0;
         }
         case 1u: {
-            return Jet4(s * p0 + t * p1, p1 - p0);
+            return s * p0 + t * p1;
         }
         case 2u: {
             let a0 = s * p0 + t * p1;
             let a1 = s * p1 + t * p2;
-            return Jet4(s * a0 + t * a1, 2.0 * (a1 - a0));
+            return s * a0 + t * a1;
         }
         default: {
             let a0 = s * p0 + t * p1;
@@ -132,7 +119,7 @@ fn cubic_jet(n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>, p3: vec4<f32>,
             let a2 = s * p2 + t * p3;
             let b0 = s * a0 + t * a1;
             let b1 = s * a1 + t * a2;
-            return Jet4(s * b0 + t * b1, 3.0 * (b1 - b0));
+            return s * b0 + t * b1;
         }
     }
 }
@@ -145,7 +132,7 @@ struct Pair4 {
     hi: vec4<f32>,
 }
 
-// The pair of degree n <= 3 on points in registers (see cubic_jet).
+// The pair of degree n <= 3 on points in registers (see cubic_value).
 fn cubic_pair(n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>, p3: vec4<f32>, t: f32) -> Pair4 {
     let s = 1.0 - t;
     switch n {
@@ -439,14 +426,14 @@ fn edge_point(header: PatchHeader, e: u32, k: u32, segments: u32) -> vec3<f32> {
         let q1 = select(z, edge_control(header, e, min(1u, count - 1u), count, reversed), count >= 2u);
         let q2 = select(z, edge_control(header, e, min(2u, count - 1u), count, reversed), count >= 3u);
         let q3 = select(z, edge_control(header, e, min(3u, count - 1u), count, reversed), count >= 4u);
-        let h = cubic_jet(count - 1u, q0, q1, q2, q3, t).value;
+        let h = cubic_value(count - 1u, q0, q1, q2, q3, t);
         return h.xyz / h.w;
     }
     var points: array<vec4<f32>, PATCH_MAX_POINTS>;
     for (var q = 0u; q < count; q++) {
         points[q] = edge_control(header, e, q, count, reversed);
     }
-    let h = de_casteljau(&points, count, t).value;
+    let h = de_casteljau(&points, count, t);
     return h.xyz / h.w;
 }
 

@@ -183,14 +183,15 @@ fn run_render(args: &RenderArgs) -> Result<(), Error> {
             });
         }
     }
-    let input = args
+    let mut input = args
         .input
         .as_deref()
         .map(render::scene::RenderInput::read)
         .transpose()?;
+    // Moved out: the input is kept only to name its errors.
     let mut scene = input
-        .as_ref()
-        .map_or_else(render::default_scene, |i| i.scene.clone());
+        .as_mut()
+        .map_or_else(render::default_scene, |i| std::mem::take(&mut i.scene));
     for surface in &mut scene.surfaces {
         if args.wireframe && surface.wireframe.is_none() {
             surface.wireframe = Some(render::LineStyle::new(

@@ -906,7 +906,7 @@ impl Engine {
     ) -> PyResult<Option<Py<PyAny>>> {
         let image = py
             .detach(|| {
-                let input = match (scene_json, scene_path) {
+                let mut input = match (scene_json, scene_path) {
                     (Some(_), Some(_)) => {
                         return Err(invalid(
                             "scene",
@@ -916,8 +916,9 @@ impl Engine {
                     (_, Some(path)) => Some(RenderInput::read(Path::new(path))?),
                     _ => None,
                 };
-                let scene = match (&input, scene_json) {
-                    (Some(input), _) => input.scene.clone(),
+                // Moved out: the input is kept only to name its errors.
+                let scene = match (&mut input, scene_json) {
+                    (Some(input), _) => std::mem::take(&mut input.scene),
                     (None, Some(text)) => gputess::render::parse_scene(text, Path::new("."))?,
                     (None, None) => gputess::render::default_scene(),
                 };
