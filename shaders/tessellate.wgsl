@@ -5,11 +5,15 @@
 //
 // Patches arrive scaled by powers of two (coordinates x 2^-a, weights
 // x 2^-b) as homogeneous points (w x, w y, w z, w), row after row (rows run
-// in u). Vertex (k, l) of a patch lies at (u, v) = (k / N, l / M). Interior
-// vertices are S(u, v) by de Casteljau on every row, then on the column of
-// the rows' values; boundary vertices come from their boundary curve alone,
-// in the orientation the host chose for that edge (the same for every patch
-// that shares it), so shared edges are bit-identical.
+// in u); then a second time, centred on a point O of their own and scaled
+// by 2^-c. Vertex (k, l) of a patch lies at (u, v) = (k / N, l / M).
+// Interior vertices are O + 2^c S_c(u, v), S_c by de Casteljau on every
+// row of the centred net, then on the column of the rows' values; normals
+// come from the centred net too, so that their rounding is on the patch's
+// scale, not on its distance from the origin. Boundary vertices come from
+// their boundary curve alone, of the first net, in the orientation the
+// host chose for that edge (the same for every patch that shares it), so
+// shared edges are bit-identical.
 
 // PATCH_WORKGROUP_SIZE, PATCH_MAX_POINTS, VERTEX_FLOATS and the SHAPE_*
 // bit positions come from the host (`gpu::shaders::shared_constants`).
@@ -46,7 +50,11 @@ struct PatchHeader {
     // Per axis (scaled units): a partial derivative whose every component
     // is at most this has vanished (a degenerate boundary); it is also the
     // components' rounding noise. w: how much larger the twist's noise is.
+    // Of the centred net.
     partial_noise: vec4<f32>,
+    // xyz: the point O on which the second net is centred (output units);
+    // w: 2^c, by which it was divided.
+    origin: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> info: TessellationInfo;
@@ -58,9 +66,18 @@ struct PatchHeader {
 @group(0) @binding(3) var<storage, read_write> vertices: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> indices: array<u32>;
 
+// Point (i, j) of the net as given (boundary curves).
 fn control(header: PatchHeader, i: u32, j: u32) -> vec4<f32> {
     let n = header.shape & 0xffu;
     let base = header.net_offset + 4u * (j * (n + 1u) + i);
+    return vec4<f32>(net[base], net[base + 1u], net[base + 2u], net[base + 3u]);
+}
+
+// Point (i, j) of the centred net (the surface and its partials).
+fn centred_control(header: PatchHeader, i: u32, j: u32) -> vec4<f32> {
+    let n = header.shape & 0xffu;
+    let m = (header.shape >> 8u) & 0xffu;
+    let base = header.net_offset + 4u * ((n + 1u) * (m + 1u) + j * (n + 1u) + i);
     return vec4<f32>(net[base], net[base + 1u], net[base + 2u], net[base + 3u]);
 }
 
@@ -157,10 +174,10 @@ fn cubic_pair(n: u32, p0: vec4<f32>, p1: vec4<f32>, p2: vec4<f32>, p3: vec4<f32>
 // Row j of a patch of degree n <= 3 in u: its pair at u.
 fn cubic_row_pair(header: PatchHeader, n: u32, j: u32, u: f32) -> Pair4 {
     let z = vec4<f32>(0.0);
-    let p0 = control(header, 0u, j);
-    let p1 = select(z, control(header, min(1u, n), j), n >= 1u);
-    let p2 = select(z, control(header, min(2u, n), j), n >= 2u);
-    let p3 = select(z, control(header, min(3u, n), j), n >= 3u);
+    let p0 = centred_control(header, 0u, j);
+    let p1 = select(z, centred_control(header, min(1u, n), j), n >= 1u);
+    let p2 = select(z, centred_control(header, min(2u, n), j), n >= 2u);
+    let p3 = select(z, centred_control(header, min(3u, n), j), n >= 3u);
     return cubic_pair(n, p0, p1, p2, p3, u);
 }
 
@@ -214,7 +231,7 @@ fn surface_point_low_degree(header: PatchHeader, u: f32, v: f32) -> SurfacePoint
     return compose_surface(n, m, a, b, u, v);
 }
 
-// Position and partials of the scaled patch at (u, v), and by how much
+// Position and partials of the centred, scaled patch at (u, v), and by how much
 // the partials' rounding is smaller than that of the coordinates
 // (w_lo w_hi / w^2 of their pairs: 1 for polynomial patches, as small as
 // the weight ratio next to a heavy corner, where the partials are short).
@@ -240,7 +257,7 @@ fn surface_point(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
     let su = 1.0 - u;
     for (var j = 0u; j <= m; j++) {
         for (var i = 0u; i <= n; i++) {
-            row[i] = control(header, i, j);
+            row[i] = centred_control(header, i, j);
         }
         for (var level = n; level > 1u; level--) {
             for (var i = 0u; i < level; i++) {
@@ -264,7 +281,7 @@ fn surface_point(header: PatchHeader, u: f32, v: f32) -> SurfacePoint {
     return compose_surface(n, m, a, b, u, v);
 }
 
-// A point of the patch and its unit normal.
+// A point of the centred, scaled patch and its unit normal.
 struct Shaded {
     position: vec3<f32>,
     normal: vec3<f32>,
@@ -481,11 +498,11 @@ fn tessellate_vertices(
         segments = header.grid_v;
     }
     let shaded = shade(header, u, v);
-    var position = shaded.position;
+    var position = header.origin.xyz + shaded.position * header.origin.w;
     if (edge != NO_EDGE) {
-        position = edge_point(header, edge, line, segments);
+        position = edge_point(header, edge, line, segments) * header.output_scale;
     }
-    write_vertex(g, header, position, shaded.normal, u, v);
+    write_vertex(g, position, shaded.normal, u, v);
 }
 
 // Two triangles per cell, counter-clockwise in (u, v): (a, b, c), (a, c, d)
@@ -514,10 +531,10 @@ fn tessellate_indices(
     indices[o + 5u] = a + row;
 }
 
-// Writes vertex g: position (times the patch's scale), unit normal, uv.
-fn write_vertex(g: u32, header: PatchHeader, position: vec3<f32>, normal: vec3<f32>, u: f32, v: f32) {
+// Writes vertex g: position (output units), unit normal, uv.
+fn write_vertex(g: u32, position: vec3<f32>, normal: vec3<f32>, u: f32, v: f32) {
     let o = g * (VERTEX_FLOATS / 4u);
-    vertices[o] = vec4<f32>(position * header.output_scale, normal.x);
+    vertices[o] = vec4<f32>(position, normal.x);
     vertices[o + 1u] = vec4<f32>(normal.yz, u, v);
 }
 
@@ -583,11 +600,11 @@ fn tessellate_adaptive_vertices(
         segments = header.edges[s];
     }
     let shaded = shade(header, uv.x, uv.y);
-    var position = shaded.position;
+    var position = header.origin.xyz + shaded.position * header.origin.w;
     if (edge != NO_EDGE) {
-        position = edge_point(header, edge, line, segments);
+        position = edge_point(header, edge, line, segments) * header.output_scale;
     }
-    write_vertex(g, header, position, shaded.normal, uv.x, uv.y);
+    write_vertex(g, position, shaded.normal, uv.x, uv.y);
 }
 
 // The interior count along side s: K_u for 0 and 2, K_v for 1 and 3.

@@ -446,10 +446,11 @@ pub enum PatchError {
         /// The largest weight.
         max: f64,
     },
-    /// One patch's vertices or indices exceed a device buffer binding.
-    #[error("needs {bytes} bytes of {what}, over the device's binding limit of {limit} bytes; use a coarser grid or the CPU backend")]
+    /// One patch's vertices, indices or control net exceed a device buffer
+    /// binding (or the engine's chunk limit).
+    #[error("needs {bytes} bytes of {what}, over the device's binding limit of {limit} bytes; use a coarser grid (a lower degree for the net) or the CPU backend")]
     TooLargeForDevice {
-        /// `"vertices"` or `"indices"`.
+        /// `"vertices"`, `"indices"` or `"control net"`.
         what: &'static str,
         /// The bytes asked for.
         bytes: u64,

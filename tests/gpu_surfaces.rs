@@ -426,7 +426,8 @@ fn thin_patches_and_large_nets_are_handled() {
             "strip normal at ({u},{v}): {got:?} vs {expected:?}"
         );
     }
-    // Nets of degree 16 take 4,624 bytes each: 8 KiB chunks hold one.
+    // Nets of degree 16 take 9,248 bytes each (as given and centred): 16
+    // KiB chunks hold one, 8 KiB chunks none.
     let mut rng = StdRng::seed_from_u64(77);
     let patches: Vec<BezierPatch> = (0..5)
         .map(|_| {
@@ -436,7 +437,19 @@ fn thin_patches_and_large_nets_are_handled() {
             BezierPatch::new(PATCH_MAX_DEGREE, PATCH_MAX_DEGREE, points).unwrap()
         })
         .collect();
-    let small = with_chunks_of(shared, 8192);
+    let too_small = with_chunks_of(shared, 8192);
+    assert!(matches!(
+        too_small.tessellate(&patches, Grid::square(1), u64::MAX),
+        Err(Error::InvalidPatch {
+            patch: 0,
+            problem: PatchError::TooLargeForDevice {
+                what: "control net",
+                bytes: 9248,
+                limit: 8192
+            }
+        })
+    ));
+    let small = with_chunks_of(shared, 16384);
     let chunked = small
         .tessellate_on_device(&patches, Grid::square(1), u64::MAX)
         .unwrap();
@@ -558,11 +571,9 @@ fn gamma_2(u_r: f64) -> f64 {
     2.0 * u_r / (1.0 - 2.0 * u_r)
 }
 
-/// A unit square standing upright at `2^20` from the origin: its partials
-/// are within f32's rounding of its coordinates (about 1/8 here), so they
-/// count as noise; but at the corners de Casteljau multiplies only by 0
-/// and 1, the partials come out exact, and the normal must be the
-/// plane's `(-1, -1, 0) / sqrt(2)` (the noisy estimate, not `+z`).
+/// A unit square standing upright at `2^20` from the origin, where f32's
+/// spacing is 1/8: centred on itself, the kernel's partials are exact and
+/// every normal is the plane's `(-1, -1, 0) / sqrt(2)`.
 #[test]
 fn small_patches_far_from_the_origin_keep_their_normals() {
     let Some(shared) = engine() else { return };
@@ -591,6 +602,58 @@ fn small_patches_far_from_the_origin_keep_their_normals() {
         let n = DVec3::from_array(n.map(f64::from));
         assert!((n - expected).length() < 1e-6, "GPU {n:?}");
     }
+}
+
+/// Random patches (those of `random_patches`) moved 10 to 1e6 of their
+/// sizes from the origin. The kernel centres each on its own bounding box
+/// before the partials are formed, so every normal holds the bound of a
+/// patch at the origin (`patch_bounds`, derived for the centred net);
+/// from f32 coordinates as given the normals were 1.7 degrees off at 1e4
+/// sizes and 22 at 1e5.
+#[test]
+fn patches_far_from_the_origin_keep_their_normals() {
+    let Some(engine) = engine() else { return };
+    let mut rng = StdRng::seed_from_u64(0xfa2);
+    let patches: Vec<BezierPatch> = random_patches(0xfa1, 240, 5)
+        .into_iter()
+        .enumerate()
+        .map(|(k, patch)| {
+            let (low, high) = patch.points().iter().fold(
+                (DVec3::INFINITY, DVec3::NEG_INFINITY),
+                |(low, high), p| {
+                    let p = DVec3::from_array(*p);
+                    (low.min(p), high.max(p))
+                },
+            );
+            let size = (high - low).length();
+            let distance = size * 10f64.powi(1 + (k % 6) as i32);
+            let direction = DVec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            )
+            .normalize();
+            let shift = (distance * direction).to_array();
+            let (n, m) = patch.degrees();
+            let points = patch
+                .points()
+                .iter()
+                .map(|p| std::array::from_fn(|c| p[c] + shift[c]))
+                .collect();
+            let moved = BezierPatch::new(n, m, points).unwrap();
+            match patch.weights() {
+                Some(w) => moved.with_weights(w.to_vec()).unwrap(),
+                None => moved,
+            }
+        })
+        .collect();
+    let grid = Grid::square(8);
+    let gpu = engine.tessellate(&patches, grid, u64::MAX).unwrap();
+    let cpu = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
+    let (positions, normals) = check_mesh(&patches, &gpu, &cpu);
+    eprintln!(
+        "far from the origin: worst error/bound positions {positions:.3}, normals {normals:.3}"
+    );
 }
 
 /// Next to a heavy corner the partials are short and the quotient rule

@@ -348,27 +348,51 @@ const _: () = assert!(GPU_MAX_WEIGHT_RATIO == (1u64 << 40) as f64);
 /// or within `asin(0.1)` of parallel; there the fallback of
 /// [`crate::surface::BezierPatch::normal`] applies).
 ///
+/// The kernel holds two nets: the patch as given, scaled by `2^-a`, for
+/// boundary vertices, and the patch centred on the f32 point `O` (the
+/// middle of its control net's bounding box) and scaled by `2^-c`, for
+/// interior vertices and every normal. The centred points `x - O` are
+/// exact to f64's rounding of the difference, so both nets carry one f32
+/// rounding a coordinate, each on its own scale.
+///
 /// **Positions.** The kernel runs de Casteljau on every row at `u`
 /// (`3n` roundings per path), then on the column of row values at `v`
 /// (`3m` more, which also carry the rows' errors through a convex
-/// combination), on homogeneous points `f32(w 2^-b x 2^-a)` (one rounding
+/// combination), on homogeneous points `f32(w 2^-b x 2^-s)` (one rounding
 /// each): `|fl(H) - H| <= gamma_{3n+3m+2} S_H`, `S_H = sum |h_ij| B_i(u)
-/// B_j(v)` per lane. Boundary vertices use one curve, `gamma_{3n}` or
-/// `gamma_{3m}`: covered; but a boundary curve may run in its canonical
-/// direction, against the patch's, and is then evaluated at
-/// `f32((E - k) / E)` while the vertex's uv holds `f32(k / E)`: the two
-/// parameters differ by up to `2u`, which adds `2u |S_t|` per lane
-/// (`S_t` the partial along the edge, first order). The division by the weight lane adds, as for
+/// B_j(v)` per lane. The division by the weight lane adds, as for
 /// curves, `e_R = (e_N + |R| e_W) / W + 6u |R|` (first order), and flushes
 /// to zero at most `(3(n + m) + 8) 2^-126 / W` in scaled units, then `2^-126`
-/// for the output.
+/// for the output. Interior vertices are `fl(O + 2^c R_c)`: `2^c e_R` of
+/// the centred net plus `u |S|` for the sum. Boundary vertices use one
+/// curve of the net as given, `gamma_{3n}` or `gamma_{3m}`: covered by
+/// `2^a e_R`; but a boundary curve may run in its canonical direction,
+/// against the patch's, and is then evaluated at `f32((E - k) / E)` while
+/// the vertex's uv holds `f32(k / E)`: the two parameters differ by up to
+/// `2u`, which adds `2u |S_t|` per lane (`S_t` the partial along the
+/// edge, first order).
 ///
-/// **Normals.** `S_u = (H_u - S H_u^w) / W` with `|fl(H_u) - H_u| <=
-/// 2n gamma_{3n+3m+4} max |h_ij|` (the rows' `n (b_1 - b_0)` and the
-/// column's convex combinations), likewise `S_v` with `2m`; to first order
-/// `e(S_u) <= (e(H_u) (1 + |S|) + |H_u^w| e_R) / W + 6u |S_u|`. The unit
-/// cross product then moves by at most
+/// **Normals** (of the centred net). `S_u = (H_u - S H_u^w) / W` with
+/// `|fl(H_u) - H_u| <= 2n gamma_{3n+3m+4} max |h_ij|` (the rows' `n (b_1 -
+/// b_0)` and the column's convex combinations), likewise `S_v` with `2m`;
+/// to first order `e(S_u) <= (e(H_u) (1 + |S|) + |H_u^w| e_R) / W + 6u
+/// |S_u|`. The unit cross product then moves by at most
 /// `2 (e(S_u) / |S_u| + e(S_v) / |S_v|) / sin(angle) + 8u`.
+///
+/// ```
+/// use gputess::gpu::accuracy::patch_bounds;
+/// use gputess::surface::BezierPatch;
+/// // A unit square tilted about x, a million units from the origin.
+/// let far = 1e6;
+/// let square = BezierPatch::new(1, 1, vec![
+///     [far, far, far], [far + 1.0, far, far],
+///     [far, far + 1.0, far + 1.0], [far + 1.0, far + 1.0, far + 1.0],
+/// ])?;
+/// let (position, normal) = patch_bounds(&square, 0.5, 0.5);
+/// assert!(position.iter().all(|&e| e < 0.2)); // f32 spacing at 1e6 is 1/16
+/// assert!(normal.unwrap() < 1e-5); // the normal is on the square's scale
+/// # Ok::<(), gputess::surface::PatchError>(())
+/// ```
 #[must_use]
 pub fn patch_bounds(
     patch: &crate::surface::BezierPatch,
@@ -379,13 +403,21 @@ pub fn patch_bounds(
     let points = patch.points();
     let flat: Vec<f64> = points.iter().flatten().copied().collect();
     let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
+    let origin = super::surface::patch_origin(patch).map(f64::from);
+    let centred: Vec<f64> = points
+        .iter()
+        .flat_map(|p| (0..3).map(move |c| p[c] - origin[c]))
+        .collect();
+    let c_shift = crate::scale::largest_exponent(&centred).clamp(-126, 127);
     let b = patch.weights().map_or(0, crate::scale::largest_exponent);
     let k = 3 * n + 3 * m + 2;
     let g = gamma(k);
     let u_r = UNIT_ROUNDOFF;
     let weight = |i: usize, j: usize| scale_by_power_of_two(patch.weight(i, j), -b);
-    let h = |i: usize, j: usize, c: usize| {
-        weight(i, j) * scale_by_power_of_two(patch.point(i, j)[c], -a)
+    // Lane c of homogeneous point (i, j) of the net centred on `centre`
+    // and scaled by `2^-shift`.
+    let h = |shift: i32, centre: [f64; 3], i: usize, j: usize, c: usize| {
+        weight(i, j) * scale_by_power_of_two(patch.point(i, j)[c] - centre[c], -shift)
     };
     let basis = |i: usize, j: usize| bernstein(i, n, u) * bernstein(j, m, v);
     let sum = |f: &dyn Fn(usize, usize) -> f64| -> f64 {
@@ -397,27 +429,40 @@ pub fn patch_bounds(
     let w_exact = sum(&|i, j| weight(i, j) * basis(i, j));
     let flush = (3.0 * (n + m) as f64 + 8.0) * SMALLEST_NORMAL;
     let jet = patch.jet(u, v);
-    let scaled = |x: f64| scale_by_power_of_two(x, -a);
     let e_w = g * w_exact + flush;
-    let mut position = [0.0; 3];
-    let mut e_r = [0.0; 3];
+    // `e_R` per lane, in the net's scaled units.
+    let projected_error = |shift: i32, centre: [f64; 3]| -> [f64; 3] {
+        std::array::from_fn(|c| {
+            let s_h = sum(&|i, j| h(shift, centre, i, j, c).abs() * basis(i, j));
+            let r = scale_by_power_of_two(jet.position[c] - centre[c], -shift).abs();
+            (g * s_h + flush + r * e_w) / w_exact + 6.0 * u_r * r
+        })
+    };
+    let e_r = projected_error(c_shift, origin);
     let on_edge = |t: f64| t == 0.0 || t == 1.0;
-    for c in 0..3 {
-        let s_h = sum(&|i, j| h(i, j, c).abs() * basis(i, j));
-        let r = scaled(jet.position[c]).abs();
-        e_r[c] = (g * s_h + flush + r * e_w) / w_exact + 6.0 * u_r * r;
-        let along_edge = match (on_edge(u), on_edge(v)) {
-            (true, true) => 0.0,
-            (true, false) => jet.dv[c].abs(),
-            (false, true) => jet.du[c].abs(),
-            (false, false) => 0.0,
-        };
-        position[c] = scale_by_power_of_two(e_r[c], a) + 2.0 * u_r * along_edge + SMALLEST_NORMAL;
-    }
+    let position: [f64; 3] = if on_edge(u) || on_edge(v) {
+        let e_given = projected_error(a, [0.0; 3]);
+        std::array::from_fn(|c| {
+            let along_edge = match (on_edge(u), on_edge(v)) {
+                (true, true) => 0.0,
+                (true, false) => jet.dv[c].abs(),
+                (false, true) => jet.du[c].abs(),
+                (false, false) => 0.0,
+            };
+            scale_by_power_of_two(e_given[c], a) + 2.0 * u_r * along_edge + SMALLEST_NORMAL
+        })
+    } else {
+        std::array::from_fn(|c| {
+            // The sum's rounding is of `|S| + e` (first order: of `|S|`).
+            let e = scale_by_power_of_two(e_r[c], c_shift);
+            e + u_r * (jet.position[c].abs() + e) + SMALLEST_NORMAL
+        })
+    };
+    let scaled = |x: f64| scale_by_power_of_two(x, -c_shift);
     let extent = scaled(patch.extent());
     let (du, dv) = (
-        jet.du / scale_by_power_of_two(1.0, a),
-        jet.dv / scale_by_power_of_two(1.0, a),
+        jet.du / scale_by_power_of_two(1.0, c_shift),
+        jet.dv / scale_by_power_of_two(1.0, c_shift),
     );
     let sin = du.cross(dv).length() / (du.length() * dv.length());
     if !(du.length() > 1e-3 * extent && dv.length() > 1e-3 * extent && sin > 0.1) {
@@ -427,13 +472,13 @@ pub fn patch_bounds(
         .flat_map(|j| (0..=n).map(move |i| (i, j)))
         .map(|(i, j)| {
             (0..3)
-                .map(|c| h(i, j, c).abs())
+                .map(|c| h(c_shift, origin, i, j, c).abs())
                 .fold(weight(i, j), f64::max)
         })
         .fold(0.0, f64::max);
     let gk = gamma(k + 2);
     let e_r_max = e_r.iter().copied().fold(0.0, f64::max);
-    let s = scaled(jet.position.length());
+    let s = scaled((jet.position - glam::DVec3::from_array(origin)).length());
     // |H_u^w| <= n max w, |H_v^w| <= m max w (differences of weights).
     let partial_error = |degree: usize, partial: glam::DVec3| {
         let e_h = 2.0 * degree as f64 * gk * max_h + flush;
@@ -452,10 +497,12 @@ pub fn patch_bounds(
 ///
 /// With coordinates scaled below 1 and `rho = max w / min w`, `S_H <=
 /// max w`, `W >= min w` and `|S| <= 1` (convex hull) give, per lane and in
-/// scaled units, `gamma_k (rho + 1) + 6u` plus the flush-to-zero terms;
-/// the boundary parameter term `2u |S_t|` is at most
-/// `2u * 2 max(n, m) rho` (`|S_t| <= n rho max |P_{i+1} - P_i|`, each
-/// difference at most 2). Scaled back by `2^a` and times `sqrt(3)`.
+/// scaled units, `gamma_k (rho + 1) + 6u` plus the flush-to-zero terms.
+/// Boundary vertices (the net as given, scale `2^a`) add the parameter
+/// term `2u |S_t|`, at most `2u * 2 max(n, m) rho` (`|S_t| <= n rho max
+/// |P_{i+1} - P_i|`, each difference at most 2); interior vertices (the
+/// centred net, scale `2^c`) add `u |S| <= u 2^a` for adding the centre
+/// back. The larger of the two, times `sqrt(3)`.
 ///
 /// ```
 /// use gputess::gpu::accuracy::patch_position_bound;
@@ -471,6 +518,13 @@ pub fn patch_position_bound(patch: &crate::surface::BezierPatch) -> f64 {
     let (n, m) = patch.degrees();
     let flat: Vec<f64> = patch.points().iter().flatten().copied().collect();
     let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
+    let origin = super::surface::patch_origin(patch).map(f64::from);
+    let centred: Vec<f64> = patch
+        .points()
+        .iter()
+        .flat_map(|p| (0..3).map(move |c| p[c] - origin[c]))
+        .collect();
+    let c = crate::scale::largest_exponent(&centred).clamp(-126, 127);
     let ratio = patch.weights().map_or(1.0, |w| {
         let min = w.iter().copied().fold(f64::INFINITY, f64::min);
         let max = w.iter().copied().fold(0.0, f64::max);
@@ -479,9 +533,8 @@ pub fn patch_position_bound(patch: &crate::surface::BezierPatch) -> f64 {
     let u = UNIT_ROUNDOFF;
     let flush =
         (3.0 * (n + m) as f64 + 8.0) * SMALLEST_NORMAL * 2.0 * super::PATCH_MAX_WEIGHT_RATIO;
-    let lane = gamma(3 * n + 3 * m + 2) * (ratio + 1.0)
-        + 6.0 * u
-        + 4.0 * u * n.max(m) as f64 * ratio
-        + flush;
-    3f64.sqrt() * (scale_by_power_of_two(lane, a) + SMALLEST_NORMAL)
+    let lane = gamma(3 * n + 3 * m + 2) * (ratio + 1.0) + 6.0 * u + flush;
+    let boundary = scale_by_power_of_two(lane + 4.0 * u * n.max(m) as f64 * ratio, a);
+    let interior = scale_by_power_of_two(lane, c) + scale_by_power_of_two(u, a);
+    3f64.sqrt() * (boundary.max(interior) + SMALLEST_NORMAL)
 }

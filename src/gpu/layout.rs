@@ -199,6 +199,11 @@ pub struct PatchHeader {
     /// Per axis (`x`, `y`, `z`; scaled units): a partial derivative whose
     /// every component is at most this has vanished, as on boundaries
     /// flagged collapsed; it is also the components' rounding noise. `w`:
-    /// by how much the twist `S_uv`'s noise is larger.
+    /// by how much the twist `S_uv`'s noise is larger. Of the centred net.
     pub partial_noise: [f32; 4],
+    /// `xyz`: the point `O` (output units: the middle of the control net's
+    /// bounding box, in f32) on which the second net is centred; `w`:
+    /// `2^c`, by which that net was divided. Interior vertices are
+    /// `O + 2^c S_c(u, v)`.
+    pub origin: [f32; 4],
 }

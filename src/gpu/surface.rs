@@ -238,14 +238,30 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
         return Err(fail(PatchError::BelowGpuRange { largest }));
     }
     let a = largest_exponent(&flat).clamp(-126, 127);
-    let mut net = Vec::with_capacity(4 * patch.points().len());
-    for j in 0..=m {
-        for i in 0..=n {
-            let w = scale_by_power_of_two(patch.weight(i, j), -weight_exponent);
-            for x in patch.point(i, j) {
-                net.push(to_kernel_f32(w * scale_by_power_of_two(x, -a)));
+    let origin = patch_origin(patch);
+    let centred: Vec<f64> = patch
+        .points()
+        .iter()
+        .flat_map(|p| (0..3).map(move |c| p[c] - f64::from(origin[c])))
+        .collect();
+    let c = largest_exponent(&centred).clamp(-126, 127);
+    // Two nets: the patch as given (boundary curves, bit-identical with
+    // the neighbours'), then centred on `origin` (the surface and its
+    // partials, whose rounding is then on the patch's own scale rather
+    // than its distance from the origin).
+    let mut net = Vec::with_capacity(8 * patch.points().len());
+    for (shift, centre) in [(a, [0.0f32; 3]), (c, origin)] {
+        for j in 0..=m {
+            for i in 0..=n {
+                let w = scale_by_power_of_two(patch.weight(i, j), -weight_exponent);
+                for (x, o) in patch.point(i, j).into_iter().zip(centre) {
+                    // `x - o` is exact to f64's rounding of the difference.
+                    net.push(to_kernel_f32(
+                        w * scale_by_power_of_two(x - f64::from(o), -shift),
+                    ));
+                }
+                net.push(to_kernel_f32(w));
             }
-            net.push(to_kernel_f32(w));
         }
     }
     let reversed = (0..4)
@@ -286,7 +302,13 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
             first_cell: 0,
             output_scale: scale_by_power_of_two(1.0, a) as f32,
             _padding: 0,
-            partial_noise: partial_noise(patch, a),
+            partial_noise: partial_noise(&centred, patch.degrees(), c),
+            origin: [
+                origin[0],
+                origin[1],
+                origin[2],
+                scale_by_power_of_two(1.0, c) as f32,
+            ],
         },
         net,
         vertices: layout.vertices(),
@@ -295,27 +317,44 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
     })
 }
 
-/// `PatchHeader::partial_noise` for `patch` scaled by `2^-a`: per axis,
-/// the rounding noise of the partials' components, above which they have
-/// not vanished. Along a nearly collapsed row de Casteljau leaves about
-/// `4nu` of the axis' largest coordinate (exactly collapsed rows are
-/// flagged in `shape`); an axis of tiny coordinates keeps, as its floor,
-/// the error of results flushed to zero.
-fn partial_noise(patch: &BezierPatch, a: i32) -> [f32; 4] {
-    let (n, m) = patch.degrees();
+/// `PatchHeader::partial_noise` for the `centred` coordinates (`x, y,
+/// z` per point) scaled by `2^-c`: per axis, the rounding noise of the
+/// partials' components, above which they have not vanished. Along a
+/// nearly collapsed row de Casteljau leaves about `4nu` of the axis'
+/// largest coordinate (exactly collapsed rows are flagged in `shape`); an
+/// axis of tiny coordinates keeps, as its floor, the error of results
+/// flushed to zero.
+fn partial_noise(centred: &[f64], (n, m): (usize, usize), c: i32) -> [f32; 4] {
     let relative = 4.0 * (n + m + 1) as f64 * f64::from(f32::EPSILON);
     let flush = (3.0 * (n + m) as f64 + 8.0) * f64::from(f32::MIN_POSITIVE);
     let mut noise = [0.0f32; 4];
     for (axis, noise) in noise.iter_mut().take(3).enumerate() {
-        let largest = patch
-            .points()
+        let largest = centred
             .iter()
-            .fold(0.0f64, |l, p| l.max(p[axis].abs()));
-        *noise = (relative * scale_by_power_of_two(largest, -a)).max(flush) as f32;
+            .skip(axis)
+            .step_by(3)
+            .fold(0.0f64, |l, x| l.max(x.abs()));
+        *noise = (relative * scale_by_power_of_two(largest, -c)).max(flush) as f32;
     }
     // `S_uv` carries one more difference quotient.
     noise[3] = (n.max(m) + 1) as f32;
     noise
+}
+
+/// The point on which the kernel centres `patch` for its surface and
+/// normals: the middle of the control net's bounding box, as the f32 (not
+/// subnormal) that the kernel adds back.
+pub(crate) fn patch_origin(patch: &BezierPatch) -> [f32; 3] {
+    let mut low = [f64::INFINITY; 3];
+    let mut high = [f64::NEG_INFINITY; 3];
+    for p in patch.points() {
+        for c in 0..3 {
+            low[c] = low[c].min(p[c]);
+            high[c] = high[c].max(p[c]);
+        }
+    }
+    // Halves first: `low + high` could overflow.
+    std::array::from_fn(|c| to_kernel_f32(0.5 * low[c] + 0.5 * high[c]))
 }
 
 impl Engine {
@@ -456,9 +495,12 @@ impl Engine {
             .enumerate()
             .map(|(k, (p, &layout))| {
                 let packed = pack_patch(k, p, layout)?;
+                // A patch past any one of the chunk's limits would never
+                // fit a chunk.
                 for (what, bytes) in [
                     ("vertices", packed.vertices * VERTEX_FLOATS * 4),
                     ("indices", packed.entries * 4),
+                    ("control net", packed.net.len() as u64 * 4),
                 ] {
                     if bytes > limit {
                         return Err(Error::InvalidPatch {
