@@ -7,7 +7,8 @@
 // x 2^-b) as homogeneous points (w x, w y, w z, w), row after row (rows run
 // in u); then a second time, centred on a point O of their own and scaled
 // by 2^-c. Vertex (k, l) of a patch lies at (u, v) = (k / N, l / M).
-// Interior vertices are O + 2^c S_c(u, v), S_c by de Casteljau on every
+// Interior vertices are O + 2^c S_c(u, v) (O in two f32 parts, added
+// back smaller first), S_c by de Casteljau on every
 // row of the centred net, then on the column of the rows' values; normals
 // come from the centred net too, so that their rounding is on the patch's
 // scale, not on its distance from the origin. Boundary vertices come from
@@ -52,9 +53,11 @@ struct PatchHeader {
     // components' rounding noise. w: how much larger the twist's noise is.
     // Of the centred net.
     partial_noise: vec4<f32>,
-    // xyz: the point O on which the second net is centred (output units);
-    // w: 2^c, by which it was divided.
+    // xyz: the point O on which the second net is centred (output units),
+    // rounded to f32; w: 2^c, by which it was divided.
     origin: vec4<f32>,
+    // xyz: the rest of O (O = origin.xyz + origin_low.xyz exactly).
+    origin_low: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> info: TessellationInfo;
@@ -498,7 +501,7 @@ fn tessellate_vertices(
         segments = header.grid_v;
     }
     let shaded = shade(header, u, v);
-    var position = header.origin.xyz + shaded.position * header.origin.w;
+    var position = centred_back(header, shaded.position);
     if (edge != NO_EDGE) {
         position = edge_point(header, edge, line, segments) * header.output_scale;
     }
@@ -529,6 +532,12 @@ fn tessellate_indices(
     indices[o + 3u] = a;
     indices[o + 4u] = a + row + 1u;
     indices[o + 5u] = a + row;
+}
+
+// A point of the centred, scaled net in output units: O + 2^c p, the
+// low part of O added first so that only the last sum rounds at |O|.
+fn centred_back(header: PatchHeader, p: vec3<f32>) -> vec3<f32> {
+    return header.origin.xyz + (header.origin_low.xyz + p * header.origin.w);
 }
 
 // Writes vertex g: position (output units), unit normal, uv.
@@ -600,7 +609,7 @@ fn tessellate_adaptive_vertices(
         segments = header.edges[s];
     }
     let shaded = shade(header, uv.x, uv.y);
-    var position = header.origin.xyz + shaded.position * header.origin.w;
+    var position = centred_back(header, shaded.position);
     if (edge != NO_EDGE) {
         position = edge_point(header, edge, line, segments) * header.output_scale;
     }

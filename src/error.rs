@@ -390,7 +390,7 @@ pub enum PatchError {
         max: usize,
     },
     /// A coordinate is NaN or infinite.
-    #[error("point ({column}, {row}) coordinate {axis} is not finite ({value:?})")]
+    #[error("point {column} of row {row}: coordinate {axis} is not finite ({value:?})")]
     NonFiniteCoordinate {
         /// Row (`v` index) of the point.
         row: usize,
@@ -410,7 +410,9 @@ pub enum PatchError {
         found: usize,
     },
     /// A weight that is not finite and positive.
-    #[error("weight of point ({column}, {row}) is {value:?}; weights must be finite and positive")]
+    #[error(
+        "weight of point {column} of row {row} is {value:?}; weights must be finite and positive"
+    )]
     InvalidWeight {
         /// Row (`v` index).
         row: usize,
@@ -420,7 +422,7 @@ pub enum PatchError {
         value: f64,
     },
     /// A coordinate that rounds to infinity in f32 (the GPU's output).
-    #[error("point ({column}, {row}) has coordinate {value:?}, which rounds to infinity in f32, the GPU's output type; use the CPU backend")]
+    #[error("point {column} of row {row} has coordinate {value:?}, which rounds to infinity in f32, the GPU's output type; use the CPU backend")]
     OutOfGpuRange {
         /// Row (`v` index).
         row: usize,
@@ -458,7 +460,7 @@ pub enum PatchError {
         limit: u64,
     },
     /// A point of a JSON net that is not `[x, y, z]`.
-    #[error("point ({column}, {row}) has {found} coordinates; patch points are [x, y, z]")]
+    #[error("point {column} of row {row} has {found} coordinates; patch points are [x, y, z]")]
     PointDimension {
         /// Row (`v` index).
         row: usize,

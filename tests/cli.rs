@@ -848,7 +848,7 @@ fn tessellate_refuses_bad_input_by_line_and_patch() {
     refused(
         &["tessellate", "-", "-o", "-"],
         Some("1\n0 0\n0 inf 0\n"),
-        "patch 0: point (0, 0) coordinate 1 is not finite (inf)",
+        "patch 0: point 0 of row 0: coordinate 1 is not finite (inf)",
     );
     refused(
         &[
@@ -906,7 +906,7 @@ fn tessellate_refuses_bad_input_by_line_and_patch() {
             output.to_str().unwrap(),
         ],
         None,
-        "patch 1: point (1, 0) has 2 coordinates; patch points are [x, y, z]",
+        "patch 1: point 1 of row 0 has 2 coordinates; patch points are [x, y, z]",
     );
     assert!(!output.exists());
     std::fs::remove_dir_all(&dir).unwrap();

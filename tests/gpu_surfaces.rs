@@ -604,17 +604,18 @@ fn small_patches_far_from_the_origin_keep_their_normals() {
     }
 }
 
-/// Random patches (those of `random_patches`) moved 10 to 1e6 of their
+/// Random patches (those of `random_patches`) moved 10 to 1e12 of their
 /// sizes from the origin. The kernel centres each on its own bounding box
-/// before the partials are formed, so every normal holds the bound of a
-/// patch at the origin (`patch_bounds`, derived for the centred net);
-/// from f32 coordinates as given the normals were 1.7 degrees off at 1e4
-/// sizes and 22 at 1e5.
+/// (an origin of two f32) before the partials are formed, so every normal
+/// holds the bound of a patch at the origin (`patch_bounds`, derived for
+/// the centred net); from f32 coordinates as given the normals were 1.7
+/// degrees off at 1e4 sizes and 22 at 1e5, and with an origin of one f32
+/// they drifted from 1e9 sizes on.
 #[test]
 fn patches_far_from_the_origin_keep_their_normals() {
     let Some(engine) = engine() else { return };
     let mut rng = StdRng::seed_from_u64(0xfa2);
-    let patches: Vec<BezierPatch> = random_patches(0xfa1, 240, 5)
+    let patches: Vec<BezierPatch> = random_patches(0xfa1, 288, 5)
         .into_iter()
         .enumerate()
         .map(|(k, patch)| {
@@ -626,7 +627,7 @@ fn patches_far_from_the_origin_keep_their_normals() {
                 },
             );
             let size = (high - low).length();
-            let distance = size * 10f64.powi(1 + (k % 6) as i32);
+            let distance = size * 10f64.powi(1 + (k % 12) as i32);
             let direction = DVec3::new(
                 rng.random_range(-1.0..1.0),
                 rng.random_range(-1.0..1.0),

@@ -353,7 +353,9 @@ fn host_structs_match_the_wgsl_layouts() {
             output_scale,
             _padding,
             edges,
-            partial_noise
+            partial_noise,
+            origin,
+            origin_low
         ]
     );
     let (module, _) = parse_and_validate(Kernel::StoreFloor);

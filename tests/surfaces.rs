@@ -290,11 +290,11 @@ fn bad_bpt_files_name_the_line() {
         ),
         (
             "1\n0 0\nnan 0 0\n",
-            "patch 0: point (0, 0) coordinate 0 is not finite (NaN)",
+            "patch 0: point 0 of row 0: coordinate 0 is not finite (NaN)",
         ),
         (
             "1\n0 0\n1e999 0 0\n",
-            "patch 0: point (0, 0) coordinate 0 is not finite (inf)",
+            "patch 0: point 0 of row 0: coordinate 0 is not finite (inf)",
         ),
         (
             "18446744073709551616\n",
@@ -585,10 +585,8 @@ fn stretched_patches_keep_their_normals() {
     }
 }
 
-/// A square 1e-3 wide at 1e12 from the origin: its partials are below the
-/// rounding of its coordinates, but at the corners de Casteljau multiplies
-/// only by 0 and 1, so they are exact, and so must be the normal (the
-/// noisy estimate is kept, not replaced by `+z`).
+/// A square 1e-3 wide at 1e12 from the origin: its partials, formed on the
+/// net centred on its bounding box, are exact, and so must be the normal.
 #[test]
 fn small_patches_far_from_the_origin_keep_their_normals() {
     let (far, side) = (1e12, 1.0 / 1024.0);
@@ -610,4 +608,59 @@ fn small_patches_far_from_the_origin_keep_their_normals() {
             "({u}, {v}): {n:?}"
         );
     }
+}
+
+/// Normals are formed on the net centred on its bounding box. Random
+/// patches with weights up to `2^20`, of dyadic coordinates moved by `2^30`
+/// per axis (exactly: the sums fit f64), have the same centred net as at
+/// the origin, and so the same normals. From the net as given, f64 lost
+/// them: the quotient rule next to a heavy point multiplies the rounding
+/// of coordinates near `2^30`.
+#[test]
+fn patches_moved_far_keep_the_normals_they_have_at_the_origin() {
+    let mut rng = StdRng::seed_from_u64(0x5eed);
+    let dyadic = |x: f64| (x * 1_048_576.0).round() / 1_048_576.0;
+    let mut worst = 0.0f64;
+    for _ in 0..60 {
+        let (n, m) = (rng.random_range(1..=5usize), rng.random_range(1..=5usize));
+        let points: Vec<[f64; 3]> = (0..(n + 1) * (m + 1))
+            .map(|q| {
+                let (i, j) = (
+                    (q % (n + 1)) as f64 / n as f64,
+                    (q / (n + 1)) as f64 / m as f64,
+                );
+                [
+                    dyadic(i + rng.random_range(-0.2..0.2)),
+                    dyadic(j + rng.random_range(-0.2..0.2)),
+                    dyadic(rng.random_range(-0.5..0.5)),
+                ]
+            })
+            .collect();
+        let weights: Vec<f64> = (0..points.len())
+            .map(|_| f64::from(1u32 << rng.random_range(0..=20)))
+            .collect();
+        let shift: [f64; 3] =
+            std::array::from_fn(|_| f64::from(rng.random_range(-1..=1)) * 2f64.powi(30));
+        let moved: Vec<[f64; 3]> = points
+            .iter()
+            .map(|p| std::array::from_fn(|c| p[c] + shift[c]))
+            .collect();
+        let here = BezierPatch::new(n, m, points)
+            .unwrap()
+            .with_weights(weights.clone())
+            .unwrap();
+        let there = BezierPatch::new(n, m, moved)
+            .unwrap()
+            .with_weights(weights)
+            .unwrap();
+        for (u, v) in grid_points() {
+            let (a, b) = (here.normal(u, v), there.normal(u, v));
+            assert!(
+                (a - b).length() <= 1e-12,
+                "{n}x{m} patch at ({u}, {v}): {b:?} moved by {shift:?}, {a:?} at the origin"
+            );
+            worst = worst.max((a - b).length());
+        }
+    }
+    eprintln!("moved by 2^30: worst normal difference {worst:e}");
 }

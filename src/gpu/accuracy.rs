@@ -363,10 +363,11 @@ const _: () = assert!(GPU_MAX_WEIGHT_RATIO == (1u64 << 40) as f64);
 /// B_j(v)` per lane. The division by the weight lane adds, as for
 /// curves, `e_R = (e_N + |R| e_W) / W + 6u |R|` (first order), and flushes
 /// to zero at most `(3(n + m) + 8) 2^-126 / W` in scaled units, then `2^-126`
-/// for the output. Interior vertices are `fl(O + 2^c R_c)`: `2^c e_R` of
-/// the centred net plus `u |S|` for the sum. Boundary vertices use one
-/// curve of the net as given, `gamma_{3n}` or `gamma_{3m}`: covered by
-/// `2^a e_R`; but a boundary curve may run in its canonical direction,
+/// for the output. Interior vertices are `fl(O_high + fl(O_low + 2^c
+/// R_c))` (`O = O_high + O_low`, two f32): `2^c e_R` of the centred net
+/// plus `u (|O_low| + |S - O|)` and `u |S|` for the two sums. Boundary
+/// vertices use one curve of the net as given, `k = 3n + 2` along `u`
+/// (`3m + 2` along `v`) in `e_R`, times `2^a`; but a boundary curve may run in its canonical direction,
 /// against the patch's, and is then evaluated at `f32((E - k) / E)` while
 /// the vertex's uv holds `f32(k / E)`: the two parameters differ by up to
 /// `2u`, which adds `2u |S_t|` per lane (`S_t` the partial along the
@@ -403,7 +404,9 @@ pub fn patch_bounds(
     let points = patch.points();
     let flat: Vec<f64> = points.iter().flatten().copied().collect();
     let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
-    let origin = super::surface::patch_origin(patch).map(f64::from);
+    let origin = super::surface::patch_origin(patch);
+    let low = origin.low.map(f64::from);
+    let origin = origin.centre();
     let centred: Vec<f64> = points
         .iter()
         .flat_map(|p| (0..3).map(move |c| p[c] - origin[c]))
@@ -429,19 +432,26 @@ pub fn patch_bounds(
     let w_exact = sum(&|i, j| weight(i, j) * basis(i, j));
     let flush = (3.0 * (n + m) as f64 + 8.0) * SMALLEST_NORMAL;
     let jet = patch.jet(u, v);
-    let e_w = g * w_exact + flush;
-    // `e_R` per lane, in the net's scaled units.
-    let projected_error = |shift: i32, centre: [f64; 3]| -> [f64; 3] {
+    // `e_R` per lane, in the net's scaled units, after `gamma_k` = `g`.
+    let projected_error = |g: f64, shift: i32, centre: [f64; 3]| -> [f64; 3] {
+        let e_w = g * w_exact + flush;
         std::array::from_fn(|c| {
             let s_h = sum(&|i, j| h(shift, centre, i, j, c).abs() * basis(i, j));
             let r = scale_by_power_of_two(jet.position[c] - centre[c], -shift).abs();
             (g * s_h + flush + r * e_w) / w_exact + 6.0 * u_r * r
         })
     };
-    let e_r = projected_error(c_shift, origin);
+    let e_r = projected_error(g, c_shift, origin);
     let on_edge = |t: f64| t == 0.0 || t == 1.0;
     let position: [f64; 3] = if on_edge(u) || on_edge(v) {
-        let e_given = projected_error(a, [0.0; 3]);
+        // One curve: along u on a row (v = 0 or 1), along v on a column;
+        // a corner may come from either.
+        let along = match (on_edge(u), on_edge(v)) {
+            (true, true) => n.max(m),
+            (false, true) => n,
+            _ => m,
+        };
+        let e_given = projected_error(gamma(3 * along + 2), a, [0.0; 3]);
         std::array::from_fn(|c| {
             let along_edge = match (on_edge(u), on_edge(v)) {
                 (true, true) => 0.0,
@@ -453,9 +463,11 @@ pub fn patch_bounds(
         })
     } else {
         std::array::from_fn(|c| {
-            // The sum's rounding is of `|S| + e` (first order: of `|S|`).
+            // Two sums: `O_low + D` rounds at `|O_low| + |S - O| + e`,
+            // then `O_high + ...` at `|S| + e` (first order).
             let e = scale_by_power_of_two(e_r[c], c_shift);
-            e + u_r * (jet.position[c].abs() + e) + SMALLEST_NORMAL
+            let inner = low[c].abs() + (jet.position[c] - origin[c]).abs() + e;
+            e + u_r * (inner + jet.position[c].abs() + e) + SMALLEST_NORMAL
         })
     };
     let scaled = |x: f64| scale_by_power_of_two(x, -c_shift);
@@ -498,11 +510,13 @@ pub fn patch_bounds(
 /// With coordinates scaled below 1 and `rho = max w / min w`, `S_H <=
 /// max w`, `W >= min w` and `|S| <= 1` (convex hull) give, per lane and in
 /// scaled units, `gamma_k (rho + 1) + 6u` plus the flush-to-zero terms.
-/// Boundary vertices (the net as given, scale `2^a`) add the parameter
-/// term `2u |S_t|`, at most `2u * 2 max(n, m) rho` (`|S_t| <= n rho max
-/// |P_{i+1} - P_i|`, each difference at most 2); interior vertices (the
-/// centred net, scale `2^c`) add `u |S| <= u 2^a` for adding the centre
-/// back. The larger of the two, times `sqrt(3)`.
+/// Boundary vertices (one curve of the net as given, `k = 3 max(n, m) +
+/// 2`, scale `2^a`) add the parameter term `2u |S_t|`, at most `2u * 2
+/// max(n, m) rho` (`|S_t| <= n rho max |P_{i+1} - P_i|`, each difference
+/// at most 2); interior vertices (`k = 3n + 3m + 2` on the centred net,
+/// scale `2^c`) add `u (|O_low| + |S - O|) <= u 2^a u + u 2^c` and `u |S| <=
+/// u 2^a` for adding the centre back. The larger of the two, times
+/// `sqrt(3)`.
 ///
 /// ```
 /// use gputess::gpu::accuracy::patch_position_bound;
@@ -518,7 +532,7 @@ pub fn patch_position_bound(patch: &crate::surface::BezierPatch) -> f64 {
     let (n, m) = patch.degrees();
     let flat: Vec<f64> = patch.points().iter().flatten().copied().collect();
     let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
-    let origin = super::surface::patch_origin(patch).map(f64::from);
+    let origin = super::surface::patch_origin(patch).centre();
     let centred: Vec<f64> = patch
         .points()
         .iter()
@@ -533,8 +547,10 @@ pub fn patch_position_bound(patch: &crate::surface::BezierPatch) -> f64 {
     let u = UNIT_ROUNDOFF;
     let flush =
         (3.0 * (n + m) as f64 + 8.0) * SMALLEST_NORMAL * 2.0 * super::PATCH_MAX_WEIGHT_RATIO;
-    let lane = gamma(3 * n + 3 * m + 2) * (ratio + 1.0) + 6.0 * u + flush;
-    let boundary = scale_by_power_of_two(lane + 4.0 * u * n.max(m) as f64 * ratio, a);
-    let interior = scale_by_power_of_two(lane, c) + scale_by_power_of_two(u, a);
+    let lane = |k: usize| gamma(k) * (ratio + 1.0) + 6.0 * u + flush;
+    let d = n.max(m);
+    let boundary = scale_by_power_of_two(lane(3 * d + 2) + 4.0 * u * d as f64 * ratio, a);
+    let interior = scale_by_power_of_two(lane(3 * n + 3 * m + 2) + u, c)
+        + scale_by_power_of_two(u * (1.0 + u), a);
     3f64.sqrt() * (boundary.max(interior) + SMALLEST_NORMAL)
 }

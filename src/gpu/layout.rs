@@ -202,8 +202,11 @@ pub struct PatchHeader {
     /// by how much the twist `S_uv`'s noise is larger. Of the centred net.
     pub partial_noise: [f32; 4],
     /// `xyz`: the point `O` (output units: the middle of the control net's
-    /// bounding box, in f32) on which the second net is centred; `w`:
-    /// `2^c`, by which that net was divided. Interior vertices are
-    /// `O + 2^c S_c(u, v)`.
+    /// bounding box) on which the second net is centred, its f32 rounding;
+    /// `w`: `2^c`, by which that net was divided. Interior vertices are
+    /// `O_high + (O_low + 2^c S_c(u, v))`.
     pub origin: [f32; 4],
+    /// `xyz`: what `O` has beyond `origin.xyz` (`O = O_high + O_low`
+    /// exactly); `w`: unused.
+    pub origin_low: [f32; 4],
 }

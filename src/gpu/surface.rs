@@ -239,26 +239,25 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
     }
     let a = largest_exponent(&flat).clamp(-126, 127);
     let origin = patch_origin(patch);
+    let centre = origin.centre();
     let centred: Vec<f64> = patch
         .points()
         .iter()
-        .flat_map(|p| (0..3).map(move |c| p[c] - f64::from(origin[c])))
+        .flat_map(|p| (0..3).map(move |c| p[c] - centre[c]))
         .collect();
     let c = largest_exponent(&centred).clamp(-126, 127);
     // Two nets: the patch as given (boundary curves, bit-identical with
-    // the neighbours'), then centred on `origin` (the surface and its
+    // the neighbours'), then centred on `centre` (the surface and its
     // partials, whose rounding is then on the patch's own scale rather
     // than its distance from the origin).
     let mut net = Vec::with_capacity(8 * patch.points().len());
-    for (shift, centre) in [(a, [0.0f32; 3]), (c, origin)] {
+    for (shift, centre) in [(a, [0.0; 3]), (c, centre)] {
         for j in 0..=m {
             for i in 0..=n {
                 let w = scale_by_power_of_two(patch.weight(i, j), -weight_exponent);
                 for (x, o) in patch.point(i, j).into_iter().zip(centre) {
                     // `x - o` is exact to f64's rounding of the difference.
-                    net.push(to_kernel_f32(
-                        w * scale_by_power_of_two(x - f64::from(o), -shift),
-                    ));
+                    net.push(to_kernel_f32(w * scale_by_power_of_two(x - o, -shift)));
                 }
                 net.push(to_kernel_f32(w));
             }
@@ -304,11 +303,12 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
             _padding: 0,
             partial_noise: partial_noise(&centred, patch.degrees(), c),
             origin: [
-                origin[0],
-                origin[1],
-                origin[2],
+                origin.high[0],
+                origin.high[1],
+                origin.high[2],
                 scale_by_power_of_two(1.0, c) as f32,
             ],
+            origin_low: [origin.low[0], origin.low[1], origin.low[2], 0.0],
         },
         net,
         vertices: layout.vertices(),
@@ -341,10 +341,27 @@ fn partial_noise(centred: &[f64], (n, m): (usize, usize), c: i32) -> [f32; 4] {
     noise
 }
 
-/// The point on which the kernel centres `patch` for its surface and
-/// normals: the middle of the control net's bounding box, as the f32 (not
-/// subnormal) that the kernel adds back.
-pub(crate) fn patch_origin(patch: &BezierPatch) -> [f32; 3] {
+/// The point `O` on which the kernel centres a patch for its surface and
+/// normals, as two f32 (`high + low`, exact in f64): one f32 alone would
+/// leave up to half its spacing at `O`'s magnitude in the centred net,
+/// which for a patch that small beside its distance is the patch again
+/// far from its origin.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PatchOrigin {
+    pub high: [f32; 3],
+    pub low: [f32; 3],
+}
+
+impl PatchOrigin {
+    /// `high + low` (exact: `low` is within half of `high`'s spacing).
+    pub fn centre(&self) -> [f64; 3] {
+        std::array::from_fn(|c| f64::from(self.high[c]) + f64::from(self.low[c]))
+    }
+}
+
+/// The middle of `patch`'s control net bounding box, as a [`PatchOrigin`]
+/// (neither part subnormal, as the kernel reads them).
+pub(crate) fn patch_origin(patch: &BezierPatch) -> PatchOrigin {
     let mut low = [f64::INFINITY; 3];
     let mut high = [f64::NEG_INFINITY; 3];
     for p in patch.points() {
@@ -354,7 +371,12 @@ pub(crate) fn patch_origin(patch: &BezierPatch) -> [f32; 3] {
         }
     }
     // Halves first: `low + high` could overflow.
-    std::array::from_fn(|c| to_kernel_f32(0.5 * low[c] + 0.5 * high[c]))
+    let middle: [f64; 3] = std::array::from_fn(|c| 0.5 * low[c] + 0.5 * high[c]);
+    let upper = middle.map(to_kernel_f32);
+    PatchOrigin {
+        high: upper,
+        low: std::array::from_fn(|c| to_kernel_f32(middle[c] - f64::from(upper[c]))),
+    }
 }
 
 impl Engine {

@@ -218,6 +218,17 @@ impl BezierPatch {
             .collect()
     }
 
+    /// Row `j` of the net moved by `-centre`: `(w (P - c), w)`.
+    fn row_about(&self, j: usize, centre: DVec3) -> Vec<f64> {
+        (0..=self.degree_u)
+            .flat_map(|i| {
+                let w = self.weight(i, j);
+                let p = DVec3::from_array(self.point(i, j)) - centre;
+                [w * p.x, w * p.y, w * p.z, w]
+            })
+            .collect()
+    }
+
     /// Column `i` as a four-lane polynomial curve in `v`.
     fn column(&self, i: usize) -> Vec<f64> {
         (0..=self.degree_v)
@@ -237,11 +248,21 @@ impl BezierPatch {
     /// `H, H_v` and `H_u, H_uv`; the quotient rule then divides out the weight.
     #[must_use]
     pub fn jet(&self, u: f64, v: f64) -> SurfaceJet {
+        self.jet_of_rows(u, v, |j| self.row(j))
+    }
+
+    /// [`BezierPatch::jet`] of the patch moved by `-centre` (the same
+    /// partials, rounded on the scale of the patch around `centre`).
+    fn jet_about(&self, u: f64, v: f64, centre: DVec3) -> SurfaceJet {
+        self.jet_of_rows(u, v, |j| self.row_about(j, centre))
+    }
+
+    fn jet_of_rows(&self, u: f64, v: f64, row_of: impl Fn(usize) -> Vec<f64>) -> SurfaceJet {
         let mut work = Vec::new();
         let mut values = Vec::with_capacity(4 * (self.degree_v + 1));
         let mut slopes = Vec::with_capacity(4 * (self.degree_v + 1));
         for j in 0..=self.degree_v {
-            let row = self.row(j);
+            let row = row_of(j);
             let jet = BezierView::new_unchecked(4, &row, None).jet_de_casteljau(u, 1, &mut work);
             values.extend_from_slice(&jet.position);
             slopes.extend_from_slice(&jet.first);
@@ -279,7 +300,9 @@ impl BezierPatch {
     /// the partials' components with a margin of 16, exceeds 16 times its
     /// length (it could be pure noise). So a patch
     /// stretched `1e30` times along one axis keeps the normals that its
-    /// short axes give it.
+    /// short axes give it. The partials are formed on the net centred on
+    /// its bounding box, so the rounding is on the patch's scale, not on
+    /// its distance from the origin.
     ///
     /// ```
     /// use gputess::surface::BezierPatch;
@@ -317,7 +340,9 @@ impl BezierPatch {
     /// The normal at `(u, v)` from the partials, or from the limit next to
     /// a collapsed boundary; `None` where the cross product is zero.
     fn normal_candidate(&self, u: f64, v: f64, noise: &PartialNoise) -> Option<NormalCandidate> {
-        let jet = self.jet(u, v);
+        // Centred: a patch far from the origin beside its size keeps the
+        // partials it has at the origin.
+        let jet = self.jet_about(u, v, noise.centre);
         // NaN or infinite (overflowed) components count as present: the
         // cross product refuses them.
         let vanishes = |d: DVec3| d.abs().cmple(noise.vanish).all();
@@ -346,17 +371,23 @@ impl BezierPatch {
     /// zero, and its rounding error (see [`BezierPatch::normal`]).
     fn partial_noise(&self) -> PartialNoise {
         let (n, m) = self.degrees();
-        let (lo, hi, largest) = self.points.iter().fold(
-            (
-                DVec3::splat(f64::INFINITY),
-                DVec3::splat(f64::NEG_INFINITY),
-                DVec3::ZERO,
-            ),
-            |(lo, hi, largest), p| {
+        let (lo, hi) = self.points.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| {
                 let p = DVec3::from_array(*p);
-                (lo.min(p), hi.max(p), largest.max(p.abs()))
+                (lo.min(p), hi.max(p))
             },
         );
+        // Halves first: the difference of two huge values may overflow.
+        let half_extent = hi * 0.5 - lo * 0.5;
+        let centre = hi * 0.5 + lo * 0.5;
+        // The partials come from the net centred on `centre` (each `P - c`
+        // rounded on its own size, and finite: at most `hi / 2 - lo / 2`),
+        // so their rounding is on the scale of the patch, not of its
+        // distance from the origin.
+        let largest = self.points.iter().fold(DVec3::ZERO, |l, p| {
+            l.max((DVec3::from_array(*p) - centre).abs())
+        });
         // De Casteljau's rounding on coordinates up to `largest`, with a
         // wide margin (`gamma_{n+m+2}` would do for the partials' sums), and
         // the absolute error of subnormal results as its floor.
@@ -364,9 +395,8 @@ impl BezierPatch {
         let smallest_subnormal = f64::MIN_POSITIVE * f64::EPSILON;
         let rounding =
             (largest * (steps * f64::EPSILON)).max(DVec3::splat(steps * smallest_subnormal));
-        // Halves first: the difference of two huge values may overflow.
-        let half_extent = hi * 0.5 - lo * 0.5;
         PartialNoise {
+            centre,
             vanish: (half_extent * 2e-10).max(rounding),
             rounding,
             // `S_uv` carries one more difference quotient.
@@ -514,6 +544,9 @@ fn direction(d: DVec3) -> DVec3 {
 /// Per axis, thresholds on the partial derivatives of one patch (see
 /// [`BezierPatch::normal`]).
 struct PartialNoise {
+    /// The middle of the net's bounding box, on which the partials are
+    /// formed.
+    centre: DVec3,
     /// A partial whose every component is at most this has vanished.
     vanish: DVec3,
     /// The rounding error of `S_u` and `S_v`, per component.
