@@ -469,8 +469,15 @@ pub enum PatchError {
         /// Coordinates found.
         found: usize,
     },
-    /// A row of JSON weights that does not match its row of points (or a
-    /// missing or extra row: `found` is 0 or `expected` is 0).
+    /// JSON weights with another number of rows than the net.
+    #[error("weights have {found} rows but the net has {expected}")]
+    WeightRows {
+        /// Rows of the net.
+        expected: usize,
+        /// Rows of weights.
+        found: usize,
+    },
+    /// A row of JSON weights that does not match its row of points.
     #[error("weights row {row} has {found} weights but the net's row has {expected} points")]
     WeightRow {
         /// The row.

@@ -272,9 +272,8 @@ fn bad_json_patches_name_the_patch_or_the_position() {
                     e,
                     Error::InvalidPatch {
                         patch: 1,
-                        problem: PatchError::WeightRow {
-                            row: 1,
-                            expected: 0,
+                        problem: PatchError::WeightRows {
+                            expected: 1,
                             found: 2
                         }
                     }

@@ -657,6 +657,36 @@ fn patches_far_from_the_origin_keep_their_normals() {
     );
 }
 
+/// A rational patch that is one point, at coordinates that two f32 do
+/// not hold: centred on that point, its net is zero (not the rounding of
+/// the centre, whose partials gave random normals), so its vertices are
+/// the point within their bound and its normals the CPU's `+z`.
+#[test]
+fn patches_that_are_one_point_get_the_fallback_normal() {
+    let Some(engine) = engine() else { return };
+    let mut rng = StdRng::seed_from_u64(0x90e);
+    let patches: Vec<BezierPatch> = (0..12)
+        .map(|k| {
+            let (n, m) = (1 + k % 3, 1 + k % 4);
+            let point = [0.1, 1e7 + 0.3, -3.7e-5].map(|x| x * rng.random_range(0.5..2.0));
+            let weights = (0..(n + 1) * (m + 1))
+                .map(|_| rng.random_range(0.2..5.0))
+                .collect();
+            BezierPatch::new(n, m, vec![point; (n + 1) * (m + 1)])
+                .unwrap()
+                .with_weights(weights)
+                .unwrap()
+        })
+        .collect();
+    let grid = Grid::square(4);
+    let gpu = engine.tessellate(&patches, grid, u64::MAX).unwrap();
+    let cpu = tessellate_uniform(&patches, grid, u64::MAX).unwrap();
+    check_mesh(&patches, &gpu, &cpu);
+    for (g, c) in gpu.normals.iter().zip(&cpu.normals) {
+        assert_eq!(g.map(f64::from), *c, "GPU {g:?}, CPU {c:?}");
+    }
+}
+
 /// Next to a heavy corner the partials are short and the quotient rule
 /// `(H_u - S H_u^w) / w` cancels about `log2(ratio)` bits: normals came
 /// out up to 151 degrees off. The kernels take the partials from the

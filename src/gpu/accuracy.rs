@@ -407,20 +407,25 @@ pub fn patch_bounds(
     let origin = super::surface::patch_origin(patch);
     let low = origin.low.map(f64::from);
     let origin = origin.centre();
-    let centred: Vec<f64> = points
-        .iter()
-        .flat_map(|p| (0..3).map(move |c| p[c] - origin[c]))
-        .collect();
+    let centred = super::surface::centred_net(patch, origin);
+    // A patch that is one point is centred to zero: its `S - O`, the
+    // rounding of `O`, is then an error of its own.
+    let is_point = centred.iter().all(|&x| x == 0.0);
     let c_shift = crate::scale::largest_exponent(&centred).clamp(-126, 127);
     let b = patch.weights().map_or(0, crate::scale::largest_exponent);
     let k = 3 * n + 3 * m + 2;
     let g = gamma(k);
     let u_r = UNIT_ROUNDOFF;
     let weight = |i: usize, j: usize| scale_by_power_of_two(patch.weight(i, j), -b);
-    // Lane c of homogeneous point (i, j) of the net centred on `centre`
-    // and scaled by `2^-shift`.
-    let h = |shift: i32, centre: [f64; 3], i: usize, j: usize, c: usize| {
-        weight(i, j) * scale_by_power_of_two(patch.point(i, j)[c] - centre[c], -shift)
+    // Lane c of homogeneous point (i, j) of the centred net or of the one
+    // as given, scaled by `2^-shift`.
+    let h = |shift: i32, of_centred: bool, i: usize, j: usize, c: usize| {
+        let x = if of_centred {
+            centred[3 * (j * (n + 1) + i) + c]
+        } else {
+            patch.point(i, j)[c]
+        };
+        weight(i, j) * scale_by_power_of_two(x, -shift)
     };
     let basis = |i: usize, j: usize| bernstein(i, n, u) * bernstein(j, m, v);
     let sum = |f: &dyn Fn(usize, usize) -> f64| -> f64 {
@@ -432,16 +437,22 @@ pub fn patch_bounds(
     let w_exact = sum(&|i, j| weight(i, j) * basis(i, j));
     let flush = (3.0 * (n + m) as f64 + 8.0) * SMALLEST_NORMAL;
     let jet = patch.jet(u, v);
+    // Lane c of the exact surface of the centred net or of the one as given.
+    let value = |of_centred: bool, c: usize| match (of_centred, is_point) {
+        (true, true) => 0.0,
+        (true, false) => jet.position[c] - origin[c],
+        (false, _) => jet.position[c],
+    };
     // `e_R` per lane, in the net's scaled units, after `gamma_k` = `g`.
-    let projected_error = |g: f64, shift: i32, centre: [f64; 3]| -> [f64; 3] {
+    let projected_error = |g: f64, shift: i32, of_centred: bool| -> [f64; 3] {
         let e_w = g * w_exact + flush;
         std::array::from_fn(|c| {
-            let s_h = sum(&|i, j| h(shift, centre, i, j, c).abs() * basis(i, j));
-            let r = scale_by_power_of_two(jet.position[c] - centre[c], -shift).abs();
+            let s_h = sum(&|i, j| h(shift, of_centred, i, j, c).abs() * basis(i, j));
+            let r = scale_by_power_of_two(value(of_centred, c), -shift).abs();
             (g * s_h + flush + r * e_w) / w_exact + 6.0 * u_r * r
         })
     };
-    let e_r = projected_error(g, c_shift, origin);
+    let e_r = projected_error(g, c_shift, true);
     let on_edge = |t: f64| t == 0.0 || t == 1.0;
     let position: [f64; 3] = if on_edge(u) || on_edge(v) {
         // One curve: along u on a row (v = 0 or 1), along v on a column;
@@ -451,7 +462,7 @@ pub fn patch_bounds(
             (false, true) => n,
             _ => m,
         };
-        let e_given = projected_error(gamma(3 * along + 2), a, [0.0; 3]);
+        let e_given = projected_error(gamma(3 * along + 2), a, false);
         std::array::from_fn(|c| {
             let along_edge = match (on_edge(u), on_edge(v)) {
                 (true, true) => 0.0,
@@ -465,7 +476,8 @@ pub fn patch_bounds(
         std::array::from_fn(|c| {
             // Two sums: `O_low + D` rounds at `|O_low| + |S - O| + e`,
             // then `O_high + ...` at `|S| + e` (first order).
-            let e = scale_by_power_of_two(e_r[c], c_shift);
+            let residue = (jet.position[c] - origin[c] - value(true, c)).abs();
+            let e = scale_by_power_of_two(e_r[c], c_shift) + residue;
             let inner = low[c].abs() + (jet.position[c] - origin[c]).abs() + e;
             e + u_r * (inner + jet.position[c].abs() + e) + SMALLEST_NORMAL
         })
@@ -484,7 +496,7 @@ pub fn patch_bounds(
         .flat_map(|j| (0..=n).map(move |i| (i, j)))
         .map(|(i, j)| {
             (0..3)
-                .map(|c| h(c_shift, origin, i, j, c).abs())
+                .map(|c| h(c_shift, true, i, j, c).abs())
                 .fold(weight(i, j), f64::max)
         })
         .fold(0.0, f64::max);
@@ -515,8 +527,9 @@ pub fn patch_bounds(
 /// max(n, m) rho` (`|S_t| <= n rho max |P_{i+1} - P_i|`, each difference
 /// at most 2); interior vertices (`k = 3n + 3m + 2` on the centred net,
 /// scale `2^c`) add `u (|O_low| + |S - O|) <= u 2^a u + u 2^c` and `u |S| <=
-/// u 2^a` for adding the centre back. The larger of the two, times
-/// `sqrt(3)`.
+/// u 2^a` for adding the centre back (and a patch that is one point, whose
+/// centred net is zero, `|P - O| <= u |O_low| + 2^-126`). The larger of
+/// the two, times `sqrt(3)`.
 ///
 /// ```
 /// use gputess::gpu::accuracy::patch_position_bound;
@@ -533,11 +546,7 @@ pub fn patch_position_bound(patch: &crate::surface::BezierPatch) -> f64 {
     let flat: Vec<f64> = patch.points().iter().flatten().copied().collect();
     let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
     let origin = super::surface::patch_origin(patch).centre();
-    let centred: Vec<f64> = patch
-        .points()
-        .iter()
-        .flat_map(|p| (0..3).map(move |c| p[c] - origin[c]))
-        .collect();
+    let centred = super::surface::centred_net(patch, origin);
     let c = crate::scale::largest_exponent(&centred).clamp(-126, 127);
     let ratio = patch.weights().map_or(1.0, |w| {
         let min = w.iter().copied().fold(f64::INFINITY, f64::min);
@@ -551,6 +560,7 @@ pub fn patch_position_bound(patch: &crate::surface::BezierPatch) -> f64 {
     let d = n.max(m);
     let boundary = scale_by_power_of_two(lane(3 * d + 2) + 4.0 * u * d as f64 * ratio, a);
     let interior = scale_by_power_of_two(lane(3 * n + 3 * m + 2) + u, c)
-        + scale_by_power_of_two(u * (1.0 + u), a);
+        + scale_by_power_of_two(u * (1.0 + 2.0 * u), a)
+        + SMALLEST_NORMAL;
     3f64.sqrt() * (boundary.max(interior) + SMALLEST_NORMAL)
 }

@@ -239,25 +239,20 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
     }
     let a = largest_exponent(&flat).clamp(-126, 127);
     let origin = patch_origin(patch);
-    let centre = origin.centre();
-    let centred: Vec<f64> = patch
-        .points()
-        .iter()
-        .flat_map(|p| (0..3).map(move |c| p[c] - centre[c]))
-        .collect();
+    let centred = centred_net(patch, origin.centre());
     let c = largest_exponent(&centred).clamp(-126, 127);
     // Two nets: the patch as given (boundary curves, bit-identical with
     // the neighbours'), then centred on `centre` (the surface and its
     // partials, whose rounding is then on the patch's own scale rather
     // than its distance from the origin).
     let mut net = Vec::with_capacity(8 * patch.points().len());
-    for (shift, centre) in [(a, [0.0; 3]), (c, centre)] {
+    for (shift, coordinates) in [(a, &flat), (c, &centred)] {
         for j in 0..=m {
             for i in 0..=n {
                 let w = scale_by_power_of_two(patch.weight(i, j), -weight_exponent);
-                for (x, o) in patch.point(i, j).into_iter().zip(centre) {
-                    // `x - o` is exact to f64's rounding of the difference.
-                    net.push(to_kernel_f32(w * scale_by_power_of_two(x - o, -shift)));
+                let k = 3 * (j * (n + 1) + i);
+                for &x in &coordinates[k..k + 3] {
+                    net.push(to_kernel_f32(w * scale_by_power_of_two(x, -shift)));
                 }
                 net.push(to_kernel_f32(w));
             }
@@ -357,6 +352,22 @@ impl PatchOrigin {
     pub fn centre(&self) -> [f64; 3] {
         std::array::from_fn(|c| f64::from(self.high[c]) + f64::from(self.low[c]))
     }
+}
+
+/// The kernel's centred net, `P - centre` point after point (exact to
+/// f64's rounding of each difference); all zero for a patch that is one
+/// point, whose differences would hold only the rounding of `centre`
+/// (noise that the partials would blow up into random normals).
+pub(crate) fn centred_net(patch: &BezierPatch, centre: [f64; 3]) -> Vec<f64> {
+    let first = patch.points()[0];
+    if patch.points().iter().all(|p| *p == first) {
+        return vec![0.0; 3 * patch.points().len()];
+    }
+    patch
+        .points()
+        .iter()
+        .flat_map(|p| (0..3).map(move |c| p[c] - centre[c]))
+        .collect()
 }
 
 /// The middle of `patch`'s control net bounding box, as a [`PatchOrigin`]

@@ -98,9 +98,14 @@ fn to_patch(entry: Entry) -> Result<BezierPatch, PatchError> {
     let Some(weights) = entry.weights else {
         return Ok(patch);
     };
-    for row in 0..rows.len().max(weights.len()) {
-        let expected = rows.get(row).map_or(0, Vec::len);
-        let found = weights.get(row).map_or(0, Vec::len);
+    if weights.len() != rows.len() {
+        return Err(PatchError::WeightRows {
+            expected: rows.len(),
+            found: weights.len(),
+        });
+    }
+    for (row, (points, weights)) in rows.iter().zip(&weights).enumerate() {
+        let (expected, found) = (points.len(), weights.len());
         if expected != found {
             return Err(PatchError::WeightRow {
                 row,
