@@ -470,7 +470,7 @@ pub enum PatchError {
         found: usize,
     },
     /// JSON weights with another number of rows than the net.
-    #[error("weights have {found} rows but the net has {expected}")]
+    #[error("the weights have {found} row(s) but the net has {expected}")]
     WeightRows {
         /// Rows of the net.
         expected: usize,
