@@ -475,7 +475,11 @@ fn tessellate_vertices(
     if (g >= info.vertex_count) {
         return;
     }
-    let header = patches[patch_of(g, FIRST_VERTEX)];
+    // Every patch of a uniform chunk has the same grid: its vertex counts
+    // are equal, and the patch of a vertex is a division (a search costs
+    // a dependent load per step on software rasterisers).
+    let per_patch = (patches[0].grid_u + 1u) * (patches[0].grid_v + 1u);
+    let header = patches[min(g / per_patch, info.patch_count - 1u)];
     let local = g - header.first_vertex;
     let row = header.grid_u + 1u;
     let k = local % row;
@@ -519,12 +523,16 @@ fn tessellate_indices(
     if (c >= info.cell_count) {
         return;
     }
-    let header = patches[patch_of(c, FIRST_CELL)];
-    let local = c - header.first_cell;
-    let k = local % header.grid_u;
-    let l = local / header.grid_u;
-    let row = header.grid_u + 1u;
-    let a = header.first_vertex + l * row + k;
+    // The grid is the chunk's (see tessellate_vertices): of the patch's
+    // header only its first vertex is read, not the whole struct.
+    let grid_u = patches[0].grid_u;
+    let cells = grid_u * patches[0].grid_v;
+    let owner = min(c / cells, info.patch_count - 1u);
+    let local = c - owner * cells;
+    let k = local % grid_u;
+    let l = local / grid_u;
+    let row = grid_u + 1u;
+    let a = patches[owner].first_vertex + l * row + k;
     let o = c * 6u;
     indices[o] = a;
     indices[o + 1u] = a + 1u;
