@@ -404,14 +404,16 @@ pub fn patch_bounds(
     let points = patch.points();
     let flat: Vec<f64> = points.iter().flatten().copied().collect();
     let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
-    let origin = super::surface::patch_origin(patch);
+    let super::surface::CentredNet {
+        origin,
+        coordinates: centred,
+        exponent: c_shift,
+        // Centred to zero: its `S - O`, the rounding of `O`, is then an
+        // error of its own.
+        is_point,
+    } = super::surface::centred_net(patch);
     let low = origin.low.map(f64::from);
     let origin = origin.centre();
-    let centred = super::surface::centred_net(patch, origin);
-    // A patch that is one point is centred to zero: its `S - O`, the
-    // rounding of `O`, is then an error of its own.
-    let is_point = centred.iter().all(|&x| x == 0.0);
-    let c_shift = crate::scale::largest_exponent(&centred).clamp(-126, 127);
     let b = patch.weights().map_or(0, crate::scale::largest_exponent);
     let k = 3 * n + 3 * m + 2;
     let g = gamma(k);
@@ -545,9 +547,7 @@ pub fn patch_position_bound(patch: &crate::surface::BezierPatch) -> f64 {
     let (n, m) = patch.degrees();
     let flat: Vec<f64> = patch.points().iter().flatten().copied().collect();
     let a = crate::scale::largest_exponent(&flat).clamp(-126, 127);
-    let origin = super::surface::patch_origin(patch).centre();
-    let centred = super::surface::centred_net(patch, origin);
-    let c = crate::scale::largest_exponent(&centred).clamp(-126, 127);
+    let c = super::surface::centred_net(patch).exponent;
     let ratio = patch.weights().map_or(1.0, |w| {
         let min = w.iter().copied().fold(f64::INFINITY, f64::min);
         let max = w.iter().copied().fold(0.0, f64::max);

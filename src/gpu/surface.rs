@@ -238,9 +238,12 @@ fn pack_patch(index: usize, patch: &BezierPatch, layout: Layout) -> Result<Packe
         return Err(fail(PatchError::BelowGpuRange { largest }));
     }
     let a = largest_exponent(&flat).clamp(-126, 127);
-    let origin = patch_origin(patch);
-    let centred = centred_net(patch, origin.centre());
-    let c = largest_exponent(&centred).clamp(-126, 127);
+    let CentredNet {
+        origin,
+        coordinates: centred,
+        exponent: c,
+        ..
+    } = centred_net(patch);
     // Two nets: the patch as given (boundary curves, bit-identical with
     // the neighbours'), then centred on `centre` (the surface and its
     // partials, whose rounding is then on the patch's own scale rather
@@ -354,25 +357,47 @@ impl PatchOrigin {
     }
 }
 
-/// The kernel's centred net, `P - centre` point after point (exact to
-/// f64's rounding of each difference); all zero for a patch that is one
-/// point, whose differences would hold only the rounding of `centre`
-/// (noise that the partials would blow up into random normals).
-pub(crate) fn centred_net(patch: &BezierPatch, centre: [f64; 3]) -> Vec<f64> {
+/// The second net the kernel reads, as the packing and the bounds see it.
+pub(crate) struct CentredNet {
+    /// The point `O` it is centred on.
+    pub origin: PatchOrigin,
+    /// `P - O` point after point (`x, y, z`; exact to f64's rounding of
+    /// each difference), or all zero where `is_point`.
+    pub coordinates: Vec<f64>,
+    /// `c`: the net is scaled by `2^-c` for the kernel.
+    pub exponent: i32,
+    /// Every control point is the same: the differences would hold only
+    /// the rounding of `O` (noise that the partials would blow up into
+    /// random normals), so the net is zero.
+    pub is_point: bool,
+}
+
+/// `patch` centred on the middle of its bounding box (see [`CentredNet`]).
+pub(crate) fn centred_net(patch: &BezierPatch) -> CentredNet {
+    let origin = patch_origin(patch);
+    let centre = origin.centre();
     let first = patch.points()[0];
-    if patch.points().iter().all(|p| *p == first) {
-        return vec![0.0; 3 * patch.points().len()];
+    let is_point = patch.points().iter().all(|p| *p == first);
+    let coordinates: Vec<f64> = if is_point {
+        vec![0.0; 3 * patch.points().len()]
+    } else {
+        patch
+            .points()
+            .iter()
+            .flat_map(|p| (0..3).map(move |c| p[c] - centre[c]))
+            .collect()
+    };
+    CentredNet {
+        origin,
+        exponent: largest_exponent(&coordinates).clamp(-126, 127),
+        coordinates,
+        is_point,
     }
-    patch
-        .points()
-        .iter()
-        .flat_map(|p| (0..3).map(move |c| p[c] - centre[c]))
-        .collect()
 }
 
 /// The middle of `patch`'s control net bounding box, as a [`PatchOrigin`]
 /// (neither part subnormal, as the kernel reads them).
-pub(crate) fn patch_origin(patch: &BezierPatch) -> PatchOrigin {
+fn patch_origin(patch: &BezierPatch) -> PatchOrigin {
     let mut low = [f64::INFINITY; 3];
     let mut high = [f64::NEG_INFINITY; 3];
     for p in patch.points() {
