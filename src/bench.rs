@@ -72,7 +72,9 @@ pub struct Row {
     /// `gpu-copy` (the device's copy bandwidth), `gpu-kernel-bernstein`,
     /// `gpu-end-to-end`, `gpu-end-to-end-into`, `gpu-f64-into` and
     /// `gpu-f64-bernstein-into` (where the device has `SHADER_F64`),
-    /// `cpu-write-floor`,
+    /// `cpu-write-floor`, `cpu-blend-floor` (the least time the CPU's
+    /// arithmetic needs for the batch's de Casteljau blends: the ceiling
+    /// of a software adapter's kernels),
     /// `gpu-kernel-compensated` and `gpu-kernel-compensated-generic`
     /// (where the self-test passes), `cpu-f32`,
     /// `cpu-f32-from-array`, `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
@@ -185,7 +187,7 @@ pub fn huge_pages_requested() -> bool {
 /// seed), for the rational rows.
 /// Every row id [`measure`] knows, in the order it measures them (see
 /// [`Row::id`]).
-pub const ROW_IDS: [&str; 25] = [
+pub const ROW_IDS: [&str; 26] = [
     "floor",
     "gpu-copy",
     "gpu-kernel-de-casteljau",
@@ -199,6 +201,7 @@ pub const ROW_IDS: [&str; 25] = [
     "gpu-f64-into",
     "gpu-f64-bernstein-into",
     "cpu-write-floor",
+    "cpu-blend-floor",
     "cpu-f32",
     "cpu-f32-from-array",
     "cpu-f32-into",
@@ -360,6 +363,15 @@ pub fn measure(
     let with_derivatives = options.with_derivatives(true);
     let scalars = batch.total_scalars();
     let f32_bytes = scalars as u64 * 4;
+    // De Casteljau's triangle: n (n + 1) / 2 blends a coordinate a point.
+    let blends: u64 = batch
+        .entries()
+        .iter()
+        .map(|e| {
+            let n = u64::from(e.degree);
+            u64::from(e.samples) * n * (n + 1) / 2 * u64::from(e.dimension)
+        })
+        .sum();
     let rational = if rows.wants("cpu-f32-rational") || rows.wants("cpu-f32-rational-into") {
         rational_copy(batch)?
     } else {
@@ -506,6 +518,15 @@ pub fn measure(
             f32_bytes,
             || {
                 write_floor(&mut buffer_f32);
+                Ok(())
+            },
+        )?;
+        table.time(
+            "cpu-blend-floor",
+            "CPU arithmetic floor: the batch's de Casteljau blends, no stores",
+            0,
+            || {
+                std::hint::black_box(blend_floor(blends));
                 Ok(())
             },
         )?;
@@ -732,6 +753,76 @@ fn write_floor(buffer: &mut [f32]) {
         .par_chunks_mut(1 << 18)
         .enumerate()
         .for_each(|(k, chunk)| chunk.fill(k as f32));
+}
+
+/// Lanes of one blend sweep: eight f32, one AVX2 register, the width
+/// lavapipe compiles its invocations to on this kind of machine.
+const BLEND_LANES: usize = 8;
+/// Independent blends a sweep: enough to hide the multiply and add
+/// latencies, few enough to stay in sixteen registers with `t` and `u`.
+const BLEND_CHAINS: usize = 12;
+
+/// Runs `blends` de Casteljau blends `u a + t b` (two multiplies and an
+/// add, rounded as the kernels round them) on every thread, the operands
+/// in registers and nothing stored: the arithmetic alone of evaluating
+/// the batch, which no kernel run on these cores (a software adapter
+/// such as lavapipe, in lanes of [`BLEND_LANES`]) can beat. Returns a
+/// sum of the values, so that nothing is optimised away.
+fn blend_floor(blends: u64) -> f32 {
+    use rayon::prelude::*;
+    let sweeps = blends.div_ceil((BLEND_LANES * BLEND_CHAINS) as u64);
+    let threads = rayon::current_num_threads().max(1) as u64;
+    (0..threads)
+        .into_par_iter()
+        .map(|k| blend_sweeps(sweeps / threads + u64::from(k < sweeps % threads)))
+        .sum()
+}
+
+/// `sweeps` sweeps of [`blend_floor`], in AVX2 where the processor has it.
+fn blend_sweeps(sweeps: u64) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    if crate::cpu::fast::InstructionSet::detected() == crate::cpu::fast::InstructionSet::Avx2Fma {
+        // SAFETY: the processor reports AVX2 (and FMA, which this code
+        // does not use: Rust never contracts `a * u + b * t`).
+        #[allow(unsafe_code)]
+        return unsafe { blend_sweeps_avx2(sweeps) };
+    }
+    blend_sweeps_portable(sweeps)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn blend_sweeps_avx2(sweeps: u64) -> f32 {
+    blend_sweeps_portable(sweeps)
+}
+
+/// A ring of [`BLEND_CHAINS`] vectors, each blended with its neighbour's
+/// value from the sweep before: every blend of a sweep is independent,
+/// and the values stay in the hull of the first ones.
+#[inline(always)]
+fn blend_sweeps_portable(sweeps: u64) -> f32 {
+    let t = std::hint::black_box(0.375_f32);
+    let u = 1.0 - t;
+    let mut x = [[0.0_f32; BLEND_LANES]; BLEND_CHAINS];
+    for (i, chain) in x.iter_mut().enumerate() {
+        for (lane, value) in chain.iter_mut().enumerate() {
+            *value = std::hint::black_box((i * BLEND_LANES + lane) as f32);
+        }
+    }
+    for _ in 0..sweeps {
+        let first = x[0];
+        for i in 0..BLEND_CHAINS {
+            let right = if i + 1 < BLEND_CHAINS {
+                x[i + 1]
+            } else {
+                first
+            };
+            for lane in 0..BLEND_LANES {
+                x[i][lane] = x[i][lane] * u + right[lane] * t;
+            }
+        }
+    }
+    x.iter().flatten().sum()
 }
 
 fn seconds(f: impl FnOnce() -> Result<(), Error>) -> Result<f64, Error> {
@@ -1099,6 +1190,18 @@ impl fmt::Display for TessellationMeasurements {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The blend floor's values stay in the hull of its first ones (0 to
+    /// 95, a ring of convex combinations), whatever the thread split.
+    #[test]
+    fn blend_floor_values_stay_in_their_hull() {
+        for blends in [0, 1, 95, 96, 97, 10_000, 1_000_003] {
+            let sum = blend_floor(blends);
+            let threads = rayon::current_num_threads().max(1) as f32;
+            let most = threads * 95.0 * (BLEND_CHAINS * BLEND_LANES) as f32;
+            assert!((0.0..=most).contains(&sum), "{blends}: {sum}");
+        }
+    }
 
     /// Seeded random `--rows` items built from pieces of real ids, stray
     /// characters and `*`: each is accepted exactly when it names a row
