@@ -108,6 +108,21 @@ fn usage(message: &str) -> ! {
     }
 }
 
+/// `result`, or, where its error is an option's unusable value
+/// (`--bounds`, `--resolution`, `--step`), that error as a usage error
+/// (exit status 2, as the parser's own), which it is: the library checks
+/// these, some against limits that depend on the bounds.
+fn option_in_range<T>(result: Result<T, implicit::ImplicitError>) -> Result<T, Error> {
+    match result {
+        Err(
+            e @ (implicit::ImplicitError::InvalidBounds { .. }
+            | implicit::ImplicitError::InvalidResolution { .. }
+            | implicit::ImplicitError::InvalidParameter { .. }),
+        ) => usage(&e.to_string()),
+        other => Ok(other?),
+    }
+}
+
 /// Most points `--random` makes (16 bytes each in f64).
 const MAX_RANDOM_POINTS: usize = 200_000_000;
 
@@ -225,7 +240,7 @@ pub fn run(args: &ImplicitArgs) -> Result<(), Error> {
 
 fn plane_bounds(args: &ImplicitArgs) -> Result<Bounds, Error> {
     match args.bounds.as_ref().map(|b| b.0.as_slice()) {
-        Some([x0, y0, x1, y1]) => Ok(Bounds::new([*x0, *y0], [*x1, *y1])?),
+        Some([x0, y0, x1, y1]) => option_in_range(Bounds::new([*x0, *y0], [*x1, *y1])),
         Some(_) => usage("a curve in the plane needs --bounds XMIN,YMIN,XMAX,YMAX (4 numbers)"),
         None => usage("--bounds XMIN,YMIN,XMAX,YMAX is required"),
     }
@@ -234,7 +249,7 @@ fn plane_bounds(args: &ImplicitArgs) -> Result<Bounds, Error> {
 fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
     let f = parse(text, true)?;
     let bounds = plane_bounds(args)?;
-    let grid = Grid::new(bounds, args.resolution.unwrap_or(512))?;
+    let grid = option_in_range(Grid::new(bounds, args.resolution.unwrap_or(512)))?;
     let start = Instant::now();
     let max_crossings = args
         .max_crossings
@@ -275,14 +290,25 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
             }
         };
     let compute_ms = ms(start);
+    let on_gpu = !backend.contains("CPU");
+    let gpu_range = if on_gpu {
+        ", or outside the range of the GPU's f32 there (try --backend cpu)"
+    } else {
+        ""
+    };
     if contours.cells > 0 && contours.skipped_cells == contours.cells {
+        eprintln!("gputess: note: every cell was skipped: f is undefined at the nodes{gpu_range}");
+    } else if contours.skipped_cells > 0 {
         eprintln!(
-            "gputess: note: every cell was skipped: f is undefined at the nodes{}",
-            if backend.contains("CPU") {
-                ""
-            } else {
-                ", or outside the range of the GPU's f32 there (try --backend cpu)"
-            }
+            "gputess: note: {} of {} cells were skipped (see \"skipped_cells\"): f is undefined at some of their corners or changes sign across a pole or jump{gpu_range}",
+            contours.skipped_cells, contours.cells
+        );
+    }
+    if args.method == MethodArg::Grid && contours.cells > 0 && contours.crossing_cells == 0 {
+        // f = 0 everywhere, or a curve where f touches 0 without changing
+        // sign (x^2), has no sign change for the chain code to follow.
+        eprintln!(
+            "gputess: note: no curve found: f has one sign at every node; where f is 0 without changing sign (f = 0 everywhere, x^2) the sign test sees nothing, and --method subdivision reports such cells as unresolved"
         );
     }
     if args.timings {
@@ -394,7 +420,9 @@ fn space_curve(args: &ImplicitArgs, f_text: &str, g_text: &str) -> Result<(), Er
     let f = parse(f_text, false)?;
     let g = parse(g_text, false)?;
     let bounds = match args.bounds.as_ref().map(|b| b.0.as_slice()) {
-        Some([x0, y0, z0, x1, y1, z1]) => Bounds3::new([*x0, *y0, *z0], [*x1, *y1, *z1])?,
+        Some([x0, y0, z0, x1, y1, z1]) => {
+            option_in_range(Bounds3::new([*x0, *y0, *z0], [*x1, *y1, *z1]))?
+        }
         Some(_) => usage("a space curve needs --bounds XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX (6 numbers)"),
         None => usage("--bounds XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX is required"),
     };
@@ -409,6 +437,7 @@ fn space_curve(args: &ImplicitArgs, f_text: &str, g_text: &str) -> Result<(), Er
         step: args.step,
         ..Default::default()
     };
+    option_in_range(implicit::check_space_options(&bounds, &options))?;
     let start = Instant::now();
     let found = implicit::trace_space_curve(&f, &g, &bounds, &options)?;
     if found.curves.is_empty() && found.seed_cells > 0 {

@@ -1437,8 +1437,9 @@ fn implicit_writes_polylines_and_names_bad_input() {
     );
     assert_eq!(json["polylines"].as_array().unwrap().len(), 1);
     assert_eq!(json["polylines"][0]["closed"], true);
-    // Errors: the column of a syntax error, a suggestion, bad bounds and
-    // resolution, each with exit status 1 and a message.
+    // Errors in the expression (the input): the column of a syntax
+    // error, a suggestion, an unknown variable, each with exit status 1
+    // and a message.
     for (args, expected) in [
         (
             vec!["implicit", "x^2 + y^^2", "--bounds", "-8,-8,8,8"],
@@ -1452,36 +1453,83 @@ fn implicit_writes_polylines_and_names_bad_input() {
             vec!["implicit", "x + z", "--bounds", "-8,-8,8,8"],
             "`z` is not a variable",
         ),
-        (
-            vec!["implicit", "x", "--bounds", "1,0,0,1"],
-            "the box is empty along x",
-        ),
-        (vec!["implicit", "x", "--bounds", "nan,0,1,1"], "finite"),
-        (
-            vec![
-                "implicit",
-                "x",
-                "--bounds",
-                "-1,-1,1,1",
-                "--resolution",
-                "40000",
-            ],
-            "resolution 40000",
-        ),
     ] {
         let out = gputess(&args, None);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
         assert!(stderr.contains(expected), "{args:?}: {stderr}");
     }
-    // Unusable arguments: exit status 2.
-    let out = gputess(&["implicit", "x", "--bounds", "1,2,3"], None);
-    assert_eq!(out.status.code(), Some(2));
-    let out = gputess(
-        &["implicit", "x", "--bounds", "-1,-1,1,1", "-o", "out.txt"],
-        None,
-    );
-    assert_eq!(out.status.code(), Some(2));
+    // Unusable options, whether the parser or the library finds them
+    // (bounds, resolutions and steps out of range): exit status 2, with
+    // the library's message.
+    let space = ["x^2 + y^2 + z^2 - 4", "x", "--bounds", "-3,-3,-3,3,3,3"];
+    for (args, expected) in [
+        (vec!["x", "--bounds", "1,2,3"], "4 numbers"),
+        (vec!["x", "--bounds", "-1,-1,1,1", "-o", "out.txt"], "SVG"),
+        (vec!["x", "--bounds", "1,0,0,1"], "the box is empty along x"),
+        (vec!["x", "--bounds", "nan,0,1,1"], "finite"),
+        (
+            vec!["x", "--bounds", "-1,-1,1,1", "--resolution", "40000"],
+            "resolution 40000",
+        ),
+        (
+            vec!["x", "--bounds", "-1,-1,1,1", "--resolution", "0"],
+            "resolution 0",
+        ),
+        (
+            vec!["x", "y", "--bounds", "0,0,0,1,1,0"],
+            "the box is empty or too wide along z",
+        ),
+        (
+            [&space[..], &["--resolution", "300"]].concat(),
+            "resolution 300",
+        ),
+        ([&space[..], &["--step", "-1"]].concat(), "step is -1"),
+        ([&space[..], &["--step", "5"]].concat(), "step is 5"),
+    ] {
+        let args = [&["implicit"][..], &args].concat();
+        let out = gputess(&args, None);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+}
+
+/// The grid method says why it found nothing, or skipped cells: f
+/// without a sign change (0 everywhere, x^2), undefined on part of the
+/// region (sqrt(x) on x < 0).
+#[test]
+fn implicit_notes_explain_empty_and_skipped_grids() {
+    for backend in ["gpu", "cpu"] {
+        for (f, crossing, skipped, note) in [
+            ("0", 0, 0, "no curve found"),
+            ("x^2", 0, 0, "no curve found"),
+            ("sqrt(x) - 0.5", 8, 32, "32 of 64 cells were skipped"),
+            ("x", 8, 0, ""),
+        ] {
+            let args = [
+                "implicit",
+                f,
+                "--bounds",
+                "-1,-1,1,1",
+                "--resolution",
+                "8",
+                "--backend",
+                backend,
+            ];
+            let out = gputess(&args, None);
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "{f}: {stderr}");
+            let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert_eq!(json["crossing_cells"], crossing, "{f}");
+            assert_eq!(json["skipped_cells"], skipped, "{f}");
+            if note.is_empty() {
+                assert!(!stderr.contains("note"), "{f}: {stderr}");
+            } else {
+                assert!(stderr.contains(note), "{f} on {backend}: {stderr}");
+            }
+        }
+    }
 }
 
 #[test]

@@ -52,7 +52,9 @@ pub use contour::{
 };
 pub use expr::{Binary, Expr, ExprError, Unary, Var, MAX_NESTING, MAX_NODES};
 pub use interval::{Interval, IntervalJet, LIBRARY_ULPS};
-pub use space::{trace_space_curve, Bounds3, SpaceCurve, SpaceCurves, SpaceOptions};
+pub use space::{
+    check_space_options, trace_space_curve, Bounds3, SpaceCurve, SpaceCurves, SpaceOptions,
+};
 pub use subdivide::{subdivide, Subdivision, SubdivisionOptions, UnresolvedCell};
 
 /// Largest grid resolution (cells along the longer side of the bounds):

@@ -262,6 +262,79 @@ impl Tracer<'_> {
     }
 }
 
+/// Checks `options` against `bounds` as [`trace_space_curve`] does, before
+/// any work: for callers that tell bad options apart from failures.
+///
+/// ```
+/// use gputess::implicit::{check_space_options, Bounds3, SpaceOptions};
+/// let bounds = Bounds3::new([-1.0; 3], [1.0; 3])?;
+/// assert!(check_space_options(&bounds, &SpaceOptions::default()).is_ok());
+/// let long_step = SpaceOptions { step: Some(10.0), ..Default::default() };
+/// assert!(check_space_options(&bounds, &long_step).is_err());
+/// # Ok::<(), gputess::implicit::ImplicitError>(())
+/// ```
+///
+/// # Errors
+/// As [`trace_space_curve`]'s: a resolution outside 1..=256, a turn outside
+/// (0, 1], a step outside a millionth to a quarter of the diagonal.
+pub fn check_space_options(bounds: &Bounds3, options: &SpaceOptions) -> Result<(), ImplicitError> {
+    seed_grid(bounds, options).map(drop)
+}
+
+/// The seed grid's cells along each axis, their size, and the longest step.
+struct SeedGrid {
+    counts: [u32; 3],
+    cell: [f64; 3],
+    max_step: f64,
+}
+
+fn seed_grid(bounds: &Bounds3, options: &SpaceOptions) -> Result<SeedGrid, ImplicitError> {
+    if options.resolution == 0 || options.resolution > 256 {
+        return Err(ImplicitError::InvalidResolution {
+            what: "seed cells along the longer side of a space curve's bounds",
+            resolution: u64::from(options.resolution),
+            max: 256,
+        });
+    }
+    if !(options.max_turn > 0.0 && options.max_turn <= 1.0) {
+        return Err(ImplicitError::InvalidParameter {
+            name: "max turn",
+            value: options.max_turn,
+            expected: "in (0, 1] radians",
+            limits: None,
+        });
+    }
+    let size = sub(bounds.max, bounds.min);
+    let longest = size.iter().copied().fold(0.0, f64::max);
+    let counts: [u32; 3] = std::array::from_fn(|axis| {
+        ((f64::from(options.resolution) * size[axis] / longest).round() as u32).max(1)
+    });
+    let cell = [
+        size[0] / f64::from(counts[0]),
+        size[1] / f64::from(counts[1]),
+        size[2] / f64::from(counts[2]),
+    ];
+    let max_step = options
+        .step
+        .unwrap_or(cell[0].min(cell[1]).min(cell[2]) / 8.0);
+    // A step below 1e-6 of the box would need millions of points per
+    // curve; one over a quarter of it would jump between curves.
+    let diagonal = bounds.diagonal();
+    if !(max_step >= 1e-6 * diagonal && max_step <= 0.25 * diagonal) {
+        return Err(ImplicitError::InvalidParameter {
+            name: "step",
+            value: max_step,
+            expected: "from a millionth to a quarter of the bounds' diagonal",
+            limits: Some([1e-6 * diagonal, 0.25 * diagonal]),
+        });
+    }
+    Ok(SeedGrid {
+        counts,
+        cell,
+        max_step,
+    })
+}
+
 /// Traces the curves f = g = 0 inside `bounds`.
 ///
 /// ```
@@ -285,46 +358,11 @@ pub fn trace_space_curve(
     bounds: &Bounds3,
     options: &SpaceOptions,
 ) -> Result<SpaceCurves, ImplicitError> {
-    if options.resolution == 0 || options.resolution > 256 {
-        return Err(ImplicitError::InvalidResolution {
-            what: "seed cells along the longer side of a space curve's bounds",
-            resolution: u64::from(options.resolution),
-            max: 256,
-        });
-    }
-    if !(options.max_turn > 0.0 && options.max_turn <= 1.0) {
-        return Err(ImplicitError::InvalidParameter {
-            name: "max turn",
-            value: options.max_turn,
-            expected: "in (0, 1] radians",
-            limits: None,
-        });
-    }
-    let size = sub(bounds.max, bounds.min);
-    let longest = size.iter().copied().fold(0.0, f64::max);
-    let counts: Vec<u32> = size
-        .iter()
-        .map(|s| ((f64::from(options.resolution) * s / longest).round() as u32).max(1))
-        .collect();
-    let cell = [
-        size[0] / f64::from(counts[0]),
-        size[1] / f64::from(counts[1]),
-        size[2] / f64::from(counts[2]),
-    ];
-    let max_step = options
-        .step
-        .unwrap_or(cell[0].min(cell[1]).min(cell[2]) / 8.0);
-    // A step below 1e-6 of the box would need millions of points per
-    // curve; one over a quarter of it would jump between curves.
-    let diagonal = bounds.diagonal();
-    if !(max_step >= 1e-6 * diagonal && max_step <= 0.25 * diagonal) {
-        return Err(ImplicitError::InvalidParameter {
-            name: "step",
-            value: max_step,
-            expected: "from a millionth to a quarter of the bounds' diagonal",
-            limits: Some([1e-6 * diagonal, 0.25 * diagonal]),
-        });
-    }
+    let SeedGrid {
+        counts,
+        cell,
+        max_step,
+    } = seed_grid(bounds, options)?;
     let tracer = Tracer {
         f,
         g,
