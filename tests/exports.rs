@@ -307,6 +307,22 @@ fn bad_json_patches_name_the_patch_or_the_position() {
         let err = io::parse_patches_json(text).unwrap_err();
         assert!(expected(&err), "{text}: {err:?}");
     }
+    // A wrong type is named by its path, from text and from a file.
+    let wrong_type =
+        r#"{"patches": [{"points": [[[0, 0, 0]]]}, {"points": [[[0, 0, 0], [1, "z", 0]]]}]}"#;
+    let path = std::env::temp_dir().join(format!("gputess-wrong-type-{}.json", std::process::id()));
+    std::fs::write(&path, wrong_type).unwrap();
+    for err in [
+        io::parse_patches_json(wrong_type).unwrap_err(),
+        io::read_patches_json(&path).unwrap_err(),
+    ] {
+        assert!(
+            err.to_string()
+                .contains(r#"patches[1].points[0][1][1]: invalid type: string "z""#),
+            "{err}"
+        );
+    }
+    std::fs::remove_file(&path).unwrap();
     // A degree over the limit.
     let row: Vec<[f64; 3]> = (0..70).map(|i| [f64::from(i), 0.0, 0.0]).collect();
     let text = serde_json::json!({"patches": [{"points": [row]}]}).to_string();

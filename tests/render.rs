@@ -645,6 +645,19 @@ fn scene_files_are_checked_field_by_field() {
             r#"{"surfaces": [{"file": "curves.json"}]}"#,
             "scene surfaces[0]:",
         ),
+        // A value of the wrong JSON type is found by its path too.
+        (
+            r#"{"curves": [{"points": [[0, 0], [1, 1]]}, {"points": [[0, 0], [1, 1]], "color": 5}]}"#,
+            "curves[1].color: a colour",
+        ),
+        (
+            r#"{"curves": [{"points": [[0, 0], [1, 1]], "width": "x"}]}"#,
+            r#"curves[0].width: invalid type: string "x""#,
+        ),
+        (
+            r#"{"fills": [{"points": [[0, 0], [1, true], [0, 1]]}]}"#,
+            "fills[0].points[1][1]: invalid type: boolean",
+        ),
         (r#"{"view": {"mode": "3d", "fov": 1e-30}}"#, "fov"),
         (
             r#"{"view": {"mode": "plot", "x": [-1e308, 1e308]}}"#,

@@ -396,6 +396,34 @@ pub fn json_error(e: &serde_json::Error) -> Error {
     }
 }
 
+/// Parses `text` as a `T`, and on failure names where in the document
+/// it went wrong (`curves[0].color: invalid type: ...`) as well as the
+/// line and column: a wrong type deep in a scene is found by its path.
+///
+/// # Errors
+/// [`Error::Json`], as [`json_error`], its message led by the path.
+pub(crate) fn from_str_at_path<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, Error> {
+    let mut deserializer = serde_json::Deserializer::from_str(text);
+    let value =
+        serde_path_to_error::deserialize(&mut deserializer).map_err(|e| json_error_at_path(&e))?;
+    // Trailing characters, as serde_json::from_str refuses them.
+    deserializer.end().map_err(|e| json_error(&e))?;
+    Ok(value)
+}
+
+/// [`json_error`] for an error found at a path of the document.
+pub(crate) fn json_error_at_path(e: &serde_path_to_error::Error<serde_json::Error>) -> Error {
+    let mut error = json_error(e.inner());
+    let path = e.path().to_string();
+    if let Error::Json { message, .. } = &mut error {
+        // `.` is the document itself: nothing to add.
+        if path != "." {
+            *message = format!("{path}: {message}");
+        }
+    }
+    error
+}
+
 /// How a curve read from the document is sampled.
 #[derive(Debug, Clone, Copy)]
 enum PendingSampling {

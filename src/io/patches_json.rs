@@ -41,7 +41,7 @@ struct Entry {
 /// over the limit, or weights that do not match the net or are not
 /// finite and positive.
 pub fn parse_patches_json(text: &str) -> Result<Vec<BezierPatch>, Error> {
-    let document: Document = serde_json::from_str(text).map_err(|e| json_error(&e))?;
+    let document: Document = super::json::from_str_at_path(text)?;
     to_patches(document)
 }
 
@@ -51,13 +51,21 @@ pub fn parse_patches_json(text: &str) -> Result<Vec<BezierPatch>, Error> {
 /// # Errors
 /// [`Error::Io`] naming the path, else as [`parse_patches_json`].
 pub fn read_patches_json(path: &Path) -> Result<Vec<BezierPatch>, Error> {
-    let document: Result<Document, serde_json::Error> = if path == Path::new("-") {
-        serde_json::from_reader(std::io::stdin().lock())
+    let reader: Box<dyn std::io::Read> = if path == Path::new("-") {
+        Box::new(std::io::stdin().lock())
     } else {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path.display(), e))?;
-        serde_json::from_reader(std::io::BufReader::new(file))
+        Box::new(std::io::BufReader::new(file))
     };
-    let document = document.map_err(|e| {
+    let mut deserializer = serde_json::Deserializer::from_reader(reader);
+    let document: Document = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
+        if e.inner().is_io() {
+            Error::io(path.display(), e.into_inner())
+        } else {
+            super::json::json_error_at_path(&e)
+        }
+    })?;
+    deserializer.end().map_err(|e| {
         if e.is_io() {
             Error::io(path.display(), e)
         } else {

@@ -974,7 +974,7 @@ fn cap(doc: Option<CapDoc>) -> Cap {
 pub fn parse_scene(text: &str, base: &Path) -> Result<Scene, Error> {
     let value: serde_json::Value = serde_json::from_str(text).map_err(|e| json_error(&e))?;
     check_objects(&value)?;
-    let doc: SceneDoc = serde_json::from_str(text).map_err(|e| json_error(&e))?;
+    let doc: SceneDoc = crate::io::json::from_str_at_path(text)?;
     let mut scene = Scene {
         background: color("background", doc.background.as_ref(), Color::WHITE)?,
         view: view(doc.view)?,
