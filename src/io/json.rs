@@ -353,7 +353,14 @@ fn parse_from<'de, R: serde_json::de::Read<'de>>(
         if e.is_io() {
             return Err(Error::io(READER, e));
         }
-        return Err(builder.error.take().unwrap_or_else(|| json_error(&e)));
+        if let Some(typed) = builder.error.take() {
+            return Err(typed);
+        }
+        let mut error = json_error(&e);
+        if let (Error::Json { message, .. }, Some(curve)) = (&mut error, builder.parsing_curve) {
+            *message = format!("curve {curve}: {message}");
+        }
+        return Err(error);
     }
     builder.finish(default_samples)
 }
@@ -461,6 +468,8 @@ struct Builder {
     top_samples: Option<i64>,
     /// A typed error found inside a visitor (serde's errors carry only text).
     error: Option<Error>,
+    /// The curve being read when the parser failed.
+    parsing_curve: Option<usize>,
 }
 
 impl Builder {
@@ -644,14 +653,19 @@ impl<'de> Visitor<'de> for CurvesSeed<'_> {
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
         loop {
             let index = self.0.groups.len();
-            if seq
-                .next_element_seed(CurveSeed {
-                    builder: &mut *self.0,
-                    index,
-                })?
-                .is_none()
-            {
-                return Ok(());
+            let element = seq.next_element_seed(CurveSeed {
+                builder: &mut *self.0,
+                index,
+            });
+            match element {
+                Ok(Some(())) => {}
+                Ok(None) => return Ok(()),
+                Err(e) => {
+                    // The parser's own errors (a wrong type, a bad token)
+                    // are named by this curve too (see `parse_from`).
+                    self.0.parsing_curve = Some(index);
+                    return Err(e);
+                }
             }
         }
     }
@@ -1374,6 +1388,31 @@ mod tests {
             parse_batch(r#"{"curves": [], "extra": 1}"#, None),
             Err(Error::Json { .. })
         ));
+        // The parser's errors inside a curve name the curve, at the
+        // parser's own position (just past the offending value).
+        let text = r#"{"curves": [{"points": [[0, 0]]}, {"points": [[0, "a"]]}]}"#;
+        match parse_batch(text, None) {
+            Err(Error::Json {
+                line: 1,
+                column,
+                message,
+            }) => {
+                assert_eq!(column, text.find("\"a\"").unwrap() + 3, "{message}");
+                assert!(
+                    message.starts_with("curve 1: invalid type: string"),
+                    "{message}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        // Outside the curves, no curve is named.
+        match parse_batch(
+            r#"{"samples": "x", "curves": [{"points": [[0, 0]]}]}"#,
+            None,
+        ) {
+            Err(Error::Json { message, .. }) => assert!(!message.contains("curve"), "{message}"),
+            other => panic!("{other:?}"),
+        }
         assert!(matches!(
             parse_batch(r#"{"samples": 2.5, "curves": []}"#, None),
             Err(Error::Json { .. })
