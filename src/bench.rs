@@ -73,8 +73,8 @@ pub struct Row {
     /// `gpu-end-to-end`, `gpu-end-to-end-into`, `gpu-f64-into` and
     /// `gpu-f64-bernstein-into` (where the device has `SHADER_F64`),
     /// `cpu-write-floor`, `cpu-blend-floor` (the least time the CPU's
-    /// arithmetic needs for the batch's de Casteljau blends: the ceiling
-    /// of a software adapter's kernels),
+    /// arithmetic needs for the batch's de Casteljau blends: what no
+    /// de Casteljau kernel of a software adapter on these cores can beat),
     /// `gpu-kernel-compensated` and `gpu-kernel-compensated-generic`
     /// (where the self-test passes), `cpu-f32`,
     /// `cpu-f32-from-array`, `cpu-f32-into`, `cpu-f32-compensated`, `cpu-f64`, `cpu-f64-into`,
@@ -363,6 +363,21 @@ pub fn measure(
     let with_derivatives = options.with_derivatives(true);
     let scalars = batch.total_scalars();
     let f32_bytes = scalars as u64 * 4;
+    // The reused buffers (f32 and f64 positions, f32 derivatives) are
+    // filled before anything runs: refuse what memory cannot hold first.
+    let buffer_bytes = f32_bytes.saturating_mul(4);
+    let cap = crate::eval::default_max_output_bytes();
+    if buffer_bytes > cap {
+        return Err(Error::InvalidOption {
+            option: "--samples",
+            reason: format!(
+                "{} points need {:.1} GB of output buffers, over the {:.1} GB this machine has for them (half the memory available)",
+                batch.total_points(),
+                buffer_bytes as f64 / 1e9,
+                cap as f64 / 1e9
+            ),
+        });
+    }
     // De Casteljau's triangle: n (n + 1) / 2 blends a coordinate a point.
     let blends: u64 = batch
         .entries()
@@ -523,7 +538,7 @@ pub fn measure(
         )?;
         table.time(
             "cpu-blend-floor",
-            "CPU arithmetic floor: the batch's de Casteljau blends, no stores",
+            "CPU arithmetic floor: de Casteljau blends",
             0,
             || {
                 std::hint::black_box(blend_floor(blends));
@@ -765,11 +780,15 @@ const BLEND_CHAINS: usize = 12;
 /// Runs `blends` de Casteljau blends `u a + t b` (two multiplies and an
 /// add, rounded as the kernels round them) on every thread, the operands
 /// in registers and nothing stored: the arithmetic alone of evaluating
-/// the batch, which no kernel run on these cores (a software adapter
-/// such as lavapipe, in lanes of [`BLEND_LANES`]) can beat. Returns a
+/// the batch by de Casteljau, which no such kernel run on these cores (a
+/// software adapter such as lavapipe, in lanes of [`BLEND_LANES`]) can
+/// beat; Bernstein's sum does O(n) work a point, not O(n^2). Returns a
 /// sum of the values, so that nothing is optimised away.
 fn blend_floor(blends: u64) -> f32 {
     use rayon::prelude::*;
+    if blends == 0 {
+        return 0.0;
+    }
     let sweeps = blends.div_ceil((BLEND_LANES * BLEND_CHAINS) as u64);
     let threads = rayon::current_num_threads().max(1) as u64;
     (0..threads)

@@ -480,7 +480,7 @@ fn parse_bytes(text: &str) -> Result<u64, String> {
 
 #[derive(Debug, clap::Args)]
 struct TessellateArgs {
-    /// Input patches: `*.json` (`{"patches": [{"points": [[[x, y, z], ...], ...], "weights": [[...]]}]}`, rows of the net) or BPT (any other name; `-` for standard input); default: the embedded Utah teapot (data/teapot.bpt).
+    /// Input patches: `*.json` (`{"patches": [{"points": [[[x, y, z], ...], ...], "weights": [[...]]}]}`, rows of the net) or BPT (any other name); `-` reads standard input, JSON when it starts with `{`, else BPT; default: the embedded Utah teapot (data/teapot.bpt).
     input: Option<PathBuf>,
     /// Segments per patch: `N` (N x N) or `NxM` (N along u, M along v).
     #[arg(long, default_value = "16", value_parser = parse_grid)]
@@ -1194,6 +1194,8 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
         {
             io::read_patches_json(path)?
         }
+        // Standard input has no extension: JSON when it starts with `{`.
+        Some(path) if path == Path::new("-") => gputess::render::scene::read_model(path)?,
         Some(path) => io::read_bpt(path)?,
     };
     let cap = args

@@ -38,7 +38,7 @@ pub struct ImplicitArgs {
     /// Refuse more crossing (and unresolved) cells than this (curves in the plane; default 16777216).
     #[arg(long)]
     max_crossings: Option<u64>,
-    /// Space curves: the longest step along the curve (default: an eighth of a seed cell).
+    /// Space curves: the longest step along the curve, from a millionth to a quarter of the bounds' diagonal (default: an eighth of the smallest seed cell, kept in that range).
     #[arg(long, allow_hyphen_values = true)]
     step: Option<f64>,
     /// `classify`: points as NPY (shape (n, 2), f8 or f4) or JSON ({"points": [[x, y], ...]}).
@@ -109,7 +109,7 @@ fn usage(message: &str) -> ! {
 }
 
 /// `result`, or, where its error is an option's unusable value
-/// (`--bounds`, `--resolution`, `--step`), that error as a usage error
+/// (`--bounds`, `--resolution`, `--step`, `--eps`), that error as a usage error
 /// (exit status 2, as the parser's own), which it is: the library checks
 /// these, some against limits that depend on the bounds.
 fn option_in_range<T>(result: Result<T, implicit::ImplicitError>) -> Result<T, Error> {
@@ -247,6 +247,9 @@ fn plane_bounds(args: &ImplicitArgs) -> Result<Bounds, Error> {
 }
 
 fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
+    if extension(&args.output) == "npy" {
+        usage("NPY output is for classify; write JSON, SVG or PNG");
+    }
     let f = parse(text, true)?;
     let bounds = plane_bounds(args)?;
     let grid = option_in_range(Grid::new(bounds, args.resolution.unwrap_or(512)))?;
@@ -300,11 +303,21 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
         eprintln!("gputess: note: every cell was skipped: f is undefined at the nodes{gpu_range}");
     } else if contours.skipped_cells > 0 {
         eprintln!(
-            "gputess: note: {} of {} cells were skipped (see \"skipped_cells\"): f is undefined at some of their corners or changes sign across a pole or jump{gpu_range}",
-            contours.skipped_cells, contours.cells
+            "gputess: note: {} of {} cells were skipped{}: f is undefined at some of their corners or changes sign across a pole or jump{gpu_range}",
+            contours.skipped_cells,
+            contours.cells,
+            if matches!(extension(&args.output).as_str(), "svg" | "png") {
+                ""
+            } else {
+                " (see \"skipped_cells\")"
+            }
         );
     }
-    if args.method == MethodArg::Grid && contours.cells > 0 && contours.crossing_cells == 0 {
+    if args.method == MethodArg::Grid
+        && contours.cells > 0
+        && contours.crossing_cells == 0
+        && contours.skipped_cells == 0
+    {
         // f = 0 everywhere, or a curve where f touches 0 without changing
         // sign (x^2), has no sign change for the chain code to follow.
         eprintln!(
@@ -330,7 +343,6 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
             let scene = scenes::contour_scene(&contours.polylines, &unresolved, &bounds, width);
             png(&scene, &args.output)
         }
-        "npy" => usage("NPY output is for classify; write JSON, SVG or PNG"),
         _ => {
             let mut doc = serde_json::json!({
                 "polylines": contours.polylines.iter().map(|l| serde_json::json!({
@@ -559,10 +571,11 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
 }
 
 fn classify(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
+    let eps = args.eps.unwrap_or(0.0);
+    option_in_range(implicit::check_eps(eps))?;
     let f = parse(text, true)?;
     let points = classify_points(args)?;
     let start = Instant::now();
-    let eps = args.eps.unwrap_or(0.0);
     let (classes, backend) = match args.backend.unwrap_or(BackendArg::Gpu) {
         BackendArg::Gpu => {
             let engine = Engine::new()?;

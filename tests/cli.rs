@@ -589,9 +589,25 @@ fn unusable_arguments_exit_with_2() {
 }
 
 /// The bench's batch is allocated fallibly: too little memory is a
-/// message (exit 1), not an abort.
+/// message (exit 1), not an abort; so are output buffers past memory,
+/// refused before they are filled.
 #[test]
 fn bench_under_an_address_space_limit_gives_a_message() {
+    let out = gputess(
+        &[
+            "bench",
+            "--curves",
+            "1",
+            "--degree",
+            "32",
+            "--samples",
+            "4294967295",
+        ],
+        None,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("GB of output buffers"), "{stderr}");
     let script = format!(
         "ulimit -v 1500000 && exec '{}' bench --curves 20000000 --samples 1 --rounds 1 --cpu-rounds 0",
         env!("CARGO_BIN_EXE_gputess")
@@ -840,6 +856,36 @@ fn tessellate_writes_the_teapot_as_obj_by_default() {
 
 #[test]
 fn tessellate_refuses_bad_input_by_line_and_patch() {
+    // Standard input is JSON when it starts with `{`.
+    refused(
+        &["tessellate", "-", "-o", "-"],
+        Some(r#"{"patches": [{"points": [[[0, 0, 0], [1, "z", 0]]]}]}"#),
+        r#"patches[0].points[0][1][1]: invalid type: string "z""#,
+    );
+    let out = gputess(
+        &[
+            "tessellate",
+            "-",
+            "--grid",
+            "2",
+            "--backend",
+            "cpu",
+            "-o",
+            "-",
+        ],
+        Some(r#" {"patches": [{"points": [[[0, 0, 0], [1, 0, 0]], [[0, 1, 0], [1, 1, 1]]]}]}"#),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let obj = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("v ")).count(),
+        9,
+        "{obj}"
+    );
     refused(
         &["tessellate", "-", "-o", "-"],
         Some("1\n1 1\n0 0 0\n1 0 0\n0 1\n"),
@@ -1486,6 +1532,23 @@ fn implicit_writes_polylines_and_names_bad_input() {
         ),
         ([&space[..], &["--step", "-1"]].concat(), "step is -1"),
         ([&space[..], &["--step", "5"]].concat(), "step is 5"),
+        (
+            vec!["1/x", "--bounds", "-1,-1,1,1", "-o", "x.npy"],
+            "NPY output is for classify",
+        ),
+        (
+            vec![
+                "classify",
+                "x",
+                "--bounds",
+                "-1,-1,1,1",
+                "--random",
+                "10",
+                "--eps",
+                "-1",
+            ],
+            "eps is -1",
+        ),
     ] {
         let args = [&["implicit"][..], &args].concat();
         let out = gputess(&args, None);
@@ -1505,6 +1568,8 @@ fn implicit_notes_explain_empty_and_skipped_grids() {
             ("0", 0, 0, "no curve found"),
             ("x^2", 0, 0, "no curve found"),
             ("sqrt(x) - 0.5", 8, 32, "32 of 64 cells were skipped"),
+            // A pole: skipped cells, no crossing, and no claim of one sign.
+            ("1/x", 0, 16, "16 of 64 cells were skipped"),
             ("x", 8, 0, ""),
         ] {
             let args = [
@@ -1528,8 +1593,63 @@ fn implicit_notes_explain_empty_and_skipped_grids() {
             } else {
                 assert!(stderr.contains(note), "{f} on {backend}: {stderr}");
             }
+            assert_eq!(
+                stderr.contains("no curve found"),
+                crossing == 0 && skipped == 0,
+                "{f} on {backend}: {stderr}"
+            );
         }
     }
+    // The JSON field is named only where the output has it.
+    let dir = temp_dir("implicit_notes");
+    let png = dir.join("pole.png");
+    let out = gputess(
+        &[
+            "implicit",
+            "1/x",
+            "--bounds",
+            "-1,-1,1,1",
+            "--resolution",
+            "8",
+            "-o",
+            png.to_str().unwrap(),
+        ],
+        None,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("16 of 64 cells were skipped:"), "{stderr}");
+    assert!(!stderr.contains("skipped_cells"), "{stderr}");
+}
+
+/// Space curves take their default step inside the allowed range, and
+/// bounds whose squares would overflow or underflow.
+#[test]
+fn space_curves_take_thin_and_extreme_bounds() {
+    for bounds in [
+        "-2,-2,-1e-7,2,2,1e-7",
+        "-3e160,-3e160,-3e160,3e160,3e160,3e160",
+        "0,0,0,1e-300,1e-300,1e-300",
+    ] {
+        let out = gputess(
+            &["implicit", "z", "x^2 + y^2 - 1", "--bounds", bounds],
+            None,
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{bounds}: {stderr}");
+    }
+    // The thin slab's circle is found with the default step.
+    let json = json_output(
+        &[
+            "implicit",
+            "z",
+            "x^2 + y^2 - 1",
+            "--bounds",
+            "-2,-2,-1e-7,2,2,1e-7",
+        ],
+        None,
+    );
+    assert!(!json["polylines"].as_array().unwrap().is_empty(), "{json}");
 }
 
 #[test]

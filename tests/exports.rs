@@ -322,6 +322,30 @@ fn bad_json_patches_name_the_patch_or_the_position() {
             "{err}"
         );
     }
+    // Errors between values name the path up to them, with no placeholder;
+    // an unknown field is named once.
+    for (text, expected) in [
+        (
+            r#"{"patches": [{"points": [[[0, 0, 0]]],}]}"#,
+            "patches[0]: trailing comma",
+        ),
+        (r#"{"patches": [{"points": [[[0, 0, 0]]]}"#, "patches: EOF"),
+        (
+            r#"{"patches": [{"points": [[[0, 0, 0]]], "x": 1}]}"#,
+            "patches[0]: unknown field `x`",
+        ),
+        (r#"{"curves": []}"#, ": unknown field `curves`"),
+    ] {
+        std::fs::write(&path, text).unwrap();
+        for err in [
+            io::parse_patches_json(text).unwrap_err(),
+            io::read_patches_json(&path).unwrap_err(),
+        ] {
+            let message = err.to_string();
+            assert!(message.contains(expected), "{text}: {message}");
+            assert!(!message.contains('?'), "{text}: {message}");
+        }
+    }
     std::fs::remove_file(&path).unwrap();
     // A degree over the limit.
     let row: Vec<[f64; 3]> = (0..70).map(|i| [f64::from(i), 0.0, 0.0]).collect();

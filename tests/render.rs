@@ -658,6 +658,34 @@ fn scene_files_are_checked_field_by_field() {
             r#"{"fills": [{"points": [[0, 0], [1, true], [0, 1]]}]}"#,
             "fills[0].points[1][1]: invalid type: boolean",
         ),
+        (
+            "{\"view\": {\"mode\": \"3d\",\n \"fov\": \"wide\"}}",
+            r#"scene view.fov: invalid type: string "wide""#,
+        ),
+        (
+            r#"{"view": {"mode": "plot", "x": [0, "a"]}}"#,
+            r#"scene view.x[1]: invalid type: string "a""#,
+        ),
+        (
+            r#"{"view": {"mode": "plot", "fov": 30}}"#,
+            "scene view: unknown field `fov`",
+        ),
+        (
+            r#"{"view": {"mode": "4d"}}"#,
+            r#"scene view.mode: "4d" is not a mode"#,
+        ),
+        (
+            r#"{"view": {"fov": 30}}"#,
+            "scene view: missing field `mode`",
+        ),
+        (
+            r#"{"surfaces": [{"builtin": "teapot"}, {"patches": [{"points": [[[0, 0, 0], [1, 0, "z"]]]}]}]}"#,
+            r#"scene surfaces[1]: patches[0].points[0][1][2]: invalid type: string "z""#,
+        ),
+        (
+            r#"{"surfaces": [{"patches": [{"points": [[[0, 0, 0]]], "w": 1}]}]}"#,
+            "scene surfaces[0]: patches[0]: unknown field `w`",
+        ),
         (r#"{"view": {"mode": "3d", "fov": 1e-30}}"#, "fov"),
         (
             r#"{"view": {"mode": "plot", "x": [-1e308, 1e308]}}"#,

@@ -53,8 +53,16 @@ impl Class {
     }
 }
 
-/// Checks a band width: positive or zero, finite.
-pub(crate) fn check_eps(eps: f64) -> Result<(), ImplicitError> {
+/// Checks a band width of [`classify`]: positive or zero, finite.
+///
+/// ```
+/// assert!(gputess::implicit::check_eps(0.5).is_ok());
+/// assert!(gputess::implicit::check_eps(-1.0).is_err());
+/// ```
+///
+/// # Errors
+/// [`ImplicitError::InvalidParameter`] for a negative or non-finite `eps`.
+pub fn check_eps(eps: f64) -> Result<(), ImplicitError> {
     if eps.is_finite() && eps >= 0.0 {
         Ok(())
     } else {

@@ -44,8 +44,8 @@ mod space;
 mod subdivide;
 pub mod wgsl;
 
-pub(crate) use classify::{check_eps, check_points};
-pub use classify::{classify, Class};
+pub(crate) use classify::check_points;
+pub use classify::{check_eps, classify, Class};
 pub use contour::{
     contour, link_segments, CellCrossing, ContourOptions, Contours, Polyline2,
     DEFAULT_MAX_CROSSINGS, DISCONTINUITY_RATIO,

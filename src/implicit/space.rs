@@ -50,8 +50,16 @@ impl Bounds3 {
         (0..3).all(|a| p[a] >= self.min[a] && p[a] <= self.max[a])
     }
 
+    /// The length of the box's diagonal, scaled so that it neither
+    /// overflows nor underflows for any box of finite corners (squaring
+    /// sides of 1e160 or 1e-160 would).
     fn diagonal(&self) -> f64 {
-        norm(sub(self.max, self.min))
+        let side = sub(self.max, self.min);
+        let largest = side.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
+        if largest == 0.0 || !largest.is_finite() {
+            return largest;
+        }
+        largest * norm(side.map(|s| s / largest))
     }
 }
 
@@ -60,7 +68,9 @@ impl Bounds3 {
 pub struct SpaceOptions {
     /// Cells of the seed search along the longest side of the bounds.
     pub resolution: u32,
-    /// Longest step along the curve; `None`: 1/8 of a seed cell.
+    /// Longest step along the curve, from `1e-6` to `0.25` times the
+    /// bounds' diagonal; `None`: 1/8 of the smallest seed cell, kept in
+    /// that range.
     pub step: Option<f64>,
     /// Largest turn of the tangent over one step, in radians.
     pub max_turn: f64,
@@ -314,18 +324,21 @@ fn seed_grid(bounds: &Bounds3, options: &SpaceOptions) -> Result<SeedGrid, Impli
         size[1] / f64::from(counts[1]),
         size[2] / f64::from(counts[2]),
     ];
+    // A step below 1e-6 of the box would need millions of points per
+    // curve; one over a quarter of it would jump between curves. The
+    // default, an eighth of the smallest seed cell, is kept inside (a thin
+    // slab's cells are thin).
+    let diagonal = bounds.diagonal();
+    let (shortest, longest) = (1e-6 * diagonal, 0.25 * diagonal);
     let max_step = options
         .step
-        .unwrap_or(cell[0].min(cell[1]).min(cell[2]) / 8.0);
-    // A step below 1e-6 of the box would need millions of points per
-    // curve; one over a quarter of it would jump between curves.
-    let diagonal = bounds.diagonal();
-    if !(max_step >= 1e-6 * diagonal && max_step <= 0.25 * diagonal) {
+        .unwrap_or_else(|| (cell[0].min(cell[1]).min(cell[2]) / 8.0).clamp(shortest, longest));
+    if !(max_step >= shortest && max_step <= longest) {
         return Err(ImplicitError::InvalidParameter {
             name: "step",
             value: max_step,
             expected: "from a millionth to a quarter of the bounds' diagonal",
-            limits: Some([1e-6 * diagonal, 0.25 * diagonal]),
+            limits: Some([shortest, longest]),
         });
     }
     Ok(SeedGrid {

@@ -357,8 +357,8 @@ fn parse_from<'de, R: serde_json::de::Read<'de>>(
             return Err(typed);
         }
         let mut error = json_error(&e);
-        if let (Error::Json { message, .. }, Some(curve)) = (&mut error, builder.parsing_curve) {
-            *message = format!("curve {curve}: {message}");
+        if let (Error::Json { message, .. }, Some(context)) = (&mut error, &builder.parse_context) {
+            *message = format!("{context}: {message}");
         }
         return Err(error);
     }
@@ -421,14 +421,43 @@ pub(crate) fn from_str_at_path<T: serde::de::DeserializeOwned>(text: &str) -> Re
 /// [`json_error`] for an error found at a path of the document.
 pub(crate) fn json_error_at_path(e: &serde_path_to_error::Error<serde_json::Error>) -> Error {
     let mut error = json_error(e.inner());
-    let path = e.path().to_string();
     if let Error::Json { message, .. } = &mut error {
-        // `.` is the document itself: nothing to add.
-        if path != "." {
+        let path = path_text(e.path(), message);
+        if !path.is_empty() {
             *message = format!("{path}: {message}");
         }
     }
     error
+}
+
+/// The path of an error as `curves[0].color` (empty for the document
+/// itself), for a `message` about it: up to the first step that has no
+/// name (an error between values, such as a trailing comma), and without
+/// the last key where the message names that key already (an unknown
+/// field).
+pub(crate) fn path_text(path: &serde_path_to_error::Path, message: &str) -> String {
+    use serde_path_to_error::Segment;
+    let segments: Vec<&Segment> = path.iter().collect();
+    let mut segments = segments.as_slice();
+    if message.starts_with("unknown field") {
+        if let Some((Segment::Map { .. }, rest)) = segments.split_last() {
+            segments = rest;
+        }
+    }
+    let mut text = String::new();
+    for segment in segments {
+        match segment {
+            Segment::Seq { index } => text.push_str(&format!("[{index}]")),
+            Segment::Map { key } | Segment::Enum { variant: key } => {
+                if !text.is_empty() {
+                    text.push('.');
+                }
+                text.push_str(key);
+            }
+            Segment::Unknown => break,
+        }
+    }
+    text
 }
 
 /// How a curve read from the document is sampled.
@@ -468,8 +497,10 @@ struct Builder {
     top_samples: Option<i64>,
     /// A typed error found inside a visitor (serde's errors carry only text).
     error: Option<Error>,
-    /// The curve being read when the parser failed.
-    parsing_curve: Option<usize>,
+    /// Whether the parser has reached the current curve's own text.
+    curve_started: bool,
+    /// Where in the curves the parser failed (`curve 3`, `after curve 2`).
+    parse_context: Option<String>,
 }
 
 impl Builder {
@@ -653,6 +684,7 @@ impl<'de> Visitor<'de> for CurvesSeed<'_> {
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
         loop {
             let index = self.0.groups.len();
+            self.0.curve_started = false;
             let element = seq.next_element_seed(CurveSeed {
                 builder: &mut *self.0,
                 index,
@@ -662,8 +694,16 @@ impl<'de> Visitor<'de> for CurvesSeed<'_> {
                 Ok(None) => return Ok(()),
                 Err(e) => {
                     // The parser's own errors (a wrong type, a bad token)
-                    // are named by this curve too (see `parse_from`).
-                    self.0.parsing_curve = Some(index);
+                    // are named by this curve too (see `parse_from`), or,
+                    // before the next one starts (a missing comma, the end
+                    // of the text), by the curve they follow.
+                    self.0.parse_context = if self.0.curve_started {
+                        Some(format!("curve {index}"))
+                    } else {
+                        index
+                            .checked_sub(1)
+                            .map(|last| format!("after curve {last}"))
+                    };
                     return Err(e);
                 }
             }
@@ -895,6 +935,7 @@ struct CurveSeed<'a> {
 impl<'de> DeserializeSeed<'de> for CurveSeed<'_> {
     type Value = ();
     fn deserialize<D: Deserializer<'de>>(self, deserializer: D) -> Result<(), D::Error> {
+        self.builder.curve_started = true;
         deserializer.deserialize_map(self)
     }
 }
@@ -1404,6 +1445,29 @@ mod tests {
                 );
             }
             other => panic!("{other:?}"),
+        }
+        // Past a curve's end, the curve before is named.
+        for (text, context) in [
+            (
+                r#"{"curves": [{"points": [[0, 0]]},]}"#,
+                "after curve 0: trailing comma",
+            ),
+            (r#"{"curves": [{"points": [[0, 0]]}"#, "after curve 0: EOF"),
+            (
+                r#"{"curves": [{"points": [[0, 0]]} {"points": [[1, 1]]}]}"#,
+                "after curve 0: expected",
+            ),
+            (
+                r#"{"curves": [{"points": [[0, 0]]}, {"points": [[1, 1]]"#,
+                "curve 1: EOF",
+            ),
+        ] {
+            match parse_batch(text, None) {
+                Err(Error::Json { message, .. }) => {
+                    assert!(message.starts_with(context), "{text}: {message}")
+                }
+                other => panic!("{other:?}"),
+            }
         }
         // Outside the curves, no curve is named.
         match parse_batch(

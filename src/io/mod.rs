@@ -8,7 +8,7 @@ mod npy;
 mod npy_stream;
 mod obj;
 mod output;
-mod patches_json;
+pub(crate) mod patches_json;
 
 pub use bpt::{parse_bpt, read_bpt};
 

@@ -75,6 +75,28 @@ pub fn read_patches_json(path: &Path) -> Result<Vec<BezierPatch>, Error> {
     to_patches(document)
 }
 
+/// The patches of a JSON value that holds the array of a patches
+/// document (a scene's `surfaces[].patches`).
+///
+/// # Errors
+/// A value of the wrong type as `patches[1].points: invalid type: ...`
+/// (the path within the value; a value has no line or column), else as
+/// [`parse_patches_json`].
+pub(crate) fn patches_from_value(value: &serde_json::Value) -> Result<Vec<BezierPatch>, Error> {
+    let patches: Vec<Entry> = serde_path_to_error::deserialize(value).map_err(|e| {
+        let message = e.inner().to_string();
+        let path = super::json::path_text(e.path(), &message);
+        Error::InvalidScene {
+            item: match path.as_str() {
+                "" => "patches".to_string(),
+                _ => format!("patches{path}"),
+            },
+            reason: message,
+        }
+    })?;
+    to_patches(Document { patches })
+}
+
 fn to_patches(document: Document) -> Result<Vec<BezierPatch>, Error> {
     document
         .patches

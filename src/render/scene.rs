@@ -670,8 +670,10 @@ fn is_convex(points: &[DVec3]) -> bool {
 struct SceneDoc {
     #[serde(default)]
     background: Option<ColorDoc>,
+    // Read as a value first: serde buffers an internally tagged enum, and
+    // its errors would lose their path (`view.fov`); see `view_doc`.
     #[serde(default)]
-    view: Option<ViewDoc>,
+    view: Option<serde_json::Value>,
     #[serde(default)]
     curves: Vec<CurveDoc>,
     #[serde(default)]
@@ -694,38 +696,46 @@ enum ColorDoc {
     Channels(Vec<f32>),
 }
 
-#[derive(Deserialize)]
-#[serde(tag = "mode", rename_all = "snake_case", deny_unknown_fields)]
+/// A scene's `view`, by its `mode` (see [`view_doc`]).
 enum ViewDoc {
-    #[serde(rename = "3d")]
-    Orbit {
-        #[serde(default)]
-        azimuth: Option<f64>,
-        #[serde(default)]
-        elevation: Option<f64>,
-        #[serde(default)]
-        projection: Option<ProjectionDoc>,
-        #[serde(default)]
-        fov: Option<f64>,
-        #[serde(default)]
-        up: Option<[f64; 3]>,
-        #[serde(default)]
-        eye: Option<[f64; 3]>,
-        #[serde(default)]
-        target: Option<[f64; 3]>,
-    },
-    Plot {
-        #[serde(default)]
-        x: Option<[f64; 2]>,
-        #[serde(default)]
-        y: Option<[f64; 2]>,
-        #[serde(default)]
-        equal_aspect: bool,
-        #[serde(default = "yes")]
-        grid: bool,
-        #[serde(default = "yes")]
-        axes: bool,
-    },
+    Orbit(OrbitDoc),
+    Plot(PlotDoc),
+}
+
+/// `"mode": "3d"`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OrbitDoc {
+    #[serde(default)]
+    azimuth: Option<f64>,
+    #[serde(default)]
+    elevation: Option<f64>,
+    #[serde(default)]
+    projection: Option<ProjectionDoc>,
+    #[serde(default)]
+    fov: Option<f64>,
+    #[serde(default)]
+    up: Option<[f64; 3]>,
+    #[serde(default)]
+    eye: Option<[f64; 3]>,
+    #[serde(default)]
+    target: Option<[f64; 3]>,
+}
+
+/// `"mode": "plot"`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlotDoc {
+    #[serde(default)]
+    x: Option<[f64; 2]>,
+    #[serde(default)]
+    y: Option<[f64; 2]>,
+    #[serde(default)]
+    equal_aspect: bool,
+    #[serde(default = "yes")]
+    grid: bool,
+    #[serde(default = "yes")]
+    axes: bool,
 }
 
 fn yes() -> bool {
@@ -977,7 +987,7 @@ pub fn parse_scene(text: &str, base: &Path) -> Result<Scene, Error> {
     let doc: SceneDoc = crate::io::json::from_str_at_path(text)?;
     let mut scene = Scene {
         background: color("background", doc.background.as_ref(), Color::WHITE)?,
-        view: view(doc.view)?,
+        view: view(doc.view.as_ref().map(view_doc).transpose()?)?,
         ..Scene::default()
     };
     for (i, c) in doc.curves.iter().enumerate() {
@@ -1106,9 +1116,12 @@ fn surface_patches(item: &str, s: &SurfaceDoc, base: &Path) -> Result<Vec<Bezier
             )),
         },
         (None, None, Some(value)) => {
-            let text = serde_json::json!({ "patches": value }).to_string();
-            crate::io::parse_patches_json(&text)
-                .map_err(|e| scene_error(item, format!("patches: {e}")))
+            crate::io::patches_json::patches_from_value(value).map_err(|e| match e {
+                Error::InvalidScene { item: at, reason } => {
+                    scene_error(item, format!("{at}: {reason}"))
+                }
+                other => scene_error(item, format!("patches: {other}")),
+            })
         }
         _ => Err(scene_error(
             item,
@@ -1280,25 +1293,66 @@ fn check_objects(value: &serde_json::Value) -> Result<(), Error> {
     Ok(())
 }
 
+/// The scene's `view` from its JSON value: the fields of its `mode`
+/// (`"3d"` or `"plot"`), a wrong type named by its path (`view.fov:
+/// invalid type: ...`). Read in two steps because serde buffers an
+/// internally tagged enum, whose errors then lose their path.
+fn view_doc(value: &serde_json::Value) -> Result<ViewDoc, Error> {
+    fn fields<T: serde::de::DeserializeOwned>(
+        mut object: serde_json::Map<String, serde_json::Value>,
+    ) -> Result<T, Error> {
+        object.remove("mode");
+        serde_path_to_error::deserialize(serde_json::Value::Object(object)).map_err(|e| {
+            let reason = e.inner().to_string();
+            let path = crate::io::json::path_text(e.path(), &reason);
+            let item = if path.is_empty() {
+                "view".to_string()
+            } else {
+                format!("view.{path}")
+            };
+            scene_error(&item, reason)
+        })
+    }
+    let Some(object) = value.as_object() else {
+        return Err(scene_error("view", "must be a JSON object".into()));
+    };
+    match object.get("mode") {
+        Some(serde_json::Value::String(mode)) if mode == "3d" => {
+            fields(object.clone()).map(ViewDoc::Orbit)
+        }
+        Some(serde_json::Value::String(mode)) if mode == "plot" => {
+            fields(object.clone()).map(ViewDoc::Plot)
+        }
+        Some(other) => Err(scene_error(
+            "view.mode",
+            format!("{other} is not a mode; the modes are \"3d\" and \"plot\""),
+        )),
+        None => Err(scene_error(
+            "view",
+            "missing field `mode` (\"3d\" or \"plot\")".into(),
+        )),
+    }
+}
+
 fn view(doc: Option<ViewDoc>) -> Result<View, Error> {
     let Some(doc) = doc else {
         return Ok(View::DEFAULT_ORBIT);
     };
     Ok(match doc {
-        ViewDoc::Plot {
+        ViewDoc::Plot(PlotDoc {
             x,
             y,
             equal_aspect,
             grid,
             axes,
-        } => View::Plot {
+        }) => View::Plot {
             x,
             y,
             equal_aspect,
             grid,
             axes,
         },
-        ViewDoc::Orbit {
+        ViewDoc::Orbit(OrbitDoc {
             azimuth,
             elevation,
             projection,
@@ -1306,7 +1360,7 @@ fn view(doc: Option<ViewDoc>) -> Result<View, Error> {
             up,
             eye,
             target,
-        } => {
+        }) => {
             let View::Orbit {
                 azimuth: default_azimuth,
                 elevation: default_elevation,
