@@ -1183,20 +1183,33 @@ impl MeshFormat {
     }
 }
 
+/// The patches of `tessellate`'s input: `*.json`, standard input (JSON
+/// when it starts with `{`, as it has no extension), or BPT.
+fn read_patches(path: &Path) -> Result<Vec<gputess::surface::BezierPatch>, Error> {
+    if path == Path::new("-") {
+        gputess::render::scene::read_model(path)
+    } else if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
+        io::read_patches_json(path)
+    } else {
+        io::read_bpt(path)
+    }
+}
+
 fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
     let format = MeshFormat::of(&args.output)?;
     let patches = match &args.input {
         None => io::parse_bpt(TEAPOT)?,
-        Some(path)
-            if path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("json")) =>
-        {
-            io::read_patches_json(path)?
-        }
-        // Standard input has no extension: JSON when it starts with `{`.
-        Some(path) if path == Path::new("-") => gputess::render::scene::read_model(path)?,
-        Some(path) => io::read_bpt(path)?,
+        Some(path) => read_patches(path).map_err(|e| match e {
+            // An unreadable file's message names it already.
+            Error::Io { .. } => e,
+            other => Error::Io {
+                path: path.display().to_string(),
+                message: other.to_string(),
+            },
+        })?,
     };
     let cap = args
         .max_output

@@ -856,6 +856,24 @@ fn tessellate_writes_the_teapot_as_obj_by_default() {
 
 #[test]
 fn tessellate_refuses_bad_input_by_line_and_patch() {
+    // A file's errors name the file, BPT or JSON.
+    let dir = temp_dir("tessellate_bad_files");
+    for (name, text, message) in [
+        ("short.bpt", "1\n1 1\n0 0 0\n", "short.bpt: BPT line 4"),
+        (
+            "comma.json",
+            r#"{"patches": [{"points": [[[0, 0, 0]]],}]}"#,
+            "comma.json: malformed JSON at line 1, column 39: patches[0]: trailing comma",
+        ),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        refused(
+            &["tessellate", path.to_str().unwrap(), "-o", "-"],
+            None,
+            message,
+        );
+    }
     // Standard input is JSON when it starts with `{`.
     refused(
         &["tessellate", "-", "-o", "-"],
