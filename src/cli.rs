@@ -1202,14 +1202,7 @@ fn run_tessellate(args: &TessellateArgs) -> Result<(), Error> {
     let format = MeshFormat::of(&args.output)?;
     let patches = match &args.input {
         None => io::parse_bpt(TEAPOT)?,
-        Some(path) => read_patches(path).map_err(|e| match e {
-            // An unreadable file's message names it already.
-            Error::Io { .. } => e,
-            other => Error::Io {
-                path: path.display().to_string(),
-                message: other.to_string(),
-            },
-        })?,
+        Some(path) => read_patches(path).map_err(|e| e.in_file(path.display()))?,
     };
     let cap = args
         .max_output

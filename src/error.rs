@@ -711,6 +711,24 @@ impl Error {
             message: err.to_string(),
         }
     }
+
+    /// This error as found in the file `path`: an [`Error::Io`] naming
+    /// the file and saying what was wrong in it (`teapot.json: malformed
+    /// JSON at line 3, ...`); an I/O error names its file already and is
+    /// kept as it is.
+    ///
+    /// ```
+    /// use gputess::Error;
+    /// let e = Error::Json { line: 1, column: 2, message: "expected value".into() };
+    /// assert_eq!(e.in_file("a.json").to_string(), "a.json: malformed JSON at line 1, column 2: expected value");
+    /// ```
+    #[must_use]
+    pub fn in_file(self, path: impl fmt::Display) -> Self {
+        match self {
+            Error::Io { .. } => self,
+            other => Error::io(path, other),
+        }
+    }
 }
 
 /// How to get a software Vulkan adapter, shown with [`Error::NoAdapter`].

@@ -680,11 +680,11 @@ fn scene_files_are_checked_field_by_field() {
         ),
         (
             r#"{"surfaces": [{"builtin": "teapot"}, {"patches": [{"points": [[[0, 0, 0], [1, 0, "z"]]]}]}]}"#,
-            r#"scene surfaces[1]: patches[0].points[0][1][2]: invalid type: string "z""#,
+            r#"scene surfaces[1].patches[0].points[0][1][2]: invalid type: string "z""#,
         ),
         (
             r#"{"surfaces": [{"patches": [{"points": [[[0, 0, 0]]], "w": 1}]}]}"#,
-            "scene surfaces[0]: patches[0]: unknown field `w`",
+            "scene surfaces[0].patches[0]: unknown field `w`",
         ),
         (r#"{"view": {"mode": "3d", "fov": 1e-30}}"#, "fov"),
         (

@@ -410,12 +410,58 @@ pub fn json_error(e: &serde_json::Error) -> Error {
 /// # Errors
 /// [`Error::Json`], as [`json_error`], its message led by the path.
 pub(crate) fn from_str_at_path<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, Error> {
-    let mut deserializer = serde_json::Deserializer::from_str(text);
-    let value =
-        serde_path_to_error::deserialize(&mut deserializer).map_err(|e| json_error_at_path(&e))?;
-    // Trailing characters, as serde_json::from_str refuses them.
-    deserializer.end().map_err(|e| json_error(&e))?;
+    read_at_path(serde_json::Deserializer::from_str(text), |e| json_error(&e))
+}
+
+/// [`from_str_at_path`] for any source of JSON text: the whole text is
+/// one `T` (trailing characters are refused, as by `serde_json::from_str`),
+/// and a read error becomes `on_io(e)`.
+///
+/// # Errors
+/// [`Error::Json`] led by the path; `on_io`'s error for a failed read.
+pub(crate) fn read_at_path<'de, R, T>(
+    mut deserializer: serde_json::Deserializer<R>,
+    on_io: impl Fn(serde_json::Error) -> Error,
+) -> Result<T, Error>
+where
+    R: serde_json::de::Read<'de>,
+    T: serde::de::DeserializeOwned,
+{
+    let value = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
+        if e.inner().is_io() {
+            on_io(e.into_inner())
+        } else {
+            json_error_at_path(&e)
+        }
+    })?;
+    deserializer
+        .end()
+        .map_err(|e| if e.is_io() { on_io(e) } else { json_error(&e) })?;
     Ok(value)
+}
+
+/// Deserialises the JSON value `value` as a `T`. A value of the wrong type
+/// is an [`Error::InvalidScene`] whose item is `root` followed by the
+/// path within `value` (`view.fov`, `surfaces[1].patches[0].points`): a
+/// parsed value has no line or column to give.
+///
+/// # Errors
+/// [`Error::InvalidScene`], as above.
+pub(crate) fn from_value_at_path<'de, D, T>(value: D, root: &str) -> Result<T, Error>
+where
+    D: serde::Deserializer<'de, Error = serde_json::Error>,
+    T: serde::de::Deserialize<'de>,
+{
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let reason = e.inner().to_string();
+        let path = path_text(e.path(), &reason);
+        let item = if path.is_empty() || path.starts_with('[') {
+            format!("{root}{path}")
+        } else {
+            format!("{root}.{path}")
+        };
+        Error::InvalidScene { item, reason }
+    })
 }
 
 /// [`json_error`] for an error found at a path of the document.
@@ -435,7 +481,7 @@ pub(crate) fn json_error_at_path(e: &serde_path_to_error::Error<serde_json::Erro
 /// name (an error between values, such as a trailing comma), and without
 /// the last key where the message names that key already (an unknown
 /// field).
-pub(crate) fn path_text(path: &serde_path_to_error::Path, message: &str) -> String {
+fn path_text(path: &serde_path_to_error::Path, message: &str) -> String {
     use serde_path_to_error::Segment;
     let segments: Vec<&Segment> = path.iter().collect();
     let mut segments = segments.as_slice();

@@ -6,7 +6,6 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::json::json_error;
 use crate::error::{Error, PatchError};
 use crate::surface::BezierPatch;
 
@@ -57,43 +56,25 @@ pub fn read_patches_json(path: &Path) -> Result<Vec<BezierPatch>, Error> {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path.display(), e))?;
         Box::new(std::io::BufReader::new(file))
     };
-    let mut deserializer = serde_json::Deserializer::from_reader(reader);
-    let document: Document = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
-        if e.inner().is_io() {
-            Error::io(path.display(), e.into_inner())
-        } else {
-            super::json::json_error_at_path(&e)
-        }
-    })?;
-    deserializer.end().map_err(|e| {
-        if e.is_io() {
+    let document: Document =
+        super::json::read_at_path(serde_json::Deserializer::from_reader(reader), |e| {
             Error::io(path.display(), e)
-        } else {
-            json_error(&e)
-        }
-    })?;
+        })?;
     to_patches(document)
 }
 
 /// The patches of a JSON value that holds the array of a patches
-/// document (a scene's `surfaces[].patches`).
+/// document (a scene's `surfaces[].patches`), named `root` in errors.
 ///
 /// # Errors
-/// A value of the wrong type as `patches[1].points: invalid type: ...`
-/// (the path within the value; a value has no line or column), else as
-/// [`parse_patches_json`].
-pub(crate) fn patches_from_value(value: &serde_json::Value) -> Result<Vec<BezierPatch>, Error> {
-    let patches: Vec<Entry> = serde_path_to_error::deserialize(value).map_err(|e| {
-        let message = e.inner().to_string();
-        let path = super::json::path_text(e.path(), &message);
-        Error::InvalidScene {
-            item: match path.as_str() {
-                "" => "patches".to_string(),
-                _ => format!("patches{path}"),
-            },
-            reason: message,
-        }
-    })?;
+/// A value of the wrong type as [`Error::InvalidScene`], its item `root`
+/// and the path within the value (`surfaces[1].patches[0].points`),
+/// else as [`parse_patches_json`].
+pub(crate) fn patches_from_value(
+    value: &serde_json::Value,
+    root: &str,
+) -> Result<Vec<BezierPatch>, Error> {
+    let patches: Vec<Entry> = super::json::from_value_at_path(value, root)?;
     to_patches(Document { patches })
 }
 

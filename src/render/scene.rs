@@ -1116,12 +1116,12 @@ fn surface_patches(item: &str, s: &SurfaceDoc, base: &Path) -> Result<Vec<Bezier
             )),
         },
         (None, None, Some(value)) => {
-            crate::io::patches_json::patches_from_value(value).map_err(|e| match e {
-                Error::InvalidScene { item: at, reason } => {
-                    scene_error(item, format!("{at}: {reason}"))
-                }
-                other => scene_error(item, format!("patches: {other}")),
-            })
+            crate::io::patches_json::patches_from_value(value, &format!("{item}.patches")).map_err(
+                |e| match e {
+                    Error::InvalidScene { .. } => e,
+                    other => scene_error(item, format!("patches: {other}")),
+                },
+            )
         }
         _ => Err(scene_error(
             item,
@@ -1174,13 +1174,7 @@ impl RenderInput {
     /// scene's item).
     pub fn read(path: &Path) -> Result<RenderInput, Error> {
         let text = read_text(path)?;
-        let in_file = |e: Error| match e {
-            Error::Io { .. } => e,
-            other => Error::Io {
-                path: path.display().to_string(),
-                message: other.to_string(),
-            },
-        };
+        let in_file = |e: Error| e.in_file(path.display());
         let is_json = text.trim_start().starts_with(['{', '['])
             || path
                 .extension()
@@ -1302,16 +1296,7 @@ fn view_doc(value: &serde_json::Value) -> Result<ViewDoc, Error> {
         mut object: serde_json::Map<String, serde_json::Value>,
     ) -> Result<T, Error> {
         object.remove("mode");
-        serde_path_to_error::deserialize(serde_json::Value::Object(object)).map_err(|e| {
-            let reason = e.inner().to_string();
-            let path = crate::io::json::path_text(e.path(), &reason);
-            let item = if path.is_empty() {
-                "view".to_string()
-            } else {
-                format!("view.{path}")
-            };
-            scene_error(&item, reason)
-        })
+        crate::io::json::from_value_at_path(serde_json::Value::Object(object), "view")
     }
     let Some(object) = value.as_object() else {
         return Err(scene_error("view", "must be a JSON object".into()));
