@@ -10,6 +10,7 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     use_transparent_huge_pages();
+    stop_quietly_on_closed_pipes();
     quiet_headless_vulkan();
     eval_stream::handle_interrupts();
     let args = cli::Args::parse();
@@ -19,6 +20,24 @@ fn main() -> ExitCode {
             eprintln!("gputess: error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A reader that stops early (`gputess eval in.json | head`) closes the
+/// pipe under the output. The Rust runtime ignores `SIGPIPE`, so the next
+/// write fails: `println!` panics and a streamed write ends in an error
+/// message, for what the user asked for. With the signal's default action
+/// restored the process ends silently there, as `cat` and the other
+/// pipeline tools do (the shell reports status 141). Files are written to a
+/// temporary name and renamed when complete, and a pipe carries nothing
+/// that needs cleaning up, so nothing is left half-done.
+fn stop_quietly_on_closed_pipes() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: called in `main` before any other thread exists; SIG_DFL is
+    // a valid disposition for SIGPIPE.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 

@@ -1073,6 +1073,55 @@ fn tessellate_writes_to_devices() {
         .is_char_device());
 }
 
+/// A reader that stops early (`gputess ... | head`) ends the command
+/// silently, as it ends `cat`: no panic from `println!`, no error message
+/// about the pipe. Each output is far larger than a pipe's buffer, so the
+/// command is still writing when the read end closes.
+#[test]
+fn a_closed_output_pipe_ends_commands_silently() {
+    use std::os::unix::process::ExitStatusExt;
+    // SIGPIPE's number on Linux.
+    const SIGPIPE: i32 = 13;
+    let curve = r#"{"curves": [{"points": [[0, 0], [1, 2], [3, 1]]}], "samples": 200000}"#;
+    let dir = temp_dir("closed-pipe");
+    let input = dir.join("curve.json");
+    std::fs::write(&input, curve).unwrap();
+    let input = input.to_str().unwrap();
+    let commands: [&[&str]; 4] = [
+        &["eval", input, "--backend", "cpu"],
+        &["eval", input, "--backend", "cpu", "-o", "-"],
+        &["tessellate", "--grid", "64", "--backend", "cpu", "-o", "-"],
+        &[
+            "implicit",
+            "x^2 + y^2 - 1",
+            "--bounds",
+            "-2,-2,2,2",
+            "--resolution",
+            "2000",
+        ],
+    ];
+    for args in commands {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gputess"))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("gputess runs");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.signal(),
+            Some(SIGPIPE),
+            "{args:?}: {:?}, stderr {stderr}",
+            out.status
+        );
+        assert!(stderr.is_empty(), "{args:?}: {stderr}");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
 /// An existing output keeps its permissions; a read-only one is not
 /// replaced.
 #[test]
