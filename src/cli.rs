@@ -12,6 +12,14 @@ use gputess::render;
 use gputess::surface::{self, Grid};
 use gputess::{cpu, Error, EvalOptions, Evaluated, Method};
 
+/// `println!` whose failure (a full disk, a reader that stopped early) is
+/// an [`Error::Io`] on `-` returned with `?`, where `println!` panics.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        print_line(format_args!($($arg)*))?
+    };
+}
+
 /// The example batch the default job evaluates (also `examples/curves.json`).
 const EMBEDDED_EXAMPLE: &str = include_str!("../examples/curves.json");
 
@@ -247,7 +255,7 @@ fn run_render(args: &RenderArgs) -> Result<(), Error> {
     frame.image.save_png(&args.output)?;
     let encode = encode_start.elapsed();
     if args.output != Path::new("-") {
-        println!(
+        say!(
             "wrote {} ({}x{}, {})",
             args.output.display(),
             args.width,
@@ -283,7 +291,7 @@ fn bench_render(width: u32, height: u32, rounds: usize) -> Result<(), Error> {
     let encode_start = Instant::now();
     let png = first.image.to_png()?;
     let first_encode = encode_start.elapsed();
-    println!(
+    say!(
         "render {width}x{height}, default scene, {}: engine and pipelines {:.1} ms; first frame: prepare {:.1} ms, render {:.1} ms, readback {:.1} ms, PNG {:.1} ms ({} bytes)",
         engine.describe(),
         ms(setup),
@@ -316,7 +324,7 @@ fn bench_render(width: u32, height: u32, rounds: usize) -> Result<(), Error> {
         v[v.len() / 2]
     };
     let prepared = renderer.prepare(&scene, &options)?;
-    println!(
+    say!(
         "warm frame (median of {}): prepare {:.1} ms, render {:.1} ms, readback {:.1} ms, PNG {:.1} ms, total {:.1} ms; {} triangles",
         samples.len(),
         median(0),
@@ -373,7 +381,7 @@ fn run_gallery(args: &GalleryArgs) -> Result<(), Error> {
     let engine = Engine::new().map_err(without_cpu_fallback)?;
     let renderer = render::Renderer::new(&engine)?;
     let written = render::gallery::write_gallery(&renderer, &args.output, args.width, args.height)?;
-    println!(
+    say!(
         "wrote {} figures and {} in {:.1} s ({})",
         written.figures,
         written.index.display(),
@@ -673,6 +681,11 @@ pub fn run(args: Args) -> Result<(), Error> {
         Some(Command::Info) => info(),
         Some(Command::Bench(bench)) => run_bench(&bench),
     }
+}
+
+/// Writes `line` and a newline to standard output.
+fn print_line(line: std::fmt::Arguments<'_>) -> Result<(), Error> {
+    writeln!(std::io::stdout().lock(), "{line}").map_err(|e| io_error("-", &e))
 }
 
 fn io_error(path: &str, e: &std::io::Error) -> Error {
@@ -1295,7 +1308,7 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
         let patches = io::parse_bpt(TEAPOT)?;
         let rounds = usize::try_from(args.rounds).unwrap_or(usize::MAX);
         let spec = gputess::bench::MeshSpec::Uniform(grid);
-        println!(
+        say!(
             "{}",
             gputess::bench::measure_tessellation(
                 &engine,
@@ -1319,7 +1332,7 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
             args.cpu_rounds,
         )?;
         for comparison in comparisons {
-            println!("{comparison}");
+            say!("{comparison}");
         }
         return Ok(());
     }
@@ -1349,17 +1362,17 @@ fn run_bench(args: &BenchArgs) -> Result<(), Error> {
         );
     }
     if args.json {
-        println!("{}", measured.to_json());
+        say!("{}", measured.to_json());
     } else {
-        println!("{measured}");
+        say!("{measured}");
     }
     Ok(())
 }
 
 fn info() -> Result<(), Error> {
     let choice = gputess::backend::auto_choice(gputess::backend::probe_adapter().as_ref(), None);
-    println!("auto:     {} ({})", choice.backend, choice.reason);
-    println!(
+    say!("auto:     {} ({})", choice.backend, choice.reason);
+    say!(
         "cpu:      {} threads for the fast CPU backend, its loops compiled for {}",
         rayon::current_num_threads(),
         gputess::cpu::fast::InstructionSet::detected().name()
@@ -1367,21 +1380,21 @@ fn info() -> Result<(), Error> {
     let engine = Engine::new()?;
     let info = engine.adapter_info();
     let limits = engine.device().limits();
-    println!("adapter:  {}", engine.describe());
-    println!("driver:   {} {}", info.driver, info.driver_info);
-    println!("type:     {:?}", info.device_type);
-    println!(
+    say!("adapter:  {}", engine.describe());
+    say!("driver:   {} {}", info.driver, info.driver_info);
+    say!("type:     {:?}", info.device_type);
+    say!(
         "max storage binding: {} bytes",
         limits.max_storage_buffer_binding_size
     );
-    println!("max buffer size:     {} bytes", limits.max_buffer_size);
-    println!(
+    say!("max buffer size:     {} bytes", limits.max_buffer_size);
+    say!(
         "max workgroups per dimension: {}",
         limits.max_compute_workgroups_per_dimension
     );
-    println!("chunk size used:     {} bytes", engine.max_chunk_bytes());
-    println!("zero-copy readback:  {}", engine.zero_copy_readback());
-    println!(
+    say!("chunk size used:     {} bytes", engine.max_chunk_bytes());
+    say!("zero-copy readback:  {}", engine.zero_copy_readback());
+    say!(
         "timestamp queries:   {}",
         if engine.has_timestamp_queries() {
             "yes (gputess bench reports device time)"
@@ -1389,7 +1402,7 @@ fn info() -> Result<(), Error> {
             "no"
         }
     );
-    println!(
+    say!(
         "f64 kernels:         {}",
         if engine.has_f64() {
             "yes (SHADER_F64; --backend gpu --precision f64)"
@@ -1398,10 +1411,10 @@ fn info() -> Result<(), Error> {
         }
     );
     match engine.compensated_arithmetic() {
-        Ok(()) => println!(
+        Ok(()) => say!(
             "compensated arithmetic: exact (TwoSum and TwoProduct self-test passed; --method compensated-de-casteljau available)"
         ),
-        Err(e) => println!("compensated arithmetic: unavailable ({e})"),
+        Err(e) => say!("compensated arithmetic: unavailable ({e})"),
     }
     Ok(())
 }
@@ -1412,15 +1425,15 @@ fn demo() -> Result<(), Error> {
     let example = io::parse_batch(EMBEDDED_EXAMPLE, None)?.batch;
     let engine = match Engine::new() {
         Ok(engine) => {
-            println!("GPU: {}", engine.describe());
+            say!("GPU: {}", engine.describe());
             Some(engine)
         }
         Err(e) => {
-            println!("no GPU ({e})\ncontinuing with the CPU reference only");
+            say!("no GPU ({e})\ncontinuing with the CPU reference only");
             None
         }
     };
-    println!(
+    say!(
         "\nembedded example (examples/curves.json): {} curves, {} points",
         example.len(),
         example.total_points()
@@ -1433,7 +1446,7 @@ fn demo() -> Result<(), Error> {
         let points = reference.curve_positions(i);
         let first = &points[..d];
         let last = &points[points.len() - d..];
-        println!(
+        say!(
             "  curve {i}: degree {} in {d}D{}, {} samples: C(t0) = {:?}, C(t_last) = {:?}",
             curve.degree(),
             if curve.is_rational() {
@@ -1451,7 +1464,7 @@ fn demo() -> Result<(), Error> {
             let options = options.with_method(method);
             let gpu = engine.evaluate(&example, &options)?;
             let reference = cpu::evaluate(&example, &options)?;
-            println!(
+            say!(
                 "  {method:?}: max |GPU - CPU| = {:.2e} (positions), {:.2e} (derivatives)",
                 max_difference(gpu.positions(), reference.positions()),
                 max_difference(
@@ -1466,7 +1479,7 @@ fn demo() -> Result<(), Error> {
     let samples = 64;
     let batch = gputess::bench::random_curves(curves, 3, samples)?;
     let points = batch.total_points() as f64;
-    println!(
+    say!(
         "\nthroughput: {curves} cubic 2D curves x {samples} samples = {:.1} M points",
         points / 1e6
     );
@@ -1474,7 +1487,7 @@ fn demo() -> Result<(), Error> {
     let start = Instant::now();
     let reference = cpu::evaluate(&batch, &options)?;
     let cpu_time = start.elapsed().as_secs_f64();
-    println!(
+    say!(
         "  CPU reference (f64, one thread): {:7.1} ms, {:6.1} M points/s",
         cpu_time * 1e3,
         points / cpu_time / 1e6
@@ -1484,7 +1497,7 @@ fn demo() -> Result<(), Error> {
         let start = Instant::now();
         let gpu = engine.evaluate(&batch, &options)?;
         let gpu_time = start.elapsed().as_secs_f64();
-        println!(
+        say!(
             "  GPU end to end (upload, kernel, readback): {:7.1} ms, {:6.1} M points/s; max |GPU - CPU| = {:.2e}",
             gpu_time * 1e3,
             points / gpu_time / 1e6,

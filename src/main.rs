@@ -10,35 +10,66 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     use_transparent_huge_pages();
-    stop_quietly_on_closed_pipes();
     quiet_headless_vulkan();
     eval_stream::handle_interrupts();
     let args = cli::Args::parse();
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            let on_stdout = matches!(&e, gputess::Error::Io { path, .. } if path == "-");
+            if on_stdout && standard_output_reader_gone() {
+                return end_as_closed_pipe();
+            }
             eprintln!("gputess: error: {e}");
             ExitCode::FAILURE
         }
     }
 }
 
+/// Whether standard output is a pipe (or socket) whose reader has gone.
+///
 /// A reader that stops early (`gputess eval in.json | head`) closes the
-/// pipe under the output. The Rust runtime ignores `SIGPIPE`, so the next
-/// write fails: `println!` panics and a streamed write ends in an error
-/// message, for what the user asked for. With the signal's default action
-/// restored the process ends silently there, as `cat` and the other
-/// pipeline tools do (the shell reports status 141). Files are written to a
-/// temporary name and renamed when complete, and a pipe carries nothing
-/// that needs cleaning up, so nothing is left half-done.
-fn stop_quietly_on_closed_pipes() {
+/// pipe under standard output, and the next write fails with "Broken
+/// pipe": what the user asked for, not an error to report. The Rust
+/// runtime ignores `SIGPIPE`, and the Vulkan driver may install its own
+/// handler, so the write returns that error rather than ending the
+/// process, and `main` asks here before reporting it.
+fn standard_output_reader_gone() -> bool {
     #[cfg(target_os = "linux")]
-    // SAFETY: called in `main` before any other thread exists; SIG_DFL is
-    // a valid disposition for SIGPIPE.
+    {
+        let mut stdout = libc::pollfd {
+            fd: libc::STDOUT_FILENO,
+            events: 0,
+            revents: 0,
+        };
+        // SAFETY: `poll` reads and writes the one `pollfd` it is given and
+        // does not block with a zero timeout. Linux reports POLLERR on the
+        // write end of a pipe whose readers are gone (POLLHUP for a
+        // socket whose peer has gone).
+        #[allow(unsafe_code)]
+        let ready = unsafe { libc::poll(&mut stdout, 1, 0) };
+        ready == 1 && stdout.revents & (libc::POLLERR | libc::POLLHUP) != 0
+    }
+    #[cfg(not(target_os = "linux"))]
+    false
+}
+
+/// Ends the process as a closed pipe ends pipeline tools such as `cat`:
+/// by `SIGPIPE`'s default action, silently (status 141 in the shell).
+/// Outputs to files go through a temporary name and are renamed when
+/// complete, so nothing is left half-written.
+fn end_as_closed_pipe() -> ExitCode {
+    #[cfg(target_os = "linux")]
+    // SAFETY: restores SIGPIPE's default disposition and raises it in this
+    // thread; no handler of ours is involved.
     #[allow(unsafe_code)]
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        libc::raise(libc::SIGPIPE);
     }
+    // Not reached where the signal ends the process: the shell's status
+    // for a command ended by SIGPIPE.
+    ExitCode::from(141)
 }
 
 /// Mesa's Vulkan drivers bring up Wayland support when the instance is

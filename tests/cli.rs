@@ -1074,30 +1074,38 @@ fn tessellate_writes_to_devices() {
 }
 
 /// A reader that stops early (`gputess ... | head`) ends the command
-/// silently, as it ends `cat`: no panic from `println!`, no error message
-/// about the pipe. Each output is far larger than a pipe's buffer, so the
-/// command is still writing when the read end closes.
+/// silently, as it ends `cat` (by SIGPIPE): no panic from a print, no
+/// error message about the pipe, on the CPU and on the GPU (whose driver
+/// may handle SIGPIPE itself). The read end closes before the command has
+/// started up, so its first write meets it. A full disk is an error, not a
+/// panic.
 #[test]
 fn a_closed_output_pipe_ends_commands_silently() {
     use std::os::unix::process::ExitStatusExt;
     // SIGPIPE's number on Linux.
     const SIGPIPE: i32 = 13;
-    let curve = r#"{"curves": [{"points": [[0, 0], [1, 2], [3, 1]]}], "samples": 200000}"#;
+    let curve = r#"{"curves": [{"points": [[0, 0], [1, 2], [3, 1]]}], "samples": 20000}"#;
     let dir = temp_dir("closed-pipe");
     let input = dir.join("curve.json");
     std::fs::write(&input, curve).unwrap();
     let input = input.to_str().unwrap();
-    let commands: [&[&str]; 4] = [
+    let commands: [&[&str]; 7] = [
         &["eval", input, "--backend", "cpu"],
-        &["eval", input, "--backend", "cpu", "-o", "-"],
-        &["tessellate", "--grid", "64", "--backend", "cpu", "-o", "-"],
+        &["eval", input, "--backend", "gpu", "-o", "-"],
+        &["tessellate", "--grid", "8", "--backend", "cpu", "-o", "-"],
+        &["tessellate", "--grid", "8", "--backend", "gpu", "-o", "-"],
+        &["implicit", "x^2 + y^2 - 1", "--bounds", "-2,-2,2,2"],
+        &["info"],
         &[
-            "implicit",
-            "x^2 + y^2 - 1",
-            "--bounds",
-            "-2,-2,2,2",
-            "--resolution",
-            "2000",
+            "bench",
+            "--curves",
+            "100",
+            "--samples",
+            "8",
+            "--rounds",
+            "1",
+            "--cpu-rounds",
+            "0",
         ],
     ];
     for args in commands {
@@ -1118,6 +1126,25 @@ fn a_closed_output_pipe_ends_commands_silently() {
             out.status
         );
         assert!(stderr.is_empty(), "{args:?}: {stderr}");
+    }
+    for args in [&["info"][..], &["eval", input, "--backend", "gpu"]] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_gputess"))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(full)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with("gputess: error: -: No space left on device"),
+            "{args:?}: {stderr}"
+        );
     }
     std::fs::remove_dir_all(dir).ok();
 }
