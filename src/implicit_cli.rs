@@ -516,16 +516,9 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
                 usage("--bounds applies to --random points, not to a --points file");
             }
             let name = path.display().to_string();
-            let bytes = if path == Path::new("-") {
-                let mut v = Vec::new();
-                std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut v).map(|_| v)
-            } else {
-                std::fs::read(path)
-            }
-            .map_err(|e| Error::Io {
-                path: name.clone(),
-                message: e.to_string(),
-            })?;
+            // 4 GiB: 268 M points of two f64, and a bound on what a
+            // device or an endless pipe named by mistake can take.
+            let bytes = io::read_input(path, 4 << 30)?;
             if bytes.starts_with(b"\x93NUMPY") {
                 let (values, d) = io::read_points_npy(&bytes, &name)?;
                 if d != 2 {

@@ -1284,6 +1284,16 @@ fn render_takes_scenes_and_patches_and_refuses_bad_requests() {
         );
         assert_eq!(png_size(&out), (96, 64));
     }
+    // A device named as a model is read up to a limit, not until memory
+    // runs out; the message names it and the limit.
+    let endless = dir.join("endless.json");
+    std::fs::write(&endless, r#"{"surfaces": [{"file": "/dev/zero"}]}"#).unwrap();
+    let message = refused(
+        &["render", endless.to_str().unwrap(), "-o", out_arg],
+        None,
+        "/dev/zero: larger than 1 GiB, the most read from one input",
+    );
+    assert!(message.contains("surfaces[0]"), "{message}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -28,6 +28,61 @@ pub use patches_json::{parse_patches_json, read_patches_json};
 
 use std::io::Write;
 
+/// The most bytes [`read_input`] takes from one text input (scene, patch
+/// and BPT files, `-`): far past any model, and a bound on what a device
+/// such as `/dev/zero` or an endless pipe named by mistake can take.
+pub const MAX_TEXT_INPUT_BYTES: u64 = 1 << 30;
+
+/// All the bytes of the file `path` (`-`: standard input), refused past
+/// `limit` bytes rather than read until memory runs out.
+///
+/// ```
+/// # use gputess::io::read_input;
+/// let err = read_input(std::path::Path::new("/dev/zero"), 1 << 10).unwrap_err();
+/// assert_eq!(err.to_string(), "/dev/zero: larger than 1 KiB, the most read from one input");
+/// ```
+///
+/// # Errors
+/// [`crate::Error::Io`] naming the path: unreadable, or over `limit`.
+pub fn read_input(path: &std::path::Path, limit: u64) -> Result<Vec<u8>, crate::Error> {
+    use std::io::Read;
+    let shown = path.display();
+    let source: Box<dyn Read> = if path == std::path::Path::new("-") {
+        Box::new(std::io::stdin().lock())
+    } else {
+        Box::new(std::fs::File::open(path).map_err(|e| crate::Error::io(&shown, e))?)
+    };
+    let mut bytes = Vec::new();
+    // One byte past the limit tells a file of exactly `limit` bytes from a
+    // longer one.
+    source
+        .take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| crate::Error::io(&shown, e))?;
+    if bytes.len() as u64 > limit {
+        return Err(crate::Error::io(
+            &shown,
+            format!(
+                "larger than {}, the most read from one input",
+                binary_size(limit)
+            ),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// `n` bytes in the largest binary unit that holds it exactly (`1 GiB`,
+/// `1536 KiB`, `100 bytes`).
+fn binary_size(n: u64) -> String {
+    let units = ["GiB", "MiB", "KiB"];
+    for (shift, unit) in [30, 20, 10].into_iter().zip(units) {
+        if n >= 1 << shift && n.is_multiple_of(1 << shift) {
+            return format!("{} {unit}", n >> shift);
+        }
+    }
+    format!("{n} bytes")
+}
+
 /// A scalar the writers know how to print and store.
 pub trait Scalar: crate::eval::OutputScalar {
     /// The NPY `descr` of this type (`<f4`, `<f8`).

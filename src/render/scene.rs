@@ -1231,19 +1231,20 @@ impl RenderInput {
     }
 }
 
-/// The text of a file, or of standard input for `-`.
+/// The text of a file, or of standard input for `-`, of at most
+/// [`crate::io::MAX_TEXT_INPUT_BYTES`].
 ///
 /// # Errors
-/// [`Error::Io`] naming the path.
+/// [`Error::Io`] naming the path: unreadable, too large or not UTF-8.
 pub fn read_text(path: &Path) -> Result<String, Error> {
-    if path == Path::new("-") {
-        let mut text = String::new();
-        std::io::Read::read_to_string(&mut std::io::stdin().lock(), &mut text)
-            .map_err(|e| Error::io("-", e))?;
-        Ok(text)
-    } else {
-        std::fs::read_to_string(path).map_err(|e| Error::io(path.display(), e))
-    }
+    let bytes = crate::io::read_input(path, crate::io::MAX_TEXT_INPUT_BYTES)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        Error::io(
+            path.display(),
+            format!("not UTF-8 text (byte {at} is not valid UTF-8)"),
+        )
+    })
 }
 
 /// Refuses JSON arrays where the format has objects (serde would read an
