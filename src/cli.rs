@@ -829,13 +829,20 @@ fn svg_of(curves: &[serde_json::Value]) -> Result<String, Error> {
         });
     }
     // Drawn in a 1000-unit box (readable numbers at any scale), y up.
-    let size = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-    let scale = if size > 0.0 && size.is_finite() {
-        900.0 / size
+    // Measured in halves: `hi - lo` overflows for coordinates past half
+    // of f64's range (1e308 and -1e308), `hi / 2 - lo / 2` never does.
+    let half_size = (hi[0] / 2.0 - lo[0] / 2.0).max(hi[1] / 2.0 - lo[1] / 2.0);
+    let scale = if half_size > 0.0 {
+        900.0 / half_size
     } else {
         1.0
     };
-    let to_box = |(x, y): (f64, f64)| (50.0 + (x - lo[0]) * scale, 950.0 - (y - lo[1]) * scale);
+    let to_box = |(x, y): (f64, f64)| {
+        (
+            50.0 + (x / 2.0 - lo[0] / 2.0) * scale,
+            950.0 - (y / 2.0 - lo[1] / 2.0) * scale,
+        )
+    };
     let mut svg = String::from(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 1000 1000\" width=\"800\" height=\"800\">\n",
     );

@@ -1977,6 +1977,52 @@ fn flatten_refuses_outputs_it_does_not_write() {
     }
 }
 
+/// The SVG of a flattened batch fits any finite coordinates into its
+/// 1000-unit box: the segment from (1e308, -1e308) to (-1e308, 1e308),
+/// whose extent overflows f64, runs corner to corner of the drawing area.
+#[test]
+fn flatten_svg_fits_coordinates_at_the_top_of_f64() {
+    let input = r#"{"curves": [{"points": [[1e308, -1e308], [-1e308, 1e308]]}]}"#;
+    let run = gputess(
+        &[
+            "flatten",
+            "-",
+            "--tolerance",
+            "1e298",
+            "--backend",
+            "cpu",
+            "-o",
+            "-",
+        ],
+        Some(input),
+    );
+    assert_success(&run);
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(json["curves"][0]["points"].as_array().unwrap().len(), 2);
+    let dir = temp_dir("flatten-huge");
+    let out = dir.join("huge.svg");
+    let run = gputess(
+        &[
+            "flatten",
+            "-",
+            "--tolerance",
+            "1e298",
+            "--backend",
+            "cpu",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        Some(input),
+    );
+    assert_success(&run);
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        svg.contains(r#"d="M950.000 950.000 L50.000 50.000""#),
+        "{svg}"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 fn classify_names_a_points_file_of_the_wrong_shape_as_input() {
     let dir = temp_dir("classify-shape");
