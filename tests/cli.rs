@@ -1335,6 +1335,29 @@ fn gallery_writes_every_figure_and_an_index() {
         "every figure is drawn"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+
+    // All or nothing: one output that cannot be written (a folder where
+    // the last figure goes) leaves the folder as it was.
+    let blocked = temp_dir("gallery-blocked");
+    let last = drawn.last().unwrap();
+    std::fs::create_dir(blocked.join(format!("{}.png", last.name))).unwrap();
+    let refused = gputess(
+        &[
+            "gallery",
+            "-o",
+            blocked.to_str().unwrap(),
+            "--width",
+            "16",
+            "--height",
+            "16",
+        ],
+        None,
+    );
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("is a directory"));
+    let left: Vec<_> = std::fs::read_dir(&blocked).unwrap().collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+    std::fs::remove_dir_all(&blocked).unwrap();
 }
 
 #[test]

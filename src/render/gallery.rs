@@ -818,7 +818,8 @@ pub struct Written {
 }
 
 /// Draws every figure into `dir` as `NAME.png` (`width` x `height`) and
-/// writes `dir/index.html` with titles and captions.
+/// writes `dir/index.html` with titles and captions: all of them or, on
+/// any failure, none (files already there are kept as they were).
 ///
 /// # Errors
 /// [`Error::Io`] if the folder or a file cannot be written; the
@@ -829,7 +830,6 @@ pub fn write_gallery(
     width: u32,
     height: u32,
 ) -> Result<Written, Error> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
     let options = RenderOptions::new(width, height);
     let mut html = String::from(concat!(
         "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n",
@@ -840,7 +840,8 @@ pub fn write_gallery(
         "figcaption { font-size: 0.9em; line-height: 1.4; }\n</style>\n</head>\n<body>\n",
         "<h1>gputess gallery</h1>\n<p>Every figure is drawn by the engine: curves evaluated and surfaces tessellated on the GPU, rendered headlessly.</p>\n<div class=\"grid\">\n"
     ));
-    let mut drawn = 0;
+    // Every figure is drawn (and encoded) before any file is written.
+    let mut pngs: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     for figure in figures_on(Some(renderer.engine())) {
         let title = escape(figure.title);
         let caption = escape(&figure.caption);
@@ -853,11 +854,10 @@ pub fn write_gallery(
                         reason: e.to_string(),
                     })?;
                 let file = format!("{}.png", figure.name);
-                frame.image.save_png(&dir.join(&file))?;
+                pngs.push((dir.join(&file), frame.image.to_png()?));
                 html.push_str(&format!(
                     "<figure><img src=\"{file}\" alt=\"{title}\" width=\"{width}\" height=\"{height}\"><figcaption><b>{title}.</b> {caption}</figcaption></figure>\n"
                 ));
-                drawn += 1;
             }
             Err(reason) => {
                 return Err(Error::InvalidScene {
@@ -869,9 +869,31 @@ pub fn write_gallery(
     }
     html.push_str("</div>\n</body>\n</html>\n");
     let index = dir.join("index.html");
-    std::fs::write(&index, html).map_err(|e| Error::io(index.display(), e))?;
+    let created = !dir.exists();
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+    let mut files: Vec<(&Path, &[u8])> = pngs
+        .iter()
+        .map(|(p, b)| (p.as_path(), b.as_slice()))
+        .collect();
+    files.push((&index, html.as_bytes()));
+    let mut writers: Vec<_> = files
+        .iter()
+        .map(|&(_, bytes)| move |w: &mut dyn std::io::Write| w.write_all(bytes))
+        .collect();
+    let mut outputs: Vec<(&Path, &mut crate::io::WriteContents<'_>)> = files
+        .iter()
+        .zip(writers.iter_mut())
+        .map(|(&(path, _), write)| (path, write as &mut crate::io::WriteContents<'_>))
+        .collect();
+    if let Err(e) = crate::io::write_outputs(&mut outputs) {
+        if created {
+            // Empty again: every output was undone.
+            let _ = std::fs::remove_dir(dir);
+        }
+        return Err(e);
+    }
     Ok(Written {
-        figures: drawn,
+        figures: pngs.len(),
         index,
     })
 }
