@@ -608,6 +608,20 @@ fn scene_files_are_checked_field_by_field() {
             "convex",
         ),
         (r#"{"view": {"mode": "plot", "x": [1, 0]}}"#, "view.x"),
+        // Bounds in the shortest form that reads back, not 309 digits.
+        (
+            r#"{"view": {"mode": "plot", "x": [1e308, -1e308]}}"#,
+            "view.x: [1e308, -1e308] must be",
+        ),
+        // An eye and target further apart than f64 holds; 0 is a valid fov.
+        (
+            r#"{"view": {"mode": "3d", "eye": [0, 0, 1e308], "target": [0, 0, -1e308]}}"#,
+            "scene view: eye and target must be finite and apart, their distance within f64's range",
+        ),
+        (
+            r#"{"view": {"mode": "3d", "fov": 0.001}}"#,
+            "fov 0.001 must be 0 (orthographic) or 0.01 to 179 degrees",
+        ),
         (
             r#"{"surfaces": [{"builtin": "teapot", "grid": 4, "tolerance": 0.1}]}"#,
             "not both",
@@ -981,4 +995,54 @@ fn a_zero_length_polyline_is_a_dot_whatever_its_caps() {
         let a = area(cap);
         assert!((a - disc).abs() < 0.1 * disc, "{cap:?}: {a} against {disc}");
     }
+}
+
+/// An eye placed far beyond where `length()` of its offset overflows
+/// (1e154) still gets a camera: orthographic from 1e200 away the teapot
+/// fills the frame as from nearby, and perspective from there it is
+/// smaller than a pixel (the image is the background), with no error.
+#[test]
+fn an_eye_far_beyond_squared_lengths_still_sees_the_scene() {
+    let Some(renderer) = renderer() else { return };
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let scene = |view: &str| {
+        render::parse_scene(
+            &format!(r##"{{"background": "#ffffff", "view": {view}, "surfaces": [{{"builtin": "teapot"}}]}}"##),
+            &base,
+        )
+        .unwrap()
+    };
+    let covered = |image: &render::Image| {
+        image
+            .pixels
+            .chunks_exact(4)
+            .filter(|p| p[..3] != [255, 255, 255])
+            .count()
+    };
+    let options = RenderOptions::new(64, 64);
+    let near = renderer
+        .render(
+            &scene(r#"{"mode": "3d", "eye": [0, -10, 3], "fov": 0}"#),
+            &options,
+        )
+        .unwrap();
+    let far = renderer
+        .render(
+            &scene(r#"{"mode": "3d", "eye": [0, -1e200, 3e199], "fov": 0}"#),
+            &options,
+        )
+        .unwrap();
+    let (near, far_covered) = (covered(&near.image), covered(&far.image));
+    assert!(near > 500, "{near} pixels of teapot from nearby");
+    assert!(
+        far_covered.abs_diff(near) * 10 < near,
+        "orthographic: {far_covered} pixels from 1e200 away, {near} from nearby"
+    );
+    let tiny = renderer
+        .render(
+            &scene(r#"{"mode": "3d", "eye": [0, -1e200, 3e199]}"#),
+            &options,
+        )
+        .unwrap();
+    assert_eq!(covered(&tiny.image), 0);
 }

@@ -91,13 +91,7 @@ impl Bounds {
         }
         // Halved first, and measured at unit size, so that no square
         // overflows even for extents near f64's largest value.
-        let half = self.max * 0.5 - self.min * 0.5;
-        let largest = half.abs().max_element();
-        let r = if largest > 0.0 {
-            largest * (half / largest).length()
-        } else {
-            0.0
-        };
+        let r = scaled_length(self.max * 0.5 - self.min * 0.5);
         if r > 0.0 {
             r
         } else {
@@ -410,6 +404,29 @@ impl PlotView {
 /// `m` as the f32 column-major array of a WGSL `mat4x4<f32>`.
 pub(crate) fn to_f32_columns(m: &DMat4) -> [[f32; 4]; 4] {
     Mat4::from_cols_array(&m.to_cols_array().map(|x| x as f32)).to_cols_array_2d()
+}
+
+/// `|v|` measured at unit size: `DVec3::length` squares the components,
+/// and so overflows from about 1e154 and loses everything below 1e-154;
+/// this holds for every finite `v` whose length is finite.
+pub(crate) fn scaled_length(v: DVec3) -> f64 {
+    let largest = v.abs().max_element();
+    if largest > 0.0 && largest.is_finite() {
+        largest * (v / largest).length()
+    } else {
+        largest
+    }
+}
+
+/// `v / |v|` measured as [`scaled_length`] does, or `fallback` for a zero
+/// or non-finite `v`.
+pub(crate) fn scaled_direction(v: DVec3, fallback: DVec3) -> DVec3 {
+    let largest = v.abs().max_element();
+    if largest > 0.0 && largest.is_finite() {
+        (v / largest).normalize()
+    } else {
+        fallback
+    }
 }
 
 #[cfg(test)]

@@ -1498,7 +1498,7 @@ impl ResolvedView {
         match self {
             ResolvedView::Orbit { camera } => match camera.projection {
                 Projection::Perspective { fov_y_degrees } => {
-                    2.0 * (camera.eye - camera.target).length()
+                    2.0 * camera::scaled_length(camera.eye - camera.target)
                         * (fov_y_degrees.to_radians() * 0.5).tan()
                         / height
                 }
@@ -1563,11 +1563,23 @@ fn resolve_view(
                 Some(eye) => {
                     let eye = local.point(eye);
                     let target = target.map_or_else(|| local_bounds.center(), |t| local.point(t));
-                    let distance = (eye - target).length();
                     let radius = local_bounds.radius();
-                    let far_corner = (local_bounds.center() - eye).length() + radius;
+                    let forward = camera::scaled_direction(target - eye, DVec3::Y);
+                    // An orthographic image depends on the eye's direction
+                    // only, so an eye far outside the scene is brought in to
+                    // twice the scene's reach from the target: the view's
+                    // coordinates then stay within f32 (1e200 away they
+                    // overflow it and nothing is drawn).
+                    let reach = camera::scaled_length(local_bounds.center() - target) + radius;
+                    let eye =
+                        if fov_y.is_none() && camera::scaled_length(eye - target) > 2.0 * reach {
+                            target - forward * (2.0 * reach)
+                        } else {
+                            eye
+                        };
+                    let distance = camera::scaled_length(eye - target);
+                    let far_corner = camera::scaled_length(local_bounds.center() - eye) + radius;
                     // Looking along up: any perpendicular is up in the image.
-                    let forward = (target - eye).normalize_or(DVec3::Y);
                     let up = if forward.cross(up.normalize_or(DVec3::Z)).length() < 1e-9 {
                         forward.any_orthonormal_vector()
                     } else {

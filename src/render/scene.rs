@@ -568,17 +568,22 @@ fn check_view(view: &View) -> Result<(), Error> {
                 if !(MIN_FOV..=MAX_FOV).contains(&fov) {
                     return Err(scene_error(
                         "view",
-                        format!("fov {fov} must be {MIN_FOV} to {MAX_FOV} degrees"),
+                        format!(
+                            "fov {fov:?} must be 0 (orthographic) or {MIN_FOV} to {MAX_FOV} degrees"
+                        ),
                     ));
                 }
             }
             if let Some(eye) = eye {
                 let target = target.unwrap_or(DVec3::ZERO);
-                let usable = eye.is_finite() && target.is_finite() && (eye - target).length() > 0.0;
-                if !usable {
+                // A distance past f64's range (eye and target near
+                // opposite ends of it) cannot place the camera.
+                let distance = super::camera::scaled_length(eye - target);
+                let usable = eye.is_finite() && target.is_finite() && distance > 0.0;
+                if !usable || !distance.is_finite() {
                     return Err(scene_error(
                         "view",
-                        "eye and target must be finite and apart".into(),
+                        "eye and target must be finite and apart, their distance within f64's range".into(),
                     ));
                 }
             }
@@ -590,7 +595,7 @@ fn check_view(view: &View) -> Result<(), Error> {
                         return Err(scene_error(
                             name,
                             format!(
-                                "[{lo}, {hi}] must be finite and increasing, with a finite width"
+                                "[{lo:?}, {hi:?}] must be finite and increasing, with a finite width"
                             ),
                         ));
                     }
