@@ -373,10 +373,13 @@ fn ms(d: std::time::Duration) -> f64 {
 fn run_gallery(args: &GalleryArgs) -> Result<(), Error> {
     let started = Instant::now();
     if args.output.exists() && !args.output.is_dir() {
-        return Err(Error::InvalidOption {
-            option: "--output",
-            reason: format!("{} exists and is not a folder", args.output.display()),
-        });
+        usage_error(
+            "gallery",
+            &format!(
+                "--output {} exists and is not a folder",
+                args.output.display()
+            ),
+        );
     }
     let engine = Engine::new().map_err(without_cpu_fallback)?;
     let renderer = render::Renderer::new(&engine)?;
@@ -547,6 +550,29 @@ fn parse_grid(text: &str) -> Result<Grid, String> {
     }
 }
 
+/// An image size, `N` or `WxH`, each side 1 to [`render::MAX_IMAGE_SIDE`].
+fn parse_image_size(text: &str) -> Result<Grid, String> {
+    let side = |s: &str| {
+        s.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (1..=render::MAX_IMAGE_SIDE).contains(n))
+            .ok_or_else(|| {
+                format!(
+                    "{text:?}: image sides are whole numbers of pixels from 1 to {}",
+                    render::MAX_IMAGE_SIDE
+                )
+            })
+    };
+    match text.split_once(['x', 'X']) {
+        Some((w, h)) => Ok(Grid {
+            u: side(w)?,
+            v: side(h)?,
+        }),
+        None => Ok(Grid::square(side(text)?)),
+    }
+}
+
 #[derive(Debug, clap::Args)]
 struct BenchArgs {
     /// Number of curves.
@@ -577,7 +603,7 @@ struct BenchArgs {
     #[arg(long, value_delimiter = ',', value_parser = parse_row_pattern, conflicts_with_all = ["teapot", "teapot_tolerance", "render"])]
     rows: Vec<String>,
     /// Time rendering the default scene (the teapot with its control net) at this size (`N` or `WxH`): the first frame, then the medians of warm frames split into prepare (tessellation), render, readback and PNG encoding.
-    #[arg(long, value_parser = parse_grid, conflicts_with_all = ["teapot", "teapot_tolerance"])]
+    #[arg(long, value_parser = parse_image_size, conflicts_with_all = ["teapot", "teapot_tolerance"])]
     render: Option<Grid>,
 }
 
@@ -683,6 +709,25 @@ pub fn run(args: Args) -> Result<(), Error> {
     }
 }
 
+/// Ends the process with clap's usage error for `subcommand` (exit
+/// status 2, as the parser's own): for arguments that are unusable
+/// together, or against what the input is, found after parsing.
+pub(crate) fn usage_error(subcommand: &str, message: &str) -> ! {
+    use clap::CommandFactory;
+    let mut command = Args::command();
+    command.build();
+    match command.find_subcommand_mut(subcommand) {
+        Some(sub) => sub
+            .clone()
+            .bin_name(format!("gputess {subcommand}"))
+            .error(clap::error::ErrorKind::ArgumentConflict, message)
+            .exit(),
+        None => command
+            .error(clap::error::ErrorKind::ArgumentConflict, message)
+            .exit(),
+    }
+}
+
 /// Writes `line` and a newline to standard output.
 fn print_line(line: std::fmt::Arguments<'_>) -> Result<(), Error> {
     writeln!(std::io::stdout().lock(), "{line}").map_err(|e| io_error("-", &e))
@@ -696,7 +741,11 @@ fn io_error(path: &str, e: &std::io::Error) -> Error {
 }
 
 fn run_arclength(args: &ArclengthArgs) -> Result<(), Error> {
-    gputess::curve::arclength::check_accuracy(args.accuracy)?;
+    if let Err(Error::InvalidOption { reason, .. }) =
+        gputess::curve::arclength::check_accuracy(args.accuracy)
+    {
+        usage_error("arclength", &format!("--accuracy {reason}"));
+    }
     let parsed = io::read_batch(&args.input, Some(2))?;
     let engine = engine_for(args.backend)?;
     let pieces: Vec<f64> = match &engine {
@@ -748,20 +797,24 @@ fn run_arclength(args: &ArclengthArgs) -> Result<(), Error> {
 }
 
 fn run_flatten(args: &FlattenArgs) -> Result<(), Error> {
-    gputess::curve::flatten::check_tolerance(args.tolerance)?;
+    if let Err(Error::InvalidOption { reason, .. }) =
+        gputess::curve::flatten::check_tolerance(args.tolerance)
+    {
+        usage_error("flatten", &format!("--tolerance {reason}"));
+    }
     // JSON or SVG: any other name would get JSON under a misleading one.
     let named = args.output.extension().map(|e| e.to_ascii_lowercase());
     if !matches!(
         named.as_deref().and_then(|e| e.to_str()),
         None | Some("json" | "svg")
     ) {
-        return Err(Error::InvalidOption {
-            option: "--output",
-            reason: format!(
-                "{}: flatten writes JSON (*.json, a name without an extension, or -) or SVG (*.svg)",
+        usage_error(
+            "flatten",
+            &format!(
+                "--output {}: flatten writes JSON (*.json, a name without an extension, or -) or SVG (*.svg)",
                 args.output.display()
             ),
-        });
+        );
     }
     let parsed = io::read_batch(&args.input, Some(2))?;
     // Widened to f64 so both backends share one writer.
@@ -963,28 +1016,36 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
         return run_eval_npy(args);
     }
     if args.weights.is_some() {
-        return Err(Error::InvalidOption {
-            option: "--weights",
-            reason: "applies to NPY input only; a JSON batch gives weights per curve".into(),
-        });
+        usage_error(
+            "eval",
+            "--weights applies to NPY input only; a JSON batch gives weights per curve",
+        );
     }
     if args.chunk_curves.is_some() {
-        return Err(Error::InvalidOption {
-            option: "--chunk-curves",
-            reason: "applies to NPY input only; a JSON batch is evaluated whole".into(),
-        });
+        usage_error(
+            "eval",
+            "--chunk-curves applies to NPY input only; a JSON batch is evaluated whole",
+        );
+    }
+    if args.curvature && is_npy(&args.output) {
+        usage_error(
+            "eval",
+            "--curvature is written as JSON; give an output that does not end in .npy",
+        );
+    }
+    if matches!(args.backend, BackendArg::CpuReference)
+        && matches!(args.precision, Some(PrecisionArg::F32))
+    {
+        usage_error(
+            "eval",
+            "--precision f32: the reference computes in f64; use --backend cpu for f32",
+        );
     }
     let parsed = io::read_batch(&args.input, args.samples)?;
     let batch = &parsed.batch;
     if is_npy(&args.output) {
         // Refuse a ragged batch before evaluating it.
         parsed.check_npy()?;
-    }
-    if args.curvature && is_npy(&args.output) {
-        return Err(Error::InvalidOption {
-            option: "--curvature",
-            reason: "is written as JSON; give an output that does not end in .npy".into(),
-        });
     }
     let mut options = EvalOptions::new()
         .with_method(args.method.into())
@@ -1031,11 +1092,8 @@ fn starts_with_npy_magic(path: &Path) -> bool {
 
 /// `eval` on NPY control points: streamed, chunk by chunk, to NPY.
 fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
-    let refuse = |option: &'static str, reason: &str| {
-        Err(Error::InvalidOption {
-            option,
-            reason: reason.into(),
-        })
+    let refuse = |option: &str, reason: &str| -> Result<(), Error> {
+        usage_error("eval", &format!("{option} {reason}"))
     };
     let Some(samples) = args.samples else {
         return refuse(
@@ -1055,14 +1113,18 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
             "go to NAME.derivatives.npy beside an output NAME.npy; name an output ending in .npy",
         );
     }
+    // What is on disk is not a usage error (exit status 1).
+    let on_disk = |reason: String| {
+        Err(Error::InvalidOption {
+            option: "--output",
+            reason,
+        })
+    };
     if std::fs::metadata(&args.output).is_ok_and(|m| m.is_dir()) {
-        return refuse(
-            "--output",
-            &format!(
-                "{} is a directory; name a file ending in .npy",
-                args.output.display()
-            ),
-        );
+        return on_disk(format!(
+            "{} is a directory; name a file ending in .npy",
+            args.output.display()
+        ));
     }
     let to_device = args.output == Path::new("-")
         || std::fs::metadata(&args.output).is_ok_and(|m| !m.is_file());
@@ -1083,14 +1145,11 @@ fn run_eval_npy(args: &EvalArgs) -> Result<(), Error> {
     for output in outputs {
         for input in std::iter::once(args.input.as_path()).chain(args.weights.as_deref()) {
             if same_file(output, input) {
-                return refuse(
-                    "--output",
-                    &format!(
-                        "{} is the input {}; write the result elsewhere",
-                        output.display(),
-                        input.display()
-                    ),
-                );
+                return on_disk(format!(
+                    "{} is the input {}; write the result elsewhere",
+                    output.display(),
+                    input.display()
+                ));
             }
         }
     }

@@ -93,19 +93,7 @@ fn parse_bounds(text: &str) -> Result<BoundsArg, String> {
 
 /// An argument problem: clap's usage error (exit status 2).
 fn usage(message: &str) -> ! {
-    use clap::CommandFactory;
-    let mut command = crate::cli::Args::command();
-    command.build();
-    match command.find_subcommand_mut("implicit") {
-        Some(sub) => sub
-            .clone()
-            .bin_name("gputess implicit")
-            .error(clap::error::ErrorKind::ArgumentConflict, message)
-            .exit(),
-        None => command
-            .error(clap::error::ErrorKind::ArgumentConflict, message)
-            .exit(),
-    }
+    crate::cli::usage_error("implicit", message)
 }
 
 /// `result`, or, where its error is an option's unusable value

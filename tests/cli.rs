@@ -313,6 +313,19 @@ fn degree_over_the_gpu_limit_is_refused_by_index() {
 
 /// Runs a command that must fail with status 1 and a message containing
 /// `message`, writing nothing to standard output; returns the message.
+/// Runs a command that must be refused as a usage error (exit status 2)
+/// whose message contains `message`, with nothing on standard output.
+fn usage_refused(args: &[&str], stdin: Option<&str>, message: &str) {
+    let out = gputess(args, stdin);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(message),
+        "{args:?}: expected '{message}' in '{stderr}'"
+    );
+    assert!(out.stdout.is_empty(), "{args:?}: output on failure");
+}
+
 fn refused(args: &[&str], stdin: Option<&str>, message: &str) -> String {
     let out = gputess(args, stdin);
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
@@ -572,6 +585,19 @@ fn unusable_arguments_exit_with_2() {
         &["bench", "--rows", "cpu-f32", "--teapot", "4"],
         &["eval", "-", "--samples", "0"],
         &["eval", "-", "--max-output", "12Q"],
+        // Options that do not go together, or with this kind of input,
+        // are usage errors too, though found after parsing.
+        &["eval", "-", "--weights", "w.npy"],
+        &["eval", "-", "--chunk-curves", "5"],
+        &["eval", "-", "--curvature", "-o", "c.npy"],
+        &["arclength", "-", "--accuracy", "0"],
+        &["arclength", "-", "--accuracy", "1"],
+        &["arclength", "-", "--accuracy", "nan"],
+        &["flatten", "-", "--tolerance", "0"],
+        &["flatten", "-", "--tolerance", "inf"],
+        &["bench", "--render", "0"],
+        &["bench", "--render", "20000"],
+        &["bench", "--render", "64x16385"],
     ] {
         let out = gputess(args, Some(EXAMPLE));
         assert_eq!(
@@ -580,7 +606,20 @@ fn unusable_arguments_exit_with_2() {
             "{args:?}: {}",
             String::from_utf8_lossy(&out.stderr)
         );
+        assert!(out.stdout.is_empty(), "{args:?}");
     }
+    let render = gputess(&["bench", "--render", "20000"], None);
+    assert!(
+        String::from_utf8_lossy(&render.stderr)
+            .contains("image sides are whole numbers of pixels from 1 to 16384"),
+        "{}",
+        String::from_utf8_lossy(&render.stderr)
+    );
+    let file = temp_dir("gallery-file").join("not-a-folder");
+    std::fs::write(&file, "").unwrap();
+    let gallery = gputess(&["gallery", "-o", file.to_str().unwrap()], None);
+    assert_eq!(gallery.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&gallery.stderr).contains("exists and is not a folder"));
     let ok = gputess(
         &["eval", "-", "--backend", "cpu", "--max-output", "1KiB"],
         Some(EXAMPLE),
@@ -1901,7 +1940,7 @@ fn eval_backends_and_precisions() {
         "{header}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
-    refused(
+    usage_refused(
         &[
             "eval",
             "-",
@@ -1957,7 +1996,7 @@ fn flatten_refuses_outputs_it_does_not_write() {
     let dir = temp_dir("flatten-names");
     let input = r#"{"curves": [{"points": [[0, 0], [1, 2], [2, 0]]}]}"#;
     let png = dir.join("f.png");
-    refused(
+    usage_refused(
         &[
             "flatten",
             "-",

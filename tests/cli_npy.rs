@@ -33,6 +33,18 @@ fn refused(args: &[&str], message: &str) {
     );
 }
 
+/// As [`refused`], for a usage error (exit status 2): options that do not
+/// go together, or with NPY input.
+fn usage_refused(args: &[&str], message: &str) {
+    let out = gputess(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(message),
+        "{args:?}: expected '{message}' in '{stderr}'"
+    );
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("gputess-npy-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -329,7 +341,7 @@ fn unusable_npy_input_is_refused_by_name_and_leaves_nothing() {
     );
     let out = dir.join("out.npy");
     let before = files_in(&dir);
-    let eval = |input: &Path, extra: &[&str], message: &str| {
+    let run_eval = |input: &Path, extra: &[&str], message: &str, usage: bool| {
         let mut args = vec![
             "eval",
             s(input),
@@ -341,9 +353,16 @@ fn unusable_npy_input_is_refused_by_name_and_leaves_nothing() {
             "8",
         ];
         args.extend(extra);
-        refused(&args, message);
+        if usage {
+            usage_refused(&args, message);
+        } else {
+            refused(&args, message);
+        }
         assert_eq!(files_in(&dir), before, "{input:?} {extra:?} left a file");
     };
+    let eval = |input: &Path, extra: &[&str], message: &str| run_eval(input, extra, message, false);
+    let eval_usage =
+        |input: &Path, extra: &[&str], message: &str| run_eval(input, extra, message, true);
     let samples = ["--samples", "16"];
     eval(&nan, &samples, "curve 37");
     eval(
@@ -372,15 +391,15 @@ fn unusable_npy_input_is_refused_by_name_and_leaves_nothing() {
     eval(&not_npy, &samples, "no \\x93NUMPY magic");
     eval(&degree, &samples, "degree 69, over the limit of 64");
     eval(&dir.join("missing.npy"), &samples, "missing.npy");
-    eval(&good, &[], "--samples");
-    eval(&good, &["--samples", "16", "--curvature"], "--curvature");
+    eval_usage(&good, &[], "--samples");
+    eval_usage(&good, &["--samples", "16", "--curvature"], "--curvature");
     eval(
         &good,
         &["--samples", "16", "--max-output", "10K"],
         "over the cap of 10240 bytes",
     );
-    eval(&json, &["--weights", s(&negative)], "NPY input only");
-    refused(
+    eval_usage(&json, &["--weights", s(&negative)], "NPY input only");
+    usage_refused(
         &[
             "eval",
             s(&good),
@@ -396,7 +415,7 @@ fn unusable_npy_input_is_refused_by_name_and_leaves_nothing() {
         &["eval", s(&good), "--samples", "4", "-o", s(&dir)],
         "is a directory; name a file ending in .npy",
     );
-    refused(
+    usage_refused(
         &[
             "eval",
             s(&good),
