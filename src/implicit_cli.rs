@@ -525,12 +525,21 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
             struct PointsFile {
                 points: Vec<Vec<f64>>,
             }
-            let parsed: PointsFile = serde_json::from_slice(&bytes).map_err(|e| Error::Json {
-                line: e.line(),
-                column: e.column(),
-                message: format!(
-                    "{name}: {e} (expected {{\"points\": [[x, y], ...]}} or an NPY file)"
-                ),
+            const EXPECTED: &str = r#"expected {"points": [[x, y], ...]} or an NPY file"#;
+            // serde would read an array as the struct's fields in order.
+            let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
+            if first.is_some_and(|&b| b != b'{') {
+                return Err(Error::Io {
+                    path: name,
+                    message: format!("not a JSON object; {EXPECTED}"),
+                });
+            }
+            let parsed: PointsFile = serde_json::from_slice(&bytes).map_err(|e| {
+                let error = io::json_error(&e);
+                Error::Io {
+                    path: name.clone(),
+                    message: format!("{error} ({EXPECTED})"),
+                }
             })?;
             parsed
                 .points

@@ -2111,4 +2111,32 @@ fn classify_names_a_points_file_of_the_wrong_shape_as_input() {
         "p3.npy: classify takes points of 2 coordinates, the array has 3",
     );
     assert!(!stderr.contains("cannot write"), "{stderr}");
+    // A JSON points file is an object; the message names the file once
+    // and no type of the program's own.
+    for (text, message) in [
+        (
+            "[]",
+            "p.json: not a JSON object; expected {\"points\": [[x, y], ...]}",
+        ),
+        (
+            r#"{"points": 3}"#,
+            "p.json: malformed JSON at line 1, column 12: invalid type: integer `3`",
+        ),
+    ] {
+        let input = dir.join("p.json");
+        std::fs::write(&input, text).unwrap();
+        let stderr = refused(
+            &[
+                "implicit",
+                "classify",
+                "x - y",
+                "--points",
+                input.to_str().unwrap(),
+            ],
+            None,
+            message,
+        );
+        assert!(!stderr.contains("struct"), "{stderr}");
+        assert_eq!(stderr.matches("p.json").count(), 1, "{stderr}");
+    }
 }

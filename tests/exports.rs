@@ -335,6 +335,12 @@ fn bad_json_patches_name_the_patch_or_the_position() {
             "patches[0]: unknown field `x`",
         ),
         (r#"{"curves": []}"#, ": unknown field `curves`"),
+        // An array would be read as the fields in order, unnamed.
+        ("[]", "a patches document is a JSON object"),
+        (
+            "\n  [[[[[0, 0, 0]]]]]",
+            "a patches document is a JSON object",
+        ),
     ] {
         std::fs::write(&path, text).unwrap();
         for err in [

@@ -40,6 +40,11 @@ struct Entry {
 /// over the limit, or weights that do not match the net or are not
 /// finite and positive.
 pub fn parse_patches_json(text: &str) -> Result<Vec<BezierPatch>, Error> {
+    // serde reads a JSON array as a struct's fields in order, with no
+    // names to check: only an object is a patches document.
+    if text.trim_start().chars().next().is_some_and(|c| c != '{') {
+        return Err(not_an_object());
+    }
     let document: Document = super::json::from_str_at_path(text)?;
     to_patches(document)
 }
@@ -50,17 +55,29 @@ pub fn parse_patches_json(text: &str) -> Result<Vec<BezierPatch>, Error> {
 /// # Errors
 /// [`Error::Io`] naming the path, else as [`parse_patches_json`].
 pub fn read_patches_json(path: &Path) -> Result<Vec<BezierPatch>, Error> {
-    let reader: Box<dyn std::io::Read> = if path == Path::new("-") {
+    let mut reader: Box<dyn std::io::BufRead> = if path == Path::new("-") {
         Box::new(std::io::stdin().lock())
     } else {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path.display(), e))?;
         Box::new(std::io::BufReader::new(file))
     };
+    let first = super::json::first_byte(&mut reader).map_err(|e| Error::io(path.display(), e))?;
+    if first.is_some_and(|b| b != b'{') {
+        return Err(not_an_object());
+    }
     let document: Document =
         super::json::read_at_path(serde_json::Deserializer::from_reader(reader), |e| {
             Error::io(path.display(), e)
         })?;
     to_patches(document)
+}
+
+fn not_an_object() -> Error {
+    Error::Json {
+        line: 1,
+        column: 1,
+        message: r#"a patches document is a JSON object, {"patches": [{"points": [[[x, y, z], ...], ...]}]}"#.into(),
+    }
 }
 
 /// The patches of a JSON value that holds the array of a patches
