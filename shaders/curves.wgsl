@@ -566,7 +566,9 @@ fn differential(@builtin(global_invocation_id) gid: vec3<u32>) {
         } else if (h.dimension > 2u) {
             let perpendicular = b - dot(b, tangent) * tangent;
             let size = length(perpendicular);
-            if (size > 0.0) {
+            // Within rounding of zero (C'' along C', a straight stretch),
+            // as on the CPU: no normal rather than the direction of noise.
+            if (size > 64.0 * 1.1920929e-7 * length(b)) {
                 normal = perpendicular / size;
             }
             if (h.dimension == 3u) {

@@ -423,6 +423,23 @@ fn gpu_frames_match_the_reference_within_derived_bounds() {
     for &k in gpu.curve_curvatures(0) {
         assert!((f64::from(k) - 0.2).abs() < 64.0 * U * 0.2, "{k}");
     }
+    // Out and back along one line in 3D: C'' is parallel to C', so the
+    // principal normal is zero (as the reference's), not rounding noise.
+    let mut batch = CurveBatch::new();
+    for middle in [[1.0, 1.0, 1.0], [1.0, 2.0, 3.0], [0.3, -7.0, 1e-3]] {
+        batch
+            .push_points(&[[0.0; 3], middle, [0.0; 3]], None, Sampling::Uniform(11))
+            .unwrap();
+    }
+    let gpu = engine.differential(&batch).unwrap();
+    assert_eq!(gpu.len(), 3);
+    for i in 0..3 {
+        assert!(
+            gpu.curve_normals(i).iter().all(|&c| c == 0.0),
+            "curve {i}: {:?}",
+            gpu.curve_normals(i)
+        );
+    }
 }
 
 #[test]

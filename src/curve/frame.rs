@@ -90,7 +90,10 @@ impl Frame {
                 let along = dot(&b, &tangent[..d]);
                 let perpendicular: Vec<f64> = (0..d).map(|c| b[c] - along * tangent[c]).collect();
                 let size = dot(&perpendicular, &perpendicular).sqrt();
-                if size > 0.0 {
+                // Within rounding of zero (relative to C'', as the cusp
+                // test): C'' along C', a straight stretch, whose normal
+                // would be the direction of rounding noise.
+                if size > 64.0 * f64::EPSILON * dot(&b, &b).sqrt() {
                     for c in 0..d {
                         normal[c] = perpendicular[c] / size;
                     }
@@ -176,6 +179,21 @@ mod tests {
         let line = BezierCurve::from_points(&[[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]]).unwrap();
         let f = Frame::of(&line.view().jet(0.5));
         assert_eq!((f.curvature, &f.normal[..]), (0.0, &[0.0, 0.0, 0.0][..]));
+        // Out and back along one line: C'' is parallel to C' everywhere,
+        // so the normal is zero, not the direction of rounding noise.
+        for middle in [[1.0, 1.0, 1.0], [1.0, 2.0, 3.0], [0.3, -7.0, 1e-3]] {
+            let there_and_back = BezierCurve::from_points(&[[0.0; 3], middle, [0.0; 3]]).unwrap();
+            for k in [0, 1, 3, 7, 9, 10] {
+                let t = f64::from(k) / 10.0;
+                let f = Frame::of(&there_and_back.view().jet(t));
+                assert_eq!(&f.normal[..], &[0.0; 3][..], "{middle:?} t {t}");
+                assert!(
+                    f.curvature.abs() < 1e-12,
+                    "{middle:?} t {t}: {}",
+                    f.curvature
+                );
+            }
+        }
         // A cusp: the speed vanishes at t = 1/2.
         let cusp =
             BezierCurve::from_points(&[[0.0, 0.0], [1.0, 1.0], [0.0, 1.0], [1.0, 0.0]]).unwrap();
