@@ -283,7 +283,7 @@ fn plane_curve(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
     let compute_ms = ms(start);
     let on_gpu = !backend.contains("CPU");
     let gpu_range = if on_gpu {
-        ", or outside the range of the GPU's f32 there (try --backend cpu)"
+        ", or a value on the way to it over- or underflows the GPU's f32 there (try --backend cpu)"
     } else {
         ""
     };
