@@ -155,7 +155,7 @@ fn parse_header_dict(text: &str) -> Result<Vec<(String, HeaderValue)>, String> {
             .strip_prefix(':')
             .ok_or("malformed header: no ':' after a key")?
             .trim_start();
-        let (value, after) = header_value(rest)?;
+        let (value, after) = header_value(rest).map_err(|e| format!("{e} (of the key '{key}')"))?;
         fields.push((key, value));
         rest = after.trim_start();
         if let Some(after) = rest.strip_prefix(',') {
@@ -605,6 +605,21 @@ mod tests {
             assert_eq!(parsed.shape, shape);
             assert_eq!((parsed.width, parsed.data_offset), (4, header.len()));
         }
+    }
+
+    /// A value the reader cannot take is named by its key.
+    #[test]
+    fn a_malformed_header_value_names_its_key() {
+        let dict = "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 4, 2), 'foo': 1, }";
+        let mut header = b"\x93NUMPY\x01\x00".to_vec();
+        let padded = format!("{dict:<117}\n");
+        header.extend_from_slice(&(padded.len() as u16).to_le_bytes());
+        header.extend_from_slice(padded.as_bytes());
+        let message = NpyHeader::parse(&header, "h.npy").unwrap_err().to_string();
+        assert!(
+            message.contains("malformed value in the header (of the key 'foo')"),
+            "{message}"
+        );
     }
 
     /// Written in pieces, read back in other pieces: the same values, and
