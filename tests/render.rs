@@ -1046,3 +1046,25 @@ fn an_eye_far_beyond_squared_lengths_still_sees_the_scene() {
         .unwrap();
     assert_eq!(covered(&tiny.image), 0);
 }
+
+/// Plot views a few subnormals wide (whose tick step is 0 or subnormal)
+/// render; their labels once asked `format!` for more decimals than it
+/// takes, a panic.
+#[test]
+fn plot_views_a_few_subnormals_wide_render() {
+    let Some(renderer) = renderer() else { return };
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    for view in [
+        r#""x": [0, 5e-324], "y": [0, 1]"#,
+        r#""x": [-5e-324, 5e-324], "y": [0, 1], "grid": true"#,
+        r#""x": [0, 1], "y": [0, 1e-320]"#,
+    ] {
+        let scene =
+            render::parse_scene(&format!(r#"{{"view": {{"mode": "plot", {view}}}}}"#), &base)
+                .unwrap();
+        let frame = renderer
+            .render(&scene, &RenderOptions::new(96, 96))
+            .unwrap();
+        assert_eq!((frame.image.width, frame.image.height), (96, 96), "{view}");
+    }
+}

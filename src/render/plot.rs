@@ -61,6 +61,10 @@ fn text_width(text: &str) -> f64 {
     text.chars().map(advance).sum::<f64>() + 2.0 * (text.chars().count().saturating_sub(1)) as f64
 }
 
+/// The most decimals a label is formatted with: 17 significant digits
+/// below the smallest subnormal's 324th decimal.
+const MAX_DECIMALS: usize = 341;
+
 /// Labels longer than this are not drawn (they would not be read).
 const LONGEST_LABEL: usize = 9;
 
@@ -74,7 +78,9 @@ fn tick_label(value: f64, step: f64, largest: f64) -> String {
             .chars()
             .all(|c| c == '0' || c == '.')
     };
-    let decimals = (-step.log10()).ceil().max(0.0) as usize;
+    // At most what any f64 needs (a step of 0 or a subnormal one, from a
+    // view a few subnormals wide, would ask for more than `format!` takes).
+    let decimals = ((-step.log10()).ceil().max(0.0) as usize).min(MAX_DECIMALS);
     let plain = format!("{value:.decimals$}");
     if plain.len() <= 7 || largest < 1e7 && decimals <= 4 {
         return if zero(&plain) {
@@ -87,7 +93,7 @@ fn tick_label(value: f64, step: f64, largest: f64) -> String {
         return "0".into();
     }
     let exponent = largest.log10().floor();
-    let mantissa_decimals = (exponent - step.log10().floor()).max(0.0) as usize;
+    let mantissa_decimals = ((exponent - step.log10().floor()).max(0.0) as usize).min(MAX_DECIMALS);
     let mantissa = value / 10f64.powf(exponent);
     format!("{mantissa:.mantissa_decimals$}E{exponent}")
 }
