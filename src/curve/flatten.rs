@@ -255,13 +255,32 @@ pub(crate) fn flatten_params(
     // Work on a copy moved to P0 and scaled by powers of two to unit
     // extent (tolerance alike): exact, and the bounds' squares then cannot
     // overflow or underflow whatever the curve's scale.
+    // The offsets are taken in halves where a whole one overflows (points
+    // near opposite ends of f64's range), the exponent counting the half.
     let d = curve.dimension();
     let origin = curve.point(0);
-    let offsets: Vec<f64> = (0..=n)
-        .flat_map(|i| (0..d).map(move |c| (i, c)))
-        .map(|(i, c)| curve.point(i)[c] - origin[c])
-        .collect();
-    let exponent = crate::scale::largest_exponent(&offsets);
+    let offset_of = |halved: bool| -> Vec<f64> {
+        (0..=n)
+            .flat_map(|i| (0..d).map(move |c| (i, c)))
+            .map(|(i, c)| {
+                if halved {
+                    curve.point(i)[c] * 0.5 - origin[c] * 0.5
+                } else {
+                    curve.point(i)[c] - origin[c]
+                }
+            })
+            .collect()
+    };
+    let mut offsets = offset_of(false);
+    let mut exponent = crate::scale::largest_exponent(&offsets);
+    let halved = offsets.iter().any(|x| !x.is_finite());
+    if halved {
+        offsets = offset_of(true);
+        exponent = crate::scale::largest_exponent(&offsets);
+    }
+    // The tolerance in the unit copy's units: halves of the offsets are
+    // scaled by 2^-exponent, whole ones by 2^-(exponent + 1).
+    let tolerance_exponent = exponent + i32::from(halved);
     let weight_exponent = curve.weights().map_or(0, crate::scale::largest_exponent);
     let unit = |x: f64, e: i32| crate::scale::scale_by_power_of_two(x, -e);
     let homogeneous: Vec<Lanes> = (0..=n)
@@ -275,8 +294,11 @@ pub(crate) fn flatten_params(
             h
         })
         .collect();
-    let tolerance = unit(tolerance, exponent);
-    if tolerance == 0.0 || !tolerance.is_finite() {
+    // The unit copy spans at most 2 along each axis, so a tolerance of
+    // 1e300 there allows any chord: larger ones (a tolerance far above the
+    // curve's size, or infinite after scaling) are the same request.
+    let tolerance = unit(tolerance, tolerance_exponent).min(1e300);
+    if tolerance == 0.0 {
         return Err(cap.saturating_add(1));
     }
     let checker = PieceChecker {
@@ -625,6 +647,55 @@ mod tests {
                 assert!(dev <= tol, "case {case} tol {tol}: deviation {dev}");
             }
         }
+    }
+
+    /// Flattening commutes with scaling by powers of two (exactly: the
+    /// unit copy is the same), also where the offsets between control
+    /// points overflow f64 (points at 1e308 and -1e308), and a tolerance
+    /// far above a curve's size allows one chord, also for subnormal
+    /// curves.
+    #[test]
+    fn curves_at_the_ends_of_f64_flatten_as_their_scaled_copies() {
+        let scaled = |c: &BezierCurve, e: i32| {
+            let coords = c
+                .coords()
+                .iter()
+                .map(|&x| crate::scale::scale_by_power_of_two(x, e))
+                .collect();
+            BezierCurve::new(c.dimension(), coords).unwrap()
+        };
+        for (points, tol) in [
+            (
+                vec![[1e308, -1e308], [-1e308, 1e308], [1e308, 1e308]],
+                1e300,
+            ),
+            (vec![[1e308, 0.0], [-1e308, 0.0], [1e308, 0.0]], 1e300),
+            (
+                vec![
+                    [-1.7e308, 3.0],
+                    [1.7e308, -1e300],
+                    [0.0, 1.7e308],
+                    [1.7e308, 1.7e308],
+                ],
+                1e306,
+            ),
+        ] {
+            let huge = BezierCurve::from_points(&points).unwrap();
+            let small = scaled(&huge, -600);
+            let tol_small = crate::scale::scale_by_power_of_two(tol, -600);
+            let a = flatten(huge.view(), tol).unwrap();
+            let b = flatten(small.view(), tol_small).unwrap();
+            assert_eq!(a.params, b.params, "{points:?}");
+            assert!(a.len() > 2, "{points:?}: {} points", a.len());
+            let dev = max_deviation(small.view(), &b);
+            assert!(dev <= tol_small, "{points:?}: {dev} > {tol_small}");
+        }
+        let tiny =
+            BezierCurve::from_points(&[[-1e-310, 0.0], [1e-310, 0.0], [0.0, 1e-310]]).unwrap();
+        for tol in [1.0, 1e-300, f64::MAX] {
+            assert_eq!(flatten(tiny.view(), tol).unwrap().len(), 2, "tol {tol}");
+        }
+        assert!(flatten(tiny.view(), 1e-313).unwrap().len() > 2);
     }
 
     #[test]
