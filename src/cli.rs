@@ -882,20 +882,27 @@ fn svg_of(curves: &[serde_json::Value]) -> Result<String, Error> {
         });
     }
     // Drawn in a 1000-unit box (readable numbers at any scale), y up.
-    // Measured in halves: `hi - lo` overflows for coordinates past half
-    // of f64's range (1e308 and -1e308), `hi / 2 - lo / 2` never does.
-    let half_size = (hi[0] / 2.0 - lo[0] / 2.0).max(hi[1] / 2.0 - lo[1] / 2.0);
-    let scale = if half_size > 0.0 {
-        900.0 / half_size
-    } else {
-        1.0
+    // Offsets from the lower corner are taken in halves where a whole one
+    // overflows (coordinates of 1e308 and -1e308), and divided by the
+    // size before they are scaled to the box: 900 / size overflows for a
+    // subnormal size.
+    let halved = (hi[0] - lo[0]).is_infinite() || (hi[1] - lo[1]).is_infinite();
+    let offset = |v: f64, from: f64| {
+        if halved {
+            v / 2.0 - from / 2.0
+        } else {
+            v - from
+        }
     };
-    let to_box = |(x, y): (f64, f64)| {
-        (
-            50.0 + (x / 2.0 - lo[0] / 2.0) * scale,
-            950.0 - (y / 2.0 - lo[1] / 2.0) * scale,
-        )
+    let size = offset(hi[0], lo[0]).max(offset(hi[1], lo[1]));
+    let fit = |v: f64, from: f64| {
+        if size > 0.0 {
+            offset(v, from) / size * 900.0
+        } else {
+            0.0
+        }
     };
+    let to_box = |(x, y): (f64, f64)| (50.0 + fit(x, lo[0]), 950.0 - fit(y, lo[1]));
     let mut svg = String::from(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 1000 1000\" width=\"800\" height=\"800\">\n",
     );

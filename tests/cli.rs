@@ -2082,6 +2082,39 @@ fn flatten_svg_fits_coordinates_at_the_top_of_f64() {
         svg.contains(r#"d="M950.000 950.000 L50.000 50.000""#),
         "{svg}"
     );
+    // Subnormal extents, whose 900 / size overflows, fit too.
+    for (points, path) in [
+        (
+            "[[1e-308, 1e-308], [2e-308, 0]]",
+            "M50.000 50.000 L950.000 950.000",
+        ),
+        (
+            "[[1e-310, 0], [0, 1e-310]]",
+            "M950.000 950.000 L50.000 50.000",
+        ),
+        (
+            "[[5e-324, 0], [1e-323, 5e-324]]",
+            "M50.000 950.000 L950.000 50.000",
+        ),
+    ] {
+        let input = format!(r#"{{"curves": [{{"points": {points}}}]}}"#);
+        let run = gputess(
+            &[
+                "flatten",
+                "-",
+                "--tolerance",
+                "1",
+                "--backend",
+                "cpu",
+                "-o",
+                out.to_str().unwrap(),
+            ],
+            Some(&input),
+        );
+        assert_success(&run);
+        let svg = std::fs::read_to_string(&out).unwrap();
+        assert!(svg.contains(&format!(r#"d="{path}""#)), "{points}: {svg}");
+    }
     std::fs::remove_dir_all(dir).ok();
 }
 
