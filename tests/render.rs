@@ -1068,3 +1068,40 @@ fn plot_views_a_few_subnormals_wide_render() {
         assert_eq!((frame.image.width, frame.image.height), (96, 96), "{view}");
     }
 }
+
+/// An eye within rounding of its target (1e-20 to 1e-300 away, which in
+/// the scene's local frame lands on the target) looks the way the world
+/// coordinates say, as one 1e-6 away does, in perspective and
+/// orthographic views.
+#[test]
+fn an_eye_next_to_its_target_still_sees_the_scene() {
+    let Some(renderer) = renderer() else { return };
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let covered = |d: f64, fov: f64| {
+        let text = format!(
+            r##"{{"background": "#ffffff", "view": {{"mode": "3d", "eye": [{d:e}, 0, 0], "target": [0, 0, 0], "fov": {fov}}},
+                "curves": [{{"points": [[-5, -1, -1], [-5, 1, 1]], "width": 4}}, {{"points": [[-6, 1, -1], [-6, -1, 1]], "width": 4}}]}}"##
+        );
+        let scene = render::parse_scene(&text, &base).unwrap();
+        let frame = renderer
+            .render(&scene, &RenderOptions::new(64, 64))
+            .unwrap();
+        frame
+            .image
+            .pixels
+            .chunks_exact(4)
+            .filter(|p| p[..3] != [255, 255, 255])
+            .count()
+    };
+    for fov in [60.0, 0.0] {
+        let near = covered(1e-6, fov);
+        assert!(near > 50, "fov {fov}: {near} pixels from 1e-6 away");
+        for d in [1e-20, 1e-100, 1e-300] {
+            let n = covered(d, fov);
+            assert!(
+                n.abs_diff(near) * 10 < near,
+                "fov {fov}, eye {d:e} away: {n} pixels, {near} from 1e-6"
+            );
+        }
+    }
+}

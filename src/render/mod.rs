@@ -1560,11 +1560,21 @@ fn resolve_view(
                     ];
                     Camera::framing(&points, up, azimuth, elevation, fov_y, aspect, fill)
                 }
-                Some(eye) => {
-                    let eye = local.point(eye);
-                    let target = target.map_or_else(|| local_bounds.center(), |t| local.point(t));
+                Some(world_eye) => {
+                    let eye = local.point(world_eye);
+                    let local_target =
+                        target.map_or_else(|| local_bounds.center(), |t| local.point(t));
                     let radius = local_bounds.radius();
-                    let forward = camera::scaled_direction(target - eye, DVec3::Y);
+                    // The direction from the world's coordinates where they
+                    // are given: in the local frame an eye within rounding
+                    // of the target (1e-20 away) lands on it.
+                    let forward = match target {
+                        Some(world_target) => {
+                            camera::scaled_direction(world_target - world_eye, DVec3::Y)
+                        }
+                        None => camera::scaled_direction(local_target - eye, DVec3::Y),
+                    };
+                    let target = local_target;
                     // An orthographic image depends on the eye's direction
                     // only, so an eye far outside the scene is brought in to
                     // twice the scene's reach from the target: the view's
@@ -1577,6 +1587,13 @@ fn resolve_view(
                         } else {
                             eye
                         };
+                    // Only the direction to the target counts: one within
+                    // rounding of the eye is moved along it, a reach away.
+                    let target = if camera::scaled_length(target - eye) <= reach * 1e-9 {
+                        eye + forward * reach
+                    } else {
+                        target
+                    };
                     let distance = camera::scaled_length(eye - target);
                     let far_corner = camera::scaled_length(local_bounds.center() - eye) + radius;
                     // Looking along up: any perpendicular is up in the image.
