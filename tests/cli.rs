@@ -2172,4 +2172,11 @@ fn classify_names_a_points_file_of_the_wrong_shape_as_input() {
         assert!(!stderr.contains("struct"), "{stderr}");
         assert_eq!(stderr.matches("p.json").count(), 1, "{stderr}");
     }
+    // On standard input too, an array is JSON (not a BPT count), refused
+    // where it stands.
+    refused(
+        &["tessellate", "-", "-o", "-"],
+        Some("\n\n   [\n]"),
+        "line 3, column 4: a patches document is a JSON object",
+    );
 }

@@ -339,7 +339,7 @@ fn bad_json_patches_name_the_patch_or_the_position() {
         ("[]", "a patches document is a JSON object"),
         (
             "\n  [[[[[0, 0, 0]]]]]",
-            "a patches document is a JSON object",
+            "line 2, column 3: a patches document is a JSON object",
         ),
     ] {
         std::fs::write(&path, text).unwrap();

@@ -464,21 +464,6 @@ where
     })
 }
 
-/// The first byte of `reader`'s buffered text that is not JSON
-/// whitespace, peeked: nothing is consumed, so the parser's lines and
-/// columns stay right. `None` when the first buffer holds only whitespace
-/// (or the text is empty), which the parser then judges.
-///
-/// # Errors
-/// The reader's.
-pub(crate) fn first_byte(reader: &mut dyn std::io::BufRead) -> std::io::Result<Option<u8>> {
-    let buffer = reader.fill_buf()?;
-    Ok(buffer
-        .iter()
-        .copied()
-        .find(|b| !matches!(b, b' ' | b'\t' | b'\n' | b'\r')))
-}
-
 /// [`json_error`] for an error found at a path of the document.
 pub(crate) fn json_error_at_path(e: &serde_path_to_error::Error<serde_json::Error>) -> Error {
     let mut error = json_error(e.inner());

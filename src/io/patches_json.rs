@@ -42,8 +42,14 @@ struct Entry {
 pub fn parse_patches_json(text: &str) -> Result<Vec<BezierPatch>, Error> {
     // serde reads a JSON array as a struct's fields in order, with no
     // names to check: only an object is a patches document.
-    if text.trim_start().chars().next().is_some_and(|c| c != '{') {
-        return Err(not_an_object());
+    let blank = |c: char| matches!(c, ' ' | '\t' | '\n' | '\r');
+    if let Some(at) = text.find(|c: char| !blank(c)) {
+        if !text[at..].starts_with('{') {
+            let before = &text[..at];
+            let line = before.matches('\n').count() + 1;
+            let column = at - before.rfind('\n').map_or(0, |n| n + 1) + 1;
+            return Err(not_an_object(line, column));
+        }
     }
     let document: Document = super::json::from_str_at_path(text)?;
     to_patches(document)
@@ -55,27 +61,15 @@ pub fn parse_patches_json(text: &str) -> Result<Vec<BezierPatch>, Error> {
 /// # Errors
 /// [`Error::Io`] naming the path, else as [`parse_patches_json`].
 pub fn read_patches_json(path: &Path) -> Result<Vec<BezierPatch>, Error> {
-    let mut reader: Box<dyn std::io::BufRead> = if path == Path::new("-") {
-        Box::new(std::io::stdin().lock())
-    } else {
-        let file = std::fs::File::open(path).map_err(|e| Error::io(path.display(), e))?;
-        Box::new(std::io::BufReader::new(file))
-    };
-    let first = super::json::first_byte(&mut reader).map_err(|e| Error::io(path.display(), e))?;
-    if first.is_some_and(|b| b != b'{') {
-        return Err(not_an_object());
-    }
-    let document: Document =
-        super::json::read_at_path(serde_json::Deserializer::from_reader(reader), |e| {
-            Error::io(path.display(), e)
-        })?;
-    to_patches(document)
+    // Read whole (up to the text limit), as scenes are, so that errors give
+    // the same lines and columns whichever way the file comes in.
+    parse_patches_json(&crate::render::scene::read_text(path)?)
 }
 
-fn not_an_object() -> Error {
+fn not_an_object(line: usize, column: usize) -> Error {
     Error::Json {
-        line: 1,
-        column: 1,
+        line,
+        column,
         message: r#"a patches document is a JSON object, {"patches": [{"points": [[[x, y, z], ...], ...]}]}"#.into(),
     }
 }

@@ -1143,7 +1143,9 @@ fn surface_patches(item: &str, s: &SurfaceDoc, base: &Path) -> Result<Vec<Bezier
 /// [`crate::io::parse_patches_json`] and [`crate::io::parse_bpt`].
 pub fn read_model(path: &Path) -> Result<Vec<BezierPatch>, Error> {
     let text = read_text(path)?;
-    if text.trim_start().starts_with('{') {
+    // BPT starts with a count, so `[` is JSON too (and refused there, as
+    // a patches document is an object).
+    if text.trim_start().starts_with(['{', '[']) {
         crate::io::parse_patches_json(&text)
     } else {
         crate::io::parse_bpt(&text)
