@@ -1333,6 +1333,18 @@ fn render_takes_scenes_and_patches_and_refuses_bad_requests() {
         "/dev/zero: larger than 1 GiB, the most read from one input",
     );
     assert!(message.contains("surfaces[0]"), "{message}");
+    // A regular file past the limit is refused by its size, unread (a
+    // sparse file, so the test writes nothing).
+    let sparse = dir.join("sparse.bpt");
+    std::fs::File::create(&sparse)
+        .unwrap()
+        .set_len((1 << 30) + 1)
+        .unwrap();
+    refused(
+        &["render", sparse.to_str().unwrap(), "-o", out_arg],
+        None,
+        "sparse.bpt: larger than 1 GiB, the most read from one input",
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -47,12 +47,33 @@ pub const MAX_TEXT_INPUT_BYTES: u64 = 1 << 30;
 pub fn read_input(path: &std::path::Path, limit: u64) -> Result<Vec<u8>, crate::Error> {
     use std::io::Read;
     let shown = path.display();
+    let too_large = || {
+        crate::Error::io(
+            &shown,
+            format!(
+                "larger than {}, the most read from one input",
+                binary_size(limit)
+            ),
+        )
+    };
+    let mut bytes = Vec::new();
     let source: Box<dyn Read> = if path == std::path::Path::new("-") {
         Box::new(std::io::stdin().lock())
     } else {
-        Box::new(std::fs::File::open(path).map_err(|e| crate::Error::io(&shown, e))?)
+        let file = std::fs::File::open(path).map_err(|e| crate::Error::io(&shown, e))?;
+        // A regular file says its size: one past the limit is refused
+        // unread, and the rest is read into one allocation (growing by
+        // doubling would need half as much again).
+        if let Ok(meta) = file.metadata() {
+            if meta.is_file() {
+                if meta.len() > limit {
+                    return Err(too_large());
+                }
+                bytes.reserve_exact(usize::try_from(meta.len()).unwrap_or(0).saturating_add(1));
+            }
+        }
+        Box::new(file)
     };
-    let mut bytes = Vec::new();
     // One byte past the limit tells a file of exactly `limit` bytes from a
     // longer one.
     source
@@ -60,13 +81,7 @@ pub fn read_input(path: &std::path::Path, limit: u64) -> Result<Vec<u8>, crate::
         .read_to_end(&mut bytes)
         .map_err(|e| crate::Error::io(&shown, e))?;
     if bytes.len() as u64 > limit {
-        return Err(crate::Error::io(
-            &shown,
-            format!(
-                "larger than {}, the most read from one input",
-                binary_size(limit)
-            ),
-        ));
+        return Err(too_large());
     }
     Ok(bytes)
 }
