@@ -564,18 +564,20 @@ fn differential(@builtin(global_invocation_id) gid: vec3<u32>) {
             normal = vec4<f32>(-tangent.y, tangent.x, 0.0, 0.0);
             numerator = a.x * b.y - a.y * b.x;
         } else if (h.dimension > 2u) {
-            let perpendicular = b - dot(b, tangent) * tangent;
-            let size = length(perpendicular);
+            var perpendicular = b - dot(b, tangent) * tangent;
             // Within rounding of zero (C'' along C', a straight stretch),
-            // as on the CPU: no normal rather than the direction of noise.
-            if (size > 64.0 * 1.1920929e-7 * length(b)) {
-                normal = perpendicular / size;
-            }
-            if (h.dimension == 3u) {
-                numerator = length(cross(a.xyz, b.xyz));
-            } else {
-                // Lagrange's identity; it cancels where the curve is nearly straight.
-                numerator = sqrt(max(0.0, dot(a, a) * dot(b, b) - dot(a, b) * dot(a, b)));
+            // as on the CPU: no normal rather than the direction of noise,
+            // and κ = 0.
+            if (length(perpendicular) > 64.0 * 1.1920929e-7 * length(b)) {
+                // Once more against T, as on the CPU.
+                perpendicular = perpendicular - dot(perpendicular, tangent) * tangent;
+                normal = perpendicular / length(perpendicular);
+                if (h.dimension == 3u) {
+                    numerator = length(cross(a.xyz, b.xyz));
+                } else {
+                    // Lagrange's identity; it cancels where the curve is nearly straight.
+                    numerator = sqrt(max(0.0, dot(a, a) * dot(b, b) - dot(a, b) * dot(a, b)));
+                }
             }
         }
     }

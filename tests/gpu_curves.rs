@@ -439,6 +439,11 @@ fn gpu_frames_match_the_reference_within_derived_bounds() {
             "curve {i}: {:?}",
             gpu.curve_normals(i)
         );
+        assert!(
+            gpu.curve_curvatures(i).iter().all(|&k| k == 0.0),
+            "curve {i}: {:?}",
+            gpu.curve_curvatures(i)
+        );
     }
 }
 

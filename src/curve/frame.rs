@@ -88,12 +88,22 @@ impl Frame {
             }
             _ => {
                 let along = dot(&b, &tangent[..d]);
-                let perpendicular: Vec<f64> = (0..d).map(|c| b[c] - along * tangent[c]).collect();
+                let mut perpendicular: Vec<f64> =
+                    (0..d).map(|c| b[c] - along * tangent[c]).collect();
                 let size = dot(&perpendicular, &perpendicular).sqrt();
                 // Within rounding of zero (relative to C'', as the cusp
                 // test): C'' along C', a straight stretch, whose normal
                 // would be the direction of rounding noise.
-                if size > 64.0 * f64::EPSILON * dot(&b, &b).sqrt() {
+                let straight = size <= 64.0 * f64::EPSILON * dot(&b, &b).sqrt();
+                if !straight {
+                    // Once more against T: the first pass leaves a part
+                    // along T of the size of its rounding, which is large
+                    // beside a small perpendicular (a nearly straight curve).
+                    let again = dot(&perpendicular, &tangent[..d]);
+                    for c in 0..d {
+                        perpendicular[c] -= again * tangent[c];
+                    }
+                    let size = dot(&perpendicular, &perpendicular).sqrt();
                     for c in 0..d {
                         normal[c] = perpendicular[c] / size;
                     }
@@ -112,7 +122,10 @@ impl Frame {
                         .max(0.0)
                         .sqrt()
                 };
-                if speed > 0.0 {
+                if straight && speed > 0.0 {
+                    // Straight to rounding: κ = 0, as the normal says.
+                    0.0
+                } else if speed > 0.0 {
                     cross / speed.powi(3) / m
                 } else {
                     f64::INFINITY
@@ -187,10 +200,28 @@ mod tests {
                 let t = f64::from(k) / 10.0;
                 let f = Frame::of(&there_and_back.view().jet(t));
                 assert_eq!(&f.normal[..], &[0.0; 3][..], "{middle:?} t {t}");
+                assert_eq!(f.curvature, 0.0, "{middle:?} t {t}");
+            }
+        }
+        // Nearly straight: the normal is a unit vector perpendicular to T
+        // to rounding, though the perpendicular part is 1e-12 of C''.
+        for offset in [1e-3, 1e-6, 1e-9, 1e-12] {
+            let c =
+                BezierCurve::from_points(&[[0.0; 3], [1.0; 3], [1.0, 1.0, 1.0 + offset], [0.0; 3]])
+                    .unwrap();
+            for k in 0..=10 {
+                let f = Frame::of(&c.view().jet(f64::from(k) / 10.0));
+                let dot = f
+                    .tangent
+                    .iter()
+                    .zip(f.normal.iter())
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>();
+                let unit = f.normal.iter().map(|x| x * x).sum::<f64>();
+                assert!(dot.abs() < 1e-15, "offset {offset} k {k}: T.N = {dot}");
                 assert!(
-                    f.curvature.abs() < 1e-12,
-                    "{middle:?} t {t}: {}",
-                    f.curvature
+                    (unit - 1.0).abs() < 1e-14,
+                    "offset {offset} k {k}: |N|^2 = {unit}"
                 );
             }
         }
