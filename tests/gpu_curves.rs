@@ -439,10 +439,15 @@ fn gpu_frames_match_the_reference_within_derived_bounds() {
             "curve {i}: {:?}",
             gpu.curve_normals(i)
         );
+        // Zero but at t = 1/2, where the curve turns back: a cusp.
+        let curvatures = gpu.curve_curvatures(i);
         assert!(
-            gpu.curve_curvatures(i).iter().all(|&k| k == 0.0),
-            "curve {i}: {:?}",
-            gpu.curve_curvatures(i)
+            curvatures.iter().enumerate().all(|(j, &k)| if j == 5 {
+                k.is_infinite()
+            } else {
+                k == 0.0
+            }),
+            "curve {i}: {curvatures:?}"
         );
     }
 }
