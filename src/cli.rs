@@ -1019,6 +1019,14 @@ fn write_text(output: &Path, text: &str) -> Result<(), Error> {
 }
 
 fn run_eval(args: &EvalArgs) -> Result<(), Error> {
+    if matches!(args.backend, BackendArg::CpuReference)
+        && matches!(args.precision, Some(PrecisionArg::F32))
+    {
+        usage_error(
+            "eval",
+            "--precision f32: the reference computes in f64; use --backend cpu for f32",
+        );
+    }
     if is_npy(&args.input) || starts_with_npy_magic(&args.input) {
         return run_eval_npy(args);
     }
@@ -1040,12 +1048,13 @@ fn run_eval(args: &EvalArgs) -> Result<(), Error> {
             "--curvature is written as JSON; give an output that does not end in .npy",
         );
     }
-    if matches!(args.backend, BackendArg::CpuReference)
-        && matches!(args.precision, Some(PrecisionArg::F32))
+    if args.curvature
+        && matches!(args.backend, BackendArg::Gpu)
+        && matches!(args.precision, Some(PrecisionArg::F64))
     {
         usage_error(
             "eval",
-            "--precision f32: the reference computes in f64; use --backend cpu for f32",
+            "--curvature: the GPU computes frames and curvature in f32 only; drop --precision f64, or use --backend cpu for f64",
         );
     }
     let parsed = io::read_batch(&args.input, args.samples)?;

@@ -561,6 +561,9 @@ fn classify_points(args: &ImplicitArgs) -> Result<Vec<[f64; 2]>, Error> {
 }
 
 fn classify(args: &ImplicitArgs, text: &str) -> Result<(), Error> {
+    if args.summary && extension(&args.output) == "npy" {
+        usage("--summary writes the counts as JSON; an NPY output holds one class a point");
+    }
     let eps = args.eps.unwrap_or(0.0);
     option_in_range(implicit::check_eps(eps))?;
     let f = parse(text, true)?;

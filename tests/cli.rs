@@ -598,6 +598,27 @@ fn unusable_arguments_exit_with_2() {
         &["bench", "--render", "0"],
         &["bench", "--render", "20000"],
         &["bench", "--render", "64x16385"],
+        &[
+            "eval",
+            "-",
+            "--curvature",
+            "--backend",
+            "gpu",
+            "--precision",
+            "f64",
+        ],
+        &[
+            "implicit",
+            "classify",
+            "x - y",
+            "--random",
+            "10",
+            "--bounds",
+            "-1,-1,1,1",
+            "--summary",
+            "-o",
+            "x.npy",
+        ],
     ] {
         let out = gputess(args, Some(EXAMPLE));
         assert_eq!(
