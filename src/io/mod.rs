@@ -86,6 +86,22 @@ pub fn read_input(path: &std::path::Path, limit: u64) -> Result<Vec<u8>, crate::
     Ok(bytes)
 }
 
+/// The text of a file, or of standard input for `-`, of at most
+/// [`MAX_TEXT_INPUT_BYTES`].
+///
+/// # Errors
+/// [`crate::Error::Io`] naming the path: unreadable, too large or not UTF-8.
+pub fn read_text(path: &std::path::Path) -> Result<String, crate::Error> {
+    let bytes = read_input(path, MAX_TEXT_INPUT_BYTES)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        crate::Error::io(
+            path.display(),
+            format!("not UTF-8 text (byte {at} is not valid UTF-8)"),
+        )
+    })
+}
+
 /// `n` bytes in the largest binary unit that holds it exactly (`1 GiB`,
 /// `1536 KiB`, `100 bytes`).
 fn binary_size(n: u64) -> String {

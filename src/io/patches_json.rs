@@ -63,7 +63,7 @@ pub fn parse_patches_json(text: &str) -> Result<Vec<BezierPatch>, Error> {
 pub fn read_patches_json(path: &Path) -> Result<Vec<BezierPatch>, Error> {
     // Read whole (up to the text limit), as scenes are, so that errors give
     // the same lines and columns whichever way the file comes in.
-    parse_patches_json(&crate::render::scene::read_text(path)?)
+    parse_patches_json(&super::read_text(path)?)
 }
 
 fn not_an_object(line: usize, column: usize) -> Error {

@@ -1238,21 +1238,7 @@ impl RenderInput {
     }
 }
 
-/// The text of a file, or of standard input for `-`, of at most
-/// [`crate::io::MAX_TEXT_INPUT_BYTES`].
-///
-/// # Errors
-/// [`Error::Io`] naming the path: unreadable, too large or not UTF-8.
-pub fn read_text(path: &Path) -> Result<String, Error> {
-    let bytes = crate::io::read_input(path, crate::io::MAX_TEXT_INPUT_BYTES)?;
-    String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        Error::io(
-            path.display(),
-            format!("not UTF-8 text (byte {at} is not valid UTF-8)"),
-        )
-    })
-}
+pub use crate::io::read_text;
 
 /// Refuses JSON arrays where the format has objects (serde would read an
 /// array positionally, skipping the check of field names).
